@@ -1,0 +1,246 @@
+"""AdaptiveComputedTorque: the adaptive computed-torque controller of Fotouhi et al. 1999.
+
+Thin adapter over ``armcosim_models.adaptive`` and ``gains``: control law (5)-(6), filtered
+error (14) with ψ of eq. (29) unless given, update law (31) with M̂⁻¹ and the measured
+acceleration, resets (32)-(33), constant Γ or Γ(t) of eq. (34) with saturation, error norms
+e_x and e_Φ of eq. (17).
+
+Estimated-parameter slots k = 1..10 follow ``tlrm.LINEAR_PARAMETERS``:
+m_a, m_b, m1, m2, I1, I2, fv1, fv2, fc1, fc2. ``estimate[k]`` selects which are estimated;
+for the others ``p_hat0[k]`` is the controller's known value and ``p_hat[k]`` stays at it.
+Over a communication step the estimates advance by explicit Euler with the inputs held
+(the only information a sampled controller has).
+"""
+import math
+
+from armcosim_fmu_support import DeclaringSlave, indexed
+from armcosim_models import adaptive, gains, tlrm
+
+_NAMES = tlrm.LINEAR_PARAMETERS
+_UNITS = tlrm.LINEAR_UNITS
+_DEFAULT_P = (4.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+class AdaptiveComputedTorque(DeclaringSlave):
+    author = "armcosim"
+    description = "Adaptive computed-torque controller with payload identification, Fotouhi 1999"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        n = len(_NAMES)
+        self.kp = [225.0, 225.0]
+        self.kv = [30.0, 30.0]
+        self.psi_given = [0.0, 0.0]
+        self.geom = [1.0, 1.0, 0.5, 0.5]
+        self.g = 9.81
+        self.alpha = 0.0
+        self.delta = 0.1
+        self.estimate = [True, True] + [False] * (n - 2)
+        self.p_hat0 = [3.0, 1.5] + [0.0] * (n - 2)
+        self.p_low = [2.0, 1.0] + [0.0] * (n - 2)
+        self.p_high = [6.0, 3.0] + [1e3] * (n - 2)
+        self.gamma0 = [400.0, 180.0] + [100.0] * (n - 2)
+        self.r1 = [0.0] * n
+        self.gamma_max = [1e9] * n
+        self.p_true = list(_DEFAULT_P)
+        self.inp = [0.0] * 12       # phi1 phi2 dphi1 dphi2 ddphi1 ddphi2 phid1 phid2 dphid1 dphid2 ddphid1 ddphid2
+        self.theta = list(self.p_hat0)
+        self.time = 0.0
+        self.resets = 0
+        self._out = None
+        self.state_fields = ("kp", "kv", "psi_given", "geom", "g", "alpha", "delta", "estimate",
+                             "p_hat0", "p_low", "p_high", "gamma0", "r1", "gamma_max", "p_true",
+                             "inp", "theta", "time", "resets")
+
+        for j in (1, 2):
+            self.parameter(indexed("kp", j), self._get("kp", j - 1), self._set("kp", j - 1),
+                           unit="1/s2", minimum=0.0, description=f"position gain of joint {j}, eq. (6)")
+        for j in (1, 2):
+            self.parameter(indexed("kv", j), self._get("kv", j - 1), self._set("kv", j - 1),
+                           unit="1/s", minimum=0.0, description=f"velocity gain of joint {j}, eq. (6)")
+        for j in (1, 2):
+            self.parameter(indexed("psi", j), self._get("psi_given", j - 1), self._set("psi_given", j - 1),
+                           unit="1/s", minimum=0.0,
+                           description=f"filtered-error gain of joint {j}, eq. (14); 0 means eq. (29): kv/(1+kp)")
+        for i, (name, desc) in enumerate((("l1", "length of the shoulder link"),
+                                          ("l2", "length of the elbow link"),
+                                          ("lc1", "centre of mass of the shoulder link"),
+                                          ("lc2", "centre of mass of the elbow link"))):
+            self.parameter(name, self._get("geom", i), self._set("geom", i), unit="m", minimum=0.0,
+                           description=desc + " (known to the controller)")
+        self.parameter("g", lambda: self.g, self._set_scalar("g"), unit="m/s2",
+                       description="gravitational acceleration known to the controller")
+        self.parameter("alpha", lambda: self.alpha, self._set_scalar("alpha"), unit="1/s", minimum=0.0,
+                       description="rate of the time-varying gain, eq. (34); 0 gives constant Gamma")
+        self.parameter("delta", lambda: self.delta, self._set_scalar("delta"), unit="1", minimum=0.0,
+                       description="reset margin delta of eqs. (13), (32)-(33), in the unit of each parameter")
+        for k in range(1, n + 1):
+            i = k - 1
+            nm, un = _NAMES[i], _UNITS[i]
+            self.parameter(indexed("estimate", k), self._get("estimate", i), self._set("estimate", i),
+                           unit="", type_name="Boolean", description=f"estimate {nm} (slot {k})")
+            self.parameter(indexed("p_hat0", k), self._get("p_hat0", i), self._set("p_hat0", i),
+                           unit=un, description=f"initial estimate (or known value) of {nm}")
+            self.parameter(indexed("p_low", k), self._get("p_low", i), self._set("p_low", i),
+                           unit=un, description=f"lower bound p_l of {nm}, eq. (32)")
+            self.parameter(indexed("p_high", k), self._get("p_high", i), self._set("p_high", i),
+                           unit=un, description=f"upper bound p_h of {nm}, eq. (33)")
+            self.parameter(indexed("gamma0", k), self._get("gamma0", i), self._set("gamma0", i),
+                           unit="", minimum=0.0, description=f"adaptation gain gamma_{k}(0) for {nm}, eq. (31)/(34)")
+            self.parameter(indexed("R1", k), self._get("r1", i), self._set("r1", i),
+                           unit="", minimum=0.0, description=f"diagonal entry {k} of R1 in eq. (34)")
+            self.parameter(indexed("gamma_max", k), self._get("gamma_max", i), self._set("gamma_max", i),
+                           unit="", minimum=0.0, description=f"saturation of gamma_{k}(t)")
+            self.parameter(indexed("p_true", k), self._get("p_true", i), self._set("p_true", i),
+                           unit=un, tunable=True,
+                           description=f"true value of {nm}, for the monitoring norm e_Phi only")
+
+        labels = (("phi", "rad", "measured angle"), ("dphi", "rad/s", "measured angular velocity"),
+                  ("ddphi", "rad/s2", "measured angular acceleration"),
+                  ("phi_d", "rad", "desired angle"), ("dphi_d", "rad/s", "desired angular velocity"),
+                  ("ddphi_d", "rad/s2", "desired angular acceleration"))
+        for b, (name, unit, desc) in enumerate(labels):
+            for j in (1, 2):
+                self.input(indexed(name, j), self._get("inp", 2 * b + j - 1), self._set_input(2 * b + j - 1),
+                           unit=unit, description=f"{desc} of joint {j}")
+        ph = [indexed(n, j) for n in ("phi", "phi_d") for j in (1, 2)]
+        vel = [indexed(n, j) for n in ("dphi", "dphi_d") for j in (1, 2)]
+        tau_deps = ph + vel + [indexed("ddphi_d", 1), indexed("ddphi_d", 2)]
+        for j in (1, 2):
+            self.output(indexed("tau", j), self._out_get(j - 1), unit="N.m", depends=tau_deps,
+                        description=f"control torque of joint {j}, eq. (5)")
+        for k in range(1, n + 1):
+            self.output(indexed("p_hat", k), self._get("theta", k - 1), unit=_UNITS[k - 1],
+                        description=f"estimate of {_NAMES[k - 1]}")
+        for k in range(1, n + 1):
+            self.output(indexed("gamma", k), self._gamma_get(k - 1), unit="",
+                        description=f"adaptation gain gamma_{k}(t) of {_NAMES[k - 1]}")
+        for j in (1, 2):
+            self.output(indexed("e", j), self._out_get(1 + j), unit="rad",
+                        depends=(indexed("phi", j), indexed("phi_d", j)),
+                        description=f"tracking error phi_d - phi of joint {j}, eq. (3)")
+        for j in (1, 2):
+            self.output(indexed("de", j), self._out_get(3 + j), unit="rad/s",
+                        depends=(indexed("dphi", j), indexed("dphi_d", j)),
+                        description=f"velocity error of joint {j}")
+        for j in (1, 2):
+            self.output(indexed("e_f", j), self._out_get(5 + j), unit="rad/s",
+                        depends=(indexed("phi", j), indexed("phi_d", j), indexed("dphi", j), indexed("dphi_d", j)),
+                        description=f"filtered error of joint {j}, eq. (14)")
+        self.output("e_x", self._out_get(8), unit="", depends=ph + vel,
+                    description="tracking error norm x' Omega x, eq. (17)")
+        self.output("e_Phi", self._ephi, unit="",
+                    description="parameter error norm Phi' Gamma^-1 Phi, eq. (17), from p_true")
+        self.output("resets", lambda: float(self.resets), unit="1",
+                    description="number of parameter resets (32)-(33) so far")
+
+    # -- plumbing -----------------------------------------------------------------------------
+    def _get(self, attr, i):
+        return lambda: getattr(self, attr)[i]
+
+    def _set(self, attr, i):
+        def set_value(value):
+            getattr(self, attr)[i] = value
+            self._out = None
+        return set_value
+
+    def _set_scalar(self, attr):
+        def set_value(value):
+            setattr(self, attr, value)
+            self._out = None
+        return set_value
+
+    def _set_input(self, i):
+        def set_value(value):
+            self.inp[i] = value
+            self._out = None
+        return set_value
+
+    def _out_get(self, i):
+        def get():
+            if self._out is None:
+                self._out = self._evaluate()
+            return self._out[i]
+        return get
+
+    def _gamma_get(self, i):
+        return lambda: self._gammas(self.time)[i]
+
+    def on_state_restored(self):
+        self._out = None
+
+    def _psi(self):
+        return [self.psi_given[j] if self.psi_given[j] > 0.0 else gains.default_psi(self.kp[j], self.kv[j])
+                for j in (0, 1)]
+
+    def _gammas(self, t):
+        return [adaptive.gamma_at(t, self.gamma0[i], self.r1[i], self.alpha, self.gamma_max[i])
+                for i in range(len(_NAMES))]
+
+    def _evaluate(self):
+        """(tau1, tau2, e1, e2, de1, de2, ef1, ef2, e_x, m11, m12, m22) at the current inputs."""
+        u = self.inp
+        e1, e2 = u[6] - u[0], u[7] - u[1]
+        de1, de2 = u[8] - u[2], u[9] - u[3]
+        psi = self._psi()
+        tau1, tau2, m11, m12, m22 = adaptive.computed_torque(
+            u[0], u[1], u[2], u[3], e1, e2, de1, de2, u[10], u[11], self.kp, self.kv,
+            self.theta, self.geom, self.g)
+        ef1, ef2 = de1 + psi[0] * e1, de2 + psi[1] * e2
+        ex = gains.tracking_norm((e1, e2), (de1, de2), self.kp, self.kv, psi)
+        return (tau1, tau2, e1, e2, de1, de2, ef1, ef2, ex, m11, m12, m22)
+
+    def _ephi(self):
+        est = [i for i, on in enumerate(self.estimate) if on]
+        gm = self._gammas(self.time)
+        return adaptive.estimation_norm([self.p_true[i] for i in est], [self.theta[i] for i in est],
+                                        [gm[i] for i in est])
+
+    # -- FMI ------------------------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.time = start_time
+
+    def exit_initialization_mode(self):
+        problems = []
+        for i, on in enumerate(self.estimate):
+            if on and not self.p_low[i] <= self.p_high[i]:
+                problems.append(f"p_low[{i + 1}] = {self.p_low[i]} > p_high[{i + 1}] = {self.p_high[i]}")
+            if on and not self.gamma0[i] > 0.0:
+                problems.append(f"gamma0[{i + 1}] must be > 0 for an estimated parameter, got {self.gamma0[i]}")
+        for j in (0, 1):
+            if not (self.kp[j] > 0.0 and self.kv[j] > 0.0):
+                problems.append(f"kp[{j + 1}], kv[{j + 1}] must be > 0, got {self.kp[j]}, {self.kv[j]}")
+        if problems:
+            msg = "AdaptiveComputedTorque: " + "; ".join(problems)
+            self.fail(msg)
+            raise ValueError(msg)
+        self.theta = list(self.p_hat0)
+        self.resets = 0
+        self._out = None
+
+    def do_step(self, current_time, step_size):
+        out = self._out if self._out is not None else self._evaluate()
+        u = self.inp
+        est = tuple(i for i, on in enumerate(self.estimate) if on)
+        gm = self._gammas(current_time)
+        try:
+            rates = adaptive.parameter_rate(u[0], u[1], u[2], u[3], u[4], u[5], out[6], out[7],
+                                            out[9], out[10], out[11], [gm[i] for i in est], est,
+                                            self.geom, self.g)
+        except ValueError as exc:
+            return self.fail(f"AdaptiveComputedTorque: at t = {current_time:.9g} s: {exc}")
+        theta = list(self.theta)
+        resets = self.resets
+        for k, i in enumerate(est):
+            value, was_reset = adaptive.reset(theta[i] + step_size * rates[k], self.p_low[i],
+                                              self.p_high[i], self.delta)
+            theta[i] = value
+            resets += was_reset
+        if not all(math.isfinite(v) for v in theta):
+            return self.fail(f"AdaptiveComputedTorque: non-finite estimates after the step from "
+                             f"t = {current_time:.9g} s: {theta}")
+        self.theta = theta
+        self.resets = resets
+        self.time = current_time + step_size
+        self._out = None
+        return True

@@ -1,0 +1,184 @@
+"""TwoLinkArm: the two-link rigid manipulator of Fotouhi et al. 1999 as an FMI 2.0 CS slave.
+
+Thin adapter over ``armcosim_models.tlrm`` (eq. (1)-(2), Appendix 2). The state
+(φ1, φ2, φ̇1, φ̇2) is integrated over each communication step with a fixed-step RK4 of
+``n_substeps`` sub-steps, the torque held constant; the state advances only when the new
+state is finite.
+
+Outputs ``ddphi[i]`` are the accelerations at the current state *and the current torque
+input* (direct feedthrough from ``tau``); ``ddphi_lag[i]`` are the accelerations at the
+current state under the torque held over the last step (no feedthrough).
+"""
+import math
+
+from armcosim_fmu_support import DeclaringSlave, indexed
+from armcosim_models import tlrm
+
+
+class TwoLinkArm(DeclaringSlave):
+    author = "armcosim"
+    description = "Two-link rigid manipulator, Fotouhi et al. 1999 eq. (2) and Appendix 2"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        d = tlrm.ArmParameters()
+        self.geom = [d.l1, d.l2, d.lc1, d.lc2]
+        self.mass = {"m1": d.m1, "m2": d.m2, "I1": d.I1, "I2": d.I2, "m_a": d.m_a, "m_b": d.m_b}
+        self.g = d.g
+        self.friction = [0.0, 0.0, 0.0, 0.0]          # fv1, fv2, fc1, fc2
+        self.phi0 = [0.0, 0.0]
+        self.dphi0 = [0.0, 0.0]
+        self.n_substeps = 1
+        self.tau = [0.0, 0.0]
+        self.tau_held = [0.0, 0.0]
+        self.x = [0.0, 0.0, 0.0, 0.0]
+        self.time = 0.0
+        self.ddphi_lag = [0.0, 0.0]
+        self._acc = None
+        self._p = None
+        self.state_fields = ("geom", "mass", "g", "friction", "phi0", "dphi0", "n_substeps",
+                             "tau", "tau_held", "x", "time", "ddphi_lag")
+
+        for i, (name, desc) in enumerate((("l1", "length of the shoulder link"),
+                                          ("l2", "length of the elbow link"),
+                                          ("lc1", "centre of mass of the shoulder link from its joint"),
+                                          ("lc2", "centre of mass of the elbow link from its joint"))):
+            self.parameter(name, self._getter("geom", i), self._setter("geom", i),
+                           unit="m", description=desc, minimum=0.0)
+        for name, unit, desc in (("m1", "kg", "mass of the shoulder link"),
+                                 ("m2", "kg", "mass of the elbow link"),
+                                 ("I1", "kg.m2", "inertia of the shoulder link about its centre of mass"),
+                                 ("I2", "kg.m2", "inertia of the elbow link about its centre of mass"),
+                                 ("m_a", "kg", "point mass at the elbow joint"),
+                                 ("m_b", "kg", "payload: point mass at the tip")):
+            self.parameter(name, self._getter("mass", name), self._setter("mass", name),
+                           unit=unit, description=desc + " (tunable)", tunable=True, minimum=0.0)
+        self.parameter("g", lambda: self.g, self._set_g, unit="m/s2",
+                       description="gravitational acceleration (along -z)")
+        for j in (1, 2):
+            self.parameter(indexed("fv", j), self._getter("friction", j - 1),
+                           self._setter("friction", j - 1), unit="N.m.s/rad", tunable=True,
+                           minimum=0.0, description=f"viscous friction coefficient of joint {j}")
+        for j in (1, 2):
+            self.parameter(indexed("fc", j), self._getter("friction", j + 1),
+                           self._setter("friction", j + 1), unit="N.m", tunable=True,
+                           minimum=0.0, description=f"Coulomb friction torque of joint {j}")
+        for j in (1, 2):
+            self.parameter(indexed("phi0", j), self._getter("phi0", j - 1),
+                           self._setter("phi0", j - 1), unit="rad",
+                           description=f"initial angle of joint {j}")
+        for j in (1, 2):
+            self.parameter(indexed("dphi0", j), self._getter("dphi0", j - 1),
+                           self._setter("dphi0", j - 1), unit="rad/s",
+                           description=f"initial angular velocity of joint {j}")
+        self.parameter("n_substeps", lambda: self.n_substeps, self._set_substeps, unit="1",
+                       type_name="Integer", minimum=1,
+                       description="RK4 sub-steps per communication step")
+        for j in (1, 2):
+            self.input(indexed("tau", j), self._getter("tau", j - 1), self._set_tau(j - 1),
+                       unit="N.m", description=f"torque of the motor at joint {j}")
+        taus = (indexed("tau", 1), indexed("tau", 2))
+        for j in (1, 2):
+            self.output(indexed("phi", j), self._getter("x", j - 1), unit="rad",
+                        description=f"angle of joint {j} (joint 1 from the y axis, joint 2 relative to link 1)")
+        for j in (1, 2):
+            self.output(indexed("dphi", j), self._getter("x", j + 1), unit="rad/s",
+                        description=f"angular velocity of joint {j}")
+        for j in (1, 2):
+            self.output(indexed("ddphi", j), self._acc_getter(j - 1), unit="rad/s2", depends=taus,
+                        description=f"angular acceleration of joint {j} at the current torque input")
+        for j in (1, 2):
+            self.output(indexed("ddphi_lag", j), self._getter("ddphi_lag", j - 1), unit="rad/s2",
+                        description=f"angular acceleration of joint {j} under the torque of the last step")
+        self.output("tip_y", lambda: self._tip()[0], unit="m", description="tip position, y")
+        self.output("tip_z", lambda: self._tip()[1], unit="m", description="tip position, z (up)")
+        self.output("energy", self._energy, unit="J",
+                    description="kinetic plus potential energy (potential zero at z = 0)")
+
+    # -- variable plumbing --------------------------------------------------------------------
+    def _getter(self, attr, key):
+        return lambda: getattr(self, attr)[key]
+
+    def _setter(self, attr, key):
+        def set_value(value):
+            getattr(self, attr)[key] = value
+            self._p = None
+            self._acc = None
+        return set_value
+
+    def _set_g(self, value):
+        self.g = value
+        self._acc = None
+
+    def _set_substeps(self, value):
+        self.n_substeps = int(value)
+
+    def _set_tau(self, j):
+        def set_value(value):
+            self.tau[j] = value
+            self._acc = None
+        return set_value
+
+    def _acc_getter(self, j):
+        def get():
+            if self._acc is None:
+                self._acc = tlrm.forward_dynamics(self.x[0], self.x[1], self.x[2], self.x[3],
+                                                  self.tau[0], self.tau[1], self._params(),
+                                                  self.g, self.friction)
+            return self._acc[j]
+        return get
+
+    def _params(self):
+        if self._p is None:
+            m = self.mass
+            self._p = tlrm.base_parameters(tlrm.ArmParameters(
+                l1=self.geom[0], l2=self.geom[1], lc1=self.geom[2], lc2=self.geom[3],
+                m1=m["m1"], m2=m["m2"], I1=m["I1"], I2=m["I2"], m_a=m["m_a"], m_b=m["m_b"]))
+        return self._p
+
+    def _tip(self):
+        return self._fk(self.x[0], self.x[1])
+
+    def _fk(self, a, b):
+        l1, l2 = self.geom[0], self.geom[1]
+        return (l1 * math.cos(a) + l2 * math.cos(a + b), l1 * math.sin(a) + l2 * math.sin(a + b))
+
+    def _energy(self):
+        return tlrm.energy(self.x[0], self.x[1], self.x[2], self.x[3], self._params(), self.g)
+
+    def on_state_restored(self):
+        self._p = None
+        self._acc = None
+
+    # -- FMI ------------------------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.time = start_time
+
+    def exit_initialization_mode(self):
+        self.x = [self.phi0[0], self.phi0[1], self.dphi0[0], self.dphi0[1]]
+        self._acc = None
+        self.tau_held = list(self.tau)
+        self.ddphi_lag = list(tlrm.forward_dynamics(*self.x, self.tau[0], self.tau[1],
+                                                    self._params(), self.g, self.friction))
+
+    def do_step(self, current_time, step_size):
+        n = max(1, self.n_substeps)
+        h = step_size / n
+        tau1, tau2 = self.tau
+        p, g, fr = self._params(), self.g, self.friction
+        x = tuple(self.x)
+        try:
+            for _ in range(n):
+                x = tlrm.rk4_step(x, h, tau1, tau2, p, g, fr)
+            acc = tlrm.forward_dynamics(x[0], x[1], x[2], x[3], tau1, tau2, p, g, fr)
+        except (ValueError, ZeroDivisionError, OverflowError) as exc:
+            return self.fail(f"TwoLinkArm: step from t = {current_time:.9g} s failed: {exc}")
+        if not all(math.isfinite(v) for v in x + acc):
+            return self.fail(f"TwoLinkArm: non-finite state after the step from t = "
+                             f"{current_time:.9g} s with tau = ({tau1:.6g}, {tau2:.6g}) N.m: {x}")
+        self.x = list(x)
+        self.tau_held = [tau1, tau2]
+        self.ddphi_lag = list(acc)
+        self.time = current_time + step_size
+        self._acc = None
+        return True

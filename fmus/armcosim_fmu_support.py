@@ -1,0 +1,84 @@
+"""Shared scaffolding for the armcosim pythonfmu slaves (bundled into every FMU).
+
+A slave declares each variable once, with its unit, description and (for outputs) the
+inputs it depends on; ``build_fmus.py`` reads :attr:`DeclaringSlave.fmu_meta` to write a
+complete modelDescription (units, ModelStructure dependencies, InitialUnknowns).
+
+The FMU state (get/set/serialize) is the whole internal state named in
+``self.state_fields``, not only the registered variables.
+"""
+import copy
+import json
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Status
+
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+
+
+class DeclaringSlave(Fmi2Slave):
+    """Fmi2Slave with declarative variables and a whole-state FMU state."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.fmu_meta = {}
+        self.state_fields = ()
+
+    # -- declarations -------------------------------------------------------------------------
+    def _declare(self, name, causality, variability, getter, setter, unit, description,
+                 type_name="Real", depends=None, minimum=None, maximum=None):
+        cls = _TYPES[type_name]
+        var = cls(name, causality=causality, variability=variability, description=description,
+                  getter=getter, setter=setter)
+        self.register_variable(var, nested=False)
+        self.fmu_meta[name] = {"unit": unit, "depends": depends, "min": minimum,
+                               "max": maximum, "type": type_name}
+
+    def parameter(self, name, getter, setter, *, unit, description, tunable=False,
+                  type_name="Real", minimum=None, maximum=None):
+        """Declare a parameter (fixed unless ``tunable``)."""
+        self._declare(name, Fmi2Causality.parameter,
+                      Fmi2Variability.tunable if tunable else Fmi2Variability.fixed,
+                      getter, setter, unit, description, type_name, None, minimum, maximum)
+
+    def input(self, name, getter, setter, *, unit, description):
+        """Declare a continuous real input."""
+        self._declare(name, Fmi2Causality.input, Fmi2Variability.continuous, getter, setter,
+                      unit, description)
+
+    def output(self, name, getter, *, unit, description, depends=()):
+        """Declare a continuous real output depending directly on the inputs ``depends``."""
+        self._declare(name, Fmi2Causality.output, Fmi2Variability.continuous, getter, None,
+                      unit, description, depends=tuple(depends))
+
+    def fail(self, message):
+        """Report a failure through the FMU logger; the caller returns False (fmi2Discard)."""
+        self.log(message, Fmi2Status.error, "logStatusError")
+        return False
+
+    # -- whole-state FMU state ----------------------------------------------------------------
+    def _get_fmu_state(self):
+        return {name: copy.deepcopy(getattr(self, name)) for name in self.state_fields}
+
+    def _set_fmu_state(self, state):
+        for name, value in state.items():
+            if name not in self.state_fields:
+                raise KeyError(f"unknown FMU state field {name!r}")
+            setattr(self, name, copy.deepcopy(value))
+        self.on_state_restored()
+
+    def on_state_restored(self):
+        """Hook: recompute caches after a state was set."""
+
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return json.dumps(state, sort_keys=True, allow_nan=True).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        return json.loads(data.decode("utf-8"))
+
+
+def indexed(name, i):
+    """FMI structured name of element i (1-based): ``indexed('phi', 1) -> 'phi[1]'``."""
+    return f"{name}[{i}]"

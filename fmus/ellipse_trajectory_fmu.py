@@ -1,0 +1,90 @@
+"""EllipseTrajectory: the desired elliptical tip path of Fotouhi 1999 eq. (36) in joint space.
+
+Thin adapter over ``armcosim_models.kinematics``: exact φ_d, φ̇_d, φ̈_d through the
+Jacobian (section 4.1 inverse kinematics, elbow branch selectable). Outputs depend on time
+only. An ellipse that leaves the workspace fails at initialisation with the time, the point
+and the reach.
+"""
+from armcosim_fmu_support import DeclaringSlave, indexed
+from armcosim_models import kinematics
+
+
+class EllipseTrajectory(DeclaringSlave):
+    author = "armcosim"
+    description = "Elliptical task-space trajectory and exact inverse kinematics, Fotouhi 1999 eq. (36)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.p = {"y0": 0.5, "z0": 0.5, "a": 0.5, "b": 0.23, "theta": 0.7853981633974483,
+                  "omega": 0.5, "l1": 1.0, "l2": 1.0}
+        self.elbow = 1
+        self.time = 0.0
+        self.q = [0.0] * 8        # phi1, phi2, dphi1, dphi2, ddphi1, ddphi2, y, z
+        self.state_fields = ("p", "elbow", "time", "q")
+        for name, unit, desc in (("y0", "m", "ellipse centre, y"),
+                                 ("z0", "m", "ellipse centre, z"),
+                                 ("a", "m", "semi-axis along the rotated y axis"),
+                                 ("b", "m", "semi-axis along the rotated z axis"),
+                                 ("theta", "rad", "rotation of the ellipse from the y axis"),
+                                 ("omega", "rad/s", "manoeuvre frequency"),
+                                 ("l1", "m", "length of the shoulder link"),
+                                 ("l2", "m", "length of the elbow link")):
+            self.parameter(name, self._pget(name), self._pset(name), unit=unit, description=desc,
+                           minimum=0.0 if name in ("a", "b", "l1", "l2") else None)
+        self.parameter("elbow", lambda: self.elbow, self._set_elbow, unit="1", type_name="Integer",
+                       minimum=-1, maximum=1,
+                       description="elbow branch: +1 gives phi2 >= 0 (paper), -1 the mirrored branch")
+        for k, (name, unit, desc) in enumerate((("phi_d", "rad", "desired angle of joint {j}"),
+                                                ("dphi_d", "rad/s", "desired angular velocity of joint {j}"),
+                                                ("ddphi_d", "rad/s2", "desired angular acceleration of joint {j}"))):
+            for j in (1, 2):
+                self.output(indexed(name, j), self._qget(2 * k + j - 1), unit=unit,
+                            description=desc.format(j=j))
+        self.output("y_d", self._qget(6), unit="m", description="desired tip position, y")
+        self.output("z_d", self._qget(7), unit="m", description="desired tip position, z")
+
+    def _pget(self, name):
+        return lambda: self.p[name]
+
+    def _pset(self, name):
+        def set_value(value):
+            self.p[name] = value
+        return set_value
+
+    def _set_elbow(self, value):
+        self.elbow = int(value)
+
+    def _qget(self, i):
+        return lambda: self.q[i]
+
+    def _evaluate(self, t):
+        p = self.p
+        self.q = list(kinematics.ellipse_joint_trajectory(
+            t, p["y0"], p["z0"], p["a"], p["b"], p["theta"], p["omega"], p["l1"], p["l2"],
+            self.elbow))
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.time = start_time
+
+    def exit_initialization_mode(self):
+        p = self.p
+        if self.elbow not in (-1, 1):
+            msg = f"EllipseTrajectory: parameter elbow must be +1 or -1, got {self.elbow}"
+            self.fail(msg)
+            raise ValueError(msg)
+        try:
+            kinematics.check_ellipse_reachable(p["y0"], p["z0"], p["a"], p["b"], p["theta"],
+                                               p["l1"], p["l2"], omega=p["omega"] or 1.0)
+            self._evaluate(self.time)
+        except ValueError as exc:
+            self.fail(f"EllipseTrajectory: {exc}")
+            raise
+
+    def do_step(self, current_time, step_size):
+        t = current_time + step_size
+        try:
+            self._evaluate(t)
+        except ValueError as exc:
+            return self.fail(f"EllipseTrajectory: {exc}")
+        self.time = t
+        return True

@@ -230,6 +230,12 @@ def main(argv=None) -> int:
                     print(f"built {fmu.relative_to(args.out.parent) if fmu.is_relative_to(args.out.parent) else fmu}")
         finally:
             del sys.path[:2]
+            # the build imported the slaves and the staged models; drop them so a host process
+            # that also runs the FMUs loads each FMU's own bundled copy, not these
+            for name in list(sys.modules):
+                if (name == BUNDLED_MODELS_NAME or name.startswith(BUNDLED_MODELS_NAME + ".")
+                        or name == SUPPORT.stem or name in {s.stem for s in scripts}):
+                    del sys.modules[name]
     return 1 if failures else 0
 
 

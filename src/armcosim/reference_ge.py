@@ -35,14 +35,15 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .models.coop import (CoopGeometry, CoopInertia, PAPER_P_HAT0, check_P,
+from .models.coop import (CoopGeometry, CoopInertia, PAPER_P_HAT0, check_P, plant_rk4_step,
                           constrained_dynamics, constraint_residuals, dynamics_residual,
                           object_from_arm, object_rates, plant_P, tip_in_object, tip_position)
 from .models.coop_control import (PAPER_GAINS, CoopGains, adaptation_rate, adaptive_control,
                                   check_gains, lyapunov)
 from .models.coop_trajectory import CoopPath, desired_joint_trajectory
 
-__all__ = ["GE_T_END", "reference_ge", "closed_loop_rhs", "initial_state", "FIELDS"]
+__all__ = ["GE_T_END", "reference_ge", "sampled_reference_ge", "closed_loop_rhs",
+           "initial_state", "FIELDS"]
 
 #: Default run length (s): two periods 2 pi of the combined path (113)-(114).
 GE_T_END = 4.0 * math.pi
@@ -163,9 +164,13 @@ def reference_ge(*, t_end: float = GE_T_END, dt_output: float = 0.01,
     sol = solve_ivp(rhs, (0.0, t_end), y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol)
     if sol.status != 0:
         raise RuntimeError(f"reference_ge: solve_ivp failed at t = {sol.t[-1]}: {sol.message}")
-    out = np.zeros(len(sol.t), dtype=[(f, float) for f in FIELDS])
-    for k, t in enumerate(sol.t):
-        y = sol.y[:, k]
+    return _tabulate(sol.t, sol.y.T, P, gains, path, geometry)
+
+
+def _tabulate(times, states, P, gains, path, geometry) -> np.ndarray:
+    out = np.zeros(len(times), dtype=[(f, float) for f in FIELDS])
+    for k, t in enumerate(times):
+        y = states[k]
         des, ctl, qdd, lam = _evaluate(t, y, P, gains, path, geometry)
         q, qd = y[0:2], y[2:4]
         x = object_from_arm(q, geometry)
@@ -191,3 +196,65 @@ def reference_ge(*, t_end: float = GE_T_END, dt_output: float = 0.01,
         for f, v in vals.items():
             row[f] = v
     return out
+
+
+def sampled_reference_ge(*, step: float, t_end: float = GE_T_END, n_substeps: int = 1,
+                         output_every: int = 1, parameter_set: str = "paper",
+                         P_true: Sequence[float] | None = None,
+                         inertia: CoopInertia = CoopInertia(),
+                         geometry: CoopGeometry = CoopGeometry(), path: CoopPath = CoopPath(),
+                         gains: CoopGains = PAPER_GAINS, P_hat0: Sequence[float] = PAPER_P_HAT0,
+                         q0: Sequence[float] | None = None, qd0: Sequence[float] | None = None,
+                         ) -> np.ndarray:
+    """The sampled-data closed loop a co-simulation with communication step ``step`` computes.
+
+    At ``t_k = k * step``: the desired trajectory at ``t_k``; the control (34) from the plant
+    state at ``t_k``; the plant's ``lambda_k`` under that control (direct feedthrough).  Over
+    ``[t_k, t_k+1]``: the plant advances by ``n_substeps`` RK4 steps with the control held
+    (zero-order hold); ``P_hat`` and ``z`` advance by explicit Euler with the inputs held.
+    Global error vs :func:`reference_ge` is O(step) (ZOH and Euler).
+
+    Parameters
+    ----------
+    step : float
+        Communication step (s); ``t_end / step`` must be an integer (within 1e-9).
+    output_every : int
+        Keep every ``output_every``-th communication point (``t_end`` is always kept if
+        it is a multiple).
+    (others as :func:`reference_ge`)
+
+    Returns
+    -------
+    ndarray
+        Structured array with the fields :data:`FIELDS` (``D`` accumulates
+        ``r^T K r`` by the left-point rule).
+    """
+    P = np.asarray(P_true, dtype=float) if P_true is not None else plant_P(
+        parameter_set=parameter_set, inertia=inertia, geometry=geometry)
+    check_P(P, geometry)
+    check_gains(gains)
+    n = int(round(t_end / step))
+    if abs(n * step - t_end) > 1e-9 * max(1.0, t_end):
+        raise ValueError(f"sampled_reference_ge: t_end = {t_end} s is not a multiple of "
+                         f"step = {step} s")
+    y = initial_state(path=path, geometry=geometry, q0=q0, qd0=qd0, P_hat0=P_hat0)
+    h_sub = step / n_substeps
+    times, states = [], []
+    for k in range(n + 1):
+        t = k * step
+        des, ctl, _, lam = _evaluate(t, y, P, gains, path, geometry)
+        if k % output_every == 0:
+            times.append(t)
+            states.append(y.copy())
+        if k == n:
+            break
+        x = tuple(y[0:4])
+        for _ in range(n_substeps):
+            x = plant_rk4_step(x, h_sub, ctl.tau, P, geometry)
+        y_next = y.copy()
+        y_next[0:4] = x
+        y_next[4:11] = y[4:11] + step * adaptation_rate(ctl.Psi_r, ctl.L, ctl.r, gains)
+        y_next[11] = y[11] + step * (des.lambda_d - lam)
+        y_next[12] = y[12] + step * (gains.K[0] * ctl.r[0] ** 2 + gains.K[1] * ctl.r[1] ** 2)
+        y = y_next
+    return _tabulate(np.array(times), np.array(states), P, gains, path, geometry)

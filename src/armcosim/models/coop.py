@@ -58,7 +58,7 @@ __all__ = [
     "full_mass_matrix", "full_coriolis", "full_gravity",
     "reduced_model", "regressor", "constrained_dynamics", "constrained_dynamics_full",
     "dynamics_residual", "constraint_residuals", "mechanical_energy",
-    "check_consistent_state",
+    "check_consistent_state", "plant_derivative", "plant_rk4_step",
 ]
 
 Vec = Sequence[float] | np.ndarray
@@ -704,3 +704,35 @@ def check_consistent_state(q1: Vec, qd1: Vec, x: float, xd: float,
         raise InconsistentStateError(
             f"initial state q1 = ({q1[0]!r}, {q1[1]!r}) rad is off the constraint (101): "
             + "; ".join(problems))
+
+
+def plant_derivative(state: Vec, tau: Vec, P: Vec, geometry: CoopGeometry = CoopGeometry()
+                     ) -> tuple[float, float, float, float]:
+    """Time derivative of the plant state ``(theta1, theta2, theta1', theta2')`` under
+    ``tau`` (independent coordinates, (112) solved by :func:`constrained_dynamics`)."""
+    a1, a2, _ = constrained_dynamics((state[0], state[1]), (state[2], state[3]), tau, P,
+                                     geometry)
+    return (state[2], state[3], a1, a2)
+
+
+def plant_rk4_step(state: Vec, h: float, tau: Vec, P: Vec,
+                   geometry: CoopGeometry = CoopGeometry()) -> tuple[float, float, float, float]:
+    """One classical RK4 step of length ``h`` (s) of the plant with ``tau`` held constant.
+
+    Returns
+    -------
+    tuple of 4 floats
+        ``(theta1, theta2, theta1', theta2')`` at ``t + h`` (rad, rad/s).
+    """
+    x0, x1, x2, x3 = state
+    k1 = plant_derivative((x0, x1, x2, x3), tau, P, geometry)
+    hh = 0.5 * h
+    k2 = plant_derivative((x0 + hh * k1[0], x1 + hh * k1[1], x2 + hh * k1[2], x3 + hh * k1[3]),
+                          tau, P, geometry)
+    k3 = plant_derivative((x0 + hh * k2[0], x1 + hh * k2[1], x2 + hh * k2[2], x3 + hh * k2[3]),
+                          tau, P, geometry)
+    k4 = plant_derivative((x0 + h * k3[0], x1 + h * k3[1], x2 + h * k3[2], x3 + h * k3[3]),
+                          tau, P, geometry)
+    h6 = h / 6.0
+    return tuple(x + h6 * (a + 2.0 * b + 2.0 * c + d)
+                 for x, a, b, c, d in zip((x0, x1, x2, x3), k1, k2, k3, k4))

@@ -1,0 +1,216 @@
+"""``armcosim plot RUN_DIR``: PNG figures from a run's ``results.csv``.
+
+Figure sets are chosen from the columns present. For the Fotouhi system (a controller with
+``p_hat[k]``, a plant with ``phi[i]`` and ``tip_y``, a trajectory with ``phi_d[i]``) they
+correspond to the paper's figures 3-10 (estimates, torques, angle and rate errors, desired vs
+actual angles and rates, tip path in the yz plane, e_x and e_Φ on a log scale). Any other
+run gets one figure per component with its outputs. Further figure sets register in
+:data:`FIGURE_SETS`.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+#: (name, detector(columns) -> bool, maker(data, columns, out_dir, title) -> list[Path])
+FIGURE_SETS: list[tuple[str, Callable, Callable]] = []
+
+
+def _find(columns, suffix: str) -> str | None:
+    hits = [c for c in columns if c.endswith("." + suffix)]
+    return hits[0] if hits else None
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _save(fig, out_dir: Path, name: str) -> Path:
+    path = out_dir / name
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
+def _lines(ax, t, data, cols, labels, styles=None):
+    for i, (c, lab) in enumerate(zip(cols, labels)):
+        if c is not None:
+            ax.plot(t, data[c], (styles or ["-"] * len(cols))[i], label=lab, lw=1.2)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+
+
+def _is_fotouhi(columns) -> bool:
+    return all(_find(columns, s) for s in ("p_hat[1]", "tau[1]", "phi[1]", "phi_d[1]", "tip_y"))
+
+
+def _fotouhi(data, columns, out: Path, title: str, true_values: dict) -> list[Path]:
+    plt = _plt()
+    t = data["time"]
+    made = []
+    f = lambda s: _find(columns, s)
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    est = [c for c in columns if ".p_hat[" in c]
+    # slots that change over the run are the estimated ones
+    moving = [c for c in est if np.ptp(data[c]) > 0] or est[:2]
+    names = {"p_hat[1]": "m_a", "p_hat[2]": "m_b", "p_hat[3]": "m1", "p_hat[4]": "m2",
+             "p_hat[5]": "I1", "p_hat[6]": "I2"}
+    for c in moving:
+        short = c.split(".", 1)[1]
+        line, = ax.plot(t, data[c], label=f"estimated {names.get(short, short)}")
+        if short in true_values:
+            ax.plot(t, true_values[short](t), "--", color=line.get_color(), lw=0.9,
+                    label=f"true {names.get(short, short)}")
+    ax.set(xlabel="time (s)", ylabel="mass (kg)", title=f"{title}: parameter estimates (fig. 3)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    made.append(_save(fig, out, "fig03_estimates.png"))
+
+    for name, cols, ylabel, labels, fig_no in (
+            ("fig04_torques.png", ["tau[1]", "tau[2]"], "torque (N.m)", ["tau1", "tau2"], 4),
+            ("fig05_angle_errors.png", ["e[1]", "e[2]"], "error (rad)", ["e1", "e2"], 5),
+            ("fig06_rate_errors.png", ["de[1]", "de[2]"], "error (rad/s)", ["de1", "de2"], 6)):
+        fig, ax = plt.subplots(figsize=(7, 4))
+        _lines(ax, t, data, [f(c) for c in cols], labels)
+        ax.set(xlabel="time (s)", ylabel=ylabel, title=f"{title} (fig. {fig_no})")
+        made.append(_save(fig, out, name))
+
+    for name, act, des, ylabel, fig_no in (("fig07_angles.png", "phi", "phi_d", "angle (rad)", 7),
+                                           ("fig08_rates.png", "dphi", "dphi_d", "rate (rad/s)", 8)):
+        fig, ax = plt.subplots(figsize=(7, 4))
+        _lines(ax, t, data, [f(f"{des}[1]"), f(f"{act}[1]"), f(f"{des}[2]"), f(f"{act}[2]")],
+               [f"{des}1 desired", f"{act}1", f"{des}2 desired", f"{act}2"], ["-", "--", "-", "--"])
+        ax.set(xlabel="time (s)", ylabel=ylabel, title=f"{title}: desired and actual (fig. {fig_no})")
+        made.append(_save(fig, out, name))
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
+    yd, zd, y, z = f("y_d"), f("z_d"), f("tip_y"), f("tip_z")
+    axes[0].plot(data[yd], data[zd], "-", lw=2, label="desired")
+    axes[0].plot(data[y], data[z], "--", lw=1, label="actual")
+    axes[0].set(xlabel="y (m)", ylabel="z (m)", title="tip path (fig. 9)", aspect="equal")
+    axes[0].grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    dev = np.hypot(data[y] - data[yd], data[z] - data[zd]) * 1e3
+    axes[1].semilogy(t, np.maximum(dev, 1e-12))
+    axes[1].set(xlabel="time (s)", ylabel="|tip - desired| (mm)", title="tip deviation")
+    axes[1].grid(True, which="both", alpha=0.3)
+    made.append(_save(fig, out, "fig09_tip_path.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for s, lab in (("e_x", "e_x = x' Omega x"), ("e_Phi", "e_Phi = Phi' Gamma^-1 Phi")):
+        c = f(s)
+        if c is not None:
+            ax.semilogy(t, np.maximum(data[c], 1e-300), label=lab)
+    ax.set(xlabel="time (s)", ylabel="norm", title=f"{title}: error norms (fig. 10)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    made.append(_save(fig, out, "fig10_error_norms.png"))
+
+    gam = [c for c in columns if ".gamma[" in c and np.ptp(data[c]) > 0]
+    if gam:
+        fig, ax = plt.subplots(figsize=(7, 4))
+        _lines(ax, t, data, gam, [c.split(".", 1)[1] for c in gam])
+        ax.set(xlabel="time (s)", ylabel="gain", title=f"{title}: Gamma(t) (fig. 13)")
+        made.append(_save(fig, out, "fig13_gamma.png"))
+    return made
+
+
+def _generic(data, columns, out: Path, title: str) -> list[Path]:
+    plt = _plt()
+    t = data["time"]
+    made = []
+    groups: dict[str, list[str]] = {}
+    for c in columns:
+        if c != "time":
+            groups.setdefault(c.split(".", 1)[0], []).append(c)
+    for comp, cols in groups.items():
+        fig, ax = plt.subplots(figsize=(7, 4))
+        for c in cols[:12]:
+            ax.plot(t, data[c], label=c.split(".", 1)[1], lw=1)
+        ax.set(xlabel="time (s)", title=f"{title}: {comp}")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
+        made.append(_save(fig, out, f"{comp}.png"))
+    return made
+
+
+def _true_value_curves(run_dir: Path, columns) -> dict:
+    """Piecewise-constant true m_a, m_b from the scenario's plant parameters and events."""
+    meta_path = run_dir / "run.json"
+    if not meta_path.is_file():
+        return {}
+    try:
+        meta = json.loads(meta_path.read_text())
+        scenario = Path(meta.get("scenario", {}).get("path") if isinstance(meta.get("scenario"), dict)
+                        else meta.get("scenario_path") or meta.get("scenario", ""))
+        import tomllib
+        doc = tomllib.loads(scenario.read_text())
+    except (OSError, ValueError, TypeError, AttributeError):
+        return {}
+    plant = next((n for n, c in doc.get("components", {}).items() if "TwoLinkArm" in c.get("fmu", "")), None)
+    if plant is None:
+        return {}
+    pars = doc["components"][plant].get("parameters", {})
+    curves = {}
+    for slot, name, default in (("p_hat[1]", "m_a", 4.0), ("p_hat[2]", "m_b", 2.0)):
+        changes = [(0.0, float(pars.get(name, default)))]
+        for ev in doc.get("events", []):
+            v = ev.get("set", {}).get(f"{plant}.{name}")
+            if v is not None:
+                changes.append((float(ev["time"]), float(v)))
+        changes.sort()
+
+        def curve(t, changes=changes):
+            out = np.full_like(t, changes[0][1], dtype=float)
+            for t0, v in changes[1:]:
+                out[t >= t0 - 1e-12] = v
+            return out
+        curves[slot] = curve
+    return curves
+
+
+def plot_run(run_dir: str | Path, *, out_dir: str | Path | None = None) -> list[Path]:
+    """Write the figures of a run folder; returns the PNG paths."""
+    from fmpy.util import read_csv
+    run_dir = Path(run_dir)
+    csv = run_dir / "results.csv"
+    if not csv.is_file():
+        from .errors import ArmCosimError
+        raise ArmCosimError(f"{run_dir}: no results.csv here (expected the --out folder of 'armcosim run')")
+    data = read_csv(str(csv))
+    columns = list(data.dtype.names)
+    out = Path(out_dir) if out_dir else run_dir / "plots"
+    out.mkdir(parents=True, exist_ok=True)
+    title = run_dir.name
+    made = []
+    for _, detect, maker in FIGURE_SETS:
+        if detect(columns):
+            made += maker(data, columns, out, title)
+    if _is_fotouhi(columns):
+        made += _fotouhi(data, columns, out, title, _true_value_curves(run_dir, columns))
+    if not made:
+        made += _generic(data, columns, out, title)
+    return made
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("plot", help="write PNG figures of a run folder",
+                              description="Write PNG figures (the paper's figures where they apply) "
+                                          "of the results of 'armcosim run --out DIR'.")
+    p.add_argument("run_dir", help="folder written by 'armcosim run --out'")
+    p.add_argument("--out", help="where to write the PNGs (default RUN_DIR/plots)")
+
+
+def run(args: argparse.Namespace) -> int:
+    for path in plot_run(args.run_dir, out_dir=args.out):
+        print(path)
+    return 0

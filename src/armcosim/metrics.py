@@ -1,0 +1,74 @@
+"""Summary metrics of a run: settling times, error peaks, final values.
+
+All functions take plain numpy arrays (a :class:`~armcosim.results.SimulationResult`'s
+``data`` columns or the reference's series), so the co-simulation and the reference are
+measured by the same code.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def settling_time(t: np.ndarray, y: np.ndarray, target: float, *, fraction: float,
+                  start: float | None = None, stop: float | None = None) -> float:
+    """First time after which ``|y − target| ≤ fraction·|target|`` holds until ``stop``.
+
+    Only samples with ``start ≤ t < stop`` are considered (default: all); the time is
+    measured from ``start``. Returns ``nan`` if ``y`` is outside the band at the last sample.
+    """
+    t = np.asarray(t)
+    y = np.asarray(y)
+    lo = t[0] if start is None else start
+    hi = np.inf if stop is None else stop
+    sel = (t >= lo - 1e-12) & (t < hi - 1e-12)
+    tt, yy = t[sel], y[sel]
+    if tt.size == 0:
+        return math.nan
+    outside = np.abs(yy - target) > fraction * abs(target)
+    if outside[-1]:
+        return math.nan
+    idx = np.nonzero(outside)[0]
+    return 0.0 if idx.size == 0 else float(tt[idx[-1] + 1] - lo)
+
+
+def piecewise_targets(t0: float, value0: float, changes: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """``[(time, value), ...]`` of a piecewise-constant true value, sorted, starting at t0."""
+    return sorted([(t0, value0)] + list(changes))
+
+
+def fotouhi_summary(data, *, controller: str = "controller", plant: str = "plant",
+                    trajectory: str = "trajectory", truth: dict | None = None,
+                    after: float = 1.0) -> dict:
+    """Figures of merit of a Fotouhi run (structured array with ``instance.variable`` columns).
+
+    ``truth`` maps a slot (``"p_hat[1]"``) to its piecewise-constant true values
+    ``[(time, value), ...]``; settling times (5 % and 2 %) are measured in each interval,
+    from the start of the interval.
+    """
+    t = data["time"]
+    c = lambda v: data[f"{controller}.{v}"]
+    out = {"final": {}, "settling_5pct": {}, "settling_2pct": {}}
+    for slot, changes in (truth or {}).items():
+        y = c(slot)
+        out["final"][slot] = float(y[-1])
+        s5, s2 = [], []
+        for i, (ts, value) in enumerate(changes):
+            te = changes[i + 1][0] if i + 1 < len(changes) else None
+            s5.append(settling_time(t, y, value, fraction=0.05, start=ts, stop=te))
+            s2.append(settling_time(t, y, value, fraction=0.02, start=ts, stop=te))
+        out["settling_5pct"][slot] = s5
+        out["settling_2pct"][slot] = s2
+    late = t >= after - 1e-12
+    out[f"max_abs_e_after_{after:g}s"] = [float(np.abs(c(f"e[{j}]")[late]).max()) for j in (1, 2)]
+    out["max_abs_e"] = [float(np.abs(c(f"e[{j}]")).max()) for j in (1, 2)]
+    out["max_abs_de"] = [float(np.abs(c(f"de[{j}]")).max()) for j in (1, 2)]
+    out["peak_abs_tau"] = [float(np.abs(c(f"tau[{j}]")).max()) for j in (1, 2)]
+    if f"{plant}.tip_y" in data.dtype.names and f"{trajectory}.y_d" in data.dtype.names:
+        dev = np.hypot(data[f"{plant}.tip_y"] - data[f"{trajectory}.y_d"],
+                       data[f"{plant}.tip_z"] - data[f"{trajectory}.z_d"])
+        out["max_tip_deviation_m"] = float(dev.max())
+    if f"{controller}.resets" in data.dtype.names:
+        out["resets"] = int(c("resets")[-1])
+    return out

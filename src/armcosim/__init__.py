@@ -1,0 +1,41 @@
+"""armcosim: FMI 2.0 co-simulation components and master for adaptive control of robot arms.
+
+The top-level names are imported lazily so ``import armcosim`` stays cheap.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+__version__ = "0.1.0"
+
+_LAZY = {
+    "run_scenario": ("armcosim.master", "run_scenario"),
+    "check_scenario": ("armcosim.master", "check_scenario"),
+    "resolve": ("armcosim.master", "resolve"),
+    "Execution": ("armcosim.master", "Execution"),
+    "load_scenario": ("armcosim.scenario", "load_scenario"),
+    "Scenario": ("armcosim.scenario", "Scenario"),
+    "SimulationResult": ("armcosim.results", "SimulationResult"),
+    "load_result": ("armcosim.results", "load"),
+    "ArmCosimError": ("armcosim.errors", "ArmCosimError"),
+    "ScenarioError": ("armcosim.errors", "ScenarioError"),
+    "StepError": ("armcosim.errors", "StepError"),
+    "ModelError": ("armcosim.errors", "ModelError"),
+}
+
+__all__ = ["__version__", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module, attr = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'armcosim' has no attribute {name!r}") from None
+    import importlib
+    value = getattr(importlib.import_module(module), attr)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -1,0 +1,364 @@
+"""Co-simulation algorithms: the order of set / get / doStep calls.
+
+An :class:`Algorithm` turns a :class:`~armcosim.master.system.System` into a
+:class:`Plan`: two lists of :class:`Op` executed by the
+:class:`~armcosim.master.Execution` for each communication step ``k``:
+
+``propagate``
+    run at ``t_k`` (after the events of ``t_k``) to make the connected inputs
+    consistent with their sources; the row of ``t_k`` is recorded after it.
+``advance``
+    run to go from ``t_k`` to ``t_{k+1}``.
+
+Only the components that are at a communication point of their own
+(``k % step_multiple == 0``) take part; the others hold their outputs.
+
+Call order
+----------
+**Jacobi** (``"jacobi"``): at ``t_k`` values are propagated along the connections
+in the topological order of the feedthrough graph (nodes: inputs and outputs;
+edges: connections and the output→input dependencies of ModelStructure).
+Outputs with no dependencies are read first, then each component whose
+feedthrough outputs have all their inputs available sets those inputs and reads
+those outputs, then the remaining inputs are set; adjacent calls of one
+component are merged when that keeps the order valid, so a component costs one
+``fmi2SetReal`` and one ``fmi2GetReal`` unless a feedthrough chain passes through
+it.  Then every component does ``fmi2DoStep(t_k, step)``.  A cycle in the
+feedthrough graph is an algebraic loop and a validation error.
+
+**Gauss-Seidel** (``"gauss-seidel"``): components in the given ``order`` (default:
+topological order of the component connection graph, ties and cycles broken by
+file order) each set their inputs from the latest values (sources already stepped
+give ``t_{k+1}`` values), do the step, and have their outputs read.
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import ClassVar, Literal
+
+__all__ = ["Algorithm", "GaussSeidel", "Jacobi", "Op", "Plan", "get_algorithm", "find_cycle", "strongly_connected"]
+
+
+@dataclass(frozen=True)
+class Op:
+    """One FMI call (vectorised over ``variables``) on one component."""
+
+    kind: Literal["get", "set", "step"]
+    component: str
+    variables: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What the execution runs per communication step (see module docstring)."""
+
+    propagate: tuple[Op, ...]
+    advance: tuple[Op, ...]
+
+
+# --------------------------------------------------------------------------- graphs
+
+
+def strongly_connected(nodes: Sequence, edges: dict) -> list[list]:
+    """Tarjan's strongly connected components (iterative), in reverse topological order."""
+    index: dict = {}
+    low: dict = {}
+    on: set = set()
+    stack: list = []
+    out: list[list] = []
+    counter = 0
+    for root in nodes:
+        if root in index:
+            continue
+        work = [(root, iter(edges.get(root, ())))]
+        index[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on.add(root)
+        while work:
+            v, it = work[-1]
+            advanced = False
+            for w in it:
+                if w not in index:
+                    index[w] = low[w] = counter
+                    counter += 1
+                    stack.append(w)
+                    on.add(w)
+                    work.append((w, iter(edges.get(w, ()))))
+                    advanced = True
+                    break
+                if w in on:
+                    low[v] = min(low[v], index[w])
+            if advanced:
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[v])
+            if low[v] == index[v]:
+                comp = []
+                while True:
+                    w = stack.pop()
+                    on.discard(w)
+                    comp.append(w)
+                    if w == v:
+                        break
+                out.append(comp)
+    return out
+
+
+def find_cycle(scc: Sequence, edges: dict) -> list:
+    """One cycle inside a strongly connected component, as a node list (first node not repeated)."""
+    members = set(scc)
+    start = min(scc, key=repr)
+    path, pos = [start], {start: 0}
+    while True:
+        nxt = next(w for w in edges.get(path[-1], ()) if w in members)
+        if nxt in pos:
+            return path[pos[nxt]:]
+        pos[nxt] = len(path)
+        path.append(nxt)
+
+
+def component_order(system, preferred: Sequence[str]) -> list[str]:
+    """Topological order of the component graph (source → target), SCCs kept together,
+    ties and cycles broken by the order of ``preferred``."""
+    names = list(preferred)
+    rank = {n: i for i, n in enumerate(names)}
+    edges: dict[str, set[str]] = {n: set() for n in names}
+    for lk in system.links:
+        if lk.source[0] != lk.target[0]:
+            edges[lk.source[0]].add(lk.target[0])
+    sccs = strongly_connected(names, {k: sorted(v, key=rank.get) for k, v in edges.items()})
+    which = {n: i for i, comp in enumerate(sccs) for n in comp}
+    indeg = {i: 0 for i in range(len(sccs))}
+    cedges: dict[int, set[int]] = {i: set() for i in range(len(sccs))}
+    for a, bs in edges.items():
+        for b in bs:
+            if which[a] != which[b] and which[b] not in cedges[which[a]]:
+                cedges[which[a]].add(which[b])
+                indeg[which[b]] += 1
+    key = {i: min(rank[n] for n in comp) for i, comp in enumerate(sccs)}
+    ready = sorted((i for i, d in indeg.items() if d == 0), key=key.get)
+    out: list[str] = []
+    while ready:
+        i = ready.pop(0)
+        out += sorted(sccs[i], key=rank.get)
+        for j in cedges[i]:
+            indeg[j] -= 1
+            if indeg[j] == 0:
+                ready.append(j)
+        ready.sort(key=key.get)
+    return out
+
+
+def feedthrough_graph(system) -> dict:
+    """Variable-level graph: ``(c, output) → (c', input)`` per link and
+    ``(c, input) → (c, output)`` per declared (or assumed) dependency on a connected input."""
+    connected = {lk.target for lk in system.links}
+    edges: dict = {}
+    for lk in system.links:
+        edges.setdefault(lk.source, []).append(lk.target)
+    for info in system.components:
+        for out, deps in info.dependencies.items():
+            for d in deps:
+                if (info.name, d) in connected:
+                    edges.setdefault((info.name, d), []).append((info.name, out))
+    return edges
+
+
+# --------------------------------------------------------------------------- algorithms
+
+
+class Algorithm(ABC):
+    """Base class: checks a system and plans the calls of one communication step."""
+
+    name: ClassVar[str]
+
+    def check(self, system) -> list[str]:
+        """Problems that make the system unusable under this algorithm (none by default)."""
+        return []
+
+    @abstractmethod
+    def component_order(self, system) -> list[str]:
+        """The component order used by :meth:`plan` and by the initial exchange."""
+
+    @abstractmethod
+    def plan(self, system) -> Plan:
+        """The :class:`Plan` of one communication step."""
+
+
+def _needed_outputs(system) -> dict[str, list[str]]:
+    """Per component, the outputs that are exchanged through the store: every numeric output."""
+    return {c.name: list(c.outputs) for c in system.components}
+
+
+class Jacobi(Algorithm):
+    """All components step from ``t_k`` with inputs propagated at ``t_k`` (see module docstring)."""
+
+    name = "jacobi"
+
+    def check(self, system) -> list[str]:
+        edges = feedthrough_graph(system)
+        nodes = sorted(set(edges) | {w for ws in edges.values() for w in ws})
+        problems = []
+        for scc in strongly_connected(nodes, edges):
+            if len(scc) < 2:
+                continue
+            cycle = find_cycle(scc, edges)
+            # rotate to start at an output
+            while system.component(cycle[0][0]).variables[cycle[0][1]].causality != "output":
+                cycle = cycle[1:] + cycle[:1]
+            text = " → ".join(f"{c}.{v}" for c, v in cycle + cycle[:1])
+            assumed = sorted({f"{c}.{v}" for c, v in cycle
+                              if system.component(c).variables[v].causality == "output"
+                              and not system.component(c).declared.get(v, True)})
+            note = (f"; {', '.join(assumed)} declare{'s' if len(assumed) == 1 else ''} no dependencies in "
+                    "ModelStructure, so FMI says it may depend on every input" if assumed else "")
+            problems.append(
+                f"[[connections]]: algebraic loop under jacobi: {text} (each output depends directly on the input "
+                f"before it{note}); expected no cycle of direct feedthrough: declare the outputs' dependencies "
+                "in the modelDescription, break the loop, or use algorithm = \"gauss-seidel\"")
+        return problems
+
+    def component_order(self, system) -> list[str]:
+        return component_order(system, system.order)
+
+    def plan(self, system) -> Plan:
+        order = self.component_order(system)
+        return Plan(propagate=tuple(schedule_propagation(system, order)),
+                    advance=tuple(Op("step", c) for c in order))
+
+
+class GaussSeidel(Algorithm):
+    """Components step one after the other, each using the latest values (see module docstring)."""
+
+    name = "gauss-seidel"
+
+    def component_order(self, system) -> list[str]:
+        if system.scenario.experiment.order:
+            return list(system.scenario.experiment.order)
+        return component_order(system, system.order)
+
+    def plan(self, system) -> Plan:
+        outs = _needed_outputs(system)
+        ins: dict[str, list[str]] = {c.name: [] for c in system.components}
+        for lk in system.links:
+            ins[lk.target[0]].append(lk.target[1])
+        ops: list[Op] = []
+        for c in self.component_order(system):
+            if ins[c]:
+                ops.append(Op("set", c, tuple(ins[c])))
+            ops.append(Op("step", c))
+            if outs[c]:
+                ops.append(Op("get", c, tuple(outs[c])))
+        return Plan(propagate=(), advance=tuple(ops))
+
+
+_ALGORITHMS = {a.name: a for a in (Jacobi, GaussSeidel)}
+
+
+def get_algorithm(name: str) -> Algorithm:
+    """The algorithm called ``name`` (``"jacobi"`` or ``"gauss-seidel"``)."""
+    try:
+        return _ALGORITHMS[name]()
+    except KeyError:
+        raise ValueError(f"unknown algorithm {name!r}; expected one of {', '.join(_ALGORITHMS)}") from None
+
+
+# --------------------------------------------------------------------------- Jacobi schedule
+
+
+def schedule_propagation(system, order: Sequence[str]) -> list[Op]:
+    """Set/get calls that propagate values at one communication point (acyclic feedthrough).
+
+    Phase A reads outputs without connected-input dependencies; phase B visits
+    components whose feedthrough outputs have all their inputs' sources read
+    (set those inputs, read those outputs); phase C sets the remaining inputs.
+    Then same-component calls are merged where the dependencies allow it.
+    """
+    source = system.source_of()
+    outs = _needed_outputs(system)
+    ins: dict[str, list[str]] = {c: [] for c in order}
+    for lk in system.links:
+        ins[lk.target[0]].append(lk.target[1])
+    deps: dict[tuple[str, str], set[tuple[str, str]]] = {}
+    for c in order:
+        info = system.component(c)
+        for o in outs[c]:
+            deps[(c, o)] = {(c, d) for d in info.dependencies[o] if (c, d) in source}
+    read: set = set()
+    done_set: set = set()
+    ops: list[list] = []  # [kind, comp, [vars]]
+
+    for c in order:  # phase A
+        free = [o for o in outs[c] if not deps[(c, o)]]
+        if free:
+            ops.append(["get", c, free])
+            read.update((c, o) for o in free)
+    progress = True
+    while progress:  # phase B
+        progress = False
+        for c in order:
+            pending = [o for o in outs[c] if (c, o) not in read]
+            if not pending:
+                continue
+            settable = [i for i in ins[c] if (c, i) not in done_set and source[(c, i)] in read]
+            avail = done_set | {(c, i) for i in settable}
+            ready = [o for o in pending if deps[(c, o)] <= avail]
+            if not ready:
+                continue
+            needed = set().union(*(deps[(c, o)] for o in ready))
+            now = [i for i in settable if (c, i) in needed]
+            if now:
+                ops.append(["set", c, now])
+                done_set.update((c, i) for i in now)
+            ops.append(["get", c, ready])
+            read.update((c, o) for o in ready)
+            progress = True
+    for c in order:  # phase C
+        rest = [i for i in ins[c] if (c, i) not in done_set]
+        if rest:
+            ops.append(["set", c, rest])
+            done_set.update((c, i) for i in rest)
+    unread = [f"{c}.{o}" for c in order for o in outs[c] if (c, o) not in read]
+    if unread:  # only reachable with a feedthrough cycle, which check() rejects
+        raise ValueError(f"cannot schedule outputs {', '.join(unread)}: algebraic loop")
+
+    def conflicts(a: list, b: list) -> bool:
+        """True if op ``b`` must stay after op ``a``."""
+        if a[0] == "get" and b[0] == "set":
+            return any(source[(b[1], i)] in {(a[1], o) for o in a[2]} for i in b[2])
+        if a[0] == "set" and b[0] == "get" and a[1] == b[1]:
+            s = {(a[1], i) for i in a[2]}
+            return any(deps[(b[1], o)] & s for o in b[2])
+        return False
+
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(ops)):
+            for j in range(i + 1, len(ops)):
+                a, b = ops[i], ops[j]
+                if a[0] != b[0] or a[1] != b[1]:
+                    continue
+                between = ops[i + 1:j]
+                if not any(conflicts(a, x) for x in between):  # move a down to b
+                    b[2] = a[2] + b[2]
+                    del ops[i]
+                    merged = True
+                elif not any(conflicts(x, b) for x in between):  # move b up to a
+                    a[2] = a[2] + b[2]
+                    del ops[j]
+                    merged = True
+                if merged:
+                    break
+            if merged:
+                break
+    return [Op(k, c, tuple(v)) for k, c, v in ops]
+
+
+def ops_summary(ops: Iterable[Op]) -> str:
+    """``"get traj(6), set ctrl(8), ..."`` for logs and tests."""
+    return ", ".join(f"{o.kind} {o.component}" + (f"({len(o.variables)})" if o.kind != "step" else "") for o in ops)

@@ -1,0 +1,926 @@
+"""Run a :class:`~armcosim.master.system.System`: instantiate, initialise, step, record, free.
+
+Lifecycle (``with Execution(system) as ex: result = ex.run()``)
+----------------------------------------------------------------
+1. ``__enter__``: each FMU is extracted (cached per file hash for the process) and
+   instantiated with ``fmpy.fmi2.FMU2Slave`` and ``loggingOn=True``; its log
+   messages go to the Python logger ``armcosim.fmu.<instance>`` and the last ones
+   are kept for error messages.
+2. ``run()``: ``fmi2SetupExperiment``; start values of variables with
+   ``initial="approx"``; ``fmi2EnterInitializationMode``; the other start values;
+   values exchanged along the connections until the connected inputs stop changing
+   (at most :data:`MAX_INIT_PASSES` passes); ``fmi2ExitInitializationMode``; the
+   exchange again.  Then for ``k = 0 .. n-1``: events of ``t_k``, the algorithm's
+   propagation, check that every exchanged real is finite, record (every
+   ``output_interval``), observers, then the algorithm's advance to ``t_{k+1}``.
+3. ``__exit__``: every instance is terminated (unless it returned error/fatal, for
+   which FMI allows only freeing) and freed, on every path out, including
+   exceptions and ``KeyboardInterrupt``.
+
+Hot path
+--------
+Value references are resolved once.  All exchanged values live in one float64
+"store" laid out so that each ``fmi2GetReal`` writes straight into it; an
+``fmi2SetReal`` whose sources are contiguous in the store reads from it without a
+copy.  FMI functions are called through ctypes function objects without
+``argtypes`` and with prebuilt ctypes arguments (about 0.25 µs per call instead of
+about 0.6 µs through fmpy's wrappers); every status code is checked in
+:meth:`Execution._fail` (the one place that maps FMI status to
+:class:`~armcosim.errors.StepError`).
+"""
+from __future__ import annotations
+
+import atexit
+import collections
+import ctypes
+import functools
+import hashlib
+import itertools
+import json
+import logging
+import math
+import os
+import platform as _platform
+import shutil
+import sys
+import tempfile
+import threading
+import time as _time
+import traceback
+import zipfile
+from collections.abc import Sequence
+from ctypes import POINTER, byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ArmCosimError, StepError
+from .algorithms import Op, get_algorithm
+from .observers import Observer, ProgressObserver
+from .system import System
+
+__all__ = ["Execution", "MAX_INIT_PASSES"]
+
+log = logging.getLogger("armcosim.master")
+
+#: Bound on the passes of the initial exchange (a fixed point is usually reached in
+#: ``longest feedthrough chain + 1`` passes).
+MAX_INIT_PASSES = 50
+
+_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+_LEVEL = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL, logging.INFO)
+
+# --------------------------------------------------------------------------- FMU logger
+
+
+class FmuLog:
+    """Messages of one FMU instance: routed to ``logging`` and the last ones kept."""
+
+    def __init__(self, name: str, *, keep: int = 20):
+        self.name = name
+        self.logger = logging.getLogger(f"armcosim.fmu.{name}")
+        self.messages: collections.deque[tuple[int, str, str]] = collections.deque(maxlen=keep)
+        self.python_exception: str | None = None
+
+    def add(self, status: int, category: str, text: str) -> None:
+        self.messages.append((status, category, text))
+        level = _LEVEL[status] if 0 <= status < len(_LEVEL) else logging.ERROR
+        if self.logger.isEnabledFor(level):
+            self.logger.log(level, "[%s] %s", _STATUS[status] if 0 <= status < 6 else status, text)
+
+    def last(self, n: int = 4) -> str:
+        """The last ``n`` messages, most severe first kept, as one line."""
+        msgs = list(self.messages)
+        important = [m for m in msgs if m[0] >= 1]
+        chosen = (important or msgs)[-n:]
+        parts = [f"[{_STATUS[s] if 0 <= s < 6 else s}] {t.strip()}" for s, _, t in chosen]
+        return " | ".join(p.replace("\n", " ") for p in parts)
+
+
+_REGISTRY: dict[int, FmuLog] = {}
+_REGISTRY_LOCK = threading.Lock()
+_ENV_IDS = itertools.count(1)
+_unrouted = logging.getLogger("armcosim.fmu")
+
+
+def _on_fmu_log(env, instance_name, status, category, message) -> None:
+    try:
+        target = _REGISTRY.get(env or 0)
+        text = message.decode("utf-8", "replace") if message else ""
+        cat = category.decode("utf-8", "replace") if category else ""
+        if target is not None:
+            target.add(int(status), cat, text)
+        else:
+            name = instance_name.decode("utf-8", "replace") if instance_name else "?"
+            _unrouted.log(_LEVEL[status] if 0 <= status < 6 else logging.ERROR, "[%s] %s", name, text)
+    except Exception:  # noqa: BLE001 - never raise through a C callback
+        pass
+
+
+def _make_callbacks(env: int):
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.logging import addLoggerProxy
+
+    global _LOGGER_CB, _ALLOC_CB, _FREE_CB
+    if _LOGGER_CB is None:
+        _LOGGER_CB = fmi2CallbackLoggerTYPE(_on_fmu_log)
+        _ALLOC_CB = fmi2CallbackAllocateMemoryTYPE(calloc)
+        _FREE_CB = fmi2CallbackFreeMemoryTYPE(free)
+    cb = fmi2CallbackFunctions()
+    cb.logger = _LOGGER_CB
+    cb.allocateMemory = _ALLOC_CB
+    cb.freeMemory = _FREE_CB
+    cb.componentEnvironment = env
+    # fmpy's native proxy formats printf-style messages, then calls the (single,
+    # process-wide) Python logger: re-arming it here keeps it pointing at ours.
+    addLoggerProxy(byref(cb))
+    return cb
+
+
+_LOGGER_CB = _ALLOC_CB = _FREE_CB = None
+
+# --------------------------------------------------------------------------- pythonfmu exceptions
+
+_PY_EXC: dict[str, str] = {}
+_WRAPPED_METHODS = ("setup_experiment", "enter_initialization_mode", "exit_initialization_mode", "do_step",
+                    "terminate", "get_real", "set_real", "get_integer", "set_integer", "get_boolean",
+                    "set_boolean", "get_string", "set_string")
+
+
+def _describe_exception(e: BaseException) -> str:
+    tb = traceback.extract_tb(e.__traceback__)
+    where = ""
+    if tb:
+        fr = tb[-1]
+        where = f" (in {Path(fr.filename).name} line {fr.lineno}, {fr.name})"
+    return f"{type(e).__name__}: {e}{where}"
+
+
+def _capture_pythonfmu_exceptions(unzip: Path) -> bool:
+    """Wrap the slave class's FMI methods so an exception's text reaches the master.
+
+    pythonfmu 0.7 reports an exception raised in ``do_step`` (and the other FMI
+    methods) only as ``fmi2Fatal`` with "Fatal py exception encountered ...
+    unknown error": the exception text is lost.  The slave runs in this
+    interpreter, so after instantiation the master wraps the class's methods (once
+    per class; the wrapper records the text and re-raises, behaviour unchanged).
+    """
+    try:
+        modname = (unzip / "resources" / "slavemodule.txt").read_text().strip()
+    except OSError:
+        return False
+    mod = sys.modules.get(modname)
+    if mod is None:
+        return False
+    found = False
+    for obj in list(vars(mod).values()):
+        if not (isinstance(obj, type) and hasattr(obj, "do_step") and hasattr(obj, "_get_log_queue")):
+            continue
+        if obj.__module__ != modname:
+            continue
+        found = True
+        if obj.__dict__.get("__armcosim_wrapped__"):
+            continue
+        for meth in _WRAPPED_METHODS:
+            fn = getattr(obj, meth, None)
+            if fn is None:
+                continue
+            setattr(obj, meth, _wrap_method(fn))
+        obj.__armcosim_wrapped__ = True
+    return found
+
+
+def _wrap_method(fn):
+    @functools.wraps(fn)
+    def wrapper(self, *args, **kwargs):
+        try:
+            return fn(self, *args, **kwargs)
+        except BaseException as e:  # noqa: BLE001 - recorded then re-raised unchanged
+            _PY_EXC[str(getattr(self, "instance_name", "?"))] = _describe_exception(e)
+            raise
+    return wrapper
+
+
+# --------------------------------------------------------------------------- extraction cache
+
+_EXTRACT_ROOT: Path | None = None
+_EXTRACTED: dict[str, Path] = {}
+_EXTRACT_LOCK = threading.Lock()
+
+
+def _extract(fmu_path: Path, sha256: str) -> Path:
+    """Extract an FMU once per process (keyed by content hash); removed at exit."""
+    global _EXTRACT_ROOT
+    with _EXTRACT_LOCK:
+        if sha256 in _EXTRACTED and _EXTRACTED[sha256].is_dir():
+            return _EXTRACTED[sha256]
+        if _EXTRACT_ROOT is None:
+            _EXTRACT_ROOT = Path(tempfile.mkdtemp(prefix="armcosim-fmus-"))
+            atexit.register(shutil.rmtree, _EXTRACT_ROOT, True)
+        dest = _EXTRACT_ROOT / sha256[:16]
+        with zipfile.ZipFile(fmu_path) as zf:
+            zf.extractall(dest)
+        _EXTRACTED[sha256] = dest
+        return dest
+
+
+# --------------------------------------------------------------------------- runtime component
+
+
+class _Comp:
+    __slots__ = ("info", "index", "name", "fmu", "cc", "env", "log", "state", "unzip", "time", "mult",
+                 "fn", "h", "python")
+
+    def __init__(self, info, index: int):
+        self.info = info
+        self.index = index
+        self.name = info.name
+        self.fmu = None
+        self.cc = None
+        self.env = 0
+        self.log = FmuLog(info.name)
+        self.state = "new"  # new, instantiated, initializing, initialized, failed, terminated, freed
+        self.unzip: Path | None = None
+        self.time = 0.0
+        self.mult = info.step_multiple
+        self.fn: dict[str, Any] = {}
+        self.h = None
+        self.python = False
+
+
+def _raw_function(fmu, name: str):
+    f = fmu.dll[name]  # a new function object, so fmpy's own (with argtypes) is untouched
+    f.restype = c_int
+    f.argtypes = None
+    return f
+
+
+_TYPE_FUN = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
+
+
+class Execution:
+    """A running system (context manager).
+
+    Parameters
+    ----------
+    system : System
+        From :func:`armcosim.master.resolve`.
+    observers : sequence of Observer, optional
+        Notified at the start, at every communication point (after propagation,
+        with read-only values) and at the end.
+    progress : bool or None, optional
+        ``None`` (default): a tqdm bar on stderr only when it is a terminal and the
+        run is expected to take more than about two seconds.
+
+    Examples
+    --------
+    >>> with Execution(system) as ex:        # doctest: +SKIP
+    ...     result = ex.run()
+    """
+
+    def __init__(self, system: System, *, observers: Sequence[Observer] = (), progress: bool | None = None):
+        self.system = system
+        self.observers = tuple(observers)
+        self.progress = progress
+        self.algorithm = get_algorithm(system.algorithm)
+        self.plan = self.algorithm.plan(system)
+        self._comps = [_Comp(info, i) for i, info in enumerate(system.components)]
+        self._by_name = {c.name: c for c in self._comps}
+        self._entered = False
+        self._ran = False
+        self.result = None
+        self._events_applied: list[dict] = []
+        self._init_passes = 0
+        self._init_converged = True
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def __enter__(self) -> "Execution":
+        if self._entered:
+            raise RuntimeError("Execution already entered; create a new Execution for another run")
+        self._entered = True
+        try:
+            for c in self._comps:
+                self._instantiate(c)
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        self.close()
+        return False
+
+    def _instantiate(self, c: _Comp) -> None:
+        from fmpy.fmi2 import FMU2Slave
+
+        info = c.info
+        c.unzip = _extract(info.fmu_path, info.sha256)
+        c.env = next(_ENV_IDS)
+        with _REGISTRY_LOCK:
+            _REGISTRY[c.env] = c.log
+        try:
+            c.fmu = FMU2Slave(guid=info.guid, unzipDirectory=str(c.unzip), modelIdentifier=info.model_identifier,
+                              instanceName=info.name)
+        except Exception as e:  # noqa: BLE001
+            raise StepError(f"{info.name}: cannot load the FMU's shared library from {info.fmu_path}: {e}",
+                            component=info.name, time=self.system.experiment.start, status="error") from None
+        cb = _make_callbacks(c.env)
+        sys_path_before = list(sys.path)
+        try:
+            c.fmu.instantiate(callbacks=cb, loggingOn=True)
+        except Exception:  # noqa: BLE001 - fmpy raises a bare Exception on NULL
+            c.state = "failed"
+            c.fmu.freeLibrary()
+            c.fmu = None
+            raise StepError(self._message(c, f"fmi2Instantiate failed ({info.fmu_path.name}, GUID {info.guid})",
+                                          self.system.experiment.start),
+                            component=info.name, time=self.system.experiment.start, status="error") from None
+        c.state = "instantiated"
+        c.cc = c_void_p(c.fmu.component)
+        for name in ("fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger", "fmi2GetBoolean",
+                     "fmi2SetBoolean", "fmi2SetString", "fmi2DoStep"):
+            c.fn[name] = _raw_function(c.fmu, name)
+        if (info.generation_tool or "").startswith("PythonFMU"):
+            c.python = _capture_pythonfmu_exceptions(c.unzip)
+            # pythonfmu prepends its resources folder to sys.path on every instantiation
+            added = [p for p in sys.path if p not in sys_path_before]
+            for p in added:
+                while sys.path.count(p) > 1:
+                    sys.path.remove(p)
+
+    def close(self) -> None:
+        """Terminate and free every instance (idempotent; errors are logged, not raised)."""
+        for c in reversed(self._comps):
+            if c.fmu is None:
+                continue
+            if c.state in ("initializing", "initialized"):
+                try:
+                    st = c.fmu.fmi2Terminate(c.fmu.component)
+                    if st > 1:
+                        log.warning("%s: fmi2Terminate returned %s", c.name, _STATUS[st])
+                except Exception as e:  # noqa: BLE001
+                    log.warning("%s: fmi2Terminate failed: %s", c.name, e)
+                c.state = "terminated"
+            try:
+                c.fmu.freeInstance()
+            except Exception as e:  # noqa: BLE001
+                log.warning("%s: fmi2FreeInstance failed: %s", c.name, e)
+            c.fmu = None
+            c.state = "freed"
+        with _REGISTRY_LOCK:
+            for c in self._comps:
+                _REGISTRY.pop(c.env, None)
+
+    # ------------------------------------------------------------------ errors
+
+    def _message(self, c: _Comp, what: str, t: float, *, hint: str = "") -> str:
+        pyexc = _PY_EXC.pop(c.name, None) if c.python else None
+        parts = [f"{c.name}: {what} at t = {t:.9g} s."]
+        if pyexc:
+            parts.append(f"The Python slave raised {pyexc}.")
+        fmu_log = c.log.last()
+        parts.append(f"FMU log: {fmu_log}" if fmu_log else "The FMU logged nothing.")
+        if hint:
+            parts.append(hint)
+        return " ".join(parts)
+
+    def _fail(self, status: int, ci: int, call: str, variables: Sequence[str], t: float) -> None:
+        """Map an FMI status to a warning (logged) or a StepError (raised). The one place that does."""
+        c = self._comps[ci]
+        if status == 1:
+            c.log.logger.warning("%s returned warning at t = %g s: %s", call, t, c.log.last(2))
+            return
+        name = _STATUS[status] if 0 <= status < 6 else f"illegal status {status}"
+        if status >= 2:
+            c.state = "failed"
+        var = None
+        vtext = ""
+        if variables:
+            var = variables[0] if len(variables) == 1 else ", ".join(variables)
+            vtext = f" ({var})" if len(variables) <= 6 else f" ({', '.join(variables[:6])}, ...)"
+        raise StepError(self._message(c, f"{call}{vtext} returned {name}", t), component=c.name, time=t,
+                        status=name, variable=var)
+
+    def _check(self, status: int, ci: int, call: str, t: float, variables: Sequence[str] = ()) -> None:
+        if status:
+            self._fail(status, ci, call, variables, t)
+
+    # ------------------------------------------------------------------ typed helpers (not hot)
+
+    def _set_values(self, c: _Comp, items: Sequence[tuple[Any, Any]], t: float, what: str) -> None:
+        by_type: dict[str, list] = {}
+        for v, value in items:
+            by_type.setdefault(_TYPE_FUN[v.type], []).append((v, value))
+        for typ, lst in by_type.items():
+            n = len(lst)
+            vr = (c_uint * n)(*[v.vr for v, _ in lst])
+            if typ == "Real":
+                val = (c_double * n)(*[float(x) for _, x in lst])
+            elif typ in ("Integer", "Boolean"):
+                val = (c_int * n)(*[int(x) for _, x in lst])
+            else:
+                val = (c_char_p * n)(*[str(x).encode("utf-8") for _, x in lst])
+            st = c.fn[f"fmi2Set{typ}"](c.cc, vr, c_size_t(n), val)
+            self._check(st, c.index, f"fmi2Set{typ} of {what}", t, [v.name for v, _ in lst])
+
+    # ------------------------------------------------------------------ compile
+
+    def _layout(self) -> None:
+        """Assign store slots: each get op's outputs contiguous, in plan order."""
+        slots: dict[tuple[str, str], int] = {}
+        gets = [op for op in self.plan.propagate + self.plan.advance if op.kind == "get"]
+        for op in gets:
+            info = self.system.component(op.component)
+            for typ in ("Real", "Integer"):
+                for v in op.variables:
+                    if _TYPE_FUN[info.variables[v].type] in ((typ,) if typ == "Real" else ("Integer", "Boolean")):
+                        if (op.component, v) not in slots:
+                            slots[(op.component, v)] = len(slots)
+        for info in self.system.components:  # outputs no op reads (none today) still get a slot
+            for o in info.outputs:
+                slots.setdefault((info.name, o), len(slots))
+        self.slots = slots
+        self.S = np.zeros(len(slots))
+        self._Z = np.zeros(len(slots))
+        self._source = self.system.source_of()
+
+    def _compile(self, ops: Sequence[Op]) -> list[tuple]:
+        """Ops → (ci, pre, call, post, label, variables, is_step) tuples for the hot loop."""
+        S = self.S
+        base = S.ctypes.data
+        out = []
+        for op in ops:
+            c = self._by_name[op.component]
+            info = c.info
+            if op.kind == "step":
+                out.append((c.index, None, None, None, "fmi2DoStep", (), True))
+                continue
+            groups: dict[str, list[str]] = {}
+            for v in op.variables:
+                groups.setdefault(_TYPE_FUN[info.variables[v].type], []).append(v)
+            for typ, names in groups.items():
+                n = len(names)
+                vr = (c_uint * n)(*[info.variables[v].vr for v in names])
+                nn = c_size_t(n)
+                label = f"fmi2{'Get' if op.kind == 'get' else 'Set'}{typ}"
+                f = c.fn[label]
+                if op.kind == "get":
+                    idx = [self.slots[(c.name, v)] for v in names]
+                    if typ == "Real":
+                        assert idx == list(range(idx[0], idx[0] + n)), "store layout must be contiguous"
+                        ptr = ctypes.cast(base + 8 * idx[0], POINTER(c_double))
+                        out.append((c.index, None, functools.partial(f, c.cc, vr, nn, ptr), None, label,
+                                    tuple(names), False))
+                    else:
+                        ibuf = np.zeros(n, dtype=np.int32)
+                        ptr = ibuf.ctypes.data_as(POINTER(c_int))
+                        ia = np.array(idx)
+                        post = functools.partial(S.put, ia, ibuf)
+                        out.append((c.index, None, functools.partial(f, c.cc, vr, nn, ptr), post, label,
+                                    tuple(names), False, ibuf))
+                else:
+                    src = np.array([self.slots[self._source[(c.name, v)]] for v in names], dtype=np.intp)
+                    if typ == "Real":
+                        if np.array_equal(src, np.arange(src[0], src[0] + n)):
+                            ptr = ctypes.cast(base + 8 * int(src[0]), POINTER(c_double))
+                            pre = None
+                        else:
+                            buf = np.zeros(n)
+                            ptr = buf.ctypes.data_as(POINTER(c_double))
+                            pre = functools.partial(S.take, src, None, buf)
+                            out.append((c.index, pre, functools.partial(f, c.cc, vr, nn, ptr), None, label,
+                                        tuple(names), False, buf))
+                            continue
+                        out.append((c.index, pre, functools.partial(f, c.cc, vr, nn, ptr), None, label,
+                                    tuple(names), False))
+                    else:
+                        ibuf = np.zeros(n, dtype=np.int32)
+                        ptr = ibuf.ctypes.data_as(POINTER(c_int))
+
+                        def pre(src=src, ibuf=ibuf):
+                            ibuf[:] = S[src]
+                        out.append((c.index, pre, functools.partial(f, c.cc, vr, nn, ptr), None, label,
+                                    tuple(names), False, ibuf))
+        return [t[:7] + ((t[7],) if len(t) > 7 else ()) for t in out]
+
+    def _extra_columns(self) -> None:
+        """Recorded variables that are not exchanged outputs: read at record time into ``E``."""
+        extra = [(c, v) for c, v in self.system.columns if (c, v) not in self.slots]
+        self.extra_slots = {cv: i for i, cv in enumerate(extra)}
+        self.E = np.zeros(len(extra))
+        ops = []
+        by_comp: dict[str, list[str]] = {}
+        for c, v in extra:
+            by_comp.setdefault(c, []).append(v)
+        base = self.E.ctypes.data
+        for cname, names in by_comp.items():
+            c = self._by_name[cname]
+            groups: dict[str, list[str]] = {}
+            for v in names:
+                groups.setdefault(_TYPE_FUN[c.info.variables[v].type], []).append(v)
+            for typ, vs in groups.items():
+                n = len(vs)
+                vr = (c_uint * n)(*[c.info.variables[v].vr for v in vs])
+                idx = [self.extra_slots[(cname, v)] for v in vs]
+                label = f"fmi2Get{typ}"
+                if typ == "Real" and idx == list(range(idx[0], idx[0] + n)):
+                    ptr = ctypes.cast(base + 8 * idx[0], POINTER(c_double))
+                    ops.append((c.index, functools.partial(c.fn[label], c.cc, vr, c_size_t(n), ptr), None,
+                                label, tuple(vs)))
+                else:
+                    buf = np.zeros(n, dtype=np.float64 if typ == "Real" else np.int32)
+                    ptr = buf.ctypes.data_as(POINTER(c_double if typ == "Real" else c_int))
+                    ops.append((c.index, functools.partial(c.fn[label], c.cc, vr, c_size_t(n), ptr),
+                                functools.partial(self.E.put, np.array(idx), buf), label, tuple(vs), buf))
+        self.record_ops = ops
+
+    # ------------------------------------------------------------------ init
+
+    def _full_pass(self, order: Sequence[str], t: float) -> None:
+        """Set every connected input from the store, then read every output, component by component."""
+        for name in order:
+            c = self._by_name[name]
+            ins = [lk.target[1] for lk in self.system.links if lk.target[0] == name]
+            if ins:
+                items = [(c.info.variables[i], self.S[self.slots[self._source[(name, i)]]]) for i in ins]
+                self._set_values(c, items, t, "connected inputs")
+            self._read_outputs(c, t)
+
+    def _read_outputs(self, c: _Comp, t: float) -> None:
+        """Read every exchanged output of ``c`` into the store (typed, not the hot path)."""
+        groups: dict[str, list[str]] = {}
+        for o in c.info.outputs:
+            groups.setdefault(_TYPE_FUN[c.info.variables[o].type], []).append(o)
+        for fun, names in groups.items():
+            n = len(names)
+            vr = (c_uint * n)(*[c.info.variables[v].vr for v in names])
+            buf = (c_double * n)() if fun == "Real" else (c_int * n)()
+            self._check(c.fn[f"fmi2Get{fun}"](c.cc, vr, c_size_t(n), buf), c.index, f"fmi2Get{fun}", t, names)
+            for v, x in zip(names, buf):
+                self.S[self.slots[(c.name, v)]] = float(x)
+
+    def _initialize(self) -> None:
+        exp = self.system.experiment
+        t0 = exp.start
+        for c in self._comps:
+            self._check(c.fmu.fmi2SetupExperiment(c.fmu.component, 0, 0.0, t0, 1, exp.stop), c.index,
+                        "fmi2SetupExperiment", t0)
+            approx = [(v, x) for v, x, _ in c.info.start_values if v.initial == "approx"]
+            if approx:
+                self._set_values(c, approx, t0, "start values (initial=approx)")
+            c.state = "initializing"
+            self._check(c.fmu.fmi2EnterInitializationMode(c.fmu.component), c.index,
+                        "fmi2EnterInitializationMode", t0)
+            exact = [(v, x) for v, x, _ in c.info.start_values if v.initial != "approx"]
+            if exact:
+                self._set_values(c, exact, t0, "parameters and start values")
+        order = self.algorithm.component_order(self.system)
+        self._exchange_until_consistent(order, t0, "in initialization mode")
+        for c in self._comps:
+            self._check(c.fmu.fmi2ExitInitializationMode(c.fmu.component), c.index,
+                        "fmi2ExitInitializationMode", t0)
+            c.state = "initialized"
+        self._exchange_until_consistent(order, t0, "after initialization")
+
+    def _exchange_until_consistent(self, order: Sequence[str], t0: float, when: str) -> None:
+        for p in range(1, MAX_INIT_PASSES + 1):
+            before = self.S.copy()
+            self._full_pass(order, t0)
+            self._init_passes += 1
+            if p > 1 and np.array_equal(before, self.S, equal_nan=True):
+                return
+        self._init_converged = False
+        log.warning("initial exchange %s did not reach a fixed point in %d passes (feedthrough cycle?); "
+                    "continuing with the last values", when, MAX_INIT_PASSES)
+
+    # ------------------------------------------------------------------ run
+
+    def run(self):
+        """Initialise and step to the stop time; return a :class:`~armcosim.results.SimulationResult`.
+
+        Raises
+        ------
+        StepError
+            When an FMU fails or produces a non-finite value; ``err.result`` holds the
+            partial result (``partial=True``) up to the last complete communication point.
+        """
+        from ..results import SimulationResult
+
+        if not self._entered or self._ran:
+            raise RuntimeError("call run() once, inside 'with Execution(system) as ex:'")
+        self._ran = True
+        sysm = self.system
+        exp = sysm.experiment
+        N, h, t_start = exp.n_steps, exp.step, exp.start
+        every = sysm.scenario.output.interval
+        self._layout()
+        self._extra_columns()
+        for o in self.observers:
+            if hasattr(o, "bind"):
+                o.bind(self.slots)
+        rows = N // every + 1
+        nS, nE = len(self.S), len(self.E)
+        rec = np.zeros((rows, 1 + nS + nE))
+        self._rec = rec
+        self._nrec = 0
+        self._spent = [0.0] * len(self._comps)
+        for c in self._comps:
+            c.h = c_double(c.mult * h)
+        mults = tuple(c.mult for c in self._comps)
+        multirate = any(m > 1 for m in mults)
+        plan_cache: dict[tuple, tuple[list, list]] = {}
+
+        def plan_for(k: int):
+            key = tuple(k % m == 0 for m in mults) if multirate else ()
+            p = plan_cache.get(key)
+            if p is None:
+                active = {c.name for c, a in zip(self._comps, key or [True] * len(self._comps)) if a}
+                prop = self._compile([op for op in self.plan.propagate if op.component in active])
+                adv = self._compile([op for op in self.plan.advance if op.component in active])
+                p = plan_cache[key] = (prop, adv)
+            return p
+
+        events: dict[int, list] = {}
+        for ev in sysm.events:
+            events.setdefault(ev.index, []).append(ev)
+
+        wall0 = _time.perf_counter()
+        error: StepError | None = None
+        interrupted = False
+        t_now = t_start
+        k = 0
+        for o in self.observers:
+            o.started(sysm, columns=self._column_names())
+        bar = None
+        try:
+            self._initialize()
+            spent = self._spent
+            pc = _time.perf_counter
+            S, Z = self.S, self._Z
+            E = self.E
+            ZE = np.zeros_like(E)
+            rec_ops = self.record_ops
+            observers = self.observers
+            fail = self._fail
+            comps = self._comps
+            tk = c_double(t_start)
+            one = c_int(1)
+            dosteps = {c.index: (c.fn["fmi2DoStep"], c.cc, c.h) for c in comps}
+            show_bar = self._want_progress()
+            chunk = 256
+            k = 0
+            # ---- t_0
+            if 0 in events:
+                self._apply_events(events[0], t_start)
+            prop, adv = plan_for(0)
+            self._run_ops(prop, t_start)
+            self._after_point(0, t_start, every)
+            while k < N:
+                k_end = min(N, k + chunk)
+                while k < k_end:
+                    prop, adv = plan_for(k) if multirate else (prop, adv)
+                    t_now = t_start + k * h
+                    tk.value = t_now
+                    t0 = pc()
+                    for op in adv:
+                        ci = op[0]
+                        if op[6]:
+                            f, cc, hh = dosteps[ci]
+                            st = f(cc, tk, hh, one)
+                            if st:
+                                fail(st, ci, f"fmi2DoStep(t={t_now:.9g}, h={hh.value:.9g})", (), t_now)
+                        else:
+                            if op[1] is not None:
+                                op[1]()
+                            st = op[2]()
+                            if st:
+                                fail(st, ci, op[4], op[5], t_now)
+                            if op[3] is not None:
+                                op[3]()
+                        t1 = pc()
+                        spent[ci] += t1 - t0
+                        t0 = t1
+                    k += 1
+                    t_now = t_start + k * h
+                    if multirate:
+                        prop, adv = plan_for(k)
+                    if k in events:
+                        self._apply_events(events[k], t_now)
+                    t0 = pc()
+                    for op in prop:
+                        ci = op[0]
+                        if op[1] is not None:
+                            op[1]()
+                        st = op[2]()
+                        if st:
+                            fail(st, ci, op[4], op[5], t_now)
+                        if op[3] is not None:
+                            op[3]()
+                        t1 = pc()
+                        spent[ci] += t1 - t0
+                        t0 = t1
+                    if S.dot(Z) != 0.0:
+                        self._nonfinite(k, t_now, every)
+                    if k % every == 0:
+                        r = self._nrec
+                        row = rec[r]
+                        row[0] = t_now
+                        row[1:1 + nS] = S
+                        if rec_ops:
+                            for ci, call, post, label, names, *_ in rec_ops:
+                                st = call()
+                                if st:
+                                    fail(st, ci, label, names, t_now)
+                                if post is not None:
+                                    post()
+                            row[1 + nS:] = E
+                            if E.dot(ZE) != 0.0:
+                                self._nonfinite(k, t_now, every, extra=True)
+                        self._nrec = r + 1
+                    if observers:
+                        for o in observers:
+                            o.stepped(k, t_now, S)
+                if show_bar:
+                    bar = self._progress(bar, k, N, wall0)
+        except StepError as e:
+            error = e
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            if bar is not None:
+                bar.close()
+        wall = _time.perf_counter() - wall0
+        status = "ok" if error is None and not interrupted else ("interrupted" if interrupted else "failed")
+        for o in self.observers:
+            o.finished(status)
+        if interrupted:
+            msg = f"interrupted by the user (KeyboardInterrupt) at t = {t_now:.9g} s"
+        else:
+            msg = None if error is None else str(error)
+        result = SimulationResult.from_recording(
+            rec[:self._nrec], self._column_names(), self._column_index(), partial=status != "ok",
+            metadata=self._metadata(wall, status, msg), error=msg)
+        self.result = result
+        if error is not None:
+            error.result = result
+            raise error
+        if interrupted:
+            raise KeyboardInterrupt(msg)
+        return result
+
+    def _run_ops(self, ops, t: float) -> None:
+        pc = _time.perf_counter
+        t0 = pc()
+        for op in ops:
+            ci = op[0]
+            if op[1] is not None:
+                op[1]()
+            st = op[2]()
+            if st:
+                self._fail(st, ci, op[4], op[5], t)
+            if op[3] is not None:
+                op[3]()
+            t1 = pc()
+            self._spent[ci] += t1 - t0
+            t0 = t1
+
+    def _after_point(self, k: int, t: float, every: int) -> None:
+        """Non-finite check, record and observers at point ``k`` (used for ``t_0``)."""
+        if not np.all(np.isfinite(self.S)):
+            self._nonfinite(k, t, every)
+        if k % every == 0:
+            for ci, call, post, label, names, *_ in self.record_ops:
+                st = call()
+                if st:
+                    self._fail(st, ci, label, names, t)
+                if post is not None:
+                    post()
+            row = self._rec[self._nrec]
+            row[0] = t
+            row[1:1 + len(self.S)] = self.S
+            row[1 + len(self.S):] = self.E
+            self._nrec += 1
+            if not np.all(np.isfinite(self.E)):
+                self._nonfinite(k, t, every, extra=True)
+        for o in self.observers:
+            o.stepped(k, t, self.S)
+
+    def _nonfinite(self, k: int, t: float, every: int, *, extra: bool = False) -> None:
+        """Raise StepError for the first non-finite exchanged (or recorded) value; keep its row."""
+        arr = self.E if extra else self.S
+        slots = self.extra_slots if extra else self.slots
+        bad = int(np.flatnonzero(~np.isfinite(arr))[0])
+        cname, var = next(cv for cv, i in slots.items() if i == bad)
+        c = self._by_name[cname]
+        if not extra and self._nrec < len(self._rec):  # keep the offending row so the user sees it
+            row = self._rec[self._nrec]
+            row[0] = t
+            row[1:1 + len(self.S)] = self.S
+            row[1 + len(self.S):] = np.nan
+            self._nrec += 1
+        raise StepError(self._message(c, f"output {var} is {arr[bad]!r} (non-finite)", t,
+                                      hint="The run stops at the first non-finite value."),
+                        component=cname, time=t, status="non-finite", variable=var)
+
+    def _apply_events(self, evs, t: float) -> None:
+        for ev in evs:
+            by_comp: dict[str, list] = {}
+            for cname, v, value in ev.settings:
+                by_comp.setdefault(cname, []).append((v, value))
+            for cname, items in by_comp.items():
+                self._set_values(self._by_name[cname], items, t, f"event {ev.origin}")
+            self._events_applied.append({"time": t, "index": ev.index, "origin": ev.origin,
+                                         "set": {f"{c}.{v.name}": x for c, v, x in ev.settings}})
+            log.info("t = %g s: %s applied: %s", t, ev.origin,
+                     ", ".join(f"{c}.{v.name} = {x!r}" for c, v, x in ev.settings))
+
+    # ------------------------------------------------------------------ progress
+
+    def _want_progress(self) -> bool:
+        if self.progress is False:
+            return False
+        if self.progress is True:
+            return True
+        try:
+            return sys.stderr.isatty()
+        except (AttributeError, ValueError):
+            return False
+
+    def _progress(self, bar, k: int, N: int, wall0: float):
+        elapsed = _time.perf_counter() - wall0
+        if bar is None:
+            if self.progress is not True and (elapsed < 0.25 or elapsed / max(k, 1) * N < 2.0):
+                return None
+            from tqdm import tqdm
+            bar = tqdm(total=N, initial=k, unit="step", file=sys.stderr, leave=False,
+                       desc=self.system.scenario.path.stem)
+            return bar
+        bar.update(k - bar.n)
+        return bar
+
+    # ------------------------------------------------------------------ results
+
+    def _column_names(self) -> list[str]:
+        return [f"{c}.{v}" for c, v in self.system.columns]
+
+    def _column_index(self) -> list[int]:
+        nS = len(self.slots)
+        out = []
+        for cv in self.system.columns:
+            if cv in self.slots:
+                out.append(1 + self.slots[cv])
+            else:
+                out.append(1 + nS + self.extra_slots[cv])
+        return out
+
+    def _metadata(self, wall: float, status: str, message: str | None) -> dict:
+        import fmpy
+        sysm = self.system
+        sc = sysm.scenario
+        exp = sysm.experiment
+        try:
+            from importlib.metadata import version
+            arm_version = version("armcosim")
+        except Exception:  # noqa: BLE001
+            arm_version = "unknown"
+        spent = sum(self._spent)
+        return {
+            "scenario": {"path": str(sc.path), "sha256": sc.sha256, "description": sc.description},
+            "overrides": _jsonable(dict(sc.overrides)),
+            "metadata": _jsonable(sc.metadata),
+            "components": {
+                c.name: {"fmu": str(c.info.fmu_path), "sha256": c.info.sha256, "guid": c.info.guid,
+                         "modelName": c.info.model_name, "generationTool": c.info.generation_tool,
+                         "step_multiple": c.mult, "time_s": self._spent[c.index]}
+                for c in self._comps},
+            "versions": {"armcosim": arm_version, "fmpy": getattr(fmpy, "__version__", "unknown"),
+                         "numpy": np.__version__, "python": _platform.python_version()},
+            "experiment": {"algorithm": sysm.algorithm, "start": exp.start, "stop": exp.stop, "step": exp.step,
+                           "n_steps": exp.n_steps, "output_interval_steps": sc.output.interval,
+                           "order": list(self.algorithm.component_order(sysm))},
+            "plan": {"propagate": [f"{o.kind} {o.component}" for o in self.plan.propagate],
+                     "advance": [f"{o.kind} {o.component}" for o in self.plan.advance]},
+            "initialization": {"passes": self._init_passes, "converged": self._init_converged},
+            "wall_time_s": wall,
+            "component_time_s": spent,
+            "master_time_s": max(0.0, wall - spent),
+            "events_applied": self._events_applied,
+            "partial": status != "ok",
+            "status": status,
+            "error": message,
+            "columns": ["time"] + self._column_names(),
+        }
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict) or hasattr(obj, "items"):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj

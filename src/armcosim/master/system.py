@@ -1,0 +1,491 @@
+"""Resolve a :class:`~armcosim.scenario.Scenario` against the FMUs' modelDescriptions.
+
+:func:`resolve` reads each FMU's ``modelDescription.xml`` with
+:func:`fmpy.read_model_description` (no FMU is instantiated), binds every name to
+its value reference, expands vector shorthand (``plant.phi`` → ``phi[1]``,
+``phi[2]``, ...), and checks causality, types, units, min/max, inputs fed twice,
+event targets and, for Jacobi, algebraic loops through direct feedthrough read
+from ``<ModelStructure><Outputs>``.  All problems are raised together as one
+:class:`~armcosim.errors.ScenarioError`.  Nothing after :func:`resolve` sees TOML.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+import zipfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from ..errors import ScenarioError
+from ..scenario import Scenario, Setting, Value, suggest
+
+__all__ = ["ComponentInfo", "Link", "ResolvedEvent", "System", "VariableInfo", "expand", "resolve",
+           "read_component_info"]
+
+#: FMI 2.0 types the master can exchange and record (String can only be set).
+NUMERIC_TYPES = ("Real", "Integer", "Enumeration", "Boolean")
+
+_TYPE_WORD = {"Real": "a float", "Integer": "an integer", "Enumeration": "an integer (enumeration)",
+              "Boolean": "a boolean (true/false)", "String": "a string"}
+
+
+@dataclass(frozen=True)
+class VariableInfo:
+    """One scalar variable of a modelDescription (the fields the master uses)."""
+
+    name: str
+    vr: int
+    type: str
+    causality: str
+    variability: str
+    initial: str | None
+    unit: str | None
+    start: str | None
+    min: float | None
+    max: float | None
+    description: str | None
+
+
+@dataclass(frozen=True)
+class ComponentInfo:
+    """A component bound to its FMU's modelDescription.
+
+    Attributes
+    ----------
+    name : str
+        Instance name.
+    fmu_path : pathlib.Path
+    sha256, guid, model_identifier, model_name : str
+    generation_tool : str or None
+    variables : Mapping[str, VariableInfo]
+        Every scalar variable by name.
+    outputs : tuple of str
+        Outputs of numeric type, in modelDescription order (what is exchanged and recorded).
+    dependencies : Mapping[str, tuple of str]
+        For each output, the inputs it depends on directly (feedthrough).
+    declared : Mapping[str, bool]
+        Whether the output's ``dependencies`` attribute was present (if not, FMI
+        says it may depend on every input).
+    start_values : tuple of (VariableInfo, value, origin)
+        Values to set during initialisation (from ``parameters`` and overrides).
+    step_multiple : int
+    """
+
+    name: str
+    fmu_path: Path
+    sha256: str
+    guid: str
+    model_identifier: str
+    model_name: str
+    generation_tool: str | None
+    variables: Mapping[str, VariableInfo]
+    outputs: tuple[str, ...]
+    dependencies: Mapping[str, tuple[str, ...]]
+    declared: Mapping[str, bool]
+    start_values: tuple[tuple[VariableInfo, Value, str], ...] = ()
+    step_multiple: int = 1
+
+
+@dataclass(frozen=True)
+class Link:
+    """A scalar connection ``source`` (component, output) → ``target`` (component, input)."""
+
+    source: tuple[str, str]
+    target: tuple[str, str]
+    type: str
+    origin: str
+
+
+@dataclass(frozen=True)
+class ResolvedEvent:
+    """An event bound to value references: at communication point ``index`` set the values."""
+
+    index: int
+    time: float
+    settings: tuple[tuple[str, VariableInfo, Value], ...]
+    origin: str
+
+
+@dataclass(frozen=True)
+class System:
+    """A scenario bound to its FMUs, ready for an :class:`~armcosim.master.Execution`.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    components : tuple of ComponentInfo
+    links : tuple of Link
+        Scalar connections (vector shorthand expanded).
+    algorithm : str
+    order : tuple of str
+        Component order (Gauss-Seidel sweep order; tie-break order for Jacobi).
+    events : tuple of ResolvedEvent
+    columns : tuple of (str, str)
+        Recorded ``(component, variable)`` in column order.
+    """
+
+    scenario: Scenario
+    components: tuple[ComponentInfo, ...]
+    links: tuple[Link, ...]
+    algorithm: str
+    order: tuple[str, ...]
+    events: tuple[ResolvedEvent, ...]
+    columns: tuple[tuple[str, str], ...]
+    _by_name: Mapping[str, ComponentInfo] = field(default_factory=dict, repr=False, compare=False)
+
+    def component(self, name: str) -> ComponentInfo:
+        """The component called ``name``."""
+        return self._by_name[name]
+
+    @property
+    def experiment(self):
+        return self.scenario.experiment
+
+    def source_of(self) -> dict[tuple[str, str], tuple[str, str]]:
+        """Map each connected input ``(component, input)`` to its source ``(component, output)``."""
+        return {lk.target: lk.source for lk in self.links}
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def _float_or_none(text: Any) -> float | None:
+    if text is None:
+        return None
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return None
+
+
+def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None = None,
+                        where: str = "") -> ComponentInfo | None:
+    """Read one FMU's modelDescription into a :class:`ComponentInfo` (no instantiation).
+
+    Problems (not FMI 2.0, no co-simulation, no binary for this platform) are
+    appended to ``problems`` (or raised as ScenarioError if ``problems`` is None).
+    """
+    from fmpy import platform, read_model_description, sharedLibraryExtension
+
+    own: list[str] = [] if problems is None else problems
+    before = len(own)
+    fmu_path = Path(fmu_path)
+    try:
+        data = fmu_path.read_bytes()
+        md = read_model_description(str(fmu_path), validate=False)
+    except Exception as e:  # noqa: BLE001 - any reader failure is a user-facing problem
+        own.append(f"{where}: cannot read modelDescription.xml of {fmu_path}: {e}")
+        return None
+    if md.fmiVersion != "2.0":
+        own.append(f"{where}: {fmu_path.name} is FMI {md.fmiVersion}; expected an FMI 2.0 FMU")
+    if md.coSimulation is None:
+        own.append(f"{where}: {fmu_path.name} does not support co-simulation (model exchange only); "
+                   "expected an FMI 2.0 co-simulation FMU")
+        return None
+    ident = md.coSimulation.modelIdentifier
+    try:
+        with zipfile.ZipFile(fmu_path) as zf:
+            names = zf.namelist()
+        lib = f"binaries/{platform}/{ident}{sharedLibraryExtension}"
+        if lib not in names:
+            have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
+            own.append(f"{where}: {fmu_path.name} has no binary for this platform ({lib}); "
+                       f"it has: {', '.join(have) or 'none'}")
+    except zipfile.BadZipFile:
+        own.append(f"{where}: {fmu_path} is not a zip archive; expected an .fmu file")
+    if problems is None and len(own) > before:
+        raise ScenarioError(str(fmu_path), own)
+
+    variables: dict[str, VariableInfo] = {}
+    for v in md.modelVariables:
+        dt = v.declaredType
+        unit = v.unit or (getattr(dt, "unit", None) if dt is not None else None)
+        vmin = v.min if v.min is not None else (getattr(dt, "min", None) if dt is not None else None)
+        vmax = v.max if v.max is not None else (getattr(dt, "max", None) if dt is not None else None)
+        variables[v.name] = VariableInfo(
+            name=v.name, vr=int(v.valueReference), type=v.type, causality=v.causality or "local",
+            variability=v.variability or ("continuous" if v.type == "Real" else "discrete"),
+            initial=v.initial, unit=unit, start=None if v.start is None else str(v.start),
+            min=_float_or_none(vmin), max=_float_or_none(vmax), description=v.description)
+    inputs = [n for n, v in variables.items() if v.causality == "input"]
+    outputs, deps, declared = [], {}, {}
+    listed = {u.variable.name: u for u in md.outputs}
+    for n, v in variables.items():
+        if v.causality != "output" or v.type not in NUMERIC_TYPES:
+            continue
+        outputs.append(n)
+        u = listed.get(n)
+        if u is None or u.dependencies is None:
+            deps[n] = tuple(inputs)
+            declared[n] = False
+        else:
+            deps[n] = tuple(d.name for d in u.dependencies if d.causality == "input")
+            declared[n] = True
+    return ComponentInfo(
+        name=name, fmu_path=fmu_path.resolve(), sha256=hashlib.sha256(data).hexdigest(), guid=md.guid,
+        model_identifier=ident, model_name=md.modelName, generation_tool=md.generationTool,
+        variables=MappingProxyType(variables), outputs=tuple(outputs),
+        dependencies=MappingProxyType(deps), declared=MappingProxyType(declared))
+
+
+# --------------------------------------------------------------------------- helpers
+
+_INDEX_RE = re.compile(r"^(.*)\[([0-9, ]+)\]$")
+
+
+def expand(info: ComponentInfo, variable: str) -> list[str] | None:
+    """Names a reference stands for: ``[variable]`` if it exists, else its elements
+    ``variable[1]``, ``variable[2]``, ... in index order; ``None`` if neither exists."""
+    if variable in info.variables:
+        return [variable]
+    elems = []
+    for n in info.variables:
+        m = _INDEX_RE.match(n)
+        if m and m.group(1) == variable:
+            elems.append((tuple(int(i) for i in m.group(2).split(",")), n))
+    if not elems:
+        return None
+    return [n for _, n in sorted(elems)]
+
+
+def _candidates(info: ComponentInfo, pred=None) -> list[str]:
+    names = [n for n, v in info.variables.items() if pred is None or pred(v)]
+    bases = {m.group(1) for n in names if (m := _INDEX_RE.match(n))}
+    return names + sorted(bases)
+
+
+def _range_text(v: VariableInfo) -> str:
+    if v.min is not None and v.max is not None:
+        return f" in [{v.min:g}, {v.max:g}] (min/max from modelDescription)"
+    if v.min is not None:
+        return f" >= {v.min:g} (min from modelDescription)"
+    if v.max is not None:
+        return f" <= {v.max:g} (max from modelDescription)"
+    return ""
+
+
+def check_value(v: VariableInfo, value: Any) -> str | None:
+    """``None`` if ``value`` fits variable ``v`` (type and min/max), else what was expected vs got."""
+    t = v.type
+    ok = {
+        "Real": isinstance(value, (int, float)) and not isinstance(value, bool),
+        "Integer": isinstance(value, int) and not isinstance(value, bool),
+        "Enumeration": isinstance(value, int) and not isinstance(value, bool),
+        "Boolean": isinstance(value, bool),
+        "String": isinstance(value, str),
+    }.get(t, False)
+    expected = f"expected {_TYPE_WORD.get(t, t)}{_range_text(v) if t in ('Real', 'Integer', 'Enumeration') else ''}"
+    if not ok:
+        return f"{expected}, got {value!r}"
+    if t in ("Real", "Integer", "Enumeration"):
+        x = float(value)
+        if not math.isfinite(x):
+            return f"{expected}, got {value!r}"
+        if (v.min is not None and x < v.min) or (v.max is not None and x > v.max):
+            return f"{expected}, got {value!r}"
+    return None
+
+
+def _settable_at_init(v: VariableInfo) -> bool:
+    if v.variability == "constant" or v.causality in ("calculatedParameter", "independent"):
+        return False
+    if v.causality in ("parameter", "input"):
+        return True
+    return v.initial in ("exact", "approx")
+
+
+# --------------------------------------------------------------------------- resolve
+
+
+def resolve(scenario: Scenario) -> System:
+    """Bind a scenario to its FMUs' modelDescriptions and check everything that needs them.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`armcosim.load_scenario`.
+
+    Returns
+    -------
+    System
+
+    Raises
+    ------
+    ScenarioError
+        All problems at once: unknown variables (nearest name suggested), wrong
+        causality, type or unit mismatches, an input fed twice, parameter values of
+        the wrong type or outside min/max, events on variables that are not
+        tunable, and algebraic loops under Jacobi.
+    """
+    from .algorithms import get_algorithm
+
+    fname = scenario.path.name
+    problems: list[str] = []
+
+    def add(where: str, what: str) -> None:
+        problems.append(f"{fname}: {where}: {what}")
+
+    infos: dict[str, ComponentInfo] = {}
+    for comp in scenario.components:
+        info = read_component_info(comp.name, comp.fmu_path, problems=problems,
+                                   where=f"{fname}: [components.{comp.name}].fmu")
+        if info is None:
+            continue
+        starts = []
+        for s in comp.parameters:
+            v = info.variables.get(s.variable)
+            if v is None:
+                add(s.origin, f"{info.fmu_path.name} has no variable '{s.variable}'"
+                              f"{suggest(s.variable, _candidates(info, _settable_at_init))}")
+                continue
+            if not _settable_at_init(v):
+                add(s.origin, f"'{s.variable}' has causality '{v.causality}' and variability '{v.variability}'; "
+                              "expected a parameter, an input or a variable with initial exact/approx "
+                              "(a value the FMU lets the master set)")
+                continue
+            bad = check_value(v, s.value)
+            if bad:
+                add(s.origin, bad)
+                continue
+            starts.append((v, s.value, s.origin))
+        infos[comp.name] = replace(info, start_values=tuple(starts), step_multiple=comp.step_multiple)
+
+    # ---- connections
+    links: list[Link] = []
+    fed: dict[tuple[str, str], str] = {}
+    for conn in scenario.connections:
+        sc, sv, tc, tv = conn.source_component, conn.source_variable, conn.target_component, conn.target_variable
+        si, ti = infos.get(sc), infos.get(tc)
+        if si is None or ti is None:
+            continue
+        srcs = expand(si, sv)
+        tgts = expand(ti, tv)
+        ok = True
+        if srcs is None:
+            add(f"{conn.origin}.from", f"{si.fmu_path.name} ({sc}) has no variable '{sv}'"
+                                       f"{suggest(sv, _candidates(si, lambda v: v.causality == 'output'))}")
+            ok = False
+        if tgts is None:
+            add(f"{conn.origin}.to", f"{ti.fmu_path.name} ({tc}) has no variable '{tv}'"
+                                     f"{suggest(tv, _candidates(ti, lambda v: v.causality == 'input'))}")
+            ok = False
+        if not ok:
+            continue
+        if len(srcs) != len(tgts):
+            add(conn.origin, f"'{conn.source}' has {len(srcs)} element(s) ({', '.join(srcs)}) but '{conn.target}' "
+                             f"has {len(tgts)} ({', '.join(tgts)}); expected the same number")
+            continue
+        for s, t in zip(srcs, tgts):
+            vs, vt = si.variables[s], ti.variables[t]
+            if vs.causality != "output":
+                add(f"{conn.origin}.from", f"{sc}.{s} has causality '{vs.causality}'; expected an output as a "
+                                           "connection source")
+                ok = False
+            if vt.causality != "input":
+                add(f"{conn.origin}.to", f"{tc}.{t} has causality '{vt.causality}'; expected an input as a "
+                                         "connection target")
+                ok = False
+            if not ok:
+                break
+            if vs.type not in NUMERIC_TYPES or vs.type != vt.type:
+                add(conn.origin, f"type mismatch: {sc}.{s} is {vs.type}, {tc}.{t} is {vt.type}; expected the same "
+                                 f"numeric type (Real, Integer, Enumeration or Boolean) on both sides")
+                continue
+            if vs.unit and vt.unit and vs.unit != vt.unit:
+                add(conn.origin, f"unit mismatch: {sc}.{s} is in '{vs.unit}', {tc}.{t} expects '{vt.unit}'")
+                continue
+            key = (tc, t)
+            if key in fed:
+                add(conn.origin, f"input {tc}.{t} is already fed by {fed[key]}; an input takes exactly one "
+                                 "connection")
+                continue
+            fed[key] = f"{conn.origin} (from {sc}.{s})"
+            links.append(Link((sc, s), (tc, t), vs.type, conn.origin))
+    for key, by in fed.items():
+        info = infos.get(key[0])
+        if info is None:
+            continue
+        for v, _, origin in info.start_values:
+            if v.name == key[1]:
+                add(origin, f"{key[0]}.{key[1]} is fed by {by}, so a start value here would be overwritten; "
+                            "remove one of them")
+
+    # ---- events
+    events: list[tuple[int, float, tuple, str]] = []
+    for ev in scenario.events:
+        settings = []
+        for s in ev.settings:
+            info = infos.get(s.component)
+            if info is None:
+                continue
+            v = info.variables.get(s.variable)
+            if v is None:
+                add(s.origin, f"{info.fmu_path.name} ({s.component}) has no variable '{s.variable}'"
+                              f"{suggest(s.variable, _candidates(info))}")
+                continue
+            tunable = v.causality == "parameter" and v.variability == "tunable"
+            free_input = v.causality == "input" and (s.component, v.name) not in fed
+            if not (tunable or free_input):
+                why = (f"it is fed by {fed[(s.component, v.name)]}" if (s.component, v.name) in fed else
+                       f"it has causality '{v.causality}' and variability '{v.variability}'")
+                add(s.origin, f"cannot change {s.component}.{v.name} during the run: {why}; expected a tunable "
+                              "parameter or an input that no connection feeds")
+                continue
+            bad = check_value(v, s.value)
+            if bad:
+                add(s.origin, bad)
+                continue
+            settings.append((s.component, v, s.value))
+        events.append((ev.index, ev.time, tuple(settings), ev.origin))
+
+    # ---- recorded columns
+    columns: list[tuple[str, str]] = []
+    if scenario.output.variables is None:
+        for comp in scenario.components:
+            if comp.name in infos:
+                columns += [(comp.name, o) for o in infos[comp.name].outputs]
+    else:
+        for j, ref in enumerate(scenario.output.variables, start=1):
+            c, var = ref.split(".", 1)
+            info = infos.get(c)
+            if info is None:
+                continue
+            names = expand(info, var)
+            if names is None:
+                add(f"[output].variables[{j}]", f"{info.fmu_path.name} ({c}) has no variable '{var}'"
+                                                f"{suggest(var, _candidates(info))}")
+                continue
+            for n in names:
+                if info.variables[n].type not in NUMERIC_TYPES:
+                    add(f"[output].variables[{j}]", f"{c}.{n} is a {info.variables[n].type}; expected a numeric "
+                                                    "variable (Real, Integer, Enumeration, Boolean) to record")
+                elif (c, n) not in columns:
+                    columns.append((c, n))
+    summary = scenario.metadata.get("summary")
+    if isinstance(summary, (list, tuple)):
+        for j, ref in enumerate(summary, start=1):
+            c, var = ref.split(".", 1)
+            if c in infos and expand(infos[c], var) is None:
+                add(f"[metadata].summary[{j}]", f"{infos[c].fmu_path.name} ({c}) has no variable '{var}'"
+                                                f"{suggest(var, _candidates(infos[c]))}")
+
+    if problems:
+        raise ScenarioError(str(scenario.path), problems)
+
+    algorithm = get_algorithm(scenario.experiment.algorithm)
+    comps = tuple(infos[c.name] for c in scenario.components)
+    base_order = scenario.experiment.order or tuple(c.name for c in scenario.components)
+    system = System(scenario=scenario, components=comps, links=tuple(links),
+                    algorithm=scenario.experiment.algorithm, order=tuple(base_order),
+                    events=tuple(ResolvedEvent(*e) for e in events), columns=tuple(columns),
+                    _by_name=MappingProxyType({c.name: c for c in comps}))
+    loop_problems = algorithm.check(system)
+    if loop_problems:
+        raise ScenarioError(str(scenario.path), [f"{fname}: {p}" for p in loop_problems])
+    order = algorithm.component_order(system)
+    return System(scenario=system.scenario, components=comps, links=system.links, algorithm=system.algorithm,
+                  order=tuple(order), events=system.events, columns=system.columns, _by_name=system._by_name)

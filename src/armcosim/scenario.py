@@ -1,0 +1,762 @@
+"""Scenario files: load and validate TOML into frozen, FMI-free dataclasses.
+
+A scenario names the components (FMUs and their parameters), the connections
+between them, the experiment (time grid and algorithm), timed events and what
+to record.  The format is documented in ``docs/scenario-format.md``.
+
+:func:`load_scenario` reads the file with the standard library's :mod:`tomllib`,
+checks everything that can be checked without opening an FMU (key names, value
+types, the time grid, event times, FMU files exist) and returns a frozen
+:class:`Scenario`.  All problems are collected and raised together as one
+:class:`~armcosim.errors.ScenarioError`.  Checks against the FMUs'
+modelDescriptions happen later, in :func:`armcosim.master.resolve`.
+
+Time grid
+---------
+Communication points are ``t_k = start + k*step`` for ``k = 0 .. n_steps`` where
+``n_steps = (stop - start)/step`` must be an integer within a relative tolerance
+of :data:`GRID_RTOL`.
+"""
+from __future__ import annotations
+
+import difflib
+import hashlib
+import math
+import os
+import re
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Union
+
+from .errors import ScenarioError
+
+__all__ = [
+    "ALGORITHMS",
+    "GRID_RTOL",
+    "Component",
+    "Connection",
+    "Event",
+    "Experiment",
+    "Output",
+    "Scenario",
+    "Setting",
+    "Value",
+    "fmu_search_path",
+    "find_fmu",
+    "load_scenario",
+    "parse_override_value",
+]
+
+#: A parameter / event value as written in TOML (vectors are expanded on load).
+Value = Union[bool, int, float, str]
+
+#: Algorithms the master implements.
+ALGORITHMS = ("jacobi", "gauss-seidel")
+
+#: Relative tolerance used to decide that a ratio of times is an integer.
+GRID_RTOL = 1e-9
+
+_TOP_KEYS = ("description", "metadata", "experiment", "components", "connections", "events", "output")
+_EXPERIMENT_KEYS = ("start", "stop", "step", "algorithm", "order")
+_COMPONENT_KEYS = ("fmu", "parameters", "step_multiple")
+_CONNECTION_KEYS = ("from", "to")
+_EVENT_KEYS = ("time", "set")
+_OUTPUT_KEYS = ("variables", "output_interval")
+_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
+
+
+# --------------------------------------------------------------------------- data
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One value given to one scalar variable of one component.
+
+    Attributes
+    ----------
+    component : str
+        Instance name.
+    variable : str
+        Variable name in the FMU (vector shorthand already expanded: ``kp[1]``).
+    value : bool, int, float or str
+        The value as written in the scenario (or the override).
+    origin : str
+        Where it was written, for messages: ``"[components.plant].parameters.m_b"``.
+    """
+
+    component: str
+    variable: str
+    value: Value
+    origin: str
+
+
+@dataclass(frozen=True)
+class Component:
+    """A component: one instance of one FMU.
+
+    Attributes
+    ----------
+    name : str
+        Instance name (``[components.NAME]``).
+    fmu : str
+        The FMU file as written in the scenario.
+    fmu_path : pathlib.Path or None
+        The file found on the FMU search path, ``None`` if not found (then the
+        scenario has a problem and was not returned by :func:`load_scenario`).
+    parameters : tuple of Setting
+        Start values set during initialisation, in file order (overrides last).
+    step_multiple : int
+        The component steps every ``step_multiple`` base steps.
+    """
+
+    name: str
+    fmu: str
+    fmu_path: Path | None
+    parameters: tuple[Setting, ...] = ()
+    step_multiple: int = 1
+
+
+@dataclass(frozen=True)
+class Connection:
+    """A connection ``from = "a.y"`` → ``to = "b.u"`` as written (maybe vector shorthand).
+
+    Attributes
+    ----------
+    source, target : str
+        ``"instance.variable"`` strings.
+    origin : str
+        ``"[[connections]] #3"`` (1-based), for messages.
+    """
+
+    source: str
+    target: str
+    origin: str
+
+    @property
+    def source_component(self) -> str:
+        return self.source.split(".", 1)[0]
+
+    @property
+    def source_variable(self) -> str:
+        return self.source.split(".", 1)[1]
+
+    @property
+    def target_component(self) -> str:
+        return self.target.split(".", 1)[0]
+
+    @property
+    def target_variable(self) -> str:
+        return self.target.split(".", 1)[1]
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """Time grid and algorithm.
+
+    Attributes
+    ----------
+    start, stop, step : float
+        Seconds.  ``t_k = start + k*step``.
+    n_steps : int
+        ``(stop - start)/step``, checked to be an integer.
+    algorithm : str
+        ``"jacobi"`` or ``"gauss-seidel"``.
+    order : tuple of str or None
+        Component order for Gauss-Seidel (and tie-breaking for Jacobi).
+    """
+
+    start: float
+    stop: float
+    step: float
+    n_steps: int
+    algorithm: str = "jacobi"
+    order: tuple[str, ...] | None = None
+
+    def time(self, k: int) -> float:
+        """Communication point ``t_k = start + k*step`` (s)."""
+        return self.start + k * self.step
+
+
+@dataclass(frozen=True)
+class Event:
+    """A timed event: at ``time`` (a communication point) set the given variables.
+
+    Attributes
+    ----------
+    time : float
+        Seconds, as written.
+    index : int
+        The communication point: ``time == start + index*step``.
+    settings : tuple of Setting
+        What to set (vector shorthand expanded).
+    origin : str
+        ``"[[events]] #1"``.
+    """
+
+    time: float
+    index: int
+    settings: tuple[Setting, ...]
+    origin: str
+
+
+@dataclass(frozen=True)
+class Output:
+    """What to record.
+
+    Attributes
+    ----------
+    variables : tuple of str or None
+        ``"instance.variable"`` (vector shorthand allowed); ``None`` = every output.
+    interval : int
+        Record every ``interval`` base steps (from ``output_interval``).
+    """
+
+    variables: tuple[str, ...] | None = None
+    interval: int = 1
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A loaded and validated scenario: pure data, no FMI.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        The scenario file.
+    sha256 : str
+        Hash of the file's bytes.
+    description : str
+        Top-level ``description``.
+    components : tuple of Component
+        In file order.
+    connections : tuple of Connection
+    experiment : Experiment
+    events : tuple of Event
+        Sorted by time (stable: file order for equal times).
+    output : Output
+    metadata : Mapping
+        Free-form ``[metadata]`` table (read-only).
+    overrides : Mapping
+        The overrides applied on top of the file (for the run record).
+    """
+
+    path: Path
+    sha256: str
+    description: str
+    components: tuple[Component, ...]
+    connections: tuple[Connection, ...]
+    experiment: Experiment
+    events: tuple[Event, ...] = ()
+    output: Output = field(default_factory=Output)
+    metadata: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    overrides: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+
+    def component(self, name: str) -> Component:
+        """The component called ``name`` (KeyError if there is none)."""
+        for c in self.components:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    @property
+    def component_names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.components)
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def suggest(name: str, candidates: Sequence[str]) -> str:
+    """``" (did you mean 'x'?)"`` for the nearest candidate, or ``""``."""
+    match = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
+    return f" (did you mean '{match[0]}'?)" if match else ""
+
+
+def _type_name(value: Any) -> str:
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, int):
+        return "an integer"
+    if isinstance(value, float):
+        return "a float"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, list):
+        return "an array"
+    if isinstance(value, dict):
+        return "a table"
+    return type(value).__name__
+
+
+def _show(value: Any) -> str:
+    """A value as the user wrote it, for 'got ...'."""
+    if isinstance(value, dict):
+        return "a table {" + ", ".join(value) + "}"
+    return repr(value)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def integer_ratio(x: float, y: float, *, rtol: float = GRID_RTOL) -> int | None:
+    """``round(x/y)`` if ``x/y`` is an integer within ``rtol``, else ``None``."""
+    r = x / y
+    n = round(r)
+    if abs(r - n) <= rtol * max(1.0, abs(r)):
+        return int(n)
+    return None
+
+
+def fmu_search_path(scenario_dir: Path, *, extra: Sequence[str | os.PathLike] | None = None) -> list[Path]:
+    """Folders searched for an FMU named in a scenario, in order.
+
+    1. the scenario file's folder, 2. ``extra`` (the ``fmu_path`` option),
+    3. each folder of ``$ARMCOSIM_FMU_PATH`` (``os.pathsep``-separated),
+    4. ``build/fmus`` under the current directory, 5. ``build/fmus`` under the
+    scenario folder's parent.
+    """
+    dirs: list[Path] = [scenario_dir]
+    dirs += [Path(p) for p in (extra or ())]
+    env = os.environ.get("ARMCOSIM_FMU_PATH", "")
+    dirs += [Path(p) for p in env.split(os.pathsep) if p]
+    dirs += [Path.cwd() / "build" / "fmus", scenario_dir.parent / "build" / "fmus"]
+    out: list[Path] = []
+    for d in dirs:
+        d = d.resolve()
+        if d not in out:
+            out.append(d)
+    return out
+
+
+def find_fmu(name: str | os.PathLike, search: Sequence[Path]) -> Path | None:
+    """First existing ``folder/name`` in ``search`` (or ``name`` itself if absolute)."""
+    p = Path(name).expanduser()
+    if p.is_absolute():
+        return p if p.is_file() else None
+    for d in search:
+        q = d / p
+        if q.is_file():
+            return q.resolve()
+    return None
+
+
+def parse_override_value(text: str) -> Value | list[Value]:
+    """Parse the value of ``--set comp.var=VALUE`` as a TOML value; bare words are strings.
+
+    >>> parse_override_value("3.0"), parse_override_value("[1, 2]"), parse_override_value("abc")
+    (3.0, [1, 2], 'abc')
+    """
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+# --------------------------------------------------------------------------- loader
+
+
+class _Checker:
+    """Collects problems, each prefixed with the file name."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.problems: list[str] = []
+
+    def add(self, where: str, what: str) -> None:
+        self.problems.append(f"{self.path.name}: {where}: {what}" if where else f"{self.path.name}: {what}")
+
+    def unknown_keys(self, table: Mapping[str, Any], allowed: Sequence[str], where: str) -> None:
+        for key in table:
+            if key not in allowed:
+                self.add(f"{where}.{key}" if where else key,
+                         f"unknown key{suggest(key, allowed)}; allowed keys: {', '.join(allowed)}")
+
+    def table(self, value: Any, where: str) -> dict | None:
+        if not isinstance(value, dict):
+            self.add(where, f"expected a table, got {_type_name(value)} {_show(value)}")
+            return None
+        return value
+
+    def number(self, table: Mapping[str, Any], key: str, where: str, *, default: float | None = None,
+               required: bool = False) -> float | None:
+        if key not in table:
+            if required:
+                self.add(f"{where}.{key}", "missing (required): expected a number of seconds")
+            return default
+        v = table[key]
+        if not _is_number(v) or not math.isfinite(v):
+            self.add(f"{where}.{key}", f"expected a finite number, got {_type_name(v)} {_show(v)}")
+            return None
+        return float(v)
+
+
+def _split_ref(ref: Any, where: str, chk: _Checker, components: Sequence[str]) -> tuple[str, str] | None:
+    """Check an ``"instance.variable"`` string and split it."""
+    if not isinstance(ref, str):
+        chk.add(where, f"expected a string \"instance.variable\", got {_type_name(ref)} {_show(ref)}")
+        return None
+    if "." not in ref or ref.startswith(".") or ref.endswith("."):
+        chk.add(where, f"expected \"instance.variable\" (e.g. \"plant.phi[1]\"), got {ref!r}")
+        return None
+    comp, var = ref.split(".", 1)
+    if comp not in components:
+        chk.add(where, f"no component named '{comp}' in {ref!r}{suggest(comp, components)}; "
+                       f"components: {', '.join(components) or '(none)'}")
+        return None
+    return comp, var
+
+
+def _expand_value(component: str, variable: str, value: Any, origin: str, chk: _Checker) -> list[Setting]:
+    """Expand ``kp = [1, 2]`` into ``kp[1] = 1, kp[2] = 2``; check scalar types."""
+    if isinstance(value, list):
+        if not value:
+            chk.add(origin, "expected a value or a non-empty array, got []")
+            return []
+        out = []
+        for i, v in enumerate(value, start=1):
+            if isinstance(v, (list, dict)):
+                chk.add(f"{origin}[{i}]", f"expected a boolean, number or string, got {_type_name(v)} {_show(v)}")
+                continue
+            out.append(Setting(component, f"{variable}[{i}]", v, f"{origin}[{i}]"))
+        return out
+    if isinstance(value, dict):
+        chk.add(origin, f"expected a boolean, number, string or array, got {_show(value)}; "
+                        f"if the variable name contains a dot, quote it: \"{variable}.{next(iter(value), 'x')}\" = ...")
+        return []
+    if isinstance(value, float) and not math.isfinite(value):
+        chk.add(origin, f"expected a finite number, got {value!r}")
+        return []
+    if not isinstance(value, (bool, int, float, str)):
+        chk.add(origin, f"expected a boolean, number or string, got {_type_name(value)} {_show(value)}")
+        return []
+    return [Setting(component, variable, value, origin)]
+
+
+def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: float | None = None,
+                  algorithm: str | None = None, set: Mapping[str, Any] | None = None,
+                  fmu_path: Sequence[str | os.PathLike] | None = None) -> Scenario:
+    """Load and validate a scenario file (no FMU is opened).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.toml`` file.
+    stop, step : float, optional
+        Override ``[experiment].stop`` / ``.step`` (s).
+    algorithm : {"jacobi", "gauss-seidel"}, optional
+        Override ``[experiment].algorithm``.
+    set : mapping of str to value, optional
+        ``{"plant.m_b": 3.0, "controller.kp": [225, 225]}``: parameter overrides,
+        applied after the file's ``parameters``.
+    fmu_path : sequence of path-like, optional
+        Extra folders searched for FMUs (after the scenario's folder, before
+        ``$ARMCOSIM_FMU_PATH``).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        With every problem found, each naming the file, the key path and what was
+        expected.
+    """
+    path = Path(path)
+    chk = _Checker(path)
+    try:
+        raw_bytes = path.read_bytes()
+    except OSError as e:
+        raise ScenarioError(str(path), [f"cannot read the scenario file: {e.strerror or e}"]) from None
+    try:
+        doc = tomllib.loads(raw_bytes.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ScenarioError(str(path), [f"{path.name}: not valid TOML: {e}"]) from None
+    overrides: dict[str, Any] = {}
+    for key, val in (("stop", stop), ("step", step), ("algorithm", algorithm)):
+        if val is not None:
+            overrides[key] = val
+    if set:
+        overrides["set"] = dict(set)
+    if fmu_path:
+        overrides["fmu_path"] = [str(p) for p in fmu_path]
+    scenario = _build(doc, path=path, sha=hashlib.sha256(raw_bytes).hexdigest(), chk=chk,
+                      stop=stop, step=step, algorithm=algorithm, set_=set, fmu_path=fmu_path,
+                      overrides=overrides)
+    if chk.problems:
+        raise ScenarioError(str(path), chk.problems)
+    assert scenario is not None
+    return scenario
+
+
+def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algorithm, set_, fmu_path,
+           overrides: dict) -> Scenario | None:
+    chk.unknown_keys(doc, _TOP_KEYS, "")
+
+    description = doc.get("description", "")
+    if not isinstance(description, str):
+        chk.add("description", f"expected a string, got {_type_name(description)} {_show(description)}")
+        description = ""
+    metadata = doc.get("metadata", {})
+    if not isinstance(metadata, dict):
+        chk.add("[metadata]", f"expected a table, got {_type_name(metadata)}")
+        metadata = {}
+
+    # ---- components
+    comps_raw = doc.get("components")
+    if comps_raw is None:
+        chk.add("[components]", "missing: expected at least one [components.NAME] table with fmu = \"X.fmu\"")
+        comps_raw = {}
+    elif not isinstance(comps_raw, dict):
+        chk.add("[components]", f"expected a table of [components.NAME] tables, got {_type_name(comps_raw)}")
+        comps_raw = {}
+    names = list(comps_raw)
+    search = fmu_search_path(path.parent.resolve(), extra=fmu_path)
+
+    # ---- experiment (needed for step_multiple checks)
+    exp_raw = doc.get("experiment")
+    if exp_raw is None:
+        chk.add("[experiment]", "missing: expected a table with stop and step (and optional start, algorithm)")
+        exp_raw = {}
+    exp_raw = chk.table(exp_raw, "[experiment]") or {}
+    chk.unknown_keys(exp_raw, _EXPERIMENT_KEYS, "[experiment]")
+    exp_raw = dict(exp_raw)
+    origin_of = {"stop": "[experiment].stop", "step": "[experiment].step", "algorithm": "[experiment].algorithm"}
+    for key, val in (("stop", stop), ("step", step), ("algorithm", algorithm)):
+        if val is not None:
+            exp_raw[key] = val
+            origin_of[key] = f"override {key}"
+    t0 = chk.number(exp_raw, "start", "[experiment]", default=0.0)
+    t1 = chk.number(exp_raw, "stop", "[experiment]", required=True)
+    h = chk.number(exp_raw, "step", "[experiment]", required=True)
+    n_steps: int | None = None
+    if h is not None and h <= 0:
+        chk.add(origin_of["step"], f"expected a step > 0 s, got {h!r}")
+        h = None
+    if t0 is not None and t1 is not None and t1 <= t0:
+        chk.add(origin_of["stop"], f"expected stop > start = {t0!r}, got {t1!r}")
+        t1 = None
+    if t0 is not None and t1 is not None and h is not None:
+        n_steps = integer_ratio(t1 - t0, h)
+        if n_steps is None:
+            r = (t1 - t0) / h
+            lo, hi = math.floor(r), math.ceil(r)
+            hints = [f"{(t1 - t0) / n:.6g} ({n} steps)" for n in (lo, hi) if n > 0]
+            chk.add(origin_of["step"],
+                    f"step {h!r} does not divide stop - start = {t1 - t0!r} (ratio {r:.9g} is not an integer); "
+                    f"expected a step such that (stop - start)/step is a whole number, e.g. {' or '.join(hints)}")
+        elif n_steps < 1:
+            chk.add(origin_of["step"], f"expected a step <= stop - start = {t1 - t0!r}, got {h!r}")
+            n_steps = None
+    algo = exp_raw.get("algorithm", "jacobi")
+    if not isinstance(algo, str) or algo not in ALGORITHMS:
+        norm = algo.lower().replace("_", "-").replace(" ", "-") if isinstance(algo, str) else None
+        if norm in ALGORITHMS or norm == "gaussseidel":
+            hint = f" (did you mean '{'gauss-seidel' if norm == 'gaussseidel' else norm}'?)"
+        else:
+            hint = suggest(algo, ALGORITHMS) if isinstance(algo, str) else ""
+        chk.add(origin_of["algorithm"], f"expected one of {', '.join(repr(a) for a in ALGORITHMS)}, got {_show(algo)}{hint}")
+        algo = "jacobi"
+    order = exp_raw.get("order")
+    if order is not None:
+        if not isinstance(order, list) or not all(isinstance(o, str) for o in order):
+            chk.add("[experiment].order", f"expected an array of component names, got {_show(order)}")
+            order = None
+        else:
+            for o in order:
+                if o not in names:
+                    chk.add("[experiment].order", f"no component named '{o}'{suggest(o, names)}")
+            dup = sorted({o for o in order if order.count(o) > 1})
+            if dup:
+                chk.add("[experiment].order", f"each component must appear once, got {', '.join(dup)} more than once")
+            missing = [n for n in names if n not in order]
+            if missing:
+                chk.add("[experiment].order", f"expected every component once, missing: {', '.join(missing)}")
+            order = tuple(order)
+
+    # ---- components (now that n_steps is known)
+    components: list[Component] = []
+    for name, craw in comps_raw.items():
+        where = f"[components.{name}]"
+        if not _NAME_RE.match(name):
+            chk.add(where, "expected a component name made of letters, digits, '_' or '-' (no dots), "
+                           f"got {name!r}")
+        craw = chk.table(craw, where)
+        if craw is None:
+            continue
+        chk.unknown_keys(craw, _COMPONENT_KEYS, where)
+        fmu = craw.get("fmu")
+        fmu_found: Path | None = None
+        if fmu is None:
+            chk.add(f"{where}.fmu", "missing (required): expected the FMU file name, e.g. fmu = \"TwoLinkArm.fmu\"")
+            fmu = ""
+        elif not isinstance(fmu, str):
+            chk.add(f"{where}.fmu", f"expected a string (file name), got {_type_name(fmu)} {_show(fmu)}")
+            fmu = ""
+        else:
+            fmu_found = find_fmu(fmu, search)
+            if fmu_found is None:
+                chk.add(f"{where}.fmu", f"file {fmu!r} not found; looked in: " + ", ".join(str(d) for d in search)
+                        + " (set ARMCOSIM_FMU_PATH or build the FMUs first)")
+        mult = craw.get("step_multiple", 1)
+        if not isinstance(mult, int) or isinstance(mult, bool) or mult < 1:
+            chk.add(f"{where}.step_multiple", f"expected an integer >= 1, got {_show(mult)}")
+            mult = 1
+        elif n_steps is not None and n_steps % mult:
+            chk.add(f"{where}.step_multiple",
+                    f"step_multiple {mult} does not divide the number of steps {n_steps}; expected a divisor of "
+                    f"{n_steps} so the component's last step ends at stop")
+        params_raw = craw.get("parameters", {})
+        settings: list[Setting] = []
+        if not isinstance(params_raw, dict):
+            chk.add(f"{where}.parameters", f"expected a table of name = value, got {_type_name(params_raw)}")
+        else:
+            for pname, pval in params_raw.items():
+                settings += _expand_value(name, pname, pval, f"{where}.parameters.{pname}", chk)
+        components.append(Component(name=name, fmu=fmu, fmu_path=fmu_found, parameters=tuple(settings),
+                                    step_multiple=mult))
+
+    # ---- overrides of parameters
+    if set_:
+        for ref, val in set_.items():
+            where = f"override set {ref!r}"
+            sp = _split_ref(ref, where, chk, names)
+            if sp is None:
+                continue
+            comp, var = sp
+            new = _expand_value(comp, var, val, f"override {ref}", chk)
+            for i, c in enumerate(components):
+                if c.name == comp:
+                    replaced = {s.variable for s in new}
+                    kept = tuple(s for s in c.parameters if s.variable not in replaced)
+                    components[i] = Component(c.name, c.fmu, c.fmu_path, kept + tuple(new), c.step_multiple)
+
+    # ---- connections
+    conns_raw = doc.get("connections", [])
+    connections: list[Connection] = []
+    if not isinstance(conns_raw, list):
+        chk.add("[[connections]]", f"expected an array of tables ([[connections]]), got {_type_name(conns_raw)}")
+        conns_raw = []
+    for i, craw in enumerate(conns_raw, start=1):
+        where = f"[[connections]] #{i}"
+        craw = chk.table(craw, where)
+        if craw is None:
+            continue
+        chk.unknown_keys(craw, _CONNECTION_KEYS, where)
+        ok = True
+        for key in ("from", "to"):
+            if key not in craw:
+                chk.add(f"{where}.{key}", f"missing (required): expected \"instance.variable\"")
+                ok = False
+            elif _split_ref(craw[key], f"{where}.{key}", chk, names) is None:
+                ok = False
+        if ok:
+            connections.append(Connection(craw["from"], craw["to"], where))
+
+    # ---- events
+    events_raw = doc.get("events", [])
+    events: list[Event] = []
+    if not isinstance(events_raw, list):
+        chk.add("[[events]]", f"expected an array of tables ([[events]]), got {_type_name(events_raw)}")
+        events_raw = []
+    for i, eraw in enumerate(events_raw, start=1):
+        where = f"[[events]] #{i}"
+        eraw = chk.table(eraw, where)
+        if eraw is None:
+            continue
+        chk.unknown_keys(eraw, _EVENT_KEYS, where)
+        te = chk.number(eraw, "time", where, required=True)
+        index = None
+        if te is not None and None not in (t0, t1, h):
+            if te < t0 - GRID_RTOL * abs(h) or te > t1 + GRID_RTOL * abs(h):
+                chk.add(f"{where}.time", f"expected a time within the experiment [{t0!r}, {t1!r}] s, got {te!r}")
+            elif n_steps is not None:
+                index = integer_ratio(te - t0, h)
+                if index is None:
+                    r = (te - t0) / h
+                    near = sorted({t0 + math.floor(r) * h, t0 + math.ceil(r) * h})
+                    chk.add(f"{where}.time", f"event time {te!r} is not a communication point "
+                                             f"(start + k*step with step {h!r}); nearest points: "
+                                             + " and ".join(f"{x:.9g}" for x in near))
+        sraw = eraw.get("set")
+        settings = []
+        if sraw is None:
+            chk.add(f"{where}.set", "missing (required): expected a table {\"instance.variable\" = value}")
+        elif not isinstance(sraw, dict) or not sraw:
+            chk.add(f"{where}.set", f"expected a non-empty table {{\"instance.variable\" = value}}, got {_show(sraw)}")
+        else:
+            for ref, val in _flatten_refs(sraw):
+                sp = _split_ref(ref, f"{where}.set.{ref}", chk, names)
+                if sp is not None:
+                    settings += _expand_value(sp[0], sp[1], val, f"{where}.set.\"{ref}\"", chk)
+        if index is not None and settings:
+            events.append(Event(te, index, tuple(settings), where))
+    events.sort(key=lambda e: e.index)
+
+    # ---- output
+    out_raw = doc.get("output", {})
+    out_raw = chk.table(out_raw, "[output]") or {}
+    chk.unknown_keys(out_raw, _OUTPUT_KEYS, "[output]")
+    variables = out_raw.get("variables")
+    if variables is not None:
+        if not isinstance(variables, list) or not variables:
+            chk.add("[output].variables", f"expected a non-empty array of \"instance.variable\", got {_show(variables)}")
+            variables = None
+        else:
+            good = []
+            for j, ref in enumerate(variables, start=1):
+                if _split_ref(ref, f"[output].variables[{j}]", chk, names) is not None:
+                    good.append(ref)
+            variables = tuple(good)
+    interval = 1
+    oi = chk.number(out_raw, "output_interval", "[output]")
+    if oi is not None and h is not None:
+        m = integer_ratio(oi, h) if oi > 0 else None
+        if m is None or m < 1:
+            chk.add("[output].output_interval", f"expected a positive multiple of step {h!r}, got {oi!r}")
+        elif n_steps is not None and n_steps % m:
+            chk.add("[output].output_interval", f"output_interval {oi!r} ({m} steps) does not divide the "
+                                                f"{n_steps} steps of the experiment; expected a divisor so "
+                                                f"that stop is recorded")
+        else:
+            interval = m
+
+    summary = metadata.get("summary")
+    if summary is not None:
+        if not isinstance(summary, list) or not all(isinstance(s, str) for s in summary):
+            chk.add("[metadata].summary", f"expected an array of \"instance.variable\" strings, got {_show(summary)}")
+        else:
+            for j, ref in enumerate(summary, start=1):
+                _split_ref(ref, f"[metadata].summary[{j}]", chk, names)
+
+    if chk.problems or n_steps is None:
+        return None
+    experiment = Experiment(start=t0, stop=t1, step=h, n_steps=n_steps, algorithm=algo, order=order)
+    return Scenario(path=path.resolve(), sha256=sha, description=description, components=tuple(components),
+                    connections=tuple(connections), experiment=experiment, events=tuple(events),
+                    output=Output(variables=variables, interval=interval),
+                    metadata=MappingProxyType(_freeze(metadata)), overrides=MappingProxyType(overrides))
+
+
+def _flatten_refs(table: dict, prefix: str = "") -> list[tuple[str, Any]]:
+    """``set = {plant.m_b = 3}`` (unquoted dotted key) parses as nested tables; flatten it back."""
+    out = []
+    for k, v in table.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if isinstance(v, dict) and v:
+            out += _flatten_refs(v, key)
+        else:
+            out.append((key, v))
+    return out
+
+
+def _freeze(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return MappingProxyType({k: _freeze(v) for k, v in obj.items()})
+    if isinstance(obj, list):
+        return tuple(_freeze(v) for v in obj)
+    return obj

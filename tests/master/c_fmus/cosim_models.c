@@ -1,0 +1,191 @@
+/* Tiny FMI 2.0 co-simulation FMUs for testing the armcosim master.
+ *
+ * One source, compiled three times with -DMODEL_GAIN, -DMODEL_INTEGRATOR or
+ * -DMODEL_SOURCE (and the matching modelDescription.xml written by
+ * tests/master/cfmu.py).  Value references:
+ *
+ *   Gain        y = bypass ? u : k*u            0 u (in)  1 y (out, deps u,bypass)  2 k (tunable)  3 bypass (Boolean in)
+ *   Integrator  x' = u, y = x (explicit Euler,   0 u (in)  1 y (out, no deps)      2 x0 (fixed)
+ *               exact for inputs held over a step)
+ *   Source      y = offset + slope*t             0 y (out) 1 offset 2 slope 3 fail_time 4 nan_time
+ *               fails (fmi2Error + log) on a     5 steps (Integer out) 6 odd (Boolean out) 7 enabled (Boolean param)
+ *               step that ends after fail_time   8 mode (Integer param, y += mode)
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "fmi2Functions.h"
+
+typedef struct {
+    fmi2CallbackFunctions cb;
+    char name[128];
+    double time;
+    double r[8];
+    int i[8];
+    int failed;
+} Inst;
+
+#define LOG(inst, status, cat, ...) \
+    do { if ((inst)->cb.logger) (inst)->cb.logger((inst)->cb.componentEnvironment, (inst)->name, status, cat, __VA_ARGS__); } while (0)
+
+#if defined(MODEL_GAIN)
+enum { NR = 3, NI = 4 };           /* reals 0..2, booleans at 3 */
+#elif defined(MODEL_INTEGRATOR)
+enum { NR = 3, NI = 0 };
+#elif defined(MODEL_SOURCE)
+enum { NR = 5, NI = 9 };           /* reals 0..4, ints/bools 5..8 */
+#else
+#error define MODEL_GAIN, MODEL_INTEGRATOR or MODEL_SOURCE
+#endif
+
+static void compute(Inst *s) {
+#if defined(MODEL_GAIN)
+    s->r[1] = s->i[3] ? s->r[0] : s->r[2] * s->r[0];
+#elif defined(MODEL_SOURCE)
+    s->r[0] = s->i[7] ? s->r[1] + s->r[2] * s->time + s->i[8] : s->r[1];
+    if (s->time >= s->r[4]) s->r[0] = NAN;
+    s->i[6] = s->i[5] % 2;
+#endif
+}
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) { return fmi2OK; }
+
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String res,
+                              const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean loggingOn) {
+    Inst *s = (Inst *)calloc(1, sizeof(Inst));
+    if (!s) return NULL;
+    s->cb = *cb;
+    strncpy(s->name, name ? name : "?", sizeof(s->name) - 1);
+#if defined(MODEL_GAIN)
+    s->r[2] = 1.0;
+#elif defined(MODEL_SOURCE)
+    s->r[2] = 1.0; s->r[3] = 1e300; s->r[4] = 1e300; s->i[7] = 1;
+#endif
+    LOG(s, fmi2OK, "logAll", "instantiated %s", s->name);
+    return s;
+}
+
+void fmi2FreeInstance(fmi2Component c) { free(c); }
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start,
+                               fmi2Boolean stopDef, fmi2Real stop) {
+    ((Inst *)c)->time = start;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return fmi2OK; }
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    Inst *s = (Inst *)c;
+#if defined(MODEL_INTEGRATOR)
+    s->r[1] = s->r[2];
+#endif
+    compute(s);
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) { return fmi2OK; }
+fmi2Status fmi2Reset(fmi2Component c) { return fmi2Error; }
+
+static int bad_vr(Inst *s, fmi2ValueReference v, int lo, int hi) {
+    if ((int)v < lo || (int)v >= hi) {
+        LOG(s, fmi2Error, "logStatusError", "value reference %u out of range", v);
+        return 1;
+    }
+    return 0;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    Inst *s = (Inst *)c;
+#if defined(MODEL_GAIN)
+    compute(s);
+#endif
+    for (size_t j = 0; j < nvr; j++) {
+        if (bad_vr(s, vr[j], 0, NR)) return fmi2Error;
+        value[j] = s->r[vr[j]];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    Inst *s = (Inst *)c;
+    for (size_t j = 0; j < nvr; j++) {
+        if (bad_vr(s, vr[j], 0, NR)) return fmi2Error;
+        s->r[vr[j]] = value[j];
+    }
+#if defined(MODEL_SOURCE)
+    compute(s);
+#endif
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    Inst *s = (Inst *)c;
+    for (size_t j = 0; j < nvr; j++) {
+        if (bad_vr(s, vr[j], NR, NI)) return fmi2Error;
+        value[j] = s->i[vr[j]];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    Inst *s = (Inst *)c;
+    for (size_t j = 0; j < nvr; j++) {
+        if (bad_vr(s, vr[j], NR, NI)) return fmi2Error;
+        s->i[vr[j]] = value[j];
+    }
+    compute(s);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    return fmi2GetInteger(c, vr, nvr, value);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    return fmi2SetInteger(c, vr, nvr, value);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) { return fmi2Error; }
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) { return fmi2Error; }
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noPrior) {
+    Inst *s = (Inst *)c;
+    if (s->failed) return fmi2Error;
+#if defined(MODEL_INTEGRATOR)
+    s->r[1] += h * s->r[0];
+#elif defined(MODEL_SOURCE)
+    if (t + h > s->r[3] * (1.0 + 1e-12)) {
+        s->failed = 1;
+        LOG(s, fmi2Error, "logStatusError", "simulated failure in step from t=%g to t=%g (fail_time=%g)", t, t + h, s->r[3]);
+        return fmi2Error;
+    }
+    s->i[5] += 1;
+#endif
+    s->time = t + h;
+    compute(s);
+    return fmi2OK;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) { return fmi2Error; }
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) { return fmi2Discard; }
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    if (k == fmi2LastSuccessfulTime) { *v = ((Inst *)c)->time; return fmi2OK; }
+    return fmi2Discard;
+}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) { return fmi2Discard; }
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) { return fmi2Discard; }
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) { return fmi2Discard; }
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[], const fmi2Real v[]) { return fmi2Error; }
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[], fmi2Real v[]) { return fmi2Error; }
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *st) { return fmi2Error; }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate st) { return fmi2Error; }
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *st) { return fmi2Error; }
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate st, size_t *n) { return fmi2Error; }
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate st, fmi2Byte b[], size_t n) { return fmi2Error; }
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *st) { return fmi2Error; }
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference k[], size_t nk, const fmi2Real dk[], fmi2Real du[]) { return fmi2Error; }

@@ -54,7 +54,7 @@ from ..models import gains as model_gains
 from .gains import as_pair, resolve_psi
 
 __all__ = ["JointSPR", "KYPCheck", "PassivityCheck", "SPRReport", "joint_spr", "kyp_sdp",
-           "re_g", "spr_report"]
+           "re_g", "spr_margin", "spr_report"]
 
 #: Strict-feasibility threshold for the KYP margin t* (dimensionless, P normalised by PB = Cᵀ).
 KYP_MARGIN_TOL = 1e-7
@@ -159,6 +159,8 @@ class JointSPR:
         ω (rad/s) at which Re G(jω) changes sign, if it does.
     hf_limit : float
         lim ω² Re G(jω) = kv − ψ (1/s).
+    margin : float
+        :func:`spr_margin`, the largest ε with G(s − ε) PR (1/s).
     spr : bool
         The analytic verdict.
     reasons : list of str
@@ -185,6 +187,7 @@ class JointSPR:
     omega_at_min: float
     crossover: float | None
     hf_limit: float
+    margin: float
     spr: bool
     reasons: list[str]
     failing_frequency: float | None
@@ -214,6 +217,7 @@ class JointSPR:
             "hurwitz": self.hurwitz, "re_at_zero": _json_float(self.re_at_zero),
             "min_re": _json_float(self.min_re), "omega_at_min": _json_float(self.omega_at_min),
             "crossover": _json_float(self.crossover), "hf_limit": self.hf_limit,
+            "spr_margin": self.margin,
             "verdict": self.verdict, "spr": self.spr, "reasons": list(self.reasons),
             "failing_frequency": _json_float(self.failing_frequency),
             "grid_min": _json_float(self.grid_min),
@@ -231,7 +235,8 @@ class JointSPR:
                  f"    Re G(0) = {self.re_at_zero:.6g} s; min Re G(jw) = {self.min_re:.6g} s at w = "
                  + (f"{self.omega_at_min:.6g} rad/s" if math.isfinite(self.omega_at_min)
                     else "inf (limit, not attained)"),
-                 f"    w^2 Re G(jw) -> kv - psi = {self.hf_limit:.6g} 1/s"]
+                 f"    w^2 Re G(jw) -> kv - psi = {self.hf_limit:.6g} 1/s; "
+                 f"largest e with G(s - e) PR: {self.margin:.6g} 1/s"]
         if self.crossover is not None:
             lines.append(f"    Re G(jw) changes sign at w = {self.crossover:.6g} rad/s")
         lines.append(f"    verdict: {self.verdict}")
@@ -288,6 +293,21 @@ class SPRReport:
             lines.append(f"  KYP SDP on the 4-state system (15)-(16): "
                          f"{'feasible' if k.feasible else 'infeasible'} ({k.status}, margin {k.margin:.3g})")
         return "\n".join(lines)
+
+
+def spr_margin(kp: float, kv: float, psi: float) -> float:
+    """Largest ε ≥ 0 (1/s) with G(s − ε) positive real; G is SPR iff it is > 0.
+
+    G(s − ε) = (s + ψ − ε)/(s² + (kv − 2ε) s + kp − kv ε + ε²) is the same family with
+    ψ' = ψ − ε and kv' − ψ' = kv − ψ − ε, so ε* = min(ψ, kv − ψ, min |Re pole|) (poles in the
+    open left half-plane), and 0 (clipped) when G is not SPR. It bounds the exponential rate
+    the SPR property guarantees.
+    """
+    if not (kp > 0.0 and kv > 0.0):
+        return 0.0
+    disc = kv * kv - 4.0 * kp
+    slow = (kv - math.sqrt(disc)) / 2.0 if disc >= 0.0 else kv / 2.0
+    return max(0.0, min(psi, kv - psi, slow))
 
 
 def _minimum(kp: float, kv: float, psi: float) -> tuple[float, float]:
@@ -452,7 +472,8 @@ def joint_spr(kp: float, kv: float, psi: float, *, joint: int = 1, ispassive: bo
         ok, st = _ispassive(A, B, C)
         ok_s, st_s = _ispassive(A + eps * np.eye(2), B, C)
         passivity = PassivityCheck(ok, st, eps, ok_s, st_s)
-    return JointSPR(joint, kp, kv, psi, poles, zeros, hurwitz, re0, min_re, w_min, crossover, a, spr,
+    return JointSPR(joint, kp, kv, psi, poles, zeros, hurwitz, re0, min_re, w_min, crossover, a,
+                    spr_margin(kp, kv, psi), spr,
                     reasons, failing, grid_min, passivity, kyp_sdp(A, B, C) if kyp else None,
                     _analytic_kyp(kp, kv, psi))
 

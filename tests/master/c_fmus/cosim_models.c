@@ -21,8 +21,8 @@ typedef struct {
     fmi2CallbackFunctions cb;
     char name[128];
     double time;
-    double r[8];
-    int i[8];
+    double r[16];
+    int i[16];
     int failed;
 } Inst;
 

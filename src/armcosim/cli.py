@@ -1,0 +1,108 @@
+"""The ``armcosim`` command line.
+
+Subcommands are modules listed in :data:`COMMANDS`; each module has
+``add_parser(subparsers)`` (which adds its subparser) and ``run(args) -> int``.
+A module that cannot be imported still gets a subcommand, which says it is not
+available and why.  Errors: without ``--debug``, an
+:class:`~armcosim.errors.ArmCosimError` prints its message to stderr, no
+traceback; exit code 2 for invalid input (scenario, overrides, usage), 1 for a
+failed run.  ``--debug`` (anywhere on the line) shows tracebacks and debug logs.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+from collections.abc import Sequence
+
+__all__ = ["COMMANDS", "build_parser", "main"]
+
+#: ``(subcommand, module)``; add a line to add a subcommand.
+COMMANDS: list[tuple[str, str]] = [
+    ("run", "armcosim.master.commands.run"),
+    ("validate", "armcosim.master.commands.validate"),
+    ("inspect", "armcosim.master.commands.inspect"),
+    ("plot", "armcosim.plotting"),
+    ("analyze", "armcosim.analysis.cli"),
+    ("sweep", "armcosim.sweep"),
+]
+
+EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+class _Unavailable:
+    """Stand-in for a subcommand whose module cannot be imported."""
+
+    def __init__(self, name: str, module: str, reason: str):
+        self.name, self.module, self.reason = name, module, reason
+
+    def add_parser(self, subparsers) -> None:
+        p = subparsers.add_parser(self.name, help=f"(not available: {self.module} cannot be imported)",
+                                  add_help=False)
+        p.add_argument("rest", nargs=argparse.REMAINDER)
+
+    def run(self, args) -> int:
+        print(f"armcosim {self.name}: not available: module {self.module} cannot be imported ({self.reason})",
+              file=sys.stderr)
+        return EXIT_FAILED
+
+
+def _load(name: str, module: str):
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as e:
+        return _Unavailable(name, module, f"{type(e).__name__}: {e}")
+    if not (hasattr(mod, "add_parser") and hasattr(mod, "run")):
+        return _Unavailable(name, module, "it has no add_parser(subparsers) and run(args)")
+    return mod
+
+
+def build_parser(commands: Sequence[tuple[str, str]] | None = None) -> tuple[argparse.ArgumentParser, dict]:
+    """The top-level parser and ``{subcommand: module}``."""
+    parser = argparse.ArgumentParser(
+        prog="armcosim", description="FMI 2.0 co-simulation of adaptive robot-arm control.",
+        epilog="--debug anywhere on the command line shows tracebacks and debug logging.")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    modules = {}
+    for name, module in (COMMANDS if commands is None else commands):
+        mod = _load(name, module)
+        before = set(sub.choices)
+        mod.add_parser(sub)
+        added = set(sub.choices) - before
+        for n in added or {name}:
+            modules[n] = mod
+    return parser, modules
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``armcosim``; returns the exit code."""
+    from .errors import ArmCosimError
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
+    logging.basicConfig(level=logging.DEBUG if debug else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    parser, modules = build_parser()
+    args = parser.parse_args(argv)
+    args.debug = debug
+    mod = modules[args.command]
+    try:
+        return int(mod.run(args) or 0)
+    except ArmCosimError as e:
+        if debug:
+            raise
+        print(f"armcosim {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_INVALID if isinstance(e, ValueError) else EXIT_FAILED
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print(f"armcosim {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

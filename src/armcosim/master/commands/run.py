@@ -1,0 +1,69 @@
+"""``armcosim run SCENARIO``: run, write results.csv + run.json, print a short summary."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from . import add_override_arguments, overrides
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("run", help="run a scenario",
+                              description="Run a scenario and write DIR/results.csv and DIR/run.json "
+                                          "(default DIR: runs/<scenario name>). Exit code 0, 1 (the run failed; "
+                                          "partial results are written) or 2 (invalid scenario).")
+    p.add_argument("scenario", help="scenario .toml file")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: runs/<scenario name>)")
+    add_override_arguments(p)
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
+
+
+def _summary_names(result, scenario_meta: dict) -> list[str]:
+    cols = result.columns[1:]
+    wanted = scenario_meta.get("summary") if isinstance(scenario_meta, dict) else None
+    if not wanted:
+        return cols[:6]
+    out = []
+    for ref in wanted:
+        if ref in cols:
+            out.append(ref)
+        else:
+            out += [c for c in cols if c.startswith(ref + "[")]
+    return out
+
+
+def run(args) -> int:
+    from ...errors import StepError
+    from .. import run_scenario
+
+    out = Path(args.out) if args.out else Path("runs") / Path(args.scenario).stem
+    kw = overrides(args)
+    try:
+        result = run_scenario(args.scenario, out=out, progress=False if args.no_progress else None, **kw)
+    except StepError as e:
+        res = getattr(e, "result", None)
+        if args.debug:
+            raise
+        print(f"armcosim run: error: {e}", file=sys.stderr)
+        if res is not None:
+            t_last = f"{res.time[-1]:.9g} s" if len(res.data) else "(no rows)"
+            print(f"armcosim run: partial results ({len(res.data)} rows, last t = {t_last}) written to {out}/",
+                  file=sys.stderr)
+        return 1
+    if not args.quiet:
+        md = result.metadata
+        exp = md["experiment"]
+        wall = md["wall_time_s"]
+        n = exp["n_steps"]
+        print(f"{Path(args.scenario).stem}: ok, {n} steps of {exp['step']:g} s ({exp['algorithm']}) in {wall:.3g} s "
+              f"wall ({1e6 * wall / max(n, 1):.1f} µs/step; components {md['component_time_s']:.3g} s, "
+              f"master {md['master_time_s']:.3g} s)")
+        names = _summary_names(result, md.get("metadata", {}))
+        if names:
+            print(f"final values at t = {result.time[-1]:.9g} s:")
+            w = max(len(n) for n in names)
+            for name in names:
+                print(f"  {name:<{w}} = {result.final(name):.6g}")
+        print(f"results: {out}/results.csv, {out}/run.json")
+    return 0

@@ -1,0 +1,30 @@
+"""``armcosim validate SCENARIO``: every check, no FMU instantiated; exit 0 (OK) or 2 (problems)."""
+from __future__ import annotations
+
+from . import add_override_arguments, overrides
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("validate", help="check a scenario against its FMUs without running it",
+                              description="Check a scenario file and its FMUs' modelDescriptions (nothing is "
+                                          "instantiated). Prints OK or every problem; exit code 0 or 2.")
+    p.add_argument("scenario", help="scenario .toml file")
+    add_override_arguments(p)
+
+
+def run(args) -> int:
+    from .. import check_scenario
+
+    system = check_scenario(args.scenario, **overrides(args))
+    sc = system.scenario
+    exp = sc.experiment
+    mult = {c.name: c.step_multiple for c in system.components if c.step_multiple > 1}
+    parts = [f"{len(system.components)} components ({', '.join(c.name for c in system.components)})",
+             f"{len(sc.connections)} connections ({len(system.links)} scalar)",
+             f"{exp.algorithm}, t = {exp.start:g} .. {exp.stop:g} s, step {exp.step:g} s ({exp.n_steps} steps)",
+             f"{len(system.events)} event{'s' if len(system.events) != 1 else ''}",
+             f"{len(system.columns)} recorded columns"]
+    if mult:
+        parts.append("step multiples " + ", ".join(f"{k}={v}" for k, v in mult.items()))
+    print(f"OK: {sc.path.name}: " + "; ".join(parts))
+    return 0

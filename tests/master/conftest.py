@@ -1,0 +1,50 @@
+"""Session fixtures for the master's tests: C FMUs and a pythonfmu FMU built into a temporary folder."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from cfmu import build_c_fmu, gcc_available  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory) -> Path:
+    """Folder with CGain, CIntegrator, CSource, variants with units / without dependencies, and the Python slave."""
+    if not gcc_available():
+        pytest.skip("gcc is needed to build the C test FMUs")
+    d = tmp_path_factory.mktemp("fmus")
+    build_c_fmu("gain", d)
+    build_c_fmu("integrator", d)
+    build_c_fmu("source", d)
+    build_c_fmu("integrator", d, name="CIntegratorMetre", units={"u": "m/s", "y": "m"})
+    build_c_fmu("gain", d, name="CGainRad", units={"u": "rad", "y": "rad"})
+    build_c_fmu("gain", d, name="CGainUndeclared", declare_dependencies=False)
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f",
+                    str(HERE / "py_slaves" / "am_master_test_slave.py"), "-d", str(d)],
+                   check=True, capture_output=True)
+    return d
+
+
+@pytest.fixture(autouse=True)
+def _fmu_path(request, monkeypatch):
+    """Point ARMCOSIM_FMU_PATH at the session's FMUs for tests that use them."""
+    if "fmu_dir" in request.fixturenames:
+        monkeypatch.setenv("ARMCOSIM_FMU_PATH", str(request.getfixturevalue("fmu_dir")))
+
+
+@pytest.fixture
+def write_scenario(tmp_path):
+    """``write_scenario(text, name="s.toml") -> Path`` (text is dedented)."""
+    def write(text: str, name: str = "s.toml") -> Path:
+        p = tmp_path / name
+        p.write_text(textwrap.dedent(text))
+        return p
+    return write

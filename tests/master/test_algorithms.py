@@ -1,0 +1,228 @@
+"""Jacobi and Gauss-Seidel against closed-form answers, on C FMUs (not made by pythonfmu).
+
+Tolerances: the C models are exact difference equations (explicit Euler of a
+held input), so master results must equal the closed forms up to floating-point
+rounding of a few hundred additions: relative 1e-12.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from armcosim import run_scenario
+from armcosim.master import check_scenario
+from armcosim.master.algorithms import ops_summary
+
+pytestmark = [pytest.mark.fmu, pytest.mark.integration]
+RTOL = 1e-12  # rounding only: the models are exact recurrences
+
+RAMP = """
+[experiment]
+stop = 1.0
+step = 0.01
+algorithm = "{algo}"
+[components.src]
+fmu = "CSource.fmu"
+[components.int]
+fmu = "CIntegrator.fmu"
+[[connections]]
+from = "src.y"
+to = "int.u"
+"""
+
+
+@pytest.mark.parametrize("algo, expected", [
+    ("jacobi", lambda h, N: h * h * N * (N - 1) / 2),        # u = t_k over [t_k, t_k+1]
+    ("gauss-seidel", lambda h, N: h * h * N * (N + 1) / 2),  # source stepped first: u = t_k+1
+])
+def test_ramp_into_integrator(fmu_dir, write_scenario, algo, expected):
+    r = run_scenario(write_scenario(RAMP.format(algo=algo)))
+    h, N = 0.01, 100
+    k = np.arange(N + 1)
+    assert r.columns == ["time", "src.y", "src.steps", "src.odd", "int.y"]
+    np.testing.assert_allclose(r["time"], k * h, rtol=0, atol=0)  # t_k = start + k*h exactly
+    np.testing.assert_allclose(r["int.y"], [expected(h, n) for n in k], rtol=RTOL, atol=1e-15)
+    # both bracket the exact integral T^2/2 by h*T/2
+    assert abs(r.final("int.y") - 0.5) == pytest.approx(h / 2, rel=1e-9)
+
+
+FEEDBACK = """
+[experiment]
+stop = 2.0
+step = {h}
+algorithm = "{algo}"
+[components.int]
+fmu = "CIntegrator.fmu"
+parameters = {{ x0 = 1.0 }}
+[components.gain]
+fmu = "CGain.fmu"
+parameters = {{ k = -3.0 }}
+[[connections]]
+from = "int.y"
+to = "gain.u"
+[[connections]]
+from = "gain.y"
+to = "int.u"
+"""
+
+
+@pytest.mark.parametrize("algo", ["jacobi", "gauss-seidel"])
+def test_feedback_loop_closed_form_and_order(fmu_dir, write_scenario, algo):
+    """x' = -a x through integrator + feedthrough gain: x_N = (1 - a h)^N; error vs exp(-aT) is O(h)."""
+    a, T = 3.0, 2.0
+    errs = []
+    for h in (0.02, 0.01, 0.005):
+        r = run_scenario(write_scenario(FEEDBACK.format(h=h, algo=algo)))
+        N = round(T / h)
+        x = r["int.y"]
+        np.testing.assert_allclose(x, (1 - a * h) ** np.arange(N + 1), rtol=1e-11)
+        # the feedthrough gain is consistent at every recorded point (propagated at t_k)
+        np.testing.assert_array_equal(r["gain.y"], -a * x)
+        errs.append(abs(x[-1] - math.exp(-a * T)))
+    ratios = [errs[0] / errs[1], errs[1] / errs[2]]
+    assert all(1.8 < q < 2.2 for q in ratios), ratios  # first order: halving h halves the error
+
+
+CHAIN = """
+[experiment]
+stop = 0.5
+step = 0.1
+[components.src]
+fmu = "CSource.fmu"
+parameters = {{ offset = 1.0, slope = 2.0 }}
+[components.g1]
+fmu = "CGain.fmu"
+parameters = {{ k = 3.0 }}
+[components.g2]
+fmu = "CGain.fmu"
+parameters = {{ k = -0.5 }}
+[components.int]
+fmu = "CIntegrator.fmu"
+[[connections]]
+from = "g1.y"
+to = "g2.u"
+[[connections]]
+from = "src.y"
+to = "g1.u"
+[[connections]]
+from = "g2.y"
+to = "int.u"
+"""
+
+
+def test_jacobi_propagates_feedthrough_chain_in_topological_order(fmu_dir, write_scenario):
+    path = write_scenario(CHAIN.format())
+    system = check_scenario(path)
+    from armcosim.master.algorithms import Jacobi
+    plan = Jacobi().plan(system)
+    assert ops_summary(plan.propagate) == "get src(3), get int(1), set g1(1), get g1(1), set g2(1), get g2(1), set int(1)"
+    r = run_scenario(path)
+    y = 1.0 + 2.0 * r["time"]
+    np.testing.assert_allclose(r["g2.y"], -1.5 * y, rtol=RTOL)  # same-time values along the chain, t_0 included
+    h = 0.1
+    expected = np.concatenate([[0.0], np.cumsum(h * -1.5 * y[:-1])])
+    np.testing.assert_allclose(r["int.y"], expected, rtol=RTOL, atol=1e-15)
+
+
+def test_multirate_holds_outputs(fmu_dir, write_scenario):
+    path = write_scenario(RAMP.format(algo="jacobi").replace('fmu = "CIntegrator.fmu"',
+                                                             'fmu = "CIntegrator.fmu"\nstep_multiple = 4'))
+    r = run_scenario(path)
+    h, m = 0.01, 4
+    k = np.arange(101)
+    j = k // m  # the integrator's last communication point is m*j
+    expected = (m * h) * (m * h) * j * (j - 1) / 2  # sum_i (m h) * (m i h), i < j
+    np.testing.assert_allclose(r["int.y"], expected, rtol=RTOL, atol=1e-15)
+    assert r.metadata["components"]["int"]["step_multiple"] == 4
+
+
+def test_event_changes_tunable_parameter_at_its_point(fmu_dir, write_scenario):
+    path = write_scenario(CHAIN.format() + """
+[[events]]
+time = 0.3
+set = { "g1.k" = 10.0 }
+""")
+    r = run_scenario(path)
+    y = 1.0 + 2.0 * r["time"]
+    k1 = np.where(r["time"] >= 0.3 - 1e-12, 10.0, 3.0)
+    np.testing.assert_allclose(r["g2.y"], -0.5 * k1 * y, rtol=RTOL)
+    assert r.metadata["events_applied"] == [
+        {"time": pytest.approx(0.3), "index": 3, "origin": "[[events]] #1", "set": {"g1.k": 10.0}}]
+
+
+def test_output_interval_and_selected_variables(fmu_dir, write_scenario):
+    path = write_scenario(CHAIN.format() + """
+[output]
+variables = ["g2.y", "g1.k", "int.u"]
+output_interval = 0.2
+""".replace("stop = 0.5", "stop = 0.4"))
+    text = path.read_text().replace("stop = 0.5", "stop = 0.4")
+    path.write_text(text)
+    r = run_scenario(path)
+    assert r.columns == ["time", "g2.y", "g1.k", "int.u"]
+    np.testing.assert_allclose(r["time"], [0.0, 0.2, 0.4], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(r["g1.k"], 3.0)           # a parameter, read at record time
+    np.testing.assert_allclose(r["int.u"], r["g2.y"])    # an input equals its source
+
+
+def test_integer_and_boolean_exchange_and_parameters(fmu_dir, write_scenario):
+    path = write_scenario("""
+[experiment]
+stop = 0.4
+step = 0.1
+[components.src]
+fmu = "CSource.fmu"
+parameters = { mode = 3, enabled = true, slope = 0.0, offset = 1.0 }
+[components.g]
+fmu = "CGain.fmu"
+parameters = { k = 5.0 }
+[[connections]]
+from = "src.odd"
+to = "g.bypass"
+[[connections]]
+from = "src.y"
+to = "g.u"
+""")
+    r = run_scenario(path)
+    np.testing.assert_array_equal(r["src.steps"], [0, 1, 2, 3, 4])
+    np.testing.assert_array_equal(r["src.odd"], [0, 1, 0, 1, 0])
+    np.testing.assert_array_equal(r["src.y"], 4.0)  # offset + mode (Integer parameter)
+    np.testing.assert_array_equal(r["g.y"], [20.0, 4.0, 20.0, 4.0, 20.0])  # bypass (Boolean input) toggles
+    r2 = run_scenario(path, set={"src.enabled": False})
+    np.testing.assert_array_equal(r2["src.y"], 1.0)
+
+
+def test_same_scenario_gives_bit_identical_results(fmu_dir, write_scenario, tmp_path):
+    path = write_scenario(FEEDBACK.format(h=0.01, algo="jacobi"))
+    a = run_scenario(path, out=tmp_path / "a")
+    b = run_scenario(path, out=tmp_path / "b")
+    assert a.data.tobytes() == b.data.tobytes()
+    assert (tmp_path / "a" / "results.csv").read_bytes() == (tmp_path / "b" / "results.csv").read_bytes()
+
+
+def test_gauss_seidel_order_and_algebraic_loop_allowed(fmu_dir, write_scenario):
+    """A feedthrough ring is a loop under Jacobi but runs under Gauss-Seidel in the given order."""
+    path = write_scenario("""
+[experiment]
+stop = 0.3
+step = 0.1
+algorithm = "gauss-seidel"
+order = ["g2", "g1"]
+[components.g1]
+fmu = "CGain.fmu"
+parameters = { k = 0.5 }
+[components.g2]
+fmu = "CGain.fmu"
+parameters = { k = 2.0 }
+[[connections]]
+from = "g1.y"
+to = "g2.u"
+[[connections]]
+from = "g2.y"
+to = "g1.u"
+""")
+    r = run_scenario(path)
+    assert r.metadata["experiment"]["order"] == ["g2", "g1"]
+    np.testing.assert_array_equal(r["g1.y"], 0.0)  # the ring's fixed point from zero start values

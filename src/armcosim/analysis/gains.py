@@ -214,9 +214,11 @@ def design_report(kp: float | Sequence[float], kv: float | Sequence[float], *,
                             f"{p:.6g} 1/s (r{2 * j + 2}{2 * j + 2} = 2 (kv - psi) = {2 * (v - p):.6g} <= 0, eq. (26))")
     r_eig = np.linalg.eigvalsh(r)
     o_eig = np.linalg.eigvalsh(omega)
-    if not o_eig[0] > 0.0:
-        problems.append(f"Omega of eq. (30) is not positive definite (smallest eigenvalue {o_eig[0]:.6g}); "
-                        "needs kp + psi kv > psi^2 per joint")
+    for j in range(2):
+        o11 = kp2[j] + psi2[j] * kv2[j]
+        if not o11 > psi2[j] ** 2:
+            problems.append(f"joint {j + 1}: Omega of eq. (30) is not positive definite: needs "
+                            f"kp + psi kv = {o11:.6g} > psi^2 = {psi2[j] ** 2:.6g} (section 3.3)")
     omega_lyap = None
     lyap_err = None
     if np.all(np.real(np.linalg.eigvals(A)) < 0.0):

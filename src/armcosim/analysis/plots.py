@@ -138,11 +138,11 @@ def parse_psi_rule(rule: str) -> float | None:
         try:
             v = float(rule[6:])
         except ValueError:
-            raise ValueError(f"psi rule: expected 'fixed:<number>', got {rule!r}") from None
+            raise ValueError(f"psi-rule: expected 'fixed:<number>', got {rule!r}") from None
         if not math.isfinite(v):
-            raise ValueError(f"psi rule: expected a finite value, got {rule!r}")
+            raise ValueError(f"psi-rule: expected a finite value, got {rule!r}")
         return v
-    raise ValueError(f"psi rule: expected 'eq29' or 'fixed:VALUE', got {rule!r}")
+    raise ValueError(f"psi-rule: expected 'eq29' or 'fixed:VALUE', got {rule!r}")
 
 
 def spr_map(kp: Sequence[float], kv: Sequence[float], *, psi_rule: str = "eq29") -> SPRMap:

@@ -90,11 +90,11 @@ class FmuLog:
             self.logger.log(level, "[%s] %s", _STATUS[status] if 0 <= status < 6 else status, text)
 
     def last(self, n: int = 4) -> str:
-        """The last ``n`` messages, most severe first kept, as one line."""
+        """The last ``n`` messages (plus older warnings/errors, up to two), oldest first, as one line."""
         msgs = list(self.messages)
-        important = [m for m in msgs if m[0] >= 1]
-        chosen = (important or msgs)[-n:]
-        parts = [f"[{_STATUS[s] if 0 <= s < 6 else s}] {t.strip()}" for s, _, t in chosen]
+        chosen = msgs[-n:]
+        older = [m for m in msgs[:-n] if m[0] >= 1][-2:] if len(msgs) > n else []
+        parts = [f"[{_STATUS[s] if 0 <= s < 6 else s}] {t.strip()}" for s, _, t in older + chosen]
         return " | ".join(p.replace("\n", " ") for p in parts)
 
 
@@ -822,7 +822,7 @@ class Execution:
             row[1:1 + len(self.S)] = self.S
             row[1 + len(self.S):] = np.nan
             self._nrec += 1
-        raise StepError(self._message(c, f"output {var} is {arr[bad]!r} (non-finite)", t,
+        raise StepError(self._message(c, f"output {var} is {float(arr[bad])!r} (non-finite)", t,
                                       hint="The run stops at the first non-finite value."),
                         component=cname, time=t, status="non-finite", variable=var)
 

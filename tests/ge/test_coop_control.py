@@ -27,7 +27,9 @@ def test_paper_gains():
 
 
 def test_pseudo_inverse_term_and_force_direction():
-    """u = L (L^T L)^-1 K r satisfies L^T u = K r (what (39) needs) and j^T u = 0."""
+    """u = L (L^T L)^-1 K r satisfies L^T u = K r (what (39) needs) and j^T u = 0.
+
+    Closed-form 2x2 inverse on O(1)-O(10) numbers: exact up to a few ulp, 1e-13."""
     rng = np.random.default_rng(0)
     for _ in range(50):
         q = rng.uniform(0.5, 2.0, size=2)

@@ -112,7 +112,7 @@ def test_reduced_model_properties_2_and_3():
     for name, P in P_SETS.items():
         for q, qd, *_ in random_states(20):
             red = coop.reduced_model(q, qd, P, GEOM)
-            assert np.max(np.abs(red.ML - red.ML.T)) < 1e-15
+            assert np.max(np.abs(red.ML - red.ML.T)) < 1e-15   # L^T M L: symmetric to rounding
             assert np.all(np.linalg.eigvalsh(red.ML) > 0), name
             MLp = coop.reduced_model(q + h * qd, qd, P, GEOM).ML
             MLm = coop.reduced_model(q - h * qd, qd, P, GEOM).ML

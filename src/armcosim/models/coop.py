@@ -53,7 +53,7 @@ __all__ = [
     "paper_P", "physical_P", "plant_P", "object_mass", "check_P",
     "tip_position", "tip_in_object", "object_position", "constraint",
     "object_from_arm", "object_rates", "contact_normal", "arm_jacobian", "jacobian",
-    "L_matrix", "L_dot", "force_direction",
+    "L_matrix", "L_dot", "force_direction", "ReducedModel",
     "arm_mass_matrix", "arm_coriolis", "arm_gravity",
     "full_mass_matrix", "full_coriolis", "full_gravity",
     "reduced_model", "regressor", "constrained_dynamics", "constrained_dynamics_full",

@@ -24,7 +24,7 @@ from .coop import CoopGeometry, CoopModelError
 
 __all__ = ["UnreachablePathError", "CoopPath", "object_path", "tip_path_on_object",
            "desired_tip", "inverse_kinematics", "inverse_kinematics_rates",
-           "desired_joint_trajectory", "path_reach_report"]
+           "JointTrajectory", "desired_joint_trajectory", "ReachReport", "path_reach_report"]
 
 
 class UnreachablePathError(CoopModelError):

@@ -169,7 +169,7 @@ class JointSPR:
         First ω (rad/s) where an SPR condition fails (0 for Re G(0) ≤ 0, ω_c for a sign change,
         ``inf`` for the high-frequency condition); None when SPR or when only Hurwitz fails.
     grid_min : float
-        Minimum of Re G on a logarithmic grid 10⁻³..10⁴·ω_n (a sanity check of ``min_re``).
+        Minimum of Re G on ω = 0 and a logarithmic grid 10⁻³..10⁴·ω_n (a sanity check of ``min_re``).
     passivity : PassivityCheck or None
     kyp_sdp : KYPCheck or None
     kyp_analytic : KYPCheck
@@ -300,11 +300,15 @@ def spr_margin(kp: float, kv: float, psi: float) -> float:
 
     G(s − ε) = (s + ψ − ε)/(s² + (kv − 2ε) s + kp − kv ε + ε²) is the same family with
     ψ' = ψ − ε and kv' − ψ' = kv − ψ − ε, so ε* = min(ψ, kv − ψ, min |Re pole|) (poles in the
-    open left half-plane), and 0 (clipped) when G is not SPR. It bounds the exponential rate
+    open left half-plane), and 0 (clipped) when G is not SPR. When the zero cancels a pole
+    (kp − kv ψ + ψ² = 0), G = 1/(s + kv − ψ) and ε* = kv − ψ. It bounds the exponential rate
     the SPR property guarantees.
     """
     if not (kp > 0.0 and kv > 0.0):
         return 0.0
+    if psi > 0.0 and abs(kp - kv * psi + psi * psi) <= 1e-12 * kp:
+        # the zero cancels the pole at -psi: G(s) = 1/(s + kv - psi)
+        return max(0.0, kv - psi)
     disc = kv * kv - 4.0 * kp
     slow = (kv - math.sqrt(disc)) / 2.0 if disc >= 0.0 else kv / 2.0
     return max(0.0, min(psi, kv - psi, slow))
@@ -461,7 +465,7 @@ def joint_spr(kp: float, kv: float, psi: float, *, joint: int = 1, ispassive: bo
             failing = math.inf
     spr = not reasons
     wn = math.sqrt(abs(kp)) if kp != 0.0 else 1.0
-    grid = np.logspace(-3, 4, 20001) * wn
+    grid = np.concatenate([[0.0], np.logspace(-3, 4, 20001) * wn])
     grid_vals = re_g(grid, kp, kv, psi)
     grid_min = float(np.nanmin(grid_vals)) if np.any(np.isfinite(grid_vals)) else math.nan
     A, B, C = _joint_matrices(kp, kv, psi)

@@ -505,7 +505,7 @@ class Execution:
                             ibuf[:] = S[src]
                         out.append((c.index, pre, functools.partial(f, c.cc, vr, nn, ptr), None, label,
                                     tuple(names), False, ibuf))
-        return [t[:7] + ((t[7],) if len(t) > 7 else ()) for t in out]
+        return [t[:7] + ((t[7],) if len(t) > 7 else (None,)) for t in out]  # uniform 8-tuples
 
     def _extra_columns(self) -> None:
         """Recorded variables that are not exchanged outputs: read at record time into ``E``."""
@@ -686,21 +686,20 @@ class Execution:
                     t_now = t_start + k * h
                     tk.value = t_now
                     t0 = pc()
-                    for op in adv:
-                        ci = op[0]
-                        if op[6]:
+                    for ci, pre, call, post, label, names, is_step, _keep in adv:
+                        if is_step:
                             f, cc, hh = dosteps[ci]
                             st = f(cc, tk, hh, one)
                             if st:
                                 fail(st, ci, f"fmi2DoStep(t={t_now:.9g}, h={hh.value:.9g})", (), t_now)
                         else:
-                            if op[1] is not None:
-                                op[1]()
-                            st = op[2]()
+                            if pre is not None:
+                                pre()
+                            st = call()
                             if st:
-                                fail(st, ci, op[4], op[5], t_now)
-                            if op[3] is not None:
-                                op[3]()
+                                fail(st, ci, label, names, t_now)
+                            if post is not None:
+                                post()
                         t1 = pc()
                         spent[ci] += t1 - t0
                         t0 = t1
@@ -711,15 +710,14 @@ class Execution:
                     if k in events:
                         self._apply_events(events[k], t_now)
                     t0 = pc()
-                    for op in prop:
-                        ci = op[0]
-                        if op[1] is not None:
-                            op[1]()
-                        st = op[2]()
+                    for ci, pre, call, post, label, names, is_step, _keep in prop:
+                        if pre is not None:
+                            pre()
+                        st = call()
                         if st:
-                            fail(st, ci, op[4], op[5], t_now)
-                        if op[3] is not None:
-                            op[3]()
+                            fail(st, ci, label, names, t_now)
+                        if post is not None:
+                            post()
                         t1 = pc()
                         spent[ci] += t1 - t0
                         t0 = t1

@@ -1,0 +1,463 @@
+"""SSP 1.0 archives: export a scenario as ``system.ssp``, import any SSP as scenario data.
+
+An SSP (System Structure and Parameterization, Modelica Association, version 1.0) archive
+is a zip file with ``SystemStructure.ssd`` at its root and, here, the FMUs under
+``resources/``. :func:`export_ssp` writes
+
+- one ``ssd:Component`` per scenario component (``source="resources/<fmu>"``) with a
+  ``ssd:Connector`` for each of its inputs, outputs and bound parameters (units from the
+  modelDescription, ``ssd:Units`` with the SI base-unit exponents);
+- the component's parameters as a ``ssd:ParameterBinding`` with inline
+  ``ssd:ParameterValues/ssv:ParameterSet`` (or, with ``ssv=True``, a ``source`` pointing at
+  ``resources/<component>.ssv``);
+- one ``ssd:Connection`` per scalar link (vector shorthand already expanded by the master's
+  :func:`~armcosim.master.resolve`);
+- ``ssd:DefaultExperiment`` (start, stop) plus an ``armcosim`` annotation with the step size
+  and algorithm, which SSP 1.0 has no attribute for.
+
+:func:`load_ssp` goes the other way for any SSP 1.0 archive, ours or not, and returns the
+scenario data (components, parameters, connections, experiment);
+:func:`scenario_document_from_ssp` returns it as a document shaped like a scenario TOML,
+with the folder the FMUs were extracted to, for :func:`armcosim.run_scenario`.
+
+What SSP 1.0 cannot express and the importer rejects (with every problem listed): nested
+systems, system-level connectors used in connections, connection transformations, parameter
+mappings, and parameter units that differ from the FMU's.
+"""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import tempfile
+import zipfile
+from collections.abc import Sequence
+from pathlib import Path, PurePosixPath
+from xml.dom import minidom
+from xml.etree import ElementTree as ET
+
+from .errors import ScenarioError
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
+    "armcosim": "https://armcosim.invalid/ssp/experiment/1.0",
+}
+#: Annotation type of the experiment settings SSP 1.0 has no attributes for.
+ANNOTATION_TYPE = "org.armcosim.experiment"
+FMU_MIME = "application/x-fmu-sharedlibrary"
+_FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+
+for _prefix, _uri in NS.items():
+    ET.register_namespace(_prefix, _uri)
+
+
+def _q(prefix: str, tag: str) -> str:
+    return f"{{{NS[prefix]}}}{tag}"
+
+
+def _fmt(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+# ---------------------------------------------------------------------------------- export
+
+
+def _unit_definitions(fmu_paths: Sequence[Path]) -> dict[str, dict[str, str]]:
+    """name -> BaseUnit attributes, from the FMUs' UnitDefinitions."""
+    units: dict[str, dict[str, str]] = {}
+    for path in fmu_paths:
+        with zipfile.ZipFile(path) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+        for u in root.iterfind("UnitDefinitions/Unit"):
+            base = u.find("BaseUnit")
+            attrs = {} if base is None else {k: v for k, v in base.attrib.items()
+                                            if k not in ("factor", "offset")}
+            units.setdefault(u.get("name"), attrs)
+    return units
+
+
+def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
+              parameter_set: str = "initialValues") -> tuple[bytes, dict[str, bytes]]:
+    """The ``SystemStructure.ssd`` of a resolved :class:`~armcosim.master.System`.
+
+    Parameters
+    ----------
+    system : armcosim.master.System
+    fmu_names : dict
+        Component name -> file name of its FMU inside ``resources/``.
+    ssv : bool
+        Write the parameters to ``resources/<component>.ssv`` instead of inline.
+    parameter_set : str
+        Name of every component's ``ssv:ParameterSet``. Ecos applies only the sets named by
+        ``ecos simulate --parameterSet NAME`` (``EcosSimulation.init(parameter_set=NAME)``), so
+        all components use one name.
+
+    Returns
+    -------
+    (bytes, dict)
+        The SSD and the extra archive entries (the SSV files).
+    """
+    sc = system.scenario
+    exp = system.experiment
+    name = Path(getattr(sc, "path", None) or "system").stem
+    extra: dict[str, bytes] = {}
+    root = ET.Element(_q("ssd", "SystemStructureDescription"), {"version": "1.0", "name": name})
+    desc = getattr(sc, "description", None)
+    sysel = ET.SubElement(root, _q("ssd", "System"), {"name": name, **({"description": desc} if desc else {})})
+    elements = ET.SubElement(sysel, _q("ssd", "Elements"))
+    used_units = set()
+    connected = {lk.source for lk in system.links} | {lk.target for lk in system.links}
+    for info in system.components:
+        comp = ET.SubElement(elements, _q("ssd", "Component"), {
+            "name": info.name, "type": FMU_MIME, "source": f"resources/{fmu_names[info.name]}"})
+        conns = ET.SubElement(comp, _q("ssd", "Connectors"))
+        bound = {v.name: (v, value) for v, value, _ in info.start_values}
+        for v in info.variables.values():
+            if v.causality in ("input", "output") or v.name in bound or (info.name, v.name) in connected:
+                kind = v.causality if v.causality in ("input", "output", "parameter",
+                                                      "calculatedParameter") else "unspecified"
+                c = ET.SubElement(conns, _q("ssd", "Connector"), {"name": v.name, "kind": kind})
+                t = ET.SubElement(c, _q("ssc", v.type if v.type != "Enumeration" else "Integer"))
+                if v.type == "Real" and v.unit:
+                    t.set("unit", v.unit)
+                    used_units.add(v.unit)
+        if bound:
+            pset = ET.Element(_q("ssv", "ParameterSet"), {"version": "1.0", "name": parameter_set})
+            params = ET.SubElement(pset, _q("ssv", "Parameters"))
+            for vname, (v, value) in bound.items():
+                p = ET.SubElement(params, _q("ssv", "Parameter"), {"name": vname})
+                attrs = {"value": _fmt(float(value) if v.type == "Real" else value)}
+                if v.type == "Real" and v.unit:
+                    attrs["unit"] = v.unit
+                ET.SubElement(p, _q("ssv", v.type if v.type != "Enumeration" else "Integer"), attrs)
+            bindings = ET.SubElement(comp, _q("ssd", "ParameterBindings"))
+            if ssv:
+                entry = f"resources/{info.name}.ssv"
+                extra[entry] = _pretty(pset)
+                ET.SubElement(bindings, _q("ssd", "ParameterBinding"),
+                              {"type": "application/x-ssp-parameter-set", "source": entry})
+            else:
+                b = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
+                ET.SubElement(b, _q("ssd", "ParameterValues")).append(pset)
+    connections = ET.SubElement(sysel, _q("ssd", "Connections"))
+    for lk in system.links:
+        ET.SubElement(connections, _q("ssd", "Connection"), {
+            "startElement": lk.source[0], "startConnector": lk.source[1],
+            "endElement": lk.target[0], "endConnector": lk.target[1]})
+    defs = _unit_definitions([c.fmu_path for c in system.components])
+    units = ET.SubElement(root, _q("ssd", "Units"))
+    for u in sorted(used_units):
+        ue = ET.SubElement(units, _q("ssc", "Unit"), {"name": u})
+        ET.SubElement(ue, _q("ssc", "BaseUnit"), defs.get(u, {}))
+    ET.SubElement(root, _q("ssd", "DefaultExperiment"),
+                  {"startTime": repr(float(exp.start)), "stopTime": repr(float(exp.stop))})
+    ann = ET.SubElement(ET.SubElement(root, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
+                        {"type": ANNOTATION_TYPE})
+    ET.SubElement(ann, _q("armcosim", "Experiment"),
+                  {"stepSize": repr(float(exp.step)), "algorithm": str(system.algorithm)})
+    return _pretty(root), extra
+
+
+def _pretty(element: ET.Element) -> bytes:
+    return minidom.parseString(ET.tostring(element)).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def export_ssp(scenario_path: str | os.PathLike, out_path: str | os.PathLike, *,
+               fmu_path: Sequence[str | os.PathLike] | None = None, ssv: bool = False,
+               parameter_set: str = "initialValues") -> Path:
+    """Write the scenario as an SSP 1.0 archive with its FMUs inside.
+
+    Parameters
+    ----------
+    scenario_path : path-like
+        A scenario TOML (validated and resolved by the master first).
+    out_path : path-like
+        The ``.ssp`` file to write (its folder must exist).
+    fmu_path : sequence of path-like, optional
+        Extra folders to look for the FMUs in (as for :func:`armcosim.run_scenario`).
+    ssv : bool
+        Put each component's parameters in ``resources/<component>.ssv`` instead of inline.
+    parameter_set : str
+        Name of the parameter sets (see :func:`build_ssd`): run it in Ecos with
+        ``ecos simulate --path system.ssp --parameterSet initialValues --stepSize 0.001``.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_path``.
+
+    Raises
+    ------
+    ScenarioError
+        If the scenario is invalid, or has timed events (SSP 1.0 cannot hold them).
+    """
+    from .master import check_scenario
+
+    system = check_scenario(scenario_path, fmu_path=fmu_path)
+    if system.events:
+        raise ScenarioError(str(scenario_path), [
+            f"[[events]] at t = {ev.time} s ({ev.origin}): SSP 1.0 has no timed events; "
+            "export a scenario without events" for ev in system.events])
+    fmu_names: dict[str, str] = {}
+    files: dict[str, Path] = {}
+    for info in system.components:
+        fname = info.fmu_path.name
+        if fname in files and files[fname].resolve() != info.fmu_path.resolve():
+            fname = f"{info.name}_{fname}"
+        files[fname] = info.fmu_path
+        fmu_names[info.name] = fname
+    ssd, extra = build_ssd(system, fmu_names=fmu_names, ssv=ssv, parameter_set=parameter_set)
+    entries = {"SystemStructure.ssd": ssd, **extra}
+    for fname, path in files.items():
+        entries[f"resources/{fname}"] = Path(path).read_bytes()
+    out = Path(out_path)
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
+        for entry in sorted(entries):
+            info = zipfile.ZipInfo(entry, _FIXED_ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            z.writestr(info, entries[entry])
+    return out
+
+
+# ---------------------------------------------------------------------------------- import
+
+
+def _value(typed: ET.Element, problems: list[str], where: str):
+    kind = typed.tag.split("}")[-1]
+    text = typed.get("value")
+    if text is None:
+        problems.append(f"{where}: ssv:{kind} without a value attribute")
+        return None
+    try:
+        if kind == "Real":
+            return float(text)
+        if kind in ("Integer", "Enumeration"):
+            return int(text)
+        if kind == "Boolean":
+            if text not in ("true", "false", "1", "0"):
+                raise ValueError(text)
+            return text in ("true", "1")
+        if kind == "String":
+            return text
+    except ValueError:
+        problems.append(f"{where}: expected a {kind} value, got {text!r}")
+        return None
+    problems.append(f"{where}: parameter type ssv:{kind} is not supported (Real, Integer, Boolean, String)")
+    return None
+
+
+def _parameter_set(pset: ET.Element, problems: list[str], where: str) -> dict[str, tuple]:
+    out = {}
+    for p in pset.iterfind("ssv:Parameters/ssv:Parameter", NS):
+        name = p.get("name")
+        typed = next(iter(p), None)
+        if name is None or typed is None:
+            problems.append(f"{where}: ssv:Parameter needs a name and one typed child")
+            continue
+        value = _value(typed, problems, f"{where}: parameter {name}")
+        if value is not None:
+            out[name] = (value, typed.get("unit"))
+    return out
+
+
+def _read_member(z: zipfile.ZipFile, base: PurePosixPath, source: str, problems, where) -> bytes | None:
+    entry = str(base / source) if not source.startswith("/") else source.lstrip("/")
+    entry = os.path.normpath(entry).replace(os.sep, "/")
+    try:
+        return z.read(entry)
+    except KeyError:
+        problems.append(f"{where}: {source!r} is not in the archive")
+        return None
+
+
+def load_ssp(path: str | os.PathLike) -> dict:
+    """The scenario data of an SSP 1.0 archive.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``.ssp`` file (zip with ``SystemStructure.ssd``).
+
+    Returns
+    -------
+    dict
+        ``{"name", "description", "components": {name: {"source", "parameters"}},
+        "connections": [(from, to), ...], "experiment": {"start", "stop", "step",
+        "algorithm"}}`` where ``source`` is the FMU's path inside the archive,
+        ``parameters`` maps variable names to values, ``from``/``to`` are
+        ``"component.variable"`` and experiment entries are present only when the SSP says
+        them (``step``/``algorithm`` come from the armcosim annotation).
+
+    Raises
+    ------
+    ScenarioError
+        Listing everything in the archive that cannot be turned into a scenario.
+    """
+    path = Path(path)
+    problems: list[str] = []
+    try:
+        z = zipfile.ZipFile(path)
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise ScenarioError(str(path), [f"not a readable zip archive: {exc}"]) from None
+    with z:
+        try:
+            root = ET.fromstring(z.read("SystemStructure.ssd"))
+        except KeyError:
+            raise ScenarioError(str(path), ["no SystemStructure.ssd at the root of the archive"]) from None
+        except ET.ParseError as exc:
+            raise ScenarioError(str(path), [f"SystemStructure.ssd: {exc}"]) from None
+        if root.tag != _q("ssd", "SystemStructureDescription"):
+            raise ScenarioError(str(path), [f"SystemStructure.ssd: root element {root.tag}, expected "
+                                            f"ssd:SystemStructureDescription of SSP 1.0"])
+        base = PurePosixPath(".")
+        system = root.find("ssd:System", NS)
+        if system is None:
+            raise ScenarioError(str(path), ["SystemStructure.ssd: no ssd:System"])
+        out = {"name": root.get("name") or system.get("name") or path.stem,
+               "description": system.get("description") or root.get("description") or "",
+               "components": {}, "connections": [], "experiment": {}}
+        for sub in system.iterfind("ssd:Elements/ssd:System", NS):
+            problems.append(f"ssd:System {sub.get('name')!r}: nested systems are not supported; flatten it")
+        if system.find("ssd:ParameterBindings", NS) is not None:
+            problems.append("ssd:System: system-level ParameterBindings are not supported; bind parameters "
+                            "on the components")
+        for comp in system.iterfind("ssd:Elements/ssd:Component", NS):
+            cname = comp.get("name")
+            where = f"ssd:Component {cname!r}"
+            ctype = comp.get("type", FMU_MIME)
+            if ctype != FMU_MIME:
+                problems.append(f"{where}: type {ctype!r}, expected {FMU_MIME!r}")
+            source = comp.get("source")
+            if not source:
+                problems.append(f"{where}: no source")
+                continue
+            entry = os.path.normpath(str(base / source)).replace(os.sep, "/")
+            if entry not in z.namelist():
+                problems.append(f"{where}: source {source!r} is not in the archive (FMUs must be inside)")
+            params: dict[str, tuple] = {}
+            for b in comp.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+                prefix = b.get("prefix") or ""
+                if b.find("ssd:ParameterMapping", NS) is not None:
+                    problems.append(f"{where}: ssd:ParameterMapping is not supported")
+                sets = []
+                if b.get("source"):
+                    data = _read_member(z, base, b.get("source"), problems, where)
+                    if data is not None:
+                        sets.append(ET.fromstring(data))
+                sets += b.findall("ssd:ParameterValues/ssv:ParameterSet", NS)
+                for pset in sets:
+                    for pname, value in _parameter_set(pset, problems, where).items():
+                        if prefix and not pname.startswith(prefix):
+                            continue
+                        params[pname[len(prefix):]] = value
+            out["components"][cname] = {"source": entry, "parameters": params}
+        for c in system.iterfind("ssd:Connections/ssd:Connection", NS):
+            a, av, b, bv = (c.get(k) for k in ("startElement", "startConnector", "endElement", "endConnector"))
+            where = f"ssd:Connection {a}.{av} -> {b}.{bv}"
+            if not a or not b:
+                problems.append(f"{where}: connections to the system's own connectors are not supported")
+                continue
+            if len(c):
+                problems.append(f"{where}: transformations ({', '.join(e.tag.split('}')[-1] for e in c)}) "
+                                "are not supported")
+            out["connections"].append((f"{a}.{av}", f"{b}.{bv}"))
+        de = root.find("ssd:DefaultExperiment", NS)
+        if de is not None:
+            for attr, key in (("startTime", "start"), ("stopTime", "stop")):
+                if de.get(attr) is not None:
+                    out["experiment"][key] = float(de.get(attr))
+        for ann in root.iterfind("ssd:Annotations/ssc:Annotation", NS):
+            if ann.get("type") == ANNOTATION_TYPE:
+                e = ann.find("armcosim:Experiment", NS)
+                if e is not None and e.get("stepSize"):
+                    out["experiment"]["step"] = float(e.get("stepSize"))
+                if e is not None and e.get("algorithm"):
+                    out["experiment"]["algorithm"] = e.get("algorithm")
+    if problems:
+        raise ScenarioError(str(path), problems)
+    return out
+
+
+def _check_units(data: dict, fmu_dir: Path, path: Path) -> None:
+    """Parameters whose SSV unit differs from the FMU's are an error (no conversion here)."""
+    from fmpy import read_model_description
+    problems = []
+    for cname, comp in data["components"].items():
+        md = read_model_description(str(fmu_dir / comp["source"]))
+        units = {v.name: (v.unit or (v.declaredType.unit if v.declaredType else None))
+                 for v in md.modelVariables}
+        for pname, (_, unit) in comp["parameters"].items():
+            if unit and pname in units and units[pname] and unit != units[pname]:
+                problems.append(f"ssd:Component {cname!r}: parameter {pname} in {unit!r}, but the FMU's unit "
+                                f"is {units[pname]!r}; expected the same unit (no conversion is done)")
+    if problems:
+        raise ScenarioError(str(path), problems)
+
+
+def _default_step(data: dict, fmu_dir: Path) -> float | None:
+    from fmpy import read_model_description
+    steps = []
+    for comp in data["components"].values():
+        de = read_model_description(str(fmu_dir / comp["source"])).defaultExperiment
+        if de is not None and de.stepSize:
+            steps.append(float(de.stepSize))
+    return min(steps) if steps else None
+
+
+def scenario_document_from_ssp(path: str | os.PathLike, *, extract_to: str | os.PathLike | None = None
+                               ) -> tuple[dict, Path]:
+    """An SSP archive as a scenario document (the dict a scenario TOML parses to).
+
+    The FMUs are extracted to ``extract_to`` (default: a new temporary folder that the
+    caller owns); component ``fmu`` entries are paths relative to that folder, which is
+    returned as ``fmu_dir`` (pass it as ``fmu_path=[fmu_dir]``).
+
+    The experiment's step size comes from the armcosim annotation, else the smallest
+    ``DefaultExperiment/@stepSize`` of the FMUs; the algorithm from the annotation, else
+    ``"jacobi"``.
+
+    Returns
+    -------
+    (dict, pathlib.Path)
+        ``{"description", "components": {name: {"fmu", "parameters"}}, "connections":
+        [{"from", "to"}], "experiment": {"start", "stop", "step", "algorithm"}}`` and
+        ``fmu_dir``.
+
+    Raises
+    ------
+    ScenarioError
+    """
+    path = Path(path)
+    data = load_ssp(path)
+    fmu_dir = Path(extract_to) if extract_to is not None else Path(tempfile.mkdtemp(prefix="armcosim_ssp_"))
+    fmu_dir.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(path) as z:
+        for comp in data["components"].values():
+            target = fmu_dir / comp["source"]
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with z.open(comp["source"]) as src, open(target, "wb") as dst:
+                shutil.copyfileobj(src, dst)
+    _check_units(data, fmu_dir, path)
+    exp = dict(data["experiment"])
+    if "step" not in exp:
+        step = _default_step(data, fmu_dir)
+        if step is not None:
+            exp["step"] = step
+    exp.setdefault("start", 0.0)
+    exp.setdefault("algorithm", "jacobi")
+    doc = {"description": data["description"] or f"SSP {path.name}",
+           "components": {name: {"fmu": comp["source"],
+                                 "parameters": {k: v for k, (v, _) in comp["parameters"].items()}}
+                          for name, comp in data["components"].items()},
+           "connections": [{"from": a, "to": b} for a, b in data["connections"]],
+           "experiment": exp}
+    if not all(math.isfinite(x) for x in (exp.get("start", 0.0), exp.get("stop", 0.0))):
+        raise ScenarioError(str(path), ["ssd:DefaultExperiment: start and stop must be finite"])
+    return doc, fmu_dir

@@ -35,12 +35,13 @@ definite; section 4.2 uses ``Gamma_kij = 0.1``, ``Q_kij = 0.2``, ``U_kij = 5`` (
 Centres are the crossing points of an even grid over the planned ranges of section 4.2,
 ``q^1 in [-1.2, 1.7]`` rad and ``q^1' in [-1, 1]`` rad/s, with 120 nodes per network:
 ``10 x 12`` over ``(theta1, theta2)`` for M and G, ``5 x 6 x 2 x 2`` over
-``(theta1, theta2, theta1', theta2')`` for C (:func:`paper_networks`).  The Gaussians are
-separable on a grid, ``a(x) = prod_d exp(-(x_d - mu_d)^2 / sigma^2)``, which is how
-:meth:`RBFGrid.basis` evaluates them (a few dozen exponentials per call instead of 240).
+``(theta1, theta2, theta1', theta2')`` for C (:func:`paper_networks`).
 
 Weights are held in ONE flat vector (:func:`split_weights` gives the views): the 6 M networks
-(row-major over k, j), then the 6 C networks, then the 3 G networks.
+(row-major over k, j), then the 3 G networks (so M and G, which share the basis, are one
+``(9, l_q)`` matrix-vector product), then the 6 C networks.  One step of the controller
+costs two basis evaluations, two matrix-vector products and two outer products (about 20 us,
+see docs/paper-notes-ge-rbf.md), independent of a loop over the 15 networks.
 
 Pure numpy; relative imports only (bundled into the FMU as ``armcosim_models``).
 """
@@ -58,6 +59,7 @@ __all__ = ["RBFGrid", "RBFNetworks", "RBFGains", "RBFControl", "PAPER_RBF_GAINS"
            "PAPER_Q_RANGE", "PAPER_QD_RANGE", "PAPER_GRID_Q", "PAPER_GRID_Z", "DEFAULT_SIGMA2",
            "grid_nodes", "paper_networks", "gaussian", "weight_count", "split_weights",
            "initial_weights", "rbf_control", "weight_rates", "true_terms", "matrix_norm",
+           "true_norms",
            "check_rbf_gains", "tracking_energy"]
 
 Vec = Sequence[float] | np.ndarray
@@ -76,48 +78,51 @@ DEFAULT_SIGMA2: float = 40.0
 
 
 # ---------------------------------------------------------------------------- networks
-class RBFGrid(NamedTuple):
+class RBFGrid:
     """Gaussian basis (70) with centres on the crossing points of an even grid.
 
-    Attributes
+    Parameters
     ----------
-    nodes : tuple of ndarray
-        1-D node coordinates per input dimension; the centres are their Cartesian
-        product in C order (last dimension fastest).
+    nodes : sequence of 1-D arrays
+        Node coordinates per input dimension; the centres are their Cartesian product in
+        C order (last dimension fastest).
     sigma2 : float
         Variance ``sigma^2`` of (70), in the squared units of the input.
     """
 
-    nodes: tuple
-    sigma2: float
+    __slots__ = ("nodes", "sigma2", "centres", "_neg_inv")
+
+    def __init__(self, nodes: Sequence[Sequence[float]], sigma2: float):
+        self.nodes = tuple(np.asarray(n, dtype=float) for n in nodes)
+        self.sigma2 = float(sigma2)
+        mesh = np.meshgrid(*self.nodes, indexing="ij")
+        #: ``(l, d)`` array of the centres ``mu_i`` (C order).
+        self.centres = np.ascontiguousarray(np.stack([m.ravel() for m in mesh], axis=1))
+        self._neg_inv = -1.0 / self.sigma2
+
+    def __repr__(self) -> str:
+        return f"RBFGrid(sizes={[len(n) for n in self.nodes]}, sigma2={self.sigma2!r})"
 
     @property
     def size(self) -> int:
         """Number of nodes ``l`` (the length of the basis vector)."""
-        return int(np.prod([len(n) for n in self.nodes]))
+        return self.centres.shape[0]
 
-    def centres(self) -> np.ndarray:
-        """All centres ``mu_i`` as an ``(l, d)`` array (C order)."""
-        mesh = np.meshgrid(*self.nodes, indexing="ij")
-        return np.stack([m.ravel() for m in mesh], axis=1)
+    @property
+    def dim(self) -> int:
+        """Input dimension ``d``."""
+        return self.centres.shape[1]
 
     def basis(self, x: Vec) -> np.ndarray:
-        """Basis vector ``a(x)`` of (70), shape ``(l,)``, using separability on the grid.
-
-        ``exp(-|x - mu|^2 / sigma^2) = prod_d exp(-(x_d - mu_d)^2 / sigma^2)``.
-        """
-        inv = 1.0 / self.sigma2
-        out = None
-        for xd, nd in zip(x, self.nodes):
-            f = np.exp(-inv * (nd - xd) ** 2)
-            out = f if out is None else np.multiply.outer(out, f).ravel()
-        return out
+        """Basis vector ``a(x)`` of (70), ``exp(-|x - mu_i|^2 / sigma^2)``, shape ``(l,)``."""
+        d = self.centres - np.asarray(x, dtype=float)
+        return np.exp(np.einsum("ij,ij->i", d, d) * self._neg_inv)
 
 
 def gaussian(x: Vec, centres: np.ndarray, sigma2: float) -> np.ndarray:
     """Gaussian functions (70), ``a_i(x) = exp(-(x - mu_i)^T (x - mu_i) / sigma^2)``.
 
-    Direct (non-separable) evaluation for any centres; the oracle of :meth:`RBFGrid.basis`.
+    The same evaluation as :meth:`RBFGrid.basis`, for any set of centres.
 
     Parameters
     ----------
@@ -198,13 +203,13 @@ def paper_networks(*, sigma2: float = DEFAULT_SIGMA2, sigma2_z: float | None = N
 
 
 def weight_count(net: RBFNetworks) -> int:
-    """Number of weights: ``6 l_q`` (M) + ``6 l_z`` (C) + ``3 l_q`` (G)."""
+    """Number of weights: ``6 l_q`` (M) + ``3 l_q`` (G) + ``6 l_z`` (C)."""
     lq, lz = net.sizes
     return 9 * lq + 6 * lz
 
 
 def split_weights(w: np.ndarray, net: RBFNetworks) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Views of the flat weight vector.
+    """Views of the flat weight vector (layout: M, G, C).
 
     Returns
     -------
@@ -216,8 +221,8 @@ def split_weights(w: np.ndarray, net: RBFNetworks) -> tuple[np.ndarray, np.ndarr
         ``beta_k`` of (74).
     """
     lq, lz = net.sizes
-    a, b = 6 * lq, 6 * lq + 6 * lz
-    return (w[:a].reshape(3, 2, lq), w[a:b].reshape(3, 2, lz), w[b:].reshape(3, lq))
+    return (w[:6 * lq].reshape(3, 2, lq), w[9 * lq:].reshape(3, 2, lz),
+            w[6 * lq:9 * lq].reshape(3, lq))
 
 
 def initial_weights(net: RBFNetworks, *, value: float = 0.0) -> np.ndarray:
@@ -337,10 +342,16 @@ def _sat(x: float) -> float:
     return -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
 
 
+_INV_SQRT2 = 1.0 / math.sqrt(2.0)
+
+
 def rbf_control(q1: Vec, qd1: Vec, q1_d: Vec, qd1_d: Vec, qdd1_d: Vec, weights: np.ndarray,
                 z: float, *, lambda_d: float, net: RBFNetworks, gains: RBFGains = PAPER_RBF_GAINS,
                 geometry: CoopGeometry = CoopGeometry()) -> RBFControl:
     """Neural-network control law (81) with the boundary layer of remark 5.
+
+    ``tau = M_hat q_r'' + C_hat q_r' + G_hat - J^1T n_c (lambda_d + k_lambda z)
+    + L (L^T L)^-1 [K r + K_s sat(r / Delta)]``.
 
     Parameters
     ----------
@@ -366,66 +377,67 @@ def rbf_control(q1: Vec, qd1: Vec, q1_d: Vec, qd1_d: Vec, qdd1_d: Vec, weights: 
     ke1, ke2 = gains.Ke
     e1, e2 = q1_d[0] - th1, q1_d[1] - th2
     ed1, ed2 = qd1_d[0] - w1, qd1_d[1] - w2
-    qdr = np.array([qd1_d[0] + ke1 * e1, qd1_d[1] + ke2 * e2])
-    qddr = np.array([qdd1_d[0] + ke1 * ed1, qdd1_d[1] + ke2 * ed2])
-    r1, r2 = ed1 + ke1 * e1, ed2 + ke2 * e2
-    # kinematics of section 4: third row of L, J^1T n_c = [l1, l2, -1] / sqrt(2)
+    v1, v2 = qd1_d[0] + ke1 * e1, qd1_d[1] + ke2 * e2          # q_r'  (32)
+    a1, a2 = qdd1_d[0] + ke1 * ed1, qdd1_d[1] + ke2 * ed2      # q_r''
+    r1, r2 = ed1 + ke1 * e1, ed2 + ke2 * e2                    # r     (31)
+    # kinematics of section 4: third row of L; J^1T n_c = [l1, l2, -1] / sqrt(2)
     d1, d2 = geometry.d1, geometry.d2
     s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
     l2 = -d2 * (s12 + c12)
     l1 = -d1 * (math.sin(th1) + math.cos(th1)) + l2
-    # networks (78)-(80)
+    # networks (78)-(80): M and G share xi (one product), C uses zeta
     lq, lz = net.sizes
     xi = net.q.basis((th1, th2))
     zeta = net.z.basis((th1, th2, w1, w2))
-    a, b = 6 * lq, 6 * lq + 6 * lz
-    M_hat = (weights[:a].reshape(6, lq) @ xi).reshape(3, 2)
-    C_hat = (weights[a:b].reshape(6, lz) @ zeta).reshape(3, 2)
-    G_hat = weights[b:].reshape(3, lq) @ xi
-    # L^{+T} [K r + K_s sat(r / Delta)]; (L^T L)^-1 = I - l l^T / (1 + |l|^2)
+    mg = weights[:9 * lq].reshape(9, lq) @ xi
+    cz = weights[9 * lq:].reshape(6, lz) @ zeta
+    m11, m12, m21, m22, m31, m32, g1, g2, g3 = mg.tolist()
+    c11, c12_, c21, c22, c31, c32 = cz.tolist()
+    # L^{+T} [K r + K_s sat(r / Delta)], (L^T L)^-1 = I - l l^T / (1 + |l|^2)
     rob1 = gains.Ks[0] * _sat(r1 / gains.boundary)
     rob2 = gains.Ks[1] * _sat(r2 / gains.boundary)
     y1, y2 = gains.K[0] * r1 + rob1, gains.K[1] * r2 + rob2
     sc = (l1 * y1 + l2 * y2) / (1.0 + l1 * l1 + l2 * l2)
     u1, u2 = y1 - l1 * sc, y2 - l2 * sc
-    inv_s2 = 1.0 / math.sqrt(2.0)
-    j = np.array([l1 * inv_s2, l2 * inv_s2, -inv_s2])
     lam_cmd = lambda_d + gains.k_lambda * z
-    tau = M_hat @ qddr + C_hat @ qdr + G_hat - j * lam_cmd
-    tau[0] += u1
-    tau[1] += u2
-    tau[2] += l1 * u1 + l2 * u2
-    L = np.array([[1.0, 0.0], [0.0, 1.0], [l1, l2]])
-    Lr = np.array([r1, r2, l1 * r1 + l2 * r2])
-    return RBFControl(tau, np.array([e1, e2]), np.array([ed1, ed2]), np.array([r1, r2]), qdr,
-                      qddr, L, Lr, j, lam_cmd, xi, zeta, M_hat, C_hat, G_hat,
-                      np.array([rob1, rob2]))
+    f = lam_cmd * _INV_SQRT2
+    tau = np.array([
+        m11 * a1 + m12 * a2 + c11 * v1 + c12_ * v2 + g1 - l1 * f + u1,
+        m21 * a1 + m22 * a2 + c21 * v1 + c22 * v2 + g2 - l2 * f + u2,
+        m31 * a1 + m32 * a2 + c31 * v1 + c32 * v2 + g3 + f + l1 * u1 + l2 * u2])
+    return RBFControl(
+        tau, np.array([e1, e2]), np.array([ed1, ed2]), np.array([r1, r2]), np.array([v1, v2]),
+        np.array([a1, a2]), np.array([[1.0, 0.0], [0.0, 1.0], [l1, l2]]),
+        np.array([r1, r2, l1 * r1 + l2 * r2]),
+        np.array([l1 * _INV_SQRT2, l2 * _INV_SQRT2, -_INV_SQRT2]), lam_cmd, xi, zeta,
+        mg[:6].reshape(3, 2), cz.reshape(3, 2), mg[6:], np.array([rob1, rob2]))
 
 
 def weight_rates(ctl: RBFControl, gains: RBFGains = PAPER_RBF_GAINS) -> np.ndarray:
     """Weight rates of (86)-(88), vectorised, in the flat layout of :func:`split_weights`.
 
-    ``theta_kj' = Gamma xi q_r''_j (L r)_k``, ``alpha_kj' = Q zeta q_r'_j (L r)_k``,
-    ``beta_k' = U xi (L r)_k`` (outer products; no loop over the 15 networks).
+    ``theta_kj' = Gamma xi q_r''_j (L r)_k``, ``beta_k' = U xi (L r)_k``,
+    ``alpha_kj' = Q zeta q_r'_j (L r)_k``: two outer products, no loop over the networks.
 
     Returns
     -------
     ndarray (:func:`weight_count`,)
         Units of the weights per second.
     """
-    Lr = ctl.Lr
-    sM = (gains.Gamma * np.multiply.outer(Lr, ctl.qddr)).ravel()     # (6,)
-    sC = (gains.Q * np.multiply.outer(Lr, ctl.qdr)).ravel()          # (6,)
-    sG = gains.U * Lr                                                # (3,)
-    return np.concatenate((np.multiply.outer(sM, ctl.xi).ravel(),
-                           np.multiply.outer(sC, ctl.zeta).ravel(),
-                           np.multiply.outer(sG, ctl.xi).ravel()))
+    Lr, a, v = ctl.Lr.tolist(), ctl.qddr.tolist(), ctl.qdr.tolist()
+    G, Q, U = gains.Gamma, gains.Q, gains.U
+    sq = [G * Lr[0] * a[0], G * Lr[0] * a[1], G * Lr[1] * a[0], G * Lr[1] * a[1],
+          G * Lr[2] * a[0], G * Lr[2] * a[1], U * Lr[0], U * Lr[1], U * Lr[2]]
+    sz = [Q * Lr[0] * v[0], Q * Lr[0] * v[1], Q * Lr[1] * v[0], Q * Lr[1] * v[1],
+          Q * Lr[2] * v[0], Q * Lr[2] * v[1]]
+    return np.concatenate((np.multiply.outer(sq, ctl.xi).ravel(),
+                           np.multiply.outer(sz, ctl.zeta).ravel()))
 
 
 # ------------------------------------------------------------------------ monitoring
 def true_terms(q1: Vec, qd1: Vec, P: Vec, geometry: CoopGeometry = CoopGeometry()
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The true ``M^1`` (3x2), ``C^1`` (3x2), ``G^1`` (3,) of (20) for monitoring (fig. 10-12)."""
+    """The true ``M^1`` (3x2), ``C^1`` (3x2), ``G^1`` (3,) of (20) (via :func:`.coop.reduced_model`)."""
     rm = reduced_model(q1, qd1, P, geometry)
     return rm.M1, rm.C1, rm.G1
 
@@ -435,11 +447,57 @@ def matrix_norm(a: np.ndarray) -> float:
     return float(math.sqrt(float(np.sum(a * a))))
 
 
+def true_norms(q1: Vec, qd1: Vec, P: Vec, geometry: CoopGeometry = CoopGeometry()
+               ) -> tuple[float, float, float]:
+    """Frobenius norms of the true ``M^1``, ``C^1``, ``G^1`` of (20), scalar arithmetic.
+
+    ``M^1 = [[p1 + 2 p2 c2, p3 + p2 c2], [p3 + p2 c2, p3], M2 L3]``,
+    ``C^1 = [C1; M2 L3']`` and ``G^1 = [G1; 0]`` for the example of section 4 (the plant's
+    own model with ``C^1 = M L' + C L``); equal to :func:`true_terms` + :func:`matrix_norm`
+    at a sixth of the cost (the FMU reports them every step, fig. 10-12).
+
+    Returns
+    -------
+    (float, float, float)
+        ``||M^1||`` (kg m^2), ``||C^1||`` (kg m^2/s), ``||G^1||`` (N m).
+    """
+    th1, th2 = float(q1[0]), float(q1[1])
+    w1, w2 = float(qd1[0]), float(qd1[1])
+    p1, p2, p3, p4, p5, p6 = (float(P[i]) for i in range(6))
+    d1, d2 = geometry.d1, geometry.d2
+    m2o = p6 / d1
+    s1, c1 = math.sin(th1), math.cos(th1)
+    s2, c2 = math.sin(th2), math.cos(th2)
+    s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
+    l2 = -d2 * (s12 + c12)
+    l1 = -d1 * (s1 + c1) + l2
+    m11, m12 = p1 + 2.0 * p2 * c2, p3 + p2 * c2
+    nm = m11 * m11 + 2.0 * m12 * m12 + p3 * p3 + m2o * m2o * (l1 * l1 + l2 * l2)
+    h, w12 = p2 * s2, w1 + w2
+    k2 = d2 * (s12 - c12) * w12
+    k1 = d1 * (s1 - c1) * w1 + k2
+    nc = h * h * (w2 * w2 + w12 * w12 + w1 * w1) + m2o * m2o * (k1 * k1 + k2 * k2)
+    g12 = p5 * c12
+    g1 = p4 * c1 + g12
+    return math.sqrt(nm), math.sqrt(nc), math.sqrt(g1 * g1 + g12 * g12)
+
+
 def tracking_energy(q1: Vec, r: Vec, P: Vec, geometry: CoopGeometry = CoopGeometry()) -> float:
     """``1/2 r^T M_L(q^1) r`` (J), the first term of the Lyapunov function (89).
 
-    The weight-error terms of (89) need the unknown optimal weights and are left out.
+    ``M_L = L^T M L`` with the true ``P`` (property 2).  The weight-error terms of (89)
+    need the unknown optimal weights and are left out.
     """
-    rm = reduced_model(q1, (0.0, 0.0), P, geometry)
-    r = np.asarray(r, dtype=float)
-    return float(0.5 * r @ rm.ML @ r)
+    th1, th2 = float(q1[0]), float(q1[1])
+    p1, p2, p3 = float(P[0]), float(P[1]), float(P[2])
+    m2o = float(P[5]) / geometry.d1
+    d1, d2 = geometry.d1, geometry.d2
+    c2 = math.cos(th2)
+    s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
+    l2 = -d2 * (s12 + c12)
+    l1 = -d1 * (math.sin(th1) + math.cos(th1)) + l2
+    a11 = p1 + 2.0 * p2 * c2 + m2o * l1 * l1
+    a12 = p3 + p2 * c2 + m2o * l1 * l2
+    a22 = p3 + m2o * l2 * l2
+    r1, r2 = float(r[0]), float(r[1])
+    return 0.5 * (a11 * r1 * r1 + 2.0 * a12 * r1 * r2 + a22 * r2 * r2)

@@ -48,6 +48,7 @@ class AdaptiveComputedTorque(DeclaringSlave):
         self.time = 0.0
         self.resets = 0
         self._out = None
+        self._invalidate_parameters()
         self.state_fields = ("kp", "kv", "psi_given", "geom", "g", "alpha", "delta", "estimate",
                              "p_hat0", "p_low", "p_high", "gamma0", "r1", "gamma_max", "p_true",
                              "inp", "theta", "time", "resets")
@@ -142,13 +143,22 @@ class AdaptiveComputedTorque(DeclaringSlave):
         def set_value(value):
             getattr(self, attr)[i] = value
             self._out = None
+            self._invalidate_parameters()
         return set_value
 
     def _set_scalar(self, attr):
         def set_value(value):
             setattr(self, attr, value)
             self._out = None
+            self._invalidate_parameters()
         return set_value
+
+    def _invalidate_parameters(self):
+        """Drop the caches derived from parameters (psi, est, Gamma, e_Phi)."""
+        self._psi_cache = None
+        self._est_cache = None
+        self._gm_cache = None      # (key, gammas)
+        self._ephi_cache = None
 
     def _set_input(self, i):
         def set_value(value):
@@ -168,14 +178,33 @@ class AdaptiveComputedTorque(DeclaringSlave):
 
     def on_state_restored(self):
         self._out = None
+        self._invalidate_parameters()
 
     def _psi(self):
-        return [self.psi_given[j] if self.psi_given[j] > 0.0 else gains.default_psi(self.kp[j], self.kv[j])
-                for j in (0, 1)]
+        psi = self._psi_cache
+        if psi is None:
+            psi = self._psi_cache = [self.psi_given[j] if self.psi_given[j] > 0.0
+                                     else gains.default_psi(self.kp[j], self.kv[j]) for j in (0, 1)]
+        return psi
+
+    def _est(self):
+        est = self._est_cache
+        if est is None:
+            est = self._est_cache = tuple(i for i, on in enumerate(self.estimate) if on)
+        return est
 
     def _gammas(self, t):
-        return [adaptive.gamma_at(t, self.gamma0[i], self.r1[i], self.alpha, self.gamma_max[i])
-                for i in range(len(_NAMES))]
+        # Gamma(t) of eq. (34) is read by ten outputs and by the step: evaluate it once per
+        # time. With alpha = 0 it does not depend on t (adaptive.gamma_at returns gamma0,
+        # saturated), so one evaluation serves the whole run.
+        key = t if self.alpha != 0.0 else None
+        cached = self._gm_cache
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        gm = [adaptive.gamma_at(t, self.gamma0[i], self.r1[i], self.alpha, self.gamma_max[i])
+              for i in range(len(_NAMES))]
+        self._gm_cache = (key, gm)
+        return gm
 
     def _evaluate(self):
         """(tau1, tau2, e1, e2, de1, de2, ef1, ef2, e_x, m11, m12, m22) at the current inputs."""
@@ -191,14 +220,17 @@ class AdaptiveComputedTorque(DeclaringSlave):
         return (tau1, tau2, e1, e2, de1, de2, ef1, ef2, ex, m11, m12, m22)
 
     def _ephi(self):
-        est = [i for i, on in enumerate(self.estimate) if on]
-        gm = self._gammas(self.time)
-        return adaptive.estimation_norm([self.p_true[i] for i in est], [self.theta[i] for i in est],
-                                        [gm[i] for i in est])
+        if self._ephi_cache is None:
+            est = self._est()
+            gm = self._gammas(self.time)
+            self._ephi_cache = adaptive.estimation_norm(
+                [self.p_true[i] for i in est], [self.theta[i] for i in est], [gm[i] for i in est])
+        return self._ephi_cache
 
     # -- FMI ------------------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.time = start_time
+        self._ephi_cache = None
 
     def exit_initialization_mode(self):
         problems = []
@@ -217,11 +249,12 @@ class AdaptiveComputedTorque(DeclaringSlave):
         self.theta = list(self.p_hat0)
         self.resets = 0
         self._out = None
+        self._invalidate_parameters()
 
     def do_step(self, current_time, step_size):
         out = self._out if self._out is not None else self._evaluate()
         u = self.inp
-        est = tuple(i for i, on in enumerate(self.estimate) if on)
+        est = self._est()
         gm = self._gammas(current_time)
         try:
             rates = adaptive.parameter_rate(u[0], u[1], u[2], u[3], u[4], u[5], out[6], out[7],
@@ -243,4 +276,5 @@ class AdaptiveComputedTorque(DeclaringSlave):
         self.resets = resets
         self.time = current_time + step_size
         self._out = None
+        self._ephi_cache = None
         return True

@@ -23,6 +23,9 @@ class DeclaringSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self.fmu_meta = {}
         self.state_fields = ()
+        # value reference -> getter / setter of every Real, for the fast get_real/set_real
+        self._real_get = {}
+        self._real_set = {}
 
     # -- declarations -------------------------------------------------------------------------
     def _declare(self, name, causality, variability, getter, setter, unit, description,
@@ -31,6 +34,10 @@ class DeclaringSlave(Fmi2Slave):
         var = cls(name, causality=causality, variability=variability, description=description,
                   getter=getter, setter=setter)
         self.register_variable(var, nested=False)
+        if type_name == "Real":
+            self._real_get[var.value_reference] = getter
+            if setter is not None:
+                self._real_set[var.value_reference] = setter
         self.fmu_meta[name] = {"unit": unit, "depends": depends, "min": minimum,
                                "max": maximum, "type": type_name}
 
@@ -50,6 +57,28 @@ class DeclaringSlave(Fmi2Slave):
         """Declare a continuous real output depending directly on the inputs ``depends``."""
         self._declare(name, Fmi2Causality.output, Fmi2Variability.continuous, getter, None,
                       unit, description, depends=tuple(depends))
+
+    # -- fast real access ---------------------------------------------------------------------
+    # The master reads every output at every communication point, so these two run about
+    # 40 times per step per FMU. pythonfmu's versions look each variable up in an OrderedDict
+    # and isinstance-check it; ours look the getter/setter up in a dict built at declaration
+    # and fall back to pythonfmu's (which raises its TypeError) for anything not a Real.
+    def get_real(self, vrs):
+        get = self._real_get
+        try:
+            getters = [get[vr] for vr in vrs]
+        except KeyError:
+            return super().get_real(vrs)
+        return [float(f()) for f in getters]
+
+    def set_real(self, vrs, values):
+        put = self._real_set
+        try:
+            setters = [put[vr] for vr in vrs]
+        except KeyError:
+            return super().set_real(vrs, values)
+        for f, value in zip(setters, values):
+            f(value)
 
     def fail(self, message):
         """Report a failure through the FMU logger; the caller returns False (fmi2Discard)."""

@@ -33,7 +33,7 @@ from .gains import as_pair, error_statespace, resolve_psi
 
 __all__ = ["EllipseParameters", "ErrorDynamicsReport", "LinearizationPoint", "closed_loop",
            "controller_nlsys", "error_dynamics", "linear_error_response", "linearize_along",
-           "plant_nlsys", "settling_time"]
+           "plant_nlsys", "sampled_error_response", "settling_time"]
 
 _PHI = ["phi[1]", "phi[2]"]
 _DPHI = ["dphi[1]", "dphi[2]"]
@@ -156,6 +156,30 @@ def linear_error_response(kp: float | Sequence[float], kv: float | Sequence[floa
     resp = control.input_output_response(sys, T, np.zeros((2, T.size)), X0=np.asarray(x0, dtype=float),
                                          return_x=True, solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-14})
     return np.asarray(resp.states).T
+
+
+def sampled_error_response(kp: float | Sequence[float], kv: float | Sequence[float], step: float,
+                           n_steps: int, x0: Sequence[float]) -> np.ndarray:
+    """Error response x(t_k) of eq. (15) when the feedback is sampled and held (zero-order hold).
+
+    What a co-simulation with communication step ``step`` (s) does to the ideal loop: per joint
+    the double integrator ë = a is discretised exactly with ``control.c2d(..., "zoh")`` and
+    closed with a_k = −kp e_k − kv ė_k. Its distance from :func:`linear_error_response` is the
+    O(h) effect of the hold alone. Returns an array (n_steps + 1, 4), x = [e1, ė1, e2, ė2].
+    """
+    kp2, kv2 = as_pair(kp, name="kp"), as_pair(kv, name="kv")
+    dbl = control.c2d(control.ss([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], np.eye(2), np.zeros((2, 1))),
+                      step, method="zoh")
+    Ad = np.zeros((4, 4))
+    for j in range(2):
+        Ad[2 * j:2 * j + 2, 2 * j:2 * j + 2] = np.asarray(dbl.A) - np.asarray(dbl.B) @ np.array([[kp2[j], kv2[j]]])
+    x = np.asarray(x0, dtype=float)
+    out = np.empty((n_steps + 1, 4))
+    out[0] = x
+    for k in range(n_steps):
+        x = Ad @ x
+        out[k + 1] = x
+    return out
 
 
 # ---------------------------------------------------------------------------- nonlinear blocks

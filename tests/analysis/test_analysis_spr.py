@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from armcosim.analysis.spr import _ispassive, _joint_matrices, joint_spr, re_g, spr_margin, spr_report
+from armcosim.analysis.spr import _ispassive, _joint_matrices, joint_spr, kyp_sdp, re_g, spr_margin, spr_report
 
 pytestmark = pytest.mark.unit
 
@@ -90,8 +90,7 @@ def test_ispassive_and_kyp_agree_with_analytic_verdict(kp, kv, psi):
         assert j.grid_min == pytest.approx(j.min_re, rel=1e-5)
 
 
-@pytest.mark.parametrize("kp, kv, psi", [(225.0, 30.0, PSI), (225.0, 30.0, 20.0), (100.0, 5.0, 1.0), (400.0, 50.0, 5.0),
-                                         (400.0, 50.0, 10.0)])   # last: zero cancels the pole at -10, margin 40
+@pytest.mark.parametrize("kp, kv, psi", [(225.0, 30.0, PSI), (225.0, 30.0, 20.0), (100.0, 5.0, 1.0), (400.0, 50.0, 5.0)])
 def test_spr_margin_is_the_largest_passive_shift(kp, kv, psi):
     eps = spr_margin(kp, kv, psi)
     A, B, C = _joint_matrices(kp, kv, psi)
@@ -100,3 +99,18 @@ def test_spr_margin_is_the_largest_passive_shift(kp, kv, psi):
     ok_out, st_out = _ispassive(A + 1.1 * eps * np.eye(2), B, C)
     assert ok_in and st_in == "optimal"
     assert not ok_out and st_out == "primal infeasible"
+    assert kyp_sdp(A + 0.9 * eps * np.eye(2), B, C).feasible
+    assert not kyp_sdp(A + 1.1 * eps * np.eye(2), B, C).feasible
+
+
+def test_spr_margin_at_a_pole_zero_cancellation_is_the_realization_margin():
+    # kp - kv psi + psi^2 = 0: the zero at -10 cancels the pole at -10, G = 1/(s + 40).
+    # The realization (15) keeps the mode at -10, so the strict KYP certificate (P > 0) stops
+    # at eps = 10, while ispassive (P >= 0 only) still accepts the shifted, unstable realization.
+    kp, kv, psi = 400.0, 50.0, 10.0
+    eps = spr_margin(kp, kv, psi)
+    assert eps == 10.0
+    A, B, C = _joint_matrices(kp, kv, psi)
+    assert kyp_sdp(A + 0.9 * eps * np.eye(2), B, C).feasible
+    assert not kyp_sdp(A + 1.1 * eps * np.eye(2), B, C).feasible
+    assert _ispassive(A + 1.1 * eps * np.eye(2), B, C) == (True, "optimal")

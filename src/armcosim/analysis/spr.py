@@ -300,15 +300,15 @@ def spr_margin(kp: float, kv: float, psi: float) -> float:
 
     G(s − ε) = (s + ψ − ε)/(s² + (kv − 2ε) s + kp − kv ε + ε²) is the same family with
     ψ' = ψ − ε and kv' − ψ' = kv − ψ − ε, so ε* = min(ψ, kv − ψ, min |Re pole|) (poles in the
-    open left half-plane), and 0 (clipped) when G is not SPR. When the zero cancels a pole
-    (kp − kv ψ + ψ² = 0), G = 1/(s + kv − ψ) and ε* = kv − ψ. It bounds the exponential rate
+    open left half-plane), and 0 (clipped) when G is not SPR. This is the margin of the
+    realization (15)-(16), the one the Lyapunov function of section 3.3 lives on: the largest
+    ε for which a KYP certificate P > 0 of (A + εI, B, C) exists. At an exact pole-zero
+    cancellation (kp − kv ψ + ψ² = 0) the transfer function alone, 1/(s + kv − ψ), would allow
+    ε up to kv − ψ, and ``control.ispassive`` (which only asks P ≽ 0) takes that view. It bounds the exponential rate
     the SPR property guarantees.
     """
     if not (kp > 0.0 and kv > 0.0):
         return 0.0
-    if psi > 0.0 and abs(kp - kv * psi + psi * psi) <= 1e-12 * kp:
-        # the zero cancels the pole at -psi: G(s) = 1/(s + kv - psi)
-        return max(0.0, kv - psi)
     disc = kv * kv - 4.0 * kp
     slow = (kv - math.sqrt(disc)) / 2.0 if disc >= 0.0 else kv / 2.0
     return max(0.0, min(psi, kv - psi, slow))

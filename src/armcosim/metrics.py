@@ -38,14 +38,36 @@ def piecewise_targets(t0: float, value0: float, changes: list[tuple[float, float
     return sorted([(t0, value0)] + list(changes))
 
 
+def ellipse_distance(y: np.ndarray, z: np.ndarray, *, y0: float, z0: float, a: float, b: float,
+                     theta: float, iterations: int = 8) -> np.ndarray:
+    """Euclidean distance (m) from points (y, z) to the ellipse curve of Fotouhi eq. (36).
+
+    Geometric distance to the path, not to the desired point at the same time: a tip that
+    lags along the path has zero path deviation. Newton's method on the foot-point
+    condition, started from the point's elliptic angle (accurate for points near the curve).
+    """
+    c, s_ = math.cos(theta), math.sin(theta)
+    dy, dz = np.asarray(y) - y0, np.asarray(z) - z0
+    u, v = c * dy + s_ * dz, -s_ * dy + c * dz
+    s = np.arctan2(a * v, b * u)
+    for _ in range(iterations):
+        cs, sn = np.cos(s), np.sin(s)
+        f = (a * cs - u) * (-a * sn) + (b * sn - v) * (b * cs)
+        df = (a * a * sn * sn - (a * cs - u) * a * cs) + (b * b * cs * cs - (b * sn - v) * b * sn)
+        s = s - f / np.where(np.abs(df) > 1e-15, df, 1e-15)
+    return np.hypot(a * np.cos(s) - u, b * np.sin(s) - v)
+
+
 def fotouhi_summary(data, *, controller: str = "controller", plant: str = "plant",
                     trajectory: str = "trajectory", truth: dict | None = None,
-                    after: float = 1.0) -> dict:
+                    after: float = 1.0, ellipse: dict | None = None) -> dict:
     """Figures of merit of a Fotouhi run (structured array with ``instance.variable`` columns).
 
     ``truth`` maps a slot (``"p_hat[1]"``) to its piecewise-constant true values
     ``[(time, value), ...]``; settling times (5 % and 2 %) are measured in each interval,
-    from the start of the interval.
+    from the start of the interval. ``ellipse`` (y0, z0, a, b, theta) adds the geometric
+    deviation of the tip from the path, ``max_path_deviation_m``; ``max_tip_error_m`` is the
+    distance to the desired point at the same instant.
     """
     t = data["time"]
     c = lambda v: data[f"{controller}.{v}"]
@@ -68,7 +90,10 @@ def fotouhi_summary(data, *, controller: str = "controller", plant: str = "plant
     if f"{plant}.tip_y" in data.dtype.names and f"{trajectory}.y_d" in data.dtype.names:
         dev = np.hypot(data[f"{plant}.tip_y"] - data[f"{trajectory}.y_d"],
                        data[f"{plant}.tip_z"] - data[f"{trajectory}.z_d"])
-        out["max_tip_deviation_m"] = float(dev.max())
+        out["max_tip_error_m"] = float(dev.max())
+    if ellipse is not None:
+        out["max_path_deviation_m"] = float(ellipse_distance(
+            data[f"{plant}.tip_y"], data[f"{plant}.tip_z"], **ellipse).max())
     if f"{controller}.resets" in data.dtype.names:
         out["resets"] = int(c("resets")[-1])
     return out

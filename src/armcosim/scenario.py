@@ -211,7 +211,8 @@ class Output:
     variables : tuple of str or None
         ``"instance.variable"`` (vector shorthand allowed); ``None`` = every output.
     interval : int
-        Record every ``interval`` base steps (from ``output_interval``).
+        Record every ``interval`` base steps (from ``output_interval``); the stop
+        time is always recorded too.
     """
 
     variables: tuple[str, ...] | None = None
@@ -718,10 +719,6 @@ def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algori
         m = integer_ratio(oi, h) if oi > 0 else None
         if m is None or m < 1:
             chk.add("[output].output_interval", f"expected a positive multiple of step {h!r}, got {oi!r}")
-        elif n_steps is not None and n_steps % m:
-            chk.add("[output].output_interval", f"output_interval {oi!r} ({m} steps) does not divide the "
-                                                f"{n_steps} steps of the experiment; expected a divisor so "
-                                                f"that stop is recorded")
         else:
             interval = m
 

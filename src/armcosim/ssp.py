@@ -461,3 +461,44 @@ def scenario_document_from_ssp(path: str | os.PathLike, *, extract_to: str | os.
     if not all(math.isfinite(x) for x in (exp.get("start", 0.0), exp.get("stop", 0.0))):
         raise ScenarioError(str(path), ["ssd:DefaultExperiment: start and stop must be finite"])
     return doc, fmu_dir
+
+
+def _toml_key(key: str) -> str:
+    return key if key.replace("_", "").replace("-", "").isalnum() else '"' + key.replace('"', '\\"') + '"'
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {type(value).__name__} {value!r} to TOML")
+
+
+def document_to_toml(doc: dict, *, header: str = "") -> str:
+    """A scenario document (as from :func:`scenario_document_from_ssp`) as TOML text."""
+    lines = [f"# {line}" for line in header.splitlines()]
+    for key, value in doc.items():
+        if not isinstance(value, (dict, list)):
+            lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
+    for name, comp in doc.get("components", {}).items():
+        lines += ["", f"[components.{_toml_key(name)}]"]
+        lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in comp.items() if k != "parameters"]
+        if comp.get("parameters"):
+            lines.append(f"[components.{_toml_key(name)}.parameters]")
+            lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in comp["parameters"].items()]
+    for c in doc.get("connections", []):
+        lines += ["", "[[connections]]"] + [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in c.items()]
+    if doc.get("experiment"):
+        lines += ["", "[experiment]"] + [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in doc["experiment"].items()]
+    return "\n".join(lines) + "\n"

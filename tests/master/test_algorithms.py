@@ -226,3 +226,9 @@ to = "g1.u"
     r = run_scenario(path)
     assert r.metadata["experiment"]["order"] == ["g2", "g1"]
     np.testing.assert_array_equal(r["g1.y"], 0.0)  # the ring's fixed point from zero start values
+
+
+def test_output_interval_not_dividing_still_records_stop(fmu_dir, write_scenario):
+    path = write_scenario(RAMP.format(algo="jacobi") + "[output]\noutput_interval = 0.3\n")
+    r = run_scenario(path)
+    np.testing.assert_allclose(r["time"], [0.0, 0.3, 0.6, 0.9, 1.0], atol=1e-12)

@@ -95,7 +95,7 @@ def _configure(parser: argparse.ArgumentParser) -> None:
     s.add_argument("--json", action="store_true", help="print the map summary and grid as JSON")
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subparsers: "argparse._SubParsersAction") -> argparse.ArgumentParser:
     """Add ``analyze`` (with ``gains`` and ``sweep``) to an argparse subparsers object."""
     p = subparsers.add_parser("analyze", help="linear analysis: gains, SPR/KYP, Appendix-1 Gamma, SPR map",
                               description=__doc__.split("\n\n")[0])

@@ -357,7 +357,7 @@ class Execution:
         for c in reversed(self._comps):
             if c.fmu is None:
                 continue
-            if c.state in ("initializing", "initialized"):
+            if c.state in ("initializing", "initialized"):  # not after error/fatal: FMI allows only freeing
                 try:
                     st = c.fmu.fmi2Terminate(c.fmu.component)
                     if st > 1:
@@ -365,6 +365,15 @@ class Execution:
                 except Exception as e:  # noqa: BLE001
                     log.warning("%s: fmi2Terminate failed: %s", c.name, e)
                 c.state = "terminated"
+            if c.python and c.state == "fatal":
+                # pythonfmu 0.7 releases the slave's Python objects when an exception escapes
+                # (handle_py_exception -> cleanPyObject) and again in the instance's destructor:
+                # fmi2FreeInstance would release them twice and crash the interpreter later, in
+                # garbage collection.  The instance is left allocated (a small leak) instead.
+                log.debug("%s: not freeing the pythonfmu instance after a Python exception", c.name)
+                c.fmu = None
+                c.state = "abandoned"
+                continue
             try:
                 c.fmu.freeInstance()
             except Exception as e:  # noqa: BLE001
@@ -396,7 +405,7 @@ class Execution:
             return
         name = _STATUS[status] if 0 <= status < 6 else f"illegal status {status}"
         if status >= 2:
-            c.state = "failed"
+            c.state = "fatal" if status == 4 else "failed"
         var = None
         vtext = ""
         if variables:
@@ -622,7 +631,7 @@ class Execution:
         for o in self.observers:
             if hasattr(o, "bind"):
                 o.bind(self.slots)
-        rows = N // every + 1
+        rows = N // every + 1 + (1 if N % every else 0)  # the stop time is always recorded
         nS, nE = len(self.S), len(self.E)
         rec = np.zeros((rows, 1 + nS + nE))
         self._rec = rec
@@ -723,7 +732,7 @@ class Execution:
                         t0 = t1
                     if S.dot(Z) != 0.0:
                         self._nonfinite(k, t_now, every)
-                    if k % every == 0:
+                    if k % every == 0 or k == N:
                         r = self._nrec
                         row = rec[r]
                         row[0] = t_now

@@ -99,7 +99,8 @@ def mass_and_bias(phi1: float, phi2: float, dphi1: float, dphi2: float, p: tuple
 def solve2(m11: float, m12: float, m22: float, b1: float, b2: float) -> tuple:
     """Solve the symmetric 2x2 system M x = b; raise ModelDomainError if M is singular."""
     det = m11 * m22 - m12 * m12
-    if not det > 1e-14 * max(1.0, m11 * m22):
+    mm = m11 * m22
+    if not det > 1e-14 * (mm if mm > 1.0 else 1.0):        # max(1, m11 m22) without the call
         raise ModelDomainError(f"inertia matrix is singular or indefinite (det = {det:.3g})")
     return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
 
@@ -121,17 +122,27 @@ def state_derivative(x: tuple, tau1: float, tau2: float, p: tuple, g: float,
 
 def rk4_step(x: tuple, h: float, tau1: float, tau2: float, p: tuple, g: float,
              friction: tuple) -> tuple:
-    """One classical Runge-Kutta step of length h (s) with the torque held constant."""
-    f = state_derivative
-    k1 = f(x, tau1, tau2, p, g, friction)
-    x2 = tuple(xi + 0.5 * h * ki for xi, ki in zip(x, k1))
-    k2 = f(x2, tau1, tau2, p, g, friction)
-    x3 = tuple(xi + 0.5 * h * ki for xi, ki in zip(x, k2))
-    k3 = f(x3, tau1, tau2, p, g, friction)
-    x4 = tuple(xi + h * ki for xi, ki in zip(x, k3))
-    k4 = f(x4, tau1, tau2, p, g, friction)
-    return tuple(xi + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
-                 for xi, a, b, c, d in zip(x, k1, k2, k3, k4))
+    """One classical Runge-Kutta step of length h (s) with the torque held constant.
+
+    Stages k1..k4 of :func:`state_derivative`, written out on scalars (this runs at every
+    communication step of the plant FMU; the unrolled form does the same floating-point
+    operations in the same order as ``x + 0.5*h*k`` over tuples, at about half the cost).
+    """
+    fd = forward_dynamics
+    x1, x2, x3, x4 = x
+    hh = 0.5 * h
+    a3, a4 = fd(x1, x2, x3, x4, tau1, tau2, p, g, friction)            # k1 = (x3, x4, a3, a4)
+    y1, y2, y3, y4 = x1 + hh * x3, x2 + hh * x4, x3 + hh * a3, x4 + hh * a4
+    b3, b4 = fd(y1, y2, y3, y4, tau1, tau2, p, g, friction)            # k2 = (y3, y4, b3, b4)
+    z1, z2, z3, z4 = x1 + hh * y3, x2 + hh * y4, x3 + hh * b3, x4 + hh * b4
+    c3, c4 = fd(z1, z2, z3, z4, tau1, tau2, p, g, friction)            # k3 = (z3, z4, c3, c4)
+    w1, w2, w3, w4 = x1 + h * z3, x2 + h * z4, x3 + h * c3, x4 + h * c4
+    d3, d4 = fd(w1, w2, w3, w4, tau1, tau2, p, g, friction)            # k4 = (w3, w4, d3, d4)
+    h6 = h / 6.0
+    return (x1 + h6 * (x3 + 2.0 * y3 + 2.0 * z3 + w3),
+            x2 + h6 * (x4 + 2.0 * y4 + 2.0 * z4 + w4),
+            x3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3),
+            x4 + h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4))
 
 
 def energy(phi1: float, phi2: float, dphi1: float, dphi2: float, p: tuple, g: float) -> float:

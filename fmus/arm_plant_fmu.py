@@ -36,6 +36,7 @@ class TwoLinkArm(DeclaringSlave):
         self.ddphi_lag = [0.0, 0.0]
         self._acc = None
         self._p = None
+        self._tip_cache = None
         self.state_fields = ("geom", "mass", "g", "friction", "phi0", "dphi0", "n_substeps",
                              "tau", "tau_held", "x", "time", "ddphi_lag")
 
@@ -104,6 +105,7 @@ class TwoLinkArm(DeclaringSlave):
             getattr(self, attr)[key] = value
             self._p = None
             self._acc = None
+            self._tip_cache = None
         return set_value
 
     def _set_g(self, value):
@@ -137,7 +139,10 @@ class TwoLinkArm(DeclaringSlave):
         return self._p
 
     def _tip(self):
-        return self._fk(self.x[0], self.x[1])
+        # tip_y and tip_z are read together at every communication point: one evaluation
+        if self._tip_cache is None:
+            self._tip_cache = self._fk(self.x[0], self.x[1])
+        return self._tip_cache
 
     def _fk(self, a, b):
         l1, l2 = self.geom[0], self.geom[1]
@@ -149,6 +154,7 @@ class TwoLinkArm(DeclaringSlave):
     def on_state_restored(self):
         self._p = None
         self._acc = None
+        self._tip_cache = None
 
     # -- FMI ------------------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time, tolerance):
@@ -157,6 +163,7 @@ class TwoLinkArm(DeclaringSlave):
     def exit_initialization_mode(self):
         self.x = [self.phi0[0], self.phi0[1], self.dphi0[0], self.dphi0[1]]
         self._acc = None
+        self._tip_cache = None
         self.tau_held = list(self.tau)
         self.ddphi_lag = list(tlrm.forward_dynamics(*self.x, self.tau[0], self.tau[1],
                                                     self._params(), self.g, self.friction))
@@ -173,7 +180,8 @@ class TwoLinkArm(DeclaringSlave):
             acc = tlrm.forward_dynamics(x[0], x[1], x[2], x[3], tau1, tau2, p, g, fr)
         except (ValueError, ZeroDivisionError, OverflowError) as exc:
             return self.fail(f"TwoLinkArm: step from t = {current_time:.9g} s failed: {exc}")
-        if not all(math.isfinite(v) for v in x + acc):
+        fin = math.isfinite
+        if not (fin(x[0]) and fin(x[1]) and fin(x[2]) and fin(x[3]) and fin(acc[0]) and fin(acc[1])):
             return self.fail(f"TwoLinkArm: non-finite state after the step from t = "
                              f"{current_time:.9g} s with tau = ({tau1:.6g}, {tau2:.6g}) N.m: {x}")
         self.x = list(x)
@@ -181,4 +189,5 @@ class TwoLinkArm(DeclaringSlave):
         self.ddphi_lag = list(acc)
         self.time = current_time + step_size
         self._acc = None
+        self._tip_cache = None
         return True

@@ -77,15 +77,22 @@ typedef struct {
 /* ------------------------------------------------------------------ logging */
 static void log_msg(const Arm *a, fmi2Status status, const char *category, const char *fmt, ...)
 {
-    char buf[1024];
+    char buf[1024], esc[2048];
+    size_t i, j;
     va_list ap;
     if (!a || !a->cb || !a->cb->logger) return;
     if (status == fmi2OK && !a->logging_on) return;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
-    /* the message goes through "%s" so that '#' and '%' in it are not interpreted */
-    a->cb->logger(a->cb->componentEnvironment, a->instance_name, status, category, "%s", buf);
+    /* the message is passed formatted, with '%' doubled, so that hosts that printf it and
+       hosts that print it as is (fmpy) both show it right */
+    for (i = 0, j = 0; buf[i] && j + 2 < sizeof esc; i++) {
+        if (buf[i] == '%') esc[j++] = '%';
+        esc[j++] = buf[i];
+    }
+    esc[j] = '\0';
+    a->cb->logger(a->cb->componentEnvironment, a->instance_name, status, category, esc);
 }
 
 /* ------------------------------------------------------------------ equations (tlrm.py) */
@@ -614,9 +621,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     model_of(d, &m);
     state_of(d, x);
     for (k = 0; k < n; k++) {
-        if (rk4_step(x, h, tau1, tau2, &m, &det))
+        if (rk4_step(x, h, tau1, tau2, &m, &det)) {
+            if (!isfinite(det))
+                return fail(a, fmi2Error, MODEL_NAME ": step from t = %.9g s failed: non-finite state "
+                            "inside the RK4 step with tau = (%.6g, %.6g) N.m", currentCommunicationPoint,
+                            tau1, tau2);
             return fail(a, fmi2Error, MODEL_NAME ": step from t = %.9g s failed: inertia matrix is "
                         "singular or indefinite (det = %.3g)", currentCommunicationPoint, det);
+        }
     }
     if (forward_dynamics(x[0], x[1], x[2], x[3], tau1, tau2, &m, dd, &det))
         return fail(a, fmi2Error, MODEL_NAME ": step from t = %.9g s failed: inertia matrix is "

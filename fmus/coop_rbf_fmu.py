@@ -1,0 +1,304 @@
+"""CoopRBFController: RBF neural-network adaptive motion/force controller of Ge, Huang & Lee
+2000, section 3.2 (numbers of section 4.2), for the two-arm example of section 4.
+
+Thin adapter over ``armcosim_models.coop_rbf``: 15 Gaussian RBF networks (70) estimate every
+element of M^1 (3x2), C^1 (3x2) and G^1 (3) (72)-(80); control law (81) with L^{-T} read as
+L (L^T L)^-1 and sgn(r) softened to sat(r / boundary) (remark 5); weight updates (86)-(88);
+the integral z of the force error e_lambda = lambda_d - lambda as in the model-based
+controller. Over a communication step the weights and z advance by explicit Euler with the
+inputs held.
+
+Same inputs and the same actuator outputs (``tau[1]``, ``tau[2]`` in N.m, ``f2`` in N) as
+CoopAdaptiveController, and the same monitoring names ``e``, ``r``, ``e_lambda``,
+``force_integral``, ``lambda_cmd``, ``V``, so a scenario swaps the two controllers by its
+``fmu = "..."`` line (and the controller's parameters). ``V`` here is only the tracking term
+1/2 r^T M_L r of the Lyapunov function (89) (the weight-error terms need the unknown optimal
+weights). ``p_true`` feeds the monitoring outputs only (V and the true norms ||M^1||, ||C^1||,
+||G^1|| of figures 10-12), never the control.
+
+Defaults: section 4.2 (K_e = 20 I, K = 15 I, k_lambda = 15, boundary 0.01, Gamma = 0.1,
+Q = 0.2, U = 5, 120 nodes per network over q in [-1.2, 1.7] rad, q' in [-1, 1] rad/s) and our
+choices (docs/paper-notes-ge-rbf.md): grids 10 x 12 (M, G) and 5 x 6 x 2 x 2 (C),
+sigma^2 = 40, K_s = 0.5 N.m, initial weights 0.
+"""
+import json
+import math
+
+import numpy as np
+
+from armcosim_fmu_support import DeclaringSlave, indexed
+from armcosim_models import coop, coop_rbf as cr
+
+_P_UNITS = ("kg.m2", "kg.m2", "kg.m2", "N.m", "N.m", "kg.m", "kg.m")
+_P_DESC = ("I1 + m1 l1^2 + I2 + m2 (d1^2 + l2^2)", "m2 d1 l2", "I2 + m2 l2^2",
+           "(m1 l1 + m2 d1) g", "m2 l2 g", "M2 d1", "M2 d2")
+
+
+class CoopRBFController(DeclaringSlave):
+    author = "armcosim"
+    description = ("RBF neural-network adaptive motion/force controller, Ge, Huang & Lee 2000 "
+                   "eqs. (70)-(81), (86)-(88)")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        g0, k0 = coop.CoopGeometry(), cr.PAPER_RBF_GAINS
+        self.Ke = list(k0.Ke)
+        self.K = list(k0.K)
+        self.k_lambda = k0.k_lambda
+        self.Ks = list(k0.Ks)
+        self.rates = {"boundary": k0.boundary, "Gamma": k0.Gamma, "Q": k0.Q, "U": k0.U}
+        self.net_par = {"sigma2": cr.DEFAULT_SIGMA2, "sigma2_z": cr.DEFAULT_SIGMA2,
+                        "q_min": cr.PAPER_Q_RANGE[0], "q_max": cr.PAPER_Q_RANGE[1],
+                        "dq_min": cr.PAPER_QD_RANGE[0], "dq_max": cr.PAPER_QD_RANGE[1], "w0": 0.0}
+        self.grid_q = list(cr.PAPER_GRID_Q)
+        self.grid_z = list(cr.PAPER_GRID_Z)
+        self.p_true = list(coop.PAPER_P)
+        self.geom = [g0.d1, g0.d2]
+        # theta1 theta2 dtheta1 dtheta2 theta_d1 theta_d2 dtheta_d1 dtheta_d2 ddtheta_d1 ddtheta_d2 lambda lambda_d
+        self.inp = [0.0] * 12
+        self._net = None
+        self.w = cr.initial_weights(self._network())
+        self.z = 0.0
+        self.time = 0.0
+        self._out = None
+        self.state_fields = ("Ke", "K", "k_lambda", "Ks", "rates", "net_par", "grid_q", "grid_z",
+                             "p_true", "geom", "inp", "w", "z", "time")
+
+        for j in (1, 2):
+            self.parameter(indexed("Ke", j), self._get("Ke", j - 1), self._set("Ke", j - 1),
+                           unit="1/s", minimum=0.0, description=f"diagonal entry {j} of K_e, eqs. (31)-(32)")
+        for j in (1, 2):
+            self.parameter(indexed("K", j), self._get("K", j - 1), self._set("K", j - 1),
+                           unit="N.m.s/rad", minimum=0.0, description=f"diagonal entry {j} of K, eq. (81)")
+        for j in (1, 2):
+            self.parameter(indexed("Ks", j), self._get("Ks", j - 1), self._set("Ks", j - 1),
+                           unit="N.m", minimum=0.0,
+                           description=f"diagonal entry {j} of the robust gain K_s, eq. (81) (paper: not given)")
+        self.parameter("k_lambda", lambda: self.k_lambda, self._set_scalar("k_lambda"), unit="1/s",
+                       minimum=0.0, description="force-error integral gain k_lambda, eq. (81)")
+        for name, unit, desc in (
+                ("boundary", "rad/s", "boundary layer Delta: sgn(r) of (81) replaced by sat(r / Delta), remark 5"),
+                ("Gamma", "1", "learning rate Gamma_kij of the M^1 networks, eq. (86)"),
+                ("Q", "1", "learning rate Q_kij of the C^1 networks, eq. (87)"),
+                ("U", "1", "learning rate U_kij of the G^1 networks, eq. (88)")):
+            self.parameter(name, self._get("rates", name), self._set("rates", name), unit=unit,
+                           minimum=0.0, description=desc)
+        for name, unit, desc in (
+                ("sigma2", "1", "variance sigma^2 of the Gaussians (70) of the M^1 and G^1 networks (rad^2)"),
+                ("sigma2_z", "1", "variance sigma^2 of the Gaussians (70) of the C^1 networks "
+                                  "(input (q, q'), rad^2 and (rad/s)^2; paper: the same as sigma2)"),
+                ("q_min", "rad", "lower end of the angle range covered by the centres (paper -1.2)"),
+                ("q_max", "rad", "upper end of the angle range covered by the centres (paper 1.7)"),
+                ("dq_min", "rad/s", "lower end of the rate range covered by the centres (paper -1)"),
+                ("dq_max", "rad/s", "upper end of the rate range covered by the centres (paper 1)"),
+                ("w0", "1", "initial value of every network weight")):
+            self.parameter(name, self._get("net_par", name), self._set_net("net_par", name), unit=unit,
+                           minimum=0.0 if name.startswith("sigma") else None, description=desc)
+        for i, axis in enumerate(("theta1", "theta2")):
+            self.parameter(indexed("grid_q", i + 1), self._get("grid_q", i), self._set_net("grid_q", i),
+                           unit="1", type_name="Integer", minimum=1,
+                           description=f"grid nodes along {axis} for the M^1 and G^1 networks (input q)")
+        for i, axis in enumerate(("theta1", "theta2", "dtheta1", "dtheta2")):
+            self.parameter(indexed("grid_z", i + 1), self._get("grid_z", i), self._set_net("grid_z", i),
+                           unit="1", type_name="Integer", minimum=1,
+                           description=f"grid nodes along {axis} for the C^1 networks (input (q, q'))")
+        for k in range(1, 8):
+            i = k - 1
+            self.parameter(indexed("p_true", k), self._get("p_true", i), self._set("p_true", i),
+                           unit=_P_UNITS[i], tunable=True,
+                           description=f"true p{k} = {_P_DESC[i]}, for the monitoring outputs only")
+        for i, name in enumerate(("d1", "d2")):
+            self.parameter(name, self._get("geom", i), self._set("geom", i), unit="m", minimum=0.0,
+                           description=f"link length {name} of manipulator 1 (known to the controller)")
+
+        labels = (("theta", "rad", "measured angle"), ("dtheta", "rad/s", "measured angular velocity"),
+                  ("theta_d", "rad", "desired angle"), ("dtheta_d", "rad/s", "desired angular velocity"),
+                  ("ddtheta_d", "rad/s2", "desired angular acceleration"))
+        for b, (name, unit, desc) in enumerate(labels):
+            for j in (1, 2):
+                self.input(indexed(name, j), self._get("inp", 2 * b + j - 1),
+                           self._set_input(2 * b + j - 1), unit=unit,
+                           description=f"{desc} of joint {j} of manipulator 1")
+        self.input("lambda", self._get("inp", 10), self._set_input(10), unit="N",
+                   description="measured contact force lambda")
+        self.input("lambda_d", self._get("inp", 11), self._set_input(11), unit="N",
+                   description="desired contact force lambda_d")
+
+        th = [indexed("theta", 1), indexed("theta", 2)]
+        dth = [indexed("dtheta", 1), indexed("dtheta", 2)]
+        pos = th + [indexed("theta_d", 1), indexed("theta_d", 2)]
+        vel = dth + [indexed("dtheta_d", 1), indexed("dtheta_d", 2)]
+        tau_deps = pos + vel + [indexed("ddtheta_d", 1), indexed("ddtheta_d", 2), "lambda_d"]
+        for j in (1, 2):
+            self.output(indexed("tau", j), self._out_get(j - 1), unit="N.m", depends=tau_deps,
+                        description=f"torque command of joint {j} of manipulator 1, eq. (81)")
+        self.output("f2", self._out_get(2), unit="N", depends=tau_deps,
+                    description="force command of manipulator 2, eq. (81)")
+        for j in (1, 2):
+            self.output(indexed("e", j), self._out_get(2 + j), unit="rad",
+                        depends=(indexed("theta", j), indexed("theta_d", j)),
+                        description=f"tracking error e = theta_d - theta of joint {j}, eq. (29)")
+        for j in (1, 2):
+            self.output(indexed("r", j), self._out_get(4 + j), unit="rad/s",
+                        depends=(indexed("theta", j), indexed("theta_d", j),
+                                 indexed("dtheta", j), indexed("dtheta_d", j)),
+                        description=f"filtered error r = de + K_e e of joint {j}, eq. (31)")
+        self.output("e_lambda", lambda: self.inp[11] - self.inp[10], unit="N",
+                    depends=("lambda", "lambda_d"), description="force error lambda_d - lambda, eq. (30)")
+        self.output("force_integral", lambda: self.k_lambda * self.z, unit="N",
+                    description="k_lambda times the integral of the force error e_lambda, eq. (81)")
+        self.output("lambda_cmd", self._out_get(7), unit="N", depends=("lambda_d",),
+                    description="force the law asks for, lambda_d + k_lambda z")
+        self.output("V", self._out_get(8), unit="J", depends=pos + vel,
+                    description="tracking term 1/2 r^T M_L r of the Lyapunov function (89), with p_true "
+                                "(the weight-error terms need the unknown optimal weights)")
+        for j in (1, 2):
+            self.output(indexed("robust", j), self._out_get(8 + j), unit="N.m",
+                        depends=(indexed("theta", j), indexed("theta_d", j),
+                                 indexed("dtheta", j), indexed("dtheta_d", j)),
+                        description=f"robust term K_s sat(r / boundary) of joint {j}, eq. (81)")
+        for i, (name, unit, deps, desc) in enumerate((
+                ("M_hat_norm", "kg.m2", th, "Frobenius norm of the network estimate M_hat^1(q), eq. (78)"),
+                ("C_hat_norm", "kg.m2", th + dth, "Frobenius norm of the network estimate C_hat^1(q, dq), eq. (79)"),
+                ("G_hat_norm", "N.m", th, "Frobenius norm of the network estimate G_hat^1(q), eq. (80)"),
+                ("M_norm", "kg.m2", th, "Frobenius norm of the true M^1(q) from p_true (monitoring), eq. (20)"),
+                ("C_norm", "kg.m2", th + dth, "Frobenius norm of the true C^1(q, dq) from p_true (monitoring), eq. (20)"),
+                ("G_norm", "N.m", th, "Frobenius norm of the true G^1(q) from p_true (monitoring), eq. (20)"))):
+            self.output(name, self._out_get(11 + i), unit=unit, depends=deps, description=desc)
+        for i, (name, desc) in enumerate((("Theta_norm", "M^1 networks, theta_kj of (86)"),
+                                          ("B_norm", "G^1 networks, beta_k of (88)"),
+                                          ("A_norm", "C^1 networks, alpha_kj of (87)"))):
+            self.output(name, self._wnorm(i), unit="1",
+                        description=f"Euclidean norm of all weights of the {desc}")
+
+    # -- plumbing -----------------------------------------------------------------------------
+    def _get(self, attr, i):
+        return lambda: getattr(self, attr)[i]
+
+    def _set(self, attr, i):
+        def set_value(value):
+            getattr(self, attr)[i] = value
+            self._out = None
+        return set_value
+
+    def _set_net(self, attr, i):
+        def set_value(value):
+            getattr(self, attr)[i] = value
+            self._net = None
+            self._out = None
+        return set_value
+
+    def _set_scalar(self, attr):
+        def set_value(value):
+            setattr(self, attr, value)
+            self._out = None
+        return set_value
+
+    def _set_input(self, i):
+        # the cached outputs (_evaluate) do not depend on the measured lambda (index 10): the
+        # torques of (81) use lambda_d and the integral z only, so setting lambda (which the
+        # master does after reading the torques) keeps the cache
+        keeps_cache = i == 10
+
+        def set_value(value):
+            if keeps_cache:
+                self.inp[i] = value
+            elif self.inp[i] != value:
+                self.inp[i] = value
+                self._out = None
+        return set_value
+
+    def _out_get(self, i):
+        def get():
+            if self._out is None:
+                self._out = self._evaluate()
+            return self._out[i]
+        return get
+
+    def _wnorm(self, part):
+        def get():
+            lq = self._network().q.size
+            cut = (0, 6 * lq, 9 * lq, len(self.w))
+            seg = self.w[cut[part]:cut[part + 1]]
+            return float(math.sqrt(float(seg @ seg)))
+        return get
+
+    def _network(self):
+        if self._net is None:
+            p = self.net_par
+            self._net = cr.paper_networks(
+                sigma2=p["sigma2"], sigma2_z=p["sigma2_z"], grid_q=[int(n) for n in self.grid_q],
+                grid_z=[int(n) for n in self.grid_z], q_range=(p["q_min"], p["q_max"]),
+                qd_range=(p["dq_min"], p["dq_max"]))
+        return self._net
+
+    def _gains(self):
+        r = self.rates
+        return cr.RBFGains(Ke=tuple(self.Ke), K=tuple(self.K), k_lambda=self.k_lambda,
+                           Ks=tuple(self.Ks), boundary=r["boundary"], Gamma=r["Gamma"], Q=r["Q"],
+                           U=r["U"])
+
+    def _geometry(self):
+        return coop.CoopGeometry(d1=self.geom[0], d2=self.geom[1])
+
+    def _evaluate(self):
+        """(tau1, tau2, f2, e1, e2, r1, r2, lambda_cmd, V, rob1, rob2, |M^|, |C^|, |G^|,
+        |M|, |C|, |G|, control) at the current inputs."""
+        u, geo = self.inp, self._geometry()
+        q, w = (u[0], u[1]), (u[2], u[3])
+        c = cr.rbf_control(q, w, (u[4], u[5]), (u[6], u[7]), (u[8], u[9]), self.w, self.z,
+                           lambda_d=u[11], net=self._network(), gains=self._gains(), geometry=geo)
+        V = cr.tracking_energy(q, c.r, self.p_true, geo)
+        nM, nC, nG = cr.true_norms(q, w, self.p_true, geo)
+        return (float(c.tau[0]), float(c.tau[1]), float(c.tau[2]), float(c.e[0]), float(c.e[1]),
+                float(c.r[0]), float(c.r[1]), float(c.lambda_cmd), V, float(c.robust[0]),
+                float(c.robust[1]), cr.matrix_norm(c.M_hat), cr.matrix_norm(c.C_hat),
+                cr.matrix_norm(c.G_hat), nM, nC, nG, c)
+
+    # -- FMU state: the weights are an ndarray; JSON gets them as a list ------------------------
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        def plain(o):
+            if isinstance(o, np.ndarray):
+                return o.tolist()
+            raise TypeError(f"cannot serialise {type(o).__name__}")
+        return json.dumps(state, sort_keys=True, allow_nan=True, default=plain).encode("utf-8")
+
+    def on_state_restored(self):
+        self.w = np.array(self.w, dtype=float)
+        self._net = None
+        self._out = None
+
+    # -- FMI ------------------------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.time = start_time
+
+    def exit_initialization_mode(self):
+        try:
+            cr.check_rbf_gains(self._gains())
+            if not (self.geom[0] > 0 and self.geom[1] > 0):
+                raise ValueError(f"d1, d2 must be > 0, got {self.geom}")
+            if not math.isfinite(self.net_par["w0"]):
+                raise ValueError(f"w0 must be finite, got {self.net_par['w0']}")
+            self._net = None
+            net = self._network()
+        except ValueError as exc:
+            msg = f"CoopRBFController: {exc}"
+            self.fail(msg)
+            raise ValueError(msg) from exc
+        self.w = cr.initial_weights(net, value=self.net_par["w0"])
+        self.z = 0.0
+        self._out = None
+
+    def do_step(self, current_time, step_size):
+        out = self._out if self._out is not None else self._evaluate()
+        w = self.w + step_size * cr.weight_rates(out[-1], self._gains())
+        z = self.z + step_size * (self.inp[11] - self.inp[10])
+        if not (bool(np.all(np.isfinite(w))) and math.isfinite(z)):
+            return self.fail(f"CoopRBFController: non-finite weights or force integral after the "
+                             f"step from t = {current_time:.9g} s (z = {z})")
+        self.w = w
+        self.z = z
+        self.time = current_time + step_size
+        self._out = None
+        return True

@@ -49,3 +49,18 @@ def test_gamma_schedule_eq_34_with_saturation():
     assert adaptive.gamma_at(2.0, 400, 400, 0.5, 800) == pytest.approx(400 + (1 - math.exp(-1)) * 400)
     assert adaptive.gamma_at(2.0, 400, 400, 0.5, 500) == 500
     assert adaptive.gamma_at(5.0, 400, 400, 0.0, 800) == 400         # α = 0: constant Γ
+
+
+def test_ellipse_distance_is_the_geometric_distance():
+    # points pushed off the ellipse along its normal by a known distance d
+    from armcosim.metrics import ellipse_distance
+    a, b, th, y0, z0 = 0.5, 0.23, math.pi / 4, 0.5, 0.5
+    s = np.linspace(0, 2 * math.pi, 50)
+    u, v = a * np.cos(s), b * np.sin(s)
+    nu, nv = b * np.cos(s), a * np.sin(s)               # outward normal of the ellipse
+    n = np.hypot(nu, nv)
+    d = 1e-3 * np.sin(3 * s)                            # signed offsets up to 1 mm
+    u2, v2 = u + d * nu / n, v + d * nv / n
+    y = y0 + math.cos(th) * u2 - math.sin(th) * v2
+    z = z0 + math.sin(th) * u2 + math.cos(th) * v2
+    assert np.allclose(ellipse_distance(y, z, y0=y0, z0=z0, a=a, b=b, theta=th), np.abs(d), atol=1e-12)

@@ -1,0 +1,138 @@
+"""Fotouhi 1999 through the real FMUs and our master, against the monolithic reference.
+
+The co-simulation holds the torque and the measured acceleration over each communication
+step (zero-order hold), and advances the estimates by explicit Euler with the inputs held;
+the reference (``armcosim.reference``) integrates the same equations as one continuous ODE
+with rtol 1e-10. Their difference is therefore O(h): the tolerances below are a few times
+the measured differences at h = 1 ms (stated at each assertion), and the step-halving test
+checks that the difference really is first order.
+"""
+import numpy as np
+import pytest
+
+import armcosim
+from armcosim import reference
+from armcosim.metrics import fotouhi_summary
+
+pytestmark = pytest.mark.integration
+PAPER_ELLIPSE = dict(y0=0.5, z0=0.5, a=0.5, b=0.23, theta=0.7853981633974483)
+CASES = ("fotouhi_case1", "fotouhi_case2", "fotouhi_case3", "fotouhi_case4a", "fotouhi_case4b",
+         "fotouhi_case5")
+
+
+def _run(scenarios_dir, name, **kw):
+    return armcosim.run_scenario(scenarios_dir / f"{name}.toml", **kw)
+
+
+def _ref(scenarios_dir, name, **kw):
+    setup = reference.load_setup(scenarios_dir / f"{name}.toml", **kw)
+    return reference.columns(reference.simulate(setup), setup)
+
+
+@pytest.fixture(scope="module")
+def case1(fmu_dir, scenarios_dir):
+    return _run(scenarios_dir, "fotouhi_case1").data, _ref(scenarios_dir, "fotouhi_case1")
+
+
+def test_case1_meets_the_paper_figures(case1):
+    data, _ = case1
+    t = data["time"]
+    i02 = np.searchsorted(t, 0.2 - 1e-9)
+    # m_a^, m_b^ within 5 % of (4, 2) by t = 0.2 s (issue acceptance; paper fig. 3: ~0.5 s)
+    assert abs(data["controller.p_hat[1]"][i02] - 4.0) < 0.05 * 4.0
+    assert abs(data["controller.p_hat[2]"][i02] - 2.0) < 0.05 * 2.0
+    s = fotouhi_summary(data, truth={"p_hat[1]": [(0.0, 4.0)], "p_hat[2]": [(0.0, 2.0)]},
+                        ellipse=PAPER_ELLIPSE)
+    assert max(s["max_abs_e_after_1s"]) < 1e-3                # rad
+    # the tip stays within 1 mm of the prescribed path (geometric distance; the distance to
+    # the desired point at the same instant, which also counts lag along the path, is ~1.1 mm
+    # during the first 0.2 s of identification and below 1 mm after 1 s)
+    assert s["max_path_deviation_m"] < 1e-3
+    late = data["time"] >= 1.0
+    tip_err = np.hypot(data["plant.tip_y"] - data["trajectory.y_d"], data["plant.tip_z"] - data["trajectory.z_d"])
+    assert tip_err[late].max() < 1e-3
+    assert s["resets"] == 0
+
+
+def test_case1_estimates_agree_with_the_reference(case1):
+    data, ref = case1
+    assert np.array_equal(data["time"], ref["time"])
+    for slot in ("p_hat[1]", "p_hat[2]"):
+        co, rf = data[f"controller.{slot}"], ref[f"controller.{slot}"]
+        # final value within 0.5 % (issue); measured 1.5e-4 (m_a) and 5e-5 (m_b) relative
+        assert abs(co[-1] - rf[-1]) < 5e-3 * abs(rf[-1])
+        # whole trajectory: the largest difference is during the fast transient at
+        # t = 53 ms, where the co-simulation lags the reference by about a step: measured
+        # 0.041 kg (1.0 % of m_a) and 0.022 kg (1.1 % of m_b) at h = 1 ms, halving with h
+        truth = {"p_hat[1]": 4.0, "p_hat[2]": 2.0}[slot]
+        assert np.max(np.abs(co - rf)) < 0.02 * truth
+        # after the transient (t >= 0.5 s; it still rings at t = 0.23 s) within 0.1 %
+        # (measured 3.0e-4 relative for m_a, 3.2e-4 for m_b)
+        late = data["time"] >= 0.5
+        assert np.max(np.abs(co[late] - rf[late])) < 1e-3 * truth
+
+
+def test_case1_errors_and_torques_agree_with_the_reference(case1):
+    data, ref = case1
+    late = data["time"] >= 0.5          # after the identification transient
+    for j in (1, 2):
+        e_co, e_ref = data[f"controller.e[{j}]"], ref[f"controller.e[{j}]"]
+        # tracking errors are ~1e-3 rad; the O(h) difference is a few 1e-5 rad at h = 1 ms
+        assert np.max(np.abs(e_co - e_ref)) < 0.05 * np.max(np.abs(e_ref))
+        tau_co, tau_ref = data[f"controller.tau[{j}]"], ref[f"controller.tau[{j}]"]
+        # torques depend on the estimates; after the transient within 0.5 % of the peak
+        # (during it the one-step lag of the estimates moves τ by up to 0.5 N.m of 63)
+        assert np.max(np.abs(tau_co[late] - tau_ref[late])) < 5e-3 * np.max(np.abs(tau_ref))
+
+
+def test_difference_to_the_reference_is_first_order_in_h(fmu_dir, scenarios_dir):
+    # O(h) zero-order hold: halving h should roughly halve the error (ratio near 2)
+    errs = []
+    for h in (4e-3, 2e-3, 1e-3):
+        co = _run(scenarios_dir, "fotouhi_case1", stop=2.0, step=h).data
+        rf = _ref(scenarios_dir, "fotouhi_case1", stop=2.0, step=h)
+        errs.append(max(np.max(np.abs(co[f"controller.p_hat[{k}]"] - rf[f"controller.p_hat[{k}]"]))
+                        for k in (1, 2)))
+    ratios = [errs[0] / errs[1], errs[1] / errs[2]]
+    assert all(1.6 < r < 2.6 for r in ratios), (errs, ratios)
+
+
+def test_resolved_acceleration_beats_the_lagged_one(fmu_dir, scenarios_dir, tmp_path):
+    # the two ways to close the φ̈ loop: plant.ddphi (feedthrough, resolved at each
+    # communication point) vs plant.ddphi_lag (one step late). Measured at h = 1 ms, case 1:
+    # final |Δm_a| + |Δm_b| to the reference 6.8e-4 (resolved) vs 9.8e-4 (lagged); the
+    # transient max differs by 3 % the other way (docs/paper-notes.md has all cases)
+    text = (scenarios_dir / "fotouhi_case1.toml").read_text()
+    lag = tmp_path / "case1_lag.toml"
+    lag.write_text(text.replace('from = "plant.ddphi"', 'from = "plant.ddphi_lag"'))
+    rf = _ref(scenarios_dir, "fotouhi_case1")
+    err = {}
+    for label, path in (("resolved", scenarios_dir / "fotouhi_case1.toml"), ("lagged", lag)):
+        co = armcosim.run_scenario(path).data
+        err[label] = sum(abs(co[f"controller.p_hat[{k}]"][-1] - rf[f"controller.p_hat[{k}]"][-1])
+                         for k in (1, 2))
+    assert err["resolved"] < 0.8 * err["lagged"], err
+
+
+def test_runs_are_bit_identical(fmu_dir, scenarios_dir):
+    a = _run(scenarios_dir, "fotouhi_case3", stop=0.5).data
+    b = _run(scenarios_dir, "fotouhi_case3", stop=0.5).data
+    assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+# final-estimate tolerance relative to the reference, per case, at h = 1 ms: 0.5 % as case 1
+# (measured at most 1.7e-4 relative), except case 4a whose gains (2000, 2500) are 5-14x
+# larger, so its O(h) constant is too: measured 3.5e-3 (m_a) and 7.5e-3 (m_b), 3x smaller
+# at h = 0.5 ms
+FINAL_RTOL = {"fotouhi_case4a": 0.015}
+
+
+@pytest.mark.parametrize("name", CASES[1:])
+def test_every_case_runs_and_agrees_with_the_reference(fmu_dir, scenarios_dir, name):
+    data = _run(scenarios_dir, name).data
+    ref = _ref(scenarios_dir, name)
+    for slot in ("p_hat[1]", "p_hat[2]"):
+        co, rf = data[f"controller.{slot}"], ref[f"controller.{slot}"]
+        rtol = FINAL_RTOL.get(name, 5e-3)
+        assert abs(co[-1] - rf[-1]) < rtol * abs(rf[-1]), (slot, co[-1], rf[-1])
+    assert np.max(np.abs(data["controller.e[1]"][data["time"] > 1.0])) < 2e-3

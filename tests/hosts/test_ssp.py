@@ -1,0 +1,239 @@
+"""SSP 1.0: export a scenario, read it with fmpy's SSP reader and Ecos, import SSPs (ours and
+one written by hand to the standard) and run them in our master.
+
+Oracles: the scenario's own run (an SSP round trip must not change a single bit of the
+results, since it carries the same values as text with ``repr`` precision), fmpy's schema
+validation of the SSD, and Ecos's own SSP loader.
+"""
+from __future__ import annotations
+
+import tomllib
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.ssp.ssd import read_ssd
+
+import armcosim
+import hostlib
+from armcosim.errors import ScenarioError
+from armcosim.ssp import document_to_toml, export_ssp, load_ssp, scenario_document_from_ssp
+
+ROOT = Path(__file__).resolve().parents[2]
+LAG = ROOT / "scenarios" / "fotouhi_case1_lag.toml"
+STOP = 1.0
+
+pytestmark = pytest.mark.fmu
+
+
+@pytest.fixture(scope="module")
+def exported(fmu_dir, tmp_path_factory) -> Path:
+    return export_ssp(LAG, tmp_path_factory.mktemp("ssp") / "case1_lag.ssp", fmu_path=[fmu_dir])
+
+
+@pytest.fixture(scope="module")
+def lag_run(fmu_dir):
+    return armcosim.run_scenario(LAG, fmu_path=[fmu_dir], stop=STOP, progress=False)
+
+
+def _same_results(a, b):
+    names = [n for n in a.data.dtype.names]
+    assert names == list(b.data.dtype.names)
+    for n in names:
+        assert a.data[n].tobytes() == b.data[n].tobytes(), f"{n} differs"
+
+
+def test_fmpy_reads_and_validates_the_export(exported, fmu_dir):
+    ssd = read_ssd(str(exported), validate=True)        # schema-validated by fmpy
+    comps = {c.name: c for c in ssd.system.elements}
+    assert sorted(comps) == ["controller", "plant", "trajectory"]
+    assert comps["plant"].source == "resources/TwoLinkArm.fmu"
+    plant = {p.name: p for p in comps["plant"].parameterBindings[0].parameterValues[0].parameters}
+    doc = tomllib.loads(LAG.read_text())
+    assert float(plant["phi0[2]"].value) == doc["components"]["plant"]["parameters"]["phi0"][1]
+    assert plant["phi0[2]"].unit == "rad"
+    assert len(ssd.system.connections) == 2 * len(doc["connections"])   # vectors of 2, expanded
+    kinds = {c.name: c.kind for c in comps["plant"].connectors}
+    assert kinds["tau[1]"] == "input" and kinds["ddphi_lag[1]"] == "output" and kinds["m_a"] == "parameter"
+    with zipfile.ZipFile(exported) as z:
+        assert {"resources/TwoLinkArm.fmu", "resources/EllipseTrajectory.fmu",
+                "resources/AdaptiveComputedTorque.fmu"} <= set(z.namelist())
+
+
+def test_ssv_variant_validates(fmu_dir, tmp_path):
+    path = export_ssp(LAG, tmp_path / "ssv.ssp", fmu_path=[fmu_dir], ssv=True)
+    ssd = read_ssd(str(path), validate=True)
+    binding = ssd.system.elements[0].parameterBindings[0]
+    assert binding.source.endswith(".ssv") and binding.parameterValues[0].parameters
+
+
+@pytest.mark.integration
+def test_round_trip_through_ssp_is_bit_identical(exported, lag_run, tmp_path):
+    doc, fmu_dir = scenario_document_from_ssp(exported, extract_to=tmp_path / "fmus")
+    assert doc["experiment"]["step"] == 0.001 and doc["experiment"]["algorithm"] == "jacobi"
+    toml = tmp_path / "from_ssp.toml"
+    toml.write_text(document_to_toml(doc, header=f"imported from {exported.name}"))
+    assert tomllib.loads(toml.read_text()) == doc
+    _same_results(lag_run, armcosim.run_scenario(toml, fmu_path=[fmu_dir], stop=STOP, progress=False))
+
+
+@pytest.mark.integration
+def test_ecos_runs_the_exported_ssp(exported, fmu_dir):
+    """Ecos's own SSP loader (ecospy ``ssp_path=``) gives what the structure-built Ecos run gives."""
+    from ecospy import EcosLib, EcosSimulation
+    EcosLib.set_log_level("warn")
+    n = round(STOP / 0.001)
+    with EcosSimulation(ssp_path=str(exported), step_size=0.001) as sim:
+        assert sim.init(0.0, parameter_set="initialValues")
+        assert sim.get_real("plant::phi0[1]") == -0.13744787850815865
+        sim.step(n)
+        from_ssp = [sim.get_real(f"controller::p_hat[{k}]") for k in (1, 2)]
+        sim.terminate()
+    built = hostlib.run_ecospy(hostlib.system_of(LAG, fmu_dir, stop=STOP))
+    assert from_ssp == [built["controller.p_hat[1]"][-1], built["controller.p_hat[2]"][-1]]
+
+
+# --- an SSP written by hand to SSP 1.0: SSV files for the parameters, connectors with units,
+# --- no armcosim annotation (the step comes from the FMUs' DefaultExperiment)
+
+HAND_SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0" name="HandWritten">
+  <ssd:System name="Arm" description="Fotouhi case 1 with the lagged acceleration, by hand">
+    <ssd:Elements>
+      <ssd:Component name="plant" source="resources/arm.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="tau[1]" kind="input"><ssc:Real unit="N.m"/></ssd:Connector>
+          <ssd:Connector name="tau[2]" kind="input"><ssc:Real unit="N.m"/></ssd:Connector>
+          <ssd:Connector name="phi[1]" kind="output"><ssc:Real unit="rad"/></ssd:Connector>
+          <ssd:Connector name="phi[2]" kind="output"><ssc:Real unit="rad"/></ssd:Connector>
+          <ssd:Connector name="dphi[1]" kind="output"><ssc:Real unit="rad/s"/></ssd:Connector>
+          <ssd:Connector name="dphi[2]" kind="output"><ssc:Real unit="rad/s"/></ssd:Connector>
+          <ssd:Connector name="ddphi_lag[1]" kind="output"><ssc:Real unit="rad/s2"/></ssd:Connector>
+          <ssd:Connector name="ddphi_lag[2]" kind="output"><ssc:Real unit="rad/s2"/></ssd:Connector>
+        </ssd:Connectors>
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding source="resources/plant.ssv"/>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+      <ssd:Component name="trajectory" type="application/x-fmu-sharedlibrary" source="resources/ellipse.fmu">
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding>
+            <ssd:ParameterValues>
+              <ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+                  version="1.0" name="ellipse">
+                <ssv:Parameters>
+                  <ssv:Parameter name="elbow"><ssv:Integer value="1"/></ssv:Parameter>
+                  <ssv:Parameter name="omega"><ssv:Real value="0.5" unit="rad/s"/></ssv:Parameter>
+                </ssv:Parameters>
+              </ssv:ParameterSet>
+            </ssd:ParameterValues>
+          </ssd:ParameterBinding>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+      <ssd:Component name="controller" source="resources/controller.fmu">
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding source="resources/controller.ssv"/>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+{connections}
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="{stop}"/>
+</ssd:SystemStructureDescription>
+"""
+HAND_PLANT_SSV = """<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="plant">
+  <ssv:Parameters>
+    <ssv:Parameter name="phi0[1]"><ssv:Real value="-0.13744787850815865" unit="rad"/></ssv:Parameter>
+    <ssv:Parameter name="phi0[2]"><ssv:Real value="1.8456920838112136" unit="rad"/></ssv:Parameter>
+    <ssv:Parameter name="dphi0[1]"><ssv:Real value="0.09526911934581185" unit="rad/s"/></ssv:Parameter>
+    <ssv:Parameter name="m_b"><ssv:Real value="2" unit="kg"/></ssv:Parameter>
+    <ssv:Parameter name="n_substeps"><ssv:Integer value="1"/></ssv:Parameter>
+  </ssv:Parameters>
+</ssv:ParameterSet>
+"""
+HAND_CONTROLLER_SSV = """<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="c">
+  <ssv:Parameters>
+    <ssv:Parameter name="estimate[1]"><ssv:Boolean value="true"/></ssv:Parameter>
+    <ssv:Parameter name="p_hat0[1]"><ssv:Real value="3.0" unit="kg"/></ssv:Parameter>
+    <ssv:Parameter name="gamma0[2]"><ssv:Real value="180"/></ssv:Parameter>
+  </ssv:Parameters>
+</ssv:ParameterSet>
+"""
+HAND_LINKS = [("plant", "phi", "controller", "phi"), ("plant", "dphi", "controller", "dphi"),
+              ("plant", "ddphi_lag", "controller", "ddphi"), ("trajectory", "phi_d", "controller", "phi_d"),
+              ("trajectory", "dphi_d", "controller", "dphi_d"), ("trajectory", "ddphi_d", "controller", "ddphi_d"),
+              ("controller", "tau", "plant", "tau")]
+
+
+def _hand_written(fmu_dir: Path, path: Path, *, extra_connection: str = "", plant_ssv: str = HAND_PLANT_SSV) -> Path:
+    conns = "\n".join(
+        f'      <ssd:Connection startElement="{a}" startConnector="{av}[{j}]" endElement="{b}" endConnector="{bv}[{j}]"/>'
+        for a, av, b, bv in HAND_LINKS for j in (1, 2)) + extra_connection
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("SystemStructure.ssd", HAND_SSD.format(connections=conns, stop=STOP))
+        z.writestr("resources/plant.ssv", plant_ssv)
+        z.writestr("resources/controller.ssv", HAND_CONTROLLER_SSV)
+        for name, fmu in (("arm", "TwoLinkArm"), ("ellipse", "EllipseTrajectory"),
+                          ("controller", "AdaptiveComputedTorque")):
+            z.write(fmu_dir / f"{fmu}.fmu", f"resources/{name}.fmu")
+    return path
+
+
+def test_hand_written_ssp_is_valid_ssp(fmu_dir, tmp_path):
+    read_ssd(str(_hand_written(fmu_dir, tmp_path / "hand.ssp")), validate=True)
+
+
+def test_hand_written_ssp_loads(fmu_dir, tmp_path):
+    data = load_ssp(_hand_written(fmu_dir, tmp_path / "hand.ssp"))
+    assert data["components"]["plant"]["source"] == "resources/arm.fmu"
+    assert data["components"]["plant"]["parameters"]["n_substeps"] == (1, None)
+    assert data["components"]["controller"]["parameters"]["estimate[1]"] == (True, None)
+    assert data["experiment"] == {"start": 0.0, "stop": STOP}
+    assert ("plant.ddphi_lag[2]", "controller.ddphi[2]") in data["connections"]
+
+
+@pytest.mark.integration
+def test_hand_written_ssp_runs_like_the_scenario(fmu_dir, lag_run, tmp_path):
+    doc, dirs = scenario_document_from_ssp(_hand_written(fmu_dir, tmp_path / "hand.ssp"),
+                                           extract_to=tmp_path / "x")
+    assert doc["experiment"]["step"] == 0.001        # from the FMUs' DefaultExperiment
+    toml = tmp_path / "hand.toml"
+    toml.write_text(document_to_toml(doc))
+    run = armcosim.run_scenario(toml, fmu_path=[dirs], progress=False)
+    for n in hostlib.ESTIMATES + ("plant.phi[1]", "controller.tau[2]"):
+        assert np.array_equal(run.data[n], lag_run.data[n]), n
+
+
+def test_unsupported_ssp_features_are_all_reported(fmu_dir, tmp_path):
+    bad = ('\n      <ssd:Connection startElement="plant" startConnector="tip_y" endElement="controller" '
+           'endConnector="p_true[1]"><ssc:LinearTransformation factor="2"/></ssd:Connection>'
+           '\n      <ssd:Connection startConnector="u" endElement="plant" endConnector="tau[1]"/>')
+    path = _hand_written(fmu_dir, tmp_path / "bad.ssp", extra_connection=bad)
+    with pytest.raises(ScenarioError) as err:
+        load_ssp(path)
+    text = str(err.value)
+    assert "transformations (LinearTransformation) are not supported" in text
+    assert "system's own connectors are not supported" in text
+    assert len(err.value.problems) == 2
+
+
+def test_unit_mismatch_is_an_error(fmu_dir, tmp_path):
+    path = _hand_written(fmu_dir, tmp_path / "units.ssp",
+                         plant_ssv=HAND_PLANT_SSV.replace('value="2" unit="kg"', 'value="2000" unit="g"'))
+    with pytest.raises(ScenarioError, match="parameter m_b in 'g', but the FMU's unit is 'kg'"):
+        scenario_document_from_ssp(path, extract_to=tmp_path / "u")
+
+
+def test_export_rejects_events(fmu_dir, tmp_path):
+    text = LAG.read_text() + '\n[[events]]\ntime = 0.5\nset = { "plant.m_b" = 3.0 }\n'
+    scenario = tmp_path / "with_event.toml"
+    scenario.write_text(text)
+    assert armcosim.master.check_scenario(scenario, fmu_path=[fmu_dir]).events     # a valid scenario
+    with pytest.raises(ScenarioError, match="SSP 1.0 has no timed events"):
+        export_ssp(scenario, tmp_path / "x.ssp", fmu_path=[fmu_dir])

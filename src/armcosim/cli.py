@@ -86,6 +86,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = [a for a in argv if a != "--debug"]
     logging.basicConfig(level=logging.DEBUG if debug else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    if not debug:
+        # an FMU's error/fatal log lines are quoted in the one error message the run ends
+        # with; printing them as they arrive too would say everything twice
+        for handler in logging.getLogger().handlers:
+            handler.addFilter(lambda r: not (r.name.startswith("armcosim.fmu") and r.levelno >= logging.ERROR))
     parser, modules = build_parser()
     args = parser.parse_args(argv)
     args.debug = debug

@@ -100,7 +100,7 @@ def _fotouhi(data, columns, out: Path, title: str, true_values: dict) -> list[Pa
     axes[0].grid(True, alpha=0.3)
     axes[0].legend(fontsize=8)
     dev = np.hypot(data[y] - data[yd], data[z] - data[zd]) * 1e3
-    axes[1].semilogy(t, np.maximum(dev, 1e-12))
+    axes[1].semilogy(t, np.maximum(dev, 1e-6))          # floor 1 nm: t = 0 starts exactly on the path
     axes[1].set(xlabel="time (s)", ylabel="|tip - desired| (mm)", title="tip deviation")
     axes[1].grid(True, which="both", alpha=0.3)
     made.append(_save(fig, out, "fig09_tip_path.png"))
@@ -109,7 +109,9 @@ def _fotouhi(data, columns, out: Path, title: str, true_values: dict) -> list[Pa
     for s, lab in (("e_x", "e_x = x' Omega x"), ("e_Phi", "e_Phi = Phi' Gamma^-1 Phi")):
         c = f(s)
         if c is not None:
-            ax.semilogy(t, np.maximum(data[c], 1e-300), label=lab)
+            y = data[c]
+            floor = 1e-9 * max(float(np.max(y)), 1e-300)   # e_x(0) = 0 when starting on the path
+            ax.semilogy(t, np.maximum(y, floor), label=lab)
     ax.set(xlabel="time (s)", ylabel="norm", title=f"{title}: error norms (fig. 10)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)

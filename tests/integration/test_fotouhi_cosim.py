@@ -136,3 +136,26 @@ def test_every_case_runs_and_agrees_with_the_reference(fmu_dir, scenarios_dir, n
         rtol = FINAL_RTOL.get(name, 5e-3)
         assert abs(co[-1] - rf[-1]) < rtol * abs(rf[-1]), (slot, co[-1], rf[-1])
     assert np.max(np.abs(data["controller.e[1]"][data["time"] > 1.0])) < 2e-3
+
+
+def test_cli_run_and_plot_write_results_and_the_paper_figures(fmu_dir, scenarios_dir, tmp_path):
+    import subprocess
+    import sys
+    from fmpy.util import read_csv
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "armcosim.cli", "run", str(scenarios_dir / "fotouhi_case1.toml"),
+           "--out", str(out), "--stop", "0.3"]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "controller.p_hat[1]" in done.stdout
+    data = read_csv(str(out / "results.csv"))
+    assert data.dtype.names[0] == "time" and "plant.phi[1]" in data.dtype.names
+    assert data["time"][-1] == pytest.approx(0.3)
+    done = subprocess.run([sys.executable, "-m", "armcosim.cli", "plot", str(out)], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    pngs = sorted(p.name for p in (out / "plots").glob("*.png"))
+    assert pngs[:8] == ["fig03_estimates.png", "fig04_torques.png", "fig05_angle_errors.png",
+                        "fig06_rate_errors.png", "fig07_angles.png", "fig08_rates.png",
+                        "fig09_tip_path.png", "fig10_error_norms.png"]
+    assert all((out / "plots" / p).stat().st_size > 10_000 for p in pngs)

@@ -342,7 +342,8 @@ class Execution:
         c.state = "instantiated"
         c.cc = c_void_p(c.fmu.component)
         for name in ("fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger", "fmi2GetBoolean",
-                     "fmi2SetBoolean", "fmi2SetString", "fmi2DoStep"):
+                     "fmi2SetBoolean", "fmi2SetString", "fmi2DoStep", "fmi2SetupExperiment",
+                     "fmi2EnterInitializationMode", "fmi2ExitInitializationMode"):
             c.fn[name] = _raw_function(c.fmu, name)
         if (info.generation_tool or "").startswith("PythonFMU"):
             c.python = _capture_pythonfmu_exceptions(c.unzip)
@@ -576,13 +577,14 @@ class Execution:
         exp = self.system.experiment
         t0 = exp.start
         for c in self._comps:
-            self._check(c.fmu.fmi2SetupExperiment(c.fmu.component, 0, 0.0, t0, 1, exp.stop), c.index,
-                        "fmi2SetupExperiment", t0)
+            # raw calls return the status (fmpy's wrappers raise a bare FMICallException)
+            self._check(c.fn["fmi2SetupExperiment"](c.cc, c_int(0), c_double(0.0), c_double(t0), c_int(1),
+                                                    c_double(exp.stop)), c.index, "fmi2SetupExperiment", t0)
             approx = [(v, x) for v, x, _ in c.info.start_values if v.initial == "approx"]
             if approx:
                 self._set_values(c, approx, t0, "start values (initial=approx)")
             c.state = "initializing"
-            self._check(c.fmu.fmi2EnterInitializationMode(c.fmu.component), c.index,
+            self._check(c.fn["fmi2EnterInitializationMode"](c.cc), c.index,
                         "fmi2EnterInitializationMode", t0)
             exact = [(v, x) for v, x, _ in c.info.start_values if v.initial != "approx"]
             if exact:
@@ -590,7 +592,7 @@ class Execution:
         order = self.algorithm.component_order(self.system)
         self._exchange_until_consistent(order, t0, "in initialization mode")
         for c in self._comps:
-            self._check(c.fmu.fmi2ExitInitializationMode(c.fmu.component), c.index,
+            self._check(c.fn["fmi2ExitInitializationMode"](c.cc), c.index,
                         "fmi2ExitInitializationMode", t0)
             c.state = "initialized"
         self._exchange_until_consistent(order, t0, "after initialization")

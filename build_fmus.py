@@ -46,6 +46,7 @@ UNITS = {
     "N.m": {"kg": 1, "m": 2, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
     "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1}, "N.s/m": {"kg": 1, "s": -1},
     "kg/s2": {"kg": 1, "s": -2}, "N/m": {"kg": 1, "s": -2}, "W": {"kg": 1, "m": 2, "s": -3},
+    "N.s": {"kg": 1, "m": 1, "s": -1}, "N.m.s": {"kg": 1, "m": 2, "s": -1},
 }
 DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "12.566370614359172", "stepSize": "0.001"}
 MODEL_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,

@@ -126,6 +126,44 @@ def _fotouhi(data, columns, out: Path, title: str, true_values: dict) -> list[Pa
     return made
 
 
+def _is_ge(columns) -> bool:
+    return all(_find(columns, s) for s in ("lambda", "lambda_d", "x_d", "tip_xo", "f2"))
+
+
+def _ge(data, columns, out: Path, title: str) -> list[Path]:
+    """Ge, Huang & Lee 2000 figures 4-6 (object and tip tracking, force, commands)."""
+    plt = _plt()
+    t = data["time"]
+    f = lambda s: _find(columns, s)
+    made = []
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    _lines(axes[0], t, data, [f("x_d"), f("x")], ["x_d (object, desired)", "x (object)"], ["-", "--"])
+    axes[0].set(ylabel="m", title=f"{title}: object and tip tracking (fig. 4)")
+    _lines(axes[1], t, data, [f("xco_d"), f("tip_xo")], ["x_co desired (tip on object)", "x_co"], ["-", "--"])
+    axes[1].set(xlabel="time (s)", ylabel="m")
+    made.append(_save(fig, out, "ge_fig4_tracking.png"))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    _lines(ax, t, data, [f("lambda_d"), f("lambda")], ["lambda_d", "lambda"], ["-", "-"])
+    ax.set(xlabel="time (s)", ylabel="contact force (N)", title=f"{title}: contact force (fig. 5)")
+    made.append(_save(fig, out, "ge_fig5_force.png"))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    _lines(ax, t, data, [f("tau[1]"), f("tau[2]"), f("f2")], ["tau1 (N.m)", "tau2 (N.m)", "f2 (N)"])
+    ax.set(xlabel="time (s)", ylabel="command", title=f"{title}: actuator commands (fig. 6)")
+    made.append(_save(fig, out, "ge_fig6_commands.png"))
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    _lines(axes[0], t, data, [f("e[1]"), f("e[2]")], ["e1", "e2"])
+    axes[0].set(ylabel="joint error (rad)", title=f"{title}: joint errors and Lyapunov function")
+    if f("V") is not None:
+        axes[1].semilogy(t, np.maximum(data[f("V")], 1e-12))
+        axes[1].grid(True, which="both", alpha=0.3)
+    axes[1].set(xlabel="time (s)", ylabel="V, eq. (43)")
+    made.append(_save(fig, out, "ge_errors_lyapunov.png"))
+    return made
+
+
+FIGURE_SETS.append(("ge2000", _is_ge, _ge))
+
+
 def _generic(data, columns, out: Path, title: str) -> list[Path]:
     plt = _plt()
     t = data["time"]

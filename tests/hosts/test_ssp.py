@@ -237,3 +237,15 @@ def test_export_rejects_events(fmu_dir, tmp_path):
     assert armcosim.master.check_scenario(scenario, fmu_path=[fmu_dir]).events     # a valid scenario
     with pytest.raises(ScenarioError, match="SSP 1.0 has no timed events"):
         export_ssp(scenario, tmp_path / "x.ssp", fmu_path=[fmu_dir])
+
+
+def test_export_ssp_command(fmu_dir, tmp_path, capsys):
+    import argparse
+    from armcosim import ssp
+    ap = argparse.ArgumentParser(prog="armcosim")
+    ssp.add_parser(ap.add_subparsers(dest="command"))
+    args = ap.parse_args(["export-ssp", str(LAG), "-o", str(tmp_path / "c.ssp"), "--fmu-path", str(fmu_dir)])
+    assert args.func(args) == 0 and "wrote" in capsys.readouterr().out
+    read_ssd(str(tmp_path / "c.ssp"))
+    args = ap.parse_args(["export-ssp", str(tmp_path / "missing.toml"), "-o", str(tmp_path / "d.ssp")])
+    assert args.func(args) == 2 and "missing.toml" in capsys.readouterr().err

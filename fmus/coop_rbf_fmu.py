@@ -163,7 +163,10 @@ class CoopRBFController(DeclaringSlave):
                 ("G_hat_norm", "N.m", th, "Frobenius norm of the network estimate G_hat^1(q), eq. (80)"),
                 ("M_norm", "kg.m2", th, "Frobenius norm of the true M^1(q) from p_true (monitoring), eq. (20)"),
                 ("C_norm", "kg.m2", th + dth, "Frobenius norm of the true C^1(q, dq) from p_true (monitoring), eq. (20)"),
-                ("G_norm", "N.m", th, "Frobenius norm of the true G^1(q) from p_true (monitoring), eq. (20)"))):
+                ("G_norm", "N.m", th, "Frobenius norm of the true G^1(q) from p_true (monitoring), eq. (20)"),
+                ("M_err_norm", "kg.m2", th, "Frobenius norm of M_hat^1 - M^1 (monitoring)"),
+                ("C_err_norm", "kg.m2", th + dth, "Frobenius norm of C_hat^1 - C^1 (monitoring)"),
+                ("G_err_norm", "N.m", th, "Frobenius norm of G_hat^1 - G^1 (monitoring)"))):
             self.output(name, self._out_get(11 + i), unit=unit, depends=deps, description=desc)
         for i, (name, desc) in enumerate((("Theta_norm", "M^1 networks, theta_kj of (86)"),
                                           ("B_norm", "G^1 networks, beta_k of (88)"),
@@ -243,17 +246,15 @@ class CoopRBFController(DeclaringSlave):
 
     def _evaluate(self):
         """(tau1, tau2, f2, e1, e2, r1, r2, lambda_cmd, V, rob1, rob2, |M^|, |C^|, |G^|,
-        |M|, |C|, |G|, control) at the current inputs."""
+        |M|, |C|, |G|, |M^-M|, |C^-C|, |G^-G|, control) at the current inputs."""
         u, geo = self.inp, self._geometry()
         q, w = (u[0], u[1]), (u[2], u[3])
         c = cr.rbf_control(q, w, (u[4], u[5]), (u[6], u[7]), (u[8], u[9]), self.w, self.z,
                            lambda_d=u[11], net=self._network(), gains=self._gains(), geometry=geo)
         V = cr.tracking_energy(q, c.r, self.p_true, geo)
-        nM, nC, nG = cr.true_norms(q, w, self.p_true, geo)
-        return (float(c.tau[0]), float(c.tau[1]), float(c.tau[2]), float(c.e[0]), float(c.e[1]),
-                float(c.r[0]), float(c.r[1]), float(c.lambda_cmd), V, float(c.robust[0]),
-                float(c.robust[1]), cr.matrix_norm(c.M_hat), cr.matrix_norm(c.C_hat),
-                cr.matrix_norm(c.G_hat), nM, nC, nG, c)
+        tau, e, r, rob = c.tau.tolist(), c.e.tolist(), c.r.tolist(), c.robust.tolist()
+        return (*tau, *e, *r, float(c.lambda_cmd), V, *rob,
+                *cr.estimate_norms(c, q, w, self.p_true, geo), c)
 
     # -- FMU state: the weights are an ndarray; JSON gets them as a list ------------------------
     @staticmethod

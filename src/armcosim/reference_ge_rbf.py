@@ -50,7 +50,7 @@ FIELDS: tuple[str, ...] = (
     "e1", "e2", "r1", "r2", "lambda", "lambda_d", "e_lambda", "z", "tau1", "tau2", "f2",
     "robust1", "robust2", "V",
     "M_hat_norm", "C_hat_norm", "G_hat_norm", "M_norm", "C_norm", "G_norm",
-    "Theta_norm", "B_norm", "A_norm",
+    "M_err_norm", "C_err_norm", "G_err_norm", "Theta_norm", "B_norm", "A_norm",
 )
 
 
@@ -104,6 +104,15 @@ def rbf_setup(*, parameter_set: str = "paper", P_true: Sequence[float] | None = 
                     des.qd if qd0 is None else np.asarray(qd0, dtype=float))
 
 
+def _weights0(s: RBFSetup, weights0: np.ndarray | None) -> np.ndarray:
+    if weights0 is None:
+        return cr.initial_weights(s.net, value=s.w0)
+    w = np.array(weights0, dtype=float)
+    if w.shape != (cr.weight_count(s.net),):
+        raise ValueError(f"weights0: expected shape ({cr.weight_count(s.net)},), got {w.shape}")
+    return w
+
+
 def _evaluate(t: float, q, qd, w, z, s: RBFSetup):
     des = desired_joint_trajectory(t, s.path, s.geometry)
     ctl = cr.rbf_control(q, qd, des.q, des.qd, des.qdd, w, z, lambda_d=des.lambda_d, net=s.net,
@@ -123,21 +132,21 @@ def _row(out, k, t, q, qd, w, z, des, ctl, qdd, lam, s: RBFSetup) -> None:
     lq = s.net.q.size
     x = object_from_arm(q, s.geometry)
     xd, xdd = object_rates(q, qd, qdd, s.geometry)
-    nM, nC, nG = cr.true_norms(q, qd, s.P, s.geometry)
     seg = (w[:6 * lq], w[6 * lq:9 * lq], w[9 * lq:])
     vals = (t, q[0], q[1], qd[0], qd[1], qdd[0], qdd[1], x, xd, xdd,
             des.q[0], des.q[1], des.qd[0], des.qd[1], des.x,
             ctl.e[0], ctl.e[1], ctl.r[0], ctl.r[1], lam, des.lambda_d, des.lambda_d - lam, z,
             ctl.tau[0], ctl.tau[1], ctl.tau[2], ctl.robust[0], ctl.robust[1],
             cr.tracking_energy(q, ctl.r, s.P, s.geometry),
-            cr.matrix_norm(ctl.M_hat), cr.matrix_norm(ctl.C_hat), cr.matrix_norm(ctl.G_hat),
-            nM, nC, nG, *(float(math.sqrt(float(v @ v))) for v in seg))
+            *cr.estimate_norms(ctl, q, qd, s.P, s.geometry),
+            *(float(math.sqrt(float(v @ v))) for v in seg))
     out[k] = vals
 
 
 def reference_ge_rbf(*, t_end: float = GE_RBF_T_END, dt_output: float = 0.01,
-                     setup: RBFSetup | None = None, rtol: float = 1e-8, atol: float = 1e-10,
-                     method: str = "DOP853", **setup_kw) -> np.ndarray:
+                     setup: RBFSetup | None = None, weights0: np.ndarray | None = None,
+                     rtol: float = 1e-8, atol: float = 1e-10, method: str = "DOP853",
+                     **setup_kw) -> np.ndarray:
     """Integrate the section 4.2 closed loop as one ODE (1805 states) and tabulate it.
 
     Parameters
@@ -148,6 +157,9 @@ def reference_ge_rbf(*, t_end: float = GE_RBF_T_END, dt_output: float = 0.01,
         Output spacing (s).
     setup : RBFSetup or None
         Scenario data; else built by :func:`rbf_setup` from ``setup_kw``.
+    weights0 : ndarray or None
+        Explicit initial weight vector (layout of
+        :func:`~armcosim.models.coop_rbf.split_weights`); default all ``setup.w0``.
     rtol, atol, method
         Passed to :func:`scipy.integrate.solve_ivp` (the boundary layer makes the
         right-hand side only Lipschitz, so very tight tolerances buy little).
@@ -165,7 +177,7 @@ def reference_ge_rbf(*, t_end: float = GE_RBF_T_END, dt_output: float = 0.01,
     s = setup if setup is not None else rbf_setup(**setup_kw)
     n = int(round(t_end / dt_output))
     t_eval = np.array([k * dt_output for k in range(n) if k * dt_output < t_end] + [t_end])
-    y0 = np.concatenate((s.q0, s.qd0, cr.initial_weights(s.net, value=s.w0), [0.0]))
+    y0 = np.concatenate((s.q0, s.qd0, _weights0(s, weights0), [0.0]))
     sol = solve_ivp(lambda t, y: closed_loop_rhs(t, y, s), (0.0, t_end), y0, method=method,
                     t_eval=t_eval, rtol=rtol, atol=atol)
     if sol.status != 0:
@@ -181,8 +193,8 @@ def reference_ge_rbf(*, t_end: float = GE_RBF_T_END, dt_output: float = 0.01,
 
 def sampled_reference_ge_rbf(*, step: float = 1e-3, t_end: float = GE_RBF_T_END,
                              n_substeps: int = 1, output_every: int = 1,
-                             setup: RBFSetup | None = None, timing: dict | None = None,
-                             **setup_kw) -> np.ndarray:
+                             setup: RBFSetup | None = None, weights0: np.ndarray | None = None,
+                             timing: dict | None = None, **setup_kw) -> np.ndarray:
     """The sampled-data loop a co-simulation with communication step ``step`` computes.
 
     At ``t_k = k * step``: desired trajectory, control (81) from the plant state, the plant's
@@ -199,7 +211,7 @@ def sampled_reference_ge_rbf(*, step: float = 1e-3, t_end: float = GE_RBF_T_END,
     timing : dict or None
         If given, receives ``controller_s`` (wall time in :func:`rbf_control` and
         :func:`weight_rates` plus the Euler update) and ``steps``.
-    setup, setup_kw
+    setup, weights0, setup_kw
         As :func:`reference_ge_rbf`.
 
     Returns
@@ -220,7 +232,7 @@ def sampled_reference_ge_rbf(*, step: float = 1e-3, t_end: float = GE_RBF_T_END,
         raise ValueError(f"sampled_reference_ge_rbf: t_end = {t_end} s is not a multiple of "
                          f"step = {step} s")
     x = (float(s.q0[0]), float(s.q0[1]), float(s.qd0[0]), float(s.qd0[1]))
-    w = cr.initial_weights(s.net, value=s.w0)
+    w = _weights0(s, weights0)
     z = 0.0
     h_sub = step / n_substeps
     out = np.zeros(n // output_every + 1, dtype=[(f, float) for f in FIELDS])
@@ -278,7 +290,9 @@ def run_summary(out: np.ndarray, *, t_settle: float = 2.0, period: float = 2.0 *
         ``max_abs_e``: over the run; ``lambda_min/max`` (N); ``max_abs_e_lambda_first_period``,
         ``max_abs_e_lambda_after`` (N); ``rms_e_lambda_after`` (N);
         ``G_rel_err_by_period``, ``M_rel_err_by_period``, ``C_rel_err_by_period``: mean of
-        ``| ||X_hat|| - ||X|| | / mean ||X||`` per period.
+        ``| ||X_hat|| - ||X|| |`` over mean ``||X||`` per period (what figures 10-12 show);
+        ``G_err_by_period``, ...: mean ``||X_hat - X||`` over mean ``||X||`` per period
+        (element-wise estimation error).
     """
     t = out["time"]
     e = np.maximum(np.abs(out["e1"]), np.abs(out["e2"]))
@@ -302,6 +316,10 @@ def run_summary(out: np.ndarray, *, t_settle: float = 2.0, period: float = 2.0 *
                 errs.append(float(np.mean(np.abs(out[f"{X}_hat_norm"][m] - out[f"{X}_norm"][m]))
                                   / np.mean(out[f"{X}_norm"][m])))
             res[f"{X}_rel_err_by_period"] = errs
+            res[f"{X}_err_by_period"] = [
+                float(np.mean(out[f"{X}_err_norm"][m]) / np.mean(out[f"{X}_norm"][m]))
+                for m in ((t >= p * period) & ((t < (p + 1) * period) | (p == n_per - 1))
+                          for p in range(n_per))]
     return res
 
 

@@ -59,7 +59,7 @@ __all__ = ["RBFGrid", "RBFNetworks", "RBFGains", "RBFControl", "PAPER_RBF_GAINS"
            "PAPER_Q_RANGE", "PAPER_QD_RANGE", "PAPER_GRID_Q", "PAPER_GRID_Z", "DEFAULT_SIGMA2",
            "grid_nodes", "paper_networks", "gaussian", "weight_count", "split_weights",
            "initial_weights", "rbf_control", "weight_rates", "true_terms", "matrix_norm",
-           "true_norms",
+           "true_norms", "true_lists", "estimate_norms",
            "check_rbf_gains", "tracking_energy"]
 
 Vec = Sequence[float] | np.ndarray
@@ -447,19 +447,14 @@ def matrix_norm(a: np.ndarray) -> float:
     return float(math.sqrt(float(np.sum(a * a))))
 
 
-def true_norms(q1: Vec, qd1: Vec, P: Vec, geometry: CoopGeometry = CoopGeometry()
-               ) -> tuple[float, float, float]:
-    """Frobenius norms of the true ``M^1``, ``C^1``, ``G^1`` of (20), scalar arithmetic.
+def true_lists(q1: Vec, qd1: Vec, P: Vec, geometry: CoopGeometry = CoopGeometry()
+               ) -> tuple[list[float], list[float], list[float]]:
+    """Entries of the true ``M^1``, ``C^1`` (row-major, 6 each) and ``G^1`` (3), scalar arithmetic.
 
     ``M^1 = [[p1 + 2 p2 c2, p3 + p2 c2], [p3 + p2 c2, p3], M2 L3]``,
     ``C^1 = [C1; M2 L3']`` and ``G^1 = [G1; 0]`` for the example of section 4 (the plant's
-    own model with ``C^1 = M L' + C L``); equal to :func:`true_terms` + :func:`matrix_norm`
-    at a sixth of the cost (the FMU reports them every step, fig. 10-12).
-
-    Returns
-    -------
-    (float, float, float)
-        ``||M^1||`` (kg m^2), ``||C^1||`` (kg m^2/s), ``||G^1||`` (N m).
+    model, ``C^1 = M L' + C L``); equal to :func:`true_terms` at a fraction of the cost (the
+    FMU reports them every step, figures 10-12).
     """
     th1, th2 = float(q1[0]), float(q1[1])
     w1, w2 = float(qd1[0]), float(qd1[1])
@@ -471,15 +466,42 @@ def true_norms(q1: Vec, qd1: Vec, P: Vec, geometry: CoopGeometry = CoopGeometry(
     s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
     l2 = -d2 * (s12 + c12)
     l1 = -d1 * (s1 + c1) + l2
-    m11, m12 = p1 + 2.0 * p2 * c2, p3 + p2 * c2
-    nm = m11 * m11 + 2.0 * m12 * m12 + p3 * p3 + m2o * m2o * (l1 * l1 + l2 * l2)
+    m12 = p3 + p2 * c2
     h, w12 = p2 * s2, w1 + w2
     k2 = d2 * (s12 - c12) * w12
     k1 = d1 * (s1 - c1) * w1 + k2
-    nc = h * h * (w2 * w2 + w12 * w12 + w1 * w1) + m2o * m2o * (k1 * k1 + k2 * k2)
     g12 = p5 * c12
-    g1 = p4 * c1 + g12
-    return math.sqrt(nm), math.sqrt(nc), math.sqrt(g1 * g1 + g12 * g12)
+    return ([p1 + 2.0 * p2 * c2, m12, m12, p3, m2o * l1, m2o * l2],
+            [-h * w2, -h * w12, h * w1, 0.0, m2o * k1, m2o * k2],
+            [p4 * c1 + g12, g12, 0.0])
+
+
+def _norm(v) -> float:
+    return math.sqrt(sum(x * x for x in v))
+
+
+def true_norms(q1: Vec, qd1: Vec, P: Vec, geometry: CoopGeometry = CoopGeometry()
+               ) -> tuple[float, float, float]:
+    """Frobenius norms ``||M^1||`` (kg m^2), ``||C^1||`` (kg m^2/s), ``||G^1||`` (N m) of (20)."""
+    M, C, G = true_lists(q1, qd1, P, geometry)
+    return _norm(M), _norm(C), _norm(G)
+
+
+def estimate_norms(ctl: RBFControl, q1: Vec, qd1: Vec, P: Vec,
+                   geometry: CoopGeometry = CoopGeometry()) -> tuple[float, ...]:
+    """Norms of figures 10-12 and of the estimation errors, Frobenius.
+
+    Returns
+    -------
+    tuple of 9 floats
+        ``||M_hat||, ||C_hat||, ||G_hat||, ||M^1||, ||C^1||, ||G^1||,
+        ||M_hat - M^1||, ||C_hat - C^1||, ||G_hat - G^1||`` (units as :func:`true_norms`).
+    """
+    M, C, G = true_lists(q1, qd1, P, geometry)
+    Mh, Ch, Gh = ctl.M_hat.ravel().tolist(), ctl.C_hat.ravel().tolist(), ctl.G_hat.tolist()
+    return (_norm(Mh), _norm(Ch), _norm(Gh), _norm(M), _norm(C), _norm(G),
+            _norm([a - b for a, b in zip(Mh, M)]), _norm([a - b for a, b in zip(Ch, C)]),
+            _norm([a - b for a, b in zip(Gh, G)]))
 
 
 def tracking_energy(q1: Vec, r: Vec, P: Vec, geometry: CoopGeometry = CoopGeometry()) -> float:

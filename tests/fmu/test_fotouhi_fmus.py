@@ -223,7 +223,8 @@ def test_unreachable_ellipse_fails_at_initialisation_with_where(fmu_dir):
     fmu.setReal([vr["a"]], [1.8])
     with pytest.raises(FMICallException):
         fmu.exitInitializationMode()
-    fmu.freeInstance()
+    # no freeInstance: pythonfmu 0.7 releases the slave once when an exception escapes and
+    # again in fmi2FreeInstance, which corrupts memory (a later crash); leak it, as the master does
     text = " ".join(messages)
     assert "leaves the workspace at t = " in text and "reach [0, 2] m" in text, text
 

@@ -147,7 +147,11 @@ class _Driver:
         return self.fmu.getReal([self.vr[n] for n in names])
 
     def free(self):
-        self.fmu.freeInstance()
+        # pythonfmu 0.7 releases a slave's Python objects when an exception escapes it and
+        # again in fmi2FreeInstance: freeing such an instance corrupts memory and crashes the
+        # process later. Leak it instead (as the master does).
+        if not getattr(self, "poisoned", False):
+            self.fmu.freeInstance()
 
 
 @pytest.fixture
@@ -186,6 +190,7 @@ def test_plant_feedthrough_declared(fmu_dir):
 def test_plant_rejects_inconsistent_initial_state(driver):
     d = driver("CoopArmsPlant")
     d.set({"x0": 0.2})
+    d.poisoned = True
     with pytest.raises(FMICallException):
         d.fmu.exitInitializationMode()
     text = " ".join(d.messages)
@@ -209,6 +214,7 @@ def test_plant_outputs_match_the_model(driver):
 def test_trajectory_rejects_unreachable_path_with_where(driver):
     d = driver("CoopTrajectory")
     d.set({"b": 0.7})
+    d.poisoned = True
     with pytest.raises(FMICallException):
         d.fmu.exitInitializationMode()
     text = " ".join(d.messages)
@@ -219,6 +225,7 @@ def test_trajectory_rejects_unreachable_path_with_where(driver):
 def test_controller_rejects_bad_gains(driver):
     d = driver("CoopAdaptiveController")
     d.set({"Gamma[3]": -1.0})
+    d.poisoned = True
     with pytest.raises(FMICallException):
         d.fmu.exitInitializationMode()
     assert "Gamma: expected entries > 0" in " ".join(d.messages)

@@ -1,0 +1,88 @@
+#!/usr/bin/env python3
+"""Run every Fotouhi case through the FMUs and the reference; print the tables of
+docs/paper-notes.md ("Our runs against the paper's claims").
+
+Usage: ``python3 scripts/fotouhi_cases.py [--step H]`` (FMUs from build/fmus or
+ARMCOSIM_FMU_PATH; about 30 s).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+import armcosim
+from armcosim import reference
+from armcosim.metrics import fotouhi_summary
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = ("case1", "case2", "case3", "case4a", "case4b", "case5")
+ELLIPSE = dict(y0=0.5, z0=0.5, a=0.5, b=0.23, theta=math.pi / 4)
+
+
+def truth_of(path: Path) -> dict:
+    doc = tomllib.loads(path.read_text())
+    plant = doc["components"]["plant"]["parameters"]
+    out = {}
+    for slot, name in (("p_hat[1]", "m_a"), ("p_hat[2]", "m_b")):
+        changes = [(0.0, float(plant[name]))]
+        for ev in doc.get("events", []):
+            if f"plant.{name}" in ev["set"]:
+                changes.append((float(ev["time"]), float(ev["set"][f"plant.{name}"])))
+        out[slot] = sorted(changes)
+    return out
+
+
+def fmt(x, digits=3):
+    if isinstance(x, float) and math.isnan(x):
+        return "not within"
+    return f"{x:.{digits}g}"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--step", type=float, default=None)
+    args = ap.parse_args()
+    rows = []
+    extra = {}
+    for case in CASES:
+        path = ROOT / "scenarios" / f"fotouhi_{case}.toml"
+        truth = truth_of(path)
+        res = armcosim.run_scenario(path, step=args.step)
+        d = res.data
+        s = fotouhi_summary(d, truth=truth, ellipse=ELLIPSE)
+        setup = reference.load_setup(path, step=args.step)
+        ref = reference.columns(reference.simulate(setup), setup)
+        t = d["time"]
+        phi_norm = np.hypot(d["controller.p_hat[1]"] - np.interp(t, *zip(*[(a, b) for a, b in truth["p_hat[1]"]])),
+                            0)
+        extra[case] = {"data": d, "truth": truth}
+        rows.append((case, s, ref, res))
+    print("| case | final m̂_a (co-sim / ref) | final m̂_b (co-sim / ref) | true at end | 5 % settling m̂_a, m̂_b (s, per interval) | 2 % settling m̂_a, m̂_b (s) | max abs e after 1 s (rad) | peak abs e (rad) | peak abs τ (N.m) | max path deviation (mm) | resets |")
+    print("|" + " --- |" * 11)
+    for case, s, ref, res in rows:
+        tr = {k: v[-1][1] for k, v in extra[case]["truth"].items()}
+        s5 = "; ".join(", ".join(fmt(x) for x in s["settling_5pct"][k]) for k in ("p_hat[1]", "p_hat[2]"))
+        s2 = "; ".join(", ".join(fmt(x) for x in s["settling_2pct"][k]) for k in ("p_hat[1]", "p_hat[2]"))
+        print(f"| {case} | {s['final']['p_hat[1]']:.4f} / {ref['controller.p_hat[1]'][-1]:.4f} "
+              f"| {s['final']['p_hat[2]']:.4f} / {ref['controller.p_hat[2]'][-1]:.4f} "
+              f"| ({tr['p_hat[1]']:g}, {tr['p_hat[2]']:g}) | {s5} | {s2} "
+              f"| {max(s['max_abs_e_after_1s']):.2e} | {max(s['max_abs_e']):.2e} "
+              f"| {max(s['peak_abs_tau']):.1f} | {s['max_path_deviation_m'] * 1e3:.3f} | {s['resets']} |")
+    # case 1 vs case 3: parameter error norm |Φ| (not e_Φ, which Γ(t) itself shrinks)
+    print()
+    print("| t (s) | abs Φ case 1 (kg) | abs Φ case 3 (kg) | e_Φ case 1 | e_Φ case 3 |")
+    print("| --- | --- | --- | --- | --- |")
+    d1, d3 = extra["case1"]["data"], extra["case3"]["data"]
+    for tt in (0.5, 1.0, 2.0, 4.0, 8.0, 12.566):
+        i = int(np.searchsorted(d1["time"], tt - 1e-9))
+        n1 = math.hypot(d1["controller.p_hat[1]"][i] - 4, d1["controller.p_hat[2]"][i] - 2)
+        n3 = math.hypot(d3["controller.p_hat[1]"][i] - 4, d3["controller.p_hat[2]"][i] - 2)
+        print(f"| {tt:g} | {n1:.2e} | {n3:.2e} | {d1['controller.e_Phi'][i]:.2e} | {d3['controller.e_Phi'][i]:.2e} |")
+
+
+if __name__ == "__main__":
+    main()

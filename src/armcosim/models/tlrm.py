@@ -91,8 +91,11 @@ def mass_and_bias(phi1: float, phi2: float, dphi1: float, dphi2: float, p: tuple
     a24 = (p9 + p10) * c12
     a14 = (p7 + p8) * c1 + a24
     fv1, fv2, fc1, fc2 = friction
-    q1 = -a13 * (2.0 * dphi1 + dphi2) * dphi2 + a14 * g + fv1 * dphi1 + fc1 * _sign(dphi1)
-    q2 = a13 * dphi1 * dphi1 + a24 * g + fv2 * dphi2 + fc2 * _sign(dphi2)
+    # _sign(dphi) written inline (this runs five times per plant step)
+    sg1 = 1.0 if dphi1 > 0.0 else (-1.0 if dphi1 < 0.0 else 0.0)
+    sg2 = 1.0 if dphi2 > 0.0 else (-1.0 if dphi2 < 0.0 else 0.0)
+    q1 = -a13 * (2.0 * dphi1 + dphi2) * dphi2 + a14 * g + fv1 * dphi1 + fc1 * sg1
+    q2 = a13 * dphi1 * dphi1 + a24 * g + fv2 * dphi2 + fc2 * sg2
     return a11, a12, a22, q1, q2
 
 

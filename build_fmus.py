@@ -237,6 +237,20 @@ def main(argv=None) -> int:
                 if (name == BUNDLED_MODELS_NAME or name.startswith(BUNDLED_MODELS_NAME + ".")
                         or name == SUPPORT.stem or name in {s.stem for s in scripts}):
                     del sys.modules[name]
+    if not args.only or "TwoLinkArmC" in args.only:
+        # the hand-written C plant (fmus/c/), built with gcc against fmpy's FMI headers
+        sys.path.insert(0, str(ROOT))
+        try:
+            import build_c_fmus
+        finally:
+            sys.path.remove(str(ROOT))
+        try:
+            for fmu in build_c_fmus.build_c_fmus(args.out, validate=not args.no_validate):
+                if not args.quiet:
+                    print(f"built {fmu}")
+        except RuntimeError as exc:
+            failures += 1
+            print(f"build_fmus: C FMUs: {exc}", file=sys.stderr)
     return 1 if failures else 0
 
 

@@ -27,14 +27,11 @@ def _load_top_level(name: str):
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
-    """Folder with freshly built FMUs (Python ones, and the C ones when their builder exists)."""
+    """Folder with freshly built FMUs (the pythonfmu ones and the C plant)."""
     out = tmp_path_factory.mktemp("fmus")
     build = _load_top_level("build_fmus")
     rc = build.main(["--out", str(out), "--quiet"])
     assert rc == 0, "build_fmus.py failed (see its output above)"
-    if (ROOT / "build_c_fmus.py").exists():
-        c_build = _load_top_level("build_c_fmus")
-        c_build.build_c_fmus(out)
     old = os.environ.get("ARMCOSIM_FMU_PATH")
     os.environ["ARMCOSIM_FMU_PATH"] = str(out) + (os.pathsep + old if old else "")
     yield out

@@ -26,6 +26,8 @@ COMMANDS: list[tuple[str, str]] = [
     ("plot", "armcosim.plotting"),
     ("analyze", "armcosim.analysis.cli"),
     ("sweep", "armcosim.sweep"),
+    ("host-env", "armcosim.hostenv"),
+    ("export-ssp", "armcosim.ssp"),
 ]
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130

@@ -19,11 +19,13 @@ of :data:`GRID_RTOL`.
 """
 from __future__ import annotations
 
+import atexit
 import difflib
 import hashlib
 import math
 import os
 import re
+import shutil
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -445,7 +447,8 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
     Parameters
     ----------
     path : str or os.PathLike
-        The ``.toml`` file.
+        The ``.toml`` file, or an SSP 1.0 archive (``.ssp``) whose SSD is read with
+        :func:`armcosim.ssp.scenario_document_from_ssp`.
     stop, step : float, optional
         Override ``[experiment].stop`` / ``.step`` (s).
     algorithm : {"jacobi", "gauss-seidel"}, optional
@@ -473,20 +476,32 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
         raw_bytes = path.read_bytes()
     except OSError as e:
         raise ScenarioError(str(path), [f"cannot read the scenario file: {e.strerror or e}"]) from None
-    try:
-        doc = tomllib.loads(raw_bytes.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise ScenarioError(str(path), [f"{path.name}: not valid TOML: {e}"]) from None
+    ssp_fmus: list[str] = []
+    if path.suffix.lower() == ".ssp":
+        # an SSP 1.0 archive: its SSD becomes the same document a TOML file parses to, and
+        # its FMUs are searched in the folder they were extracted to (kept for the process)
+        from .ssp import scenario_document_from_ssp
+        doc, fmu_dir = scenario_document_from_ssp(path)
+        atexit.register(shutil.rmtree, fmu_dir, True)
+        ssp_fmus = [str(fmu_dir)]
+    else:
+        try:
+            doc = tomllib.loads(raw_bytes.decode("utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+            raise ScenarioError(str(path), [f"{path.name}: not valid TOML: {e}"]) from None
     overrides: dict[str, Any] = {}
     for key, val in (("stop", stop), ("step", step), ("algorithm", algorithm)):
         if val is not None:
             overrides[key] = val
     if set:
         overrides["set"] = dict(set)
+    if isinstance(fmu_path, (str, os.PathLike)):
+        fmu_path = [fmu_path]          # one folder, not a sequence of characters
     if fmu_path:
         overrides["fmu_path"] = [str(p) for p in fmu_path]
     scenario = _build(doc, path=path, sha=hashlib.sha256(raw_bytes).hexdigest(), chk=chk,
-                      stop=stop, step=step, algorithm=algorithm, set_=set, fmu_path=fmu_path,
+                      stop=stop, step=step, algorithm=algorithm, set_=set,
+                      fmu_path=ssp_fmus + list(fmu_path or []),
                       overrides=overrides)
     if chk.problems:
         raise ScenarioError(str(path), chk.problems)

@@ -159,3 +159,12 @@ def test_cli_run_and_plot_write_results_and_the_paper_figures(fmu_dir, scenarios
                         "fig06_rate_errors.png", "fig07_angles.png", "fig08_rates.png",
                         "fig09_tip_path.png", "fig10_error_norms.png"]
     assert all((out / "plots" / p).stat().st_size > 10_000 for p in pngs)
+
+
+def test_an_exported_ssp_runs_in_our_master_bit_identically(fmu_dir, scenarios_dir, tmp_path):
+    from armcosim.ssp import export_ssp
+    ssp = tmp_path / "case1.ssp"
+    export_ssp(scenarios_dir / "fotouhi_case1.toml", ssp)
+    a = armcosim.run_scenario(scenarios_dir / "fotouhi_case1.toml", stop=0.5).data
+    b = armcosim.run_scenario(ssp, stop=0.5).data
+    assert a.dtype.names == b.dtype.names and a.tobytes() == b.tobytes()

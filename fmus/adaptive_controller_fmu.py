@@ -161,6 +161,13 @@ class AdaptiveComputedTorque(DeclaringSlave):
         self._ephi_cache = None
 
     def _set_input(self, i):
+        if i in (4, 5):
+            # the measured acceleration enters only the update law (do_step), not the outputs
+            # of _evaluate: setting it keeps them (saves one evaluation per step)
+            def set_acc(value):
+                self.inp[i] = value
+            return set_acc
+
         def set_value(value):
             self.inp[i] = value
             self._out = None

@@ -18,8 +18,9 @@ Scenario (section 4.2, stated choices marked *): plant, paths and initial state 
 ``q' in [-1, 1]`` rad/s (``10 x 12`` for M, G; ``5 x 6 x 2 x 2`` for C)*; ``sigma^2 = 40``*;
 ``K_s = 0.5`` N m*; initial weights 0*.
 
-Also here: :func:`run_summary` (the numbers docs/paper-notes-ge-rbf.md quotes) and
-:func:`sweep` (sensitivity to the width and K_s).
+Also here: :func:`run_summary` (the numbers docs/paper-notes-ge-rbf.md quotes),
+:func:`sweep` (sensitivity to the width and K_s) and :func:`controller_cost`;
+``python3 -m armcosim.reference_ge_rbf`` prints the tables of the notes (about 2 min).
 """
 from __future__ import annotations
 
@@ -38,7 +39,7 @@ from .models.coop_trajectory import CoopPath, desired_joint_trajectory
 from .reference_ge import GE_T_END
 
 __all__ = ["FIELDS", "RBFSetup", "rbf_setup", "reference_ge_rbf", "sampled_reference_ge_rbf",
-           "closed_loop_rhs", "run_summary", "sweep", "GE_RBF_T_END"]
+           "closed_loop_rhs", "run_summary", "sweep", "controller_cost", "GE_RBF_T_END"]
 
 #: Default run length (s): the scenario's 4 pi s rounded down to the 1 ms grid.
 GE_RBF_T_END = math.floor(GE_T_END * 1000.0) / 1000.0
@@ -349,3 +350,88 @@ def sweep(*, sigma2s: Iterable[float], Ks_values: Iterable[float], t_end: float 
                 row["status"] = str(exc)
             rows.append(row)
     return rows
+
+
+# ------------------------------------------------------------------- tables of the notes
+def controller_cost(*, repeats: int = 5, number: int = 2000) -> dict:
+    """Wall time of one controller evaluation plus estimate update (s), best of ``repeats``.
+
+    Returns
+    -------
+    dict
+        ``rbf``: :func:`~armcosim.models.coop_rbf.rbf_control` + :func:`weight_rates` + Euler;
+        ``model_based``: ``adaptive_control`` + ``adaptation_rate`` + Euler (section 3.1).
+    """
+    import timeit
+
+    from .models import coop_control as cc
+    from .models.coop import PAPER_P_HAT0
+    net = cr.paper_networks()
+    g = cr.PAPER_RBF_GAINS
+    d = desired_joint_trajectory(0.3)
+    q, qd = (1.1, 0.9), (0.3, -0.2)
+    w = np.random.default_rng(0).normal(scale=0.01, size=cr.weight_count(net))
+    ph = np.array(PAPER_P_HAT0)
+
+    def rbf():
+        c = cr.rbf_control(q, qd, d.q, d.qd, d.qdd, w, 0.1, lambda_d=2.0, net=net, gains=g)
+        return w + 1e-3 * cr.weight_rates(c, g)
+
+    def mb():
+        c = cc.adaptive_control(q, qd, d.q, d.qd, d.qdd, ph, 0.1, lambda_d=2.0)
+        return ph + 1e-3 * cc.adaptation_rate(c.Psi_r, c.L, c.r)
+
+    return {name: min(timeit.repeat(f, number=number, repeat=repeats)) / number
+            for name, f in (("rbf", rbf), ("model_based", mb))}
+
+
+def _print_tables(periods: int = 20) -> None:
+    """Print the side-by-side, long-run and sweep tables of docs/paper-notes-ge-rbf.md."""
+    from .reference_ge import sampled_reference_ge
+    T = GE_RBF_T_END
+    nn = sampled_reference_ge_rbf(t_end=T)
+    mb = sampled_reference_ge(step=1e-3, t_end=T)
+    print("| | RBF (81) | model-based (34) |\n|---|---|---|")
+    for key, label in (("max_abs_e", "max |e| over the run (rad)"),
+                       ("max_abs_e_after", "max |e| for t >= 2 s (rad)"),
+                       ("lambda_min", "lambda min (N)"), ("lambda_max", "lambda max (N)"),
+                       ("max_abs_e_lambda_first_period", "max |e_lambda|, first period (N)"),
+                       ("max_abs_e_lambda_after", "max |e_lambda|, t >= 2 s (N)"),
+                       ("rms_e_lambda_after", "rms e_lambda, t >= 2 s (N)")):
+        print(f"| {label} | {run_summary(nn)[key]:.3g} | {run_summary(mb)[key]:.3g} |")
+    cost = controller_cost()
+    print(f"| controller function per step (us) | {cost['rbf'] * 1e6:.1f} | {cost['model_based'] * 1e6:.1f} |")
+    Tl = math.floor(periods * 2 * math.pi * 1000) / 1000
+    nn = sampled_reference_ge_rbf(t_end=Tl, output_every=10)
+    mb = sampled_reference_ge(step=1e-3, t_end=Tl, output_every=10)
+    print("\n| period | RBF max abs e (rad) | MB max abs e | RBF max abs e_lambda (N) | MB max abs e_lambda |"
+          " RBF rms e_lambda | MB rms e_lambda | ||M^-M||/||M|| | ||C^-C||/||C|| | ||G^-G||/||G|| | ||G^||/||G|| |")
+    print("|" + "---|" * 11)
+    for p in range(periods):
+        rows = []
+        for o in (nn, mb):
+            t = o["time"]
+            m = (t >= p * 2 * math.pi) & (t < (p + 1) * 2 * math.pi)
+            el = np.abs(o["lambda"][m] - 2.0)
+            rows.append((float(np.max(np.maximum(np.abs(o["e1"][m]), np.abs(o["e2"][m])))),
+                         float(el.max()), float(np.sqrt(np.mean(el ** 2))), m))
+        m = rows[0][3]
+        rel = [float(np.mean(nn[f"{X}_err_norm"][m]) / np.mean(nn[f"{X}_norm"][m])) for X in "MCG"]
+        gr = float(np.mean(nn["G_hat_norm"][m]) / np.mean(nn["G_norm"][m]))
+        print(f"| {p + 1} | {rows[0][0]:.2g} | {rows[1][0]:.2g} | {rows[0][1]:.3f} | {rows[1][1]:.3f} | "
+              f"{rows[0][2]:.3f} | {rows[1][2]:.3f} | {rel[0]:.2f} | {rel[1]:.2f} | {rel[2]:.1f} | {gr:.1f} |")
+    rows = sweep(sigma2s=[0.025, 0.25, 2.5, 10.0, 40.0, 400.0], Ks_values=[0.0, 0.5, 1.0, 2.0, 4.0])
+    print("\n| sigma^2 | K_s (N m) | max |e|, t >= 2 s (rad) | lambda range (N) | rms e_lambda, t >= 2 s (N) |"
+          " mean ||M^-M||/||M||, 2nd period | mean ||G^-G||/||G||, 2nd period |")
+    print("|" + "---|" * 7)
+    for r in rows:
+        if r["status"] != "ok":
+            print(f"| {r['sigma2']:g} | {r['Ks']:g} | failed: {r['status']} | | | | |")
+            continue
+        print(f"| {r['sigma2']:g} | {r['Ks']:g} | {r['max_abs_e_after']:.2g} | "
+              f"[{r['lambda_min']:.2f}, {r['lambda_max']:.2f}] | {r['rms_e_lambda_after']:.3f} | "
+              f"{r['M_err_by_period'][-1]:.2f} | {r['G_err_by_period'][-1]:.1f} |")
+
+
+if __name__ == "__main__":
+    _print_tables()

@@ -181,7 +181,13 @@ def repack(src: Path, dest: Path, model_description: bytes) -> None:
 
 
 def build_one(script: Path, out_dir: Path, staged_models: Path, work: Path) -> Path:
+    import pythonfmu
     from pythonfmu.builder import FmuBuilder, get_model_class
+
+    if not (Path(pythonfmu.__file__).parent / "resources" / "binaries").is_dir():
+        raise SystemExit(f"build_fmus: the pythonfmu imported here ({pythonfmu.__file__}) is the copy bundled "
+                         "inside an FMU, without the binaries an FMU needs (a pythonfmu FMU ran in this "
+                         "process); run build_fmus.py in a fresh interpreter")
 
     cls = get_model_class(script)
     meta, _, _ = slave_metadata(script, cls.__name__)

@@ -6,8 +6,8 @@ resolve their FMUs there, not in a possibly stale ``build/fmus``.
 """
 from __future__ import annotations
 
-import importlib.util
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -17,21 +17,15 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
 
 
-def _load_top_level(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
     """Folder with freshly built FMUs (the pythonfmu ones and the C plant)."""
     out = tmp_path_factory.mktemp("fmus")
-    build = _load_top_level("build_fmus")
-    rc = build.main(["--out", str(out), "--quiet"])
-    assert rc == 0, "build_fmus.py failed (see its output above)"
+    # in a fresh interpreter, as the README runs it: once a pythonfmu FMU has run in this
+    # process, `pythonfmu` in sys.modules is the copy bundled in that FMU (no binaries)
+    done = subprocess.run([sys.executable, str(ROOT / "build_fmus.py"), "--out", str(out), "--quiet"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, f"build_fmus.py failed:\n{done.stdout}\n{done.stderr}"
     old = os.environ.get("ARMCOSIM_FMU_PATH")
     os.environ["ARMCOSIM_FMU_PATH"] = str(out) + (os.pathsep + old if old else "")
     yield out

@@ -101,10 +101,10 @@ def test_declared_feedthrough_is_the_true_one(fmu_dir):
 
 
 def test_build_is_reproducible(fmu_dir, tmp_path):
-    import importlib
-    build = sys.modules.get("build_fmus") or importlib.import_module("build_fmus")
-    assert build.main(["--out", str(tmp_path), "--quiet", "--no-validate"]) == 0
-    for name in NAMES:
+    root = Path(__file__).resolve().parents[2]
+    subprocess.run([sys.executable, str(root / "build_fmus.py"), "--out", str(tmp_path), "--quiet",
+                    "--no-validate"], check=True, timeout=600)
+    for name in NAMES + ("TwoLinkArmC",):
         assert (tmp_path / f"{name}.fmu").read_bytes() == (fmu_dir / f"{name}.fmu").read_bytes()
 
 

@@ -56,7 +56,7 @@ __all__ = [
 Value = Union[bool, int, float, str]
 
 #: Algorithms the master implements.
-ALGORITHMS = ("jacobi", "gauss-seidel")
+ALGORITHMS = ("jacobi", "gauss-seidel", "jacobi-sampled")
 
 #: Relative tolerance used to decide that a ratio of times is an integer.
 GRID_RTOL = 1e-9
@@ -165,7 +165,7 @@ class Experiment:
     n_steps : int
         ``(stop - start)/step``, checked to be an integer.
     algorithm : str
-        ``"jacobi"`` or ``"gauss-seidel"``.
+        ``"jacobi"``, ``"gauss-seidel"`` or ``"jacobi-sampled"``.
     order : tuple of str or None
         Component order for Gauss-Seidel (and tie-breaking for Jacobi).
     """
@@ -451,7 +451,7 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
         :func:`armcosim.ssp.scenario_document_from_ssp`.
     stop, step : float, optional
         Override ``[experiment].stop`` / ``.step`` (s).
-    algorithm : {"jacobi", "gauss-seidel"}, optional
+    algorithm : {"jacobi", "gauss-seidel", "jacobi-sampled"}, optional
         Override ``[experiment].algorithm``.
     set : mapping of str to value, optional
         ``{"plant.m_b": 3.0, "controller.kp": [225, 225]}``: parameter overrides,

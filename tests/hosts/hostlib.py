@@ -45,14 +45,10 @@ def _typed_values(info):
 
 
 def sampled_jacobi_plan(system) -> Plan:
-    """Read every exchanged output, then set every connected input, then step all."""
-    order = [c.name for c in system.components]
-    ins: dict[str, list[str]] = {c: [] for c in order}
-    for lk in system.links:
-        ins[lk.target[0]].append(lk.target[1])
-    gets = [Op("get", c.name, tuple(c.outputs)) for c in system.components if c.outputs]
-    sets = [Op("set", c, tuple(v)) for c, v in ins.items() if v]
-    return Plan(propagate=tuple(gets + sets), advance=tuple(Op("step", c) for c in order))
+    """Read every exchanged output, then set every connected input, then step all: the
+    master's ``"jacobi-sampled"`` algorithm, which is what Ecos and libcosim do."""
+    from armcosim.master.algorithms import get_algorithm
+    return get_algorithm("jacobi-sampled").plan(system)
 
 
 def run_master_sampled_jacobi(system, names=ESTIMATES) -> dict[str, np.ndarray]:
@@ -120,13 +116,26 @@ def ecos_executable(work: Path) -> Path:
     return dest
 
 
+def with_tbb(env: dict | None) -> dict:
+    """``env`` (default: ours) with the folder of the pip ``tbb`` wheel's libtbb.so.12 on
+    LD_LIBRARY_PATH: the ecos binary links libtbb.so.12, which Debian's libtbb12 or that
+    wheel (in the ``test`` extra) provides."""
+    import sysconfig
+    env = dict(os.environ if env is None else env)
+    for d in {Path(sysconfig.get_config_var("prefix")) / "lib", Path(sys.prefix) / "lib"}:
+        if (d / "libtbb.so.12").exists():
+            env["LD_LIBRARY_PATH"] = os.pathsep.join(p for p in (str(d), env.get("LD_LIBRARY_PATH", "")) if p)
+            break
+    return env
+
+
 def run_ecos_binary(ssp: Path, work: Path, *, stop: float, step: float, env: dict | None,
                     names=ESTIMATES, parameter_set: str = "initialValues") -> tuple[dict, subprocess.CompletedProcess]:
     """``ecos simulate`` on an SSP archive; values from its CSV (printed with 6 decimals)."""
     exe = ecos_executable(work)
     cmd = [str(exe), "simulate", "--path", str(ssp), "--stopTime", repr(stop), "--stepSize", repr(step),
            "--parameterSet", parameter_set, "--noParallel", "-l", "warn"]
-    proc = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(cmd, cwd=work, env=with_tbb(env), capture_output=True, text=True, timeout=600)
     out = {}
     csvs = sorted(work.glob("*.csv"))
     if proc.returncode == 0 and csvs:

@@ -232,3 +232,17 @@ def test_output_interval_not_dividing_still_records_stop(fmu_dir, write_scenario
     path = write_scenario(RAMP.format(algo="jacobi") + "[output]\noutput_interval = 0.3\n")
     r = run_scenario(path)
     np.testing.assert_allclose(r["time"], [0.0, 0.3, 0.6, 0.9, 1.0], atol=1e-12)
+
+
+def test_sampled_jacobi_delays_feedthrough_by_one_step(fmu_dir, write_scenario):
+    """Ecos/libcosim-style Jacobi: gain.y read at t_k still holds −a·x_{k−1} (its input of the
+    previous step), so x_{k+1} = x_k − a h x_{k−1} after a consistent start (u_0 = −a x_0)."""
+    a, h = 3.0, 0.01
+    r = run_scenario(write_scenario(FEEDBACK.format(h=h, algo="jacobi-sampled")))
+    N = round(2.0 / h)
+    x = [1.0, 1.0 - a * h]
+    for k in range(1, N):
+        x.append(x[k] - a * h * x[k - 1])
+    np.testing.assert_allclose(r["int.y"], x, rtol=1e-11)
+    # and it is not the resolved Jacobi answer
+    assert abs(r.final("int.y") - (1 - a * h) ** N) > 1e-6

@@ -60,7 +60,7 @@ def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None =
         The TOML scenario (or an already loaded :class:`Scenario`, without overrides).
     stop, step : float, optional
         Override the experiment's stop time and base step (s).
-    algorithm : {"jacobi", "gauss-seidel"}, optional
+    algorithm : {"jacobi", "gauss-seidel", "jacobi-sampled"}, optional
         Override the algorithm.
     set : mapping, optional
         Parameter overrides ``{"plant.m_b": 3.0, "controller.kp": [225, 225]}``.

@@ -30,6 +30,13 @@ feedthrough graph is an algebraic loop and a validation error.
 topological order of the component connection graph, ties and cycles broken by
 file order) each set their inputs from the latest values (sources already stepped
 give ``t_{k+1}`` values), do the step, and have their outputs read.
+
+**Sampled Jacobi** (``"jacobi-sampled"``): at ``t_k`` every exchanged output is read
+once, as the FMU reports it after its last step (a direct-feedthrough output keeps the
+value it had for the inputs of the previous step), then every connected input is set,
+then every component steps. This is what Ecos' and libcosim's fixed-step algorithms do;
+it needs no feedthrough information and has no algebraic loops, at the price of a
+one-step delay along every feedthrough path. Use it to compare with those tools.
 """
 from __future__ import annotations
 
@@ -38,7 +45,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
-__all__ = ["Algorithm", "GaussSeidel", "Jacobi", "Op", "Plan", "get_algorithm", "find_cycle", "strongly_connected"]
+__all__ = ["Algorithm", "GaussSeidel", "Jacobi", "SampledJacobi", "Op", "Plan", "get_algorithm", "find_cycle", "strongly_connected"]
 
 
 @dataclass(frozen=True)
@@ -256,11 +263,30 @@ class GaussSeidel(Algorithm):
         return Plan(propagate=(), advance=tuple(ops))
 
 
-_ALGORITHMS = {a.name: a for a in (Jacobi, GaussSeidel)}
+class SampledJacobi(Algorithm):
+    """Read all outputs, set all inputs, step all: no feedthrough resolution (module docstring)."""
+
+    name = "jacobi-sampled"
+
+    def component_order(self, system) -> list[str]:
+        return [c.name for c in system.components]
+
+    def plan(self, system) -> Plan:
+        outs = _needed_outputs(system)
+        ins: dict[str, list[str]] = {c.name: [] for c in system.components}
+        for lk in system.links:
+            ins[lk.target[0]].append(lk.target[1])
+        order = self.component_order(system)
+        gets = [Op("get", c, tuple(outs[c])) for c in order if outs[c]]
+        sets = [Op("set", c, tuple(ins[c])) for c in order if ins[c]]
+        return Plan(propagate=tuple(gets + sets), advance=tuple(Op("step", c) for c in order))
+
+
+_ALGORITHMS = {a.name: a for a in (Jacobi, GaussSeidel, SampledJacobi)}
 
 
 def get_algorithm(name: str) -> Algorithm:
-    """The algorithm called ``name`` (``"jacobi"`` or ``"gauss-seidel"``)."""
+    """The algorithm called ``name`` (``"jacobi"``, ``"gauss-seidel"`` or ``"jacobi-sampled"``)."""
     try:
         return _ALGORITHMS[name]()
     except KeyError:

@@ -13,7 +13,7 @@ def add_override_arguments(p: argparse.ArgumentParser) -> None:
                    help="override a parameter (TOML value: 3.0, true, [1, 2], or a bare word as a string); repeatable")
     p.add_argument("--stop", type=float, default=None, metavar="T", help="override the stop time (s)")
     p.add_argument("--step", type=float, default=None, metavar="H", help="override the base step (s)")
-    p.add_argument("--algorithm", default=None, metavar="NAME", help="override the algorithm: jacobi or gauss-seidel")
+    p.add_argument("--algorithm", default=None, metavar="NAME", help="override the algorithm: jacobi, gauss-seidel or jacobi-sampled")
     p.add_argument("--fmu-path", action="append", default=None, metavar="DIR",
                    help="extra folder to search for FMUs (repeatable; also $ARMCOSIM_FMU_PATH)")
 

@@ -17,6 +17,7 @@ class Driver:
         self.md = read_model_description(str(path))
         self.var = {v.name: v for v in self.md.modelVariables}
         self.messages: list[str] = []
+        self.poisoned = False
 
         def logger(env, inst, status, cat, msg):
             self.messages.append(msg.decode())
@@ -41,7 +42,11 @@ class Driver:
         return self.fmu.getReal([self.var[n].valueReference for n in names])
 
     def free(self) -> None:
-        self.fmu.freeInstance()
+        # pythonfmu 0.7 releases a slave's Python objects when an exception escapes it and
+        # again in fmi2FreeInstance, which corrupts memory: such an instance is leaked
+        # (``poisoned``), as the master does
+        if not self.poisoned:
+            self.fmu.freeInstance()
 
 
 @pytest.fixture

@@ -107,6 +107,7 @@ def test_grid_parameters_change_the_networks(driver):
 def test_bad_parameters_are_rejected_at_initialisation(driver):
     d = driver(NAME)
     d.set({"sigma2": 0.0, "boundary": 0.0})
+    d.poisoned = True
     with pytest.raises(FMICallException):
         d.fmu.exitInitializationMode()
     text = " ".join(d.messages)

@@ -261,9 +261,10 @@ def test_learning_reduces_the_tracking_error(learning_runs):
 
 # ------------------------------------------------------------------------------- cost
 def test_vectorised_update_is_cheap(net):
-    """The vectorised control + update costs ~30 us against ~11 us for the model-based law
-    (34)+(42) (measured); asserted below 6x the model-based cost, and at least 20x faster
-    than the element-by-element loop.  Ratios measured in one process, best of 5."""
+    """The vectorised control + update costs ~32 us against ~12.5 us for the model-based law
+    (34)+(42) (measured 2.6x); asserted below 6x.  The vectorised update is ~80x faster than
+    the element-by-element loop (7 vs 550 us); asserted 20x.  Ratios measured in one process,
+    best of 5 (robust to a loaded machine)."""
     rng = np.random.default_rng(7)
     q, qd, qdes, qddes, qdddes = _random_state(rng)
     w = rng.normal(scale=0.05, size=cr.weight_count(net))

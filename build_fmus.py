@@ -148,7 +148,8 @@ def rewrite_model_description(xml_bytes: bytes, meta: dict) -> tuple[bytes, str]
             if dep_idx:
                 attrs["dependenciesKind"] = " ".join("dependent" for _ in dep_idx)
             ET.SubElement(out_node, "Unknown", attrs)
-            init_deps = sorted(set(dep_idx) | set(params))
+            init_inputs = meta[name].get("initial_depends", deps)
+            init_deps = sorted({index_of[d] for d in init_inputs} | set(params))
             ET.SubElement(init_node, "Unknown", {
                 "index": str(index_of[name]), "dependencies": " ".join(map(str, init_deps))})
     # GUID from the interface: everything but the guid itself

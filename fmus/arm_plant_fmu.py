@@ -34,11 +34,12 @@ class TwoLinkArm(DeclaringSlave):
         self.x = [0.0, 0.0, 0.0, 0.0]
         self.time = 0.0
         self.ddphi_lag = [0.0, 0.0]
+        self.initialized = False
         self._acc = None
         self._p = None
         self._tip_cache = None
         self.state_fields = ("geom", "mass", "g", "friction", "phi0", "dphi0", "n_substeps",
-                             "tau", "tau_held", "x", "time", "ddphi_lag")
+                             "tau", "tau_held", "x", "time", "ddphi_lag", "initialized")
 
         for i, (name, desc) in enumerate((("l1", "length of the shoulder link"),
                                           ("l2", "length of the elbow link"),
@@ -66,11 +67,11 @@ class TwoLinkArm(DeclaringSlave):
                            minimum=0.0, description=f"Coulomb friction torque of joint {j}")
         for j in (1, 2):
             self.parameter(indexed("phi0", j), self._getter("phi0", j - 1),
-                           self._setter("phi0", j - 1), unit="rad",
+                           self._initial_setter("phi0", j - 1, j - 1), unit="rad",
                            description=f"initial angle of joint {j}")
         for j in (1, 2):
             self.parameter(indexed("dphi0", j), self._getter("dphi0", j - 1),
-                           self._setter("dphi0", j - 1), unit="rad/s",
+                           self._initial_setter("dphi0", j - 1, j + 1), unit="rad/s",
                            description=f"initial angular velocity of joint {j}")
         self.parameter("n_substeps", lambda: self.n_substeps, self._set_substeps, unit="1",
                        type_name="Integer", minimum=1,
@@ -89,7 +90,7 @@ class TwoLinkArm(DeclaringSlave):
             self.output(indexed("ddphi", j), self._acc_getter(j - 1), unit="rad/s2", depends=taus,
                         description=f"angular acceleration of joint {j} at the current torque input")
         for j in (1, 2):
-            self.output(indexed("ddphi_lag", j), self._getter("ddphi_lag", j - 1), unit="rad/s2",
+            self.output(indexed("ddphi_lag", j), self._lag_getter(j - 1), unit="rad/s2", initial_depends=taus,
                         description=f"angular acceleration of joint {j} under the torque of the last step")
         self.output("tip_y", lambda: self._tip()[0], unit="m", description="tip position, y")
         self.output("tip_z", lambda: self._tip()[1], unit="m", description="tip position, z (up)")
@@ -107,6 +108,22 @@ class TwoLinkArm(DeclaringSlave):
             self._acc = None
             self._tip_cache = None
         return set_value
+
+    def _initial_setter(self, attr, key, state_index):
+        """Setter of an initial-state parameter: until initialisation ends the state follows
+        it, so outputs read in initialisation mode are the initial values (FMI 2.0)."""
+        plain = self._setter(attr, key)
+
+        def set_value(value):
+            plain(value)
+            if not self.initialized:
+                self.x[state_index] = value
+        return set_value
+
+    def _lag_getter(self, j):
+        acc = self._acc_getter(j)
+        # before initialisation ends there is no last step: the acceleration at the current torque
+        return lambda: self.ddphi_lag[j] if self.initialized else acc()
 
     def _set_g(self, value):
         self.g = value
@@ -167,6 +184,7 @@ class TwoLinkArm(DeclaringSlave):
         self.tau_held = list(self.tau)
         self.ddphi_lag = list(tlrm.forward_dynamics(*self.x, self.tau[0], self.tau[1],
                                                     self._params(), self.g, self.friction))
+        self.initialized = True
 
     def do_step(self, current_time, step_size):
         n = max(1, self.n_substeps)

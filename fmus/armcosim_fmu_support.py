@@ -53,10 +53,16 @@ class DeclaringSlave(Fmi2Slave):
         self._declare(name, Fmi2Causality.input, Fmi2Variability.continuous, getter, setter,
                       unit, description)
 
-    def output(self, name, getter, *, unit, description, depends=()):
-        """Declare a continuous real output depending directly on the inputs ``depends``."""
+    def output(self, name, getter, *, unit, description, depends=(), initial_depends=None):
+        """Declare a continuous real output depending directly on the inputs ``depends``.
+
+        ``initial_depends`` lists the inputs it depends on in initialisation mode when they
+        differ from ``depends`` (the parameters are always listed).
+        """
         self._declare(name, Fmi2Causality.output, Fmi2Variability.continuous, getter, None,
                       unit, description, depends=tuple(depends))
+        if initial_depends is not None:
+            self.fmu_meta[name]["initial_depends"] = tuple(initial_depends)
 
     # -- fast real access ---------------------------------------------------------------------
     # The master reads every output at every communication point, so these two run about

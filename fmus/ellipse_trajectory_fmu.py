@@ -20,7 +20,9 @@ class EllipseTrajectory(DeclaringSlave):
         self.elbow = 1
         self.time = 0.0
         self.q = [0.0] * 8        # phi1, phi2, dphi1, dphi2, ddphi1, ddphi2, y, z
-        self.state_fields = ("p", "elbow", "time", "q")
+        self.initialized = False
+        self._q_stale = True      # in initialisation mode: q must follow the parameters
+        self.state_fields = ("p", "elbow", "time", "q", "initialized")
         for name, unit, desc in (("y0", "m", "ellipse centre, y"),
                                  ("z0", "m", "ellipse centre, z"),
                                  ("a", "m", "semi-axis along the rotated y axis"),
@@ -49,13 +51,25 @@ class EllipseTrajectory(DeclaringSlave):
     def _pset(self, name):
         def set_value(value):
             self.p[name] = value
+            self._q_stale = True
         return set_value
 
     def _set_elbow(self, value):
         self.elbow = int(value)
+        self._q_stale = True
 
     def _qget(self, i):
-        return lambda: self.q[i]
+        def get():
+            if not self.initialized and self._q_stale:
+                # outputs read in initialisation mode are the values at the start time (FMI 2.0);
+                # an unreachable start point keeps the old values: exitInitializationMode reports it
+                try:
+                    self._evaluate(self.time)
+                except ValueError:
+                    pass
+                self._q_stale = False
+            return self.q[i]
+        return get
 
     def _evaluate(self, t):
         p = self.p
@@ -65,6 +79,10 @@ class EllipseTrajectory(DeclaringSlave):
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.time = start_time
+        self._q_stale = True
+
+    def on_state_restored(self):
+        self._q_stale = True
 
     def exit_initialization_mode(self):
         p = self.p
@@ -79,6 +97,7 @@ class EllipseTrajectory(DeclaringSlave):
         except ValueError as exc:
             self.fail(f"EllipseTrajectory: {exc}")
             raise
+        self.initialized = True
 
     def do_step(self, current_time, step_size):
         t = current_time + step_size

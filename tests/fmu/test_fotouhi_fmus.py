@@ -284,3 +284,21 @@ def test_fmus_run_in_an_interpreter_without_the_package(fmu_dir, tmp_path):
                          cwd=tmp_path, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "self-contained OK" in out.stdout
+
+
+def test_outputs_in_initialisation_mode_are_the_initial_values(drivers):
+    # FMI 2.0: a host may read outputs before exitInitializationMode (Ecos, libcosim do, to
+    # compute the first torque); they must already be the values at the start time
+    d = drivers("TwoLinkArm")
+    d.setv({"phi0[1]": 0.2, "phi0[2]": 0.9, "dphi0[1]": 0.1, "tau[1]": 5.0})
+    assert d.get("phi[1]", "phi[2]", "dphi[1]", "dphi[2]") == [0.2, 0.9, 0.1, 0.0]
+    p = tlrm.base_parameters(tlrm.ArmParameters())
+    acc = tlrm.forward_dynamics(0.2, 0.9, 0.1, 0.0, 5.0, 0.0, p, 9.81)
+    assert np.allclose(d.get("ddphi[1]", "ddphi[2]"), acc, rtol=1e-15)
+    assert np.allclose(d.get("ddphi_lag[1]", "ddphi_lag[2]"), acc, rtol=1e-15)
+    assert np.allclose(d.get("tip_y", "tip_z"), kinematics.forward_kinematics(0.2, 0.9, 1, 1), rtol=1e-15)
+    t = drivers("EllipseTrajectory")
+    t.setv({"a": 0.4})
+    expected = kinematics.ellipse_joint_trajectory(0.0, 0.5, 0.5, 0.4, 0.23, math.pi / 4, 0.5, 1.0, 1.0, 1)
+    assert np.allclose(t.get("phi_d[1]", "phi_d[2]", "dphi_d[1]", "dphi_d[2]", "ddphi_d[1]", "ddphi_d[2]",
+                             "y_d", "z_d"), expected, rtol=1e-15, atol=1e-15)

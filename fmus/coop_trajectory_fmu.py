@@ -30,7 +30,9 @@ class CoopTrajectory(DeclaringSlave):
         self.time = 0.0
         self.stop = None
         self.q = [0.0] * 17
-        self.state_fields = ("p", "geom", "elbow", "time", "stop", "q")
+        self.initialized = False
+        self._q_stale = True      # in initialisation mode: q must follow the parameters
+        self.state_fields = ("p", "geom", "elbow", "time", "stop", "q", "initialized")
         for name, unit, desc in (
                 ("obj_offset", "m", "object path (114): offset c_o (paper 0.1)"),
                 ("obj_amplitude", "m", "object path (114): amplitude A_o of the sine (paper -0.1)"),
@@ -79,13 +81,28 @@ class CoopTrajectory(DeclaringSlave):
     def _set(self, attr, name):
         def set_value(value):
             getattr(self, attr)[name] = value
+            self._q_stale = True
         return set_value
 
     def _set_elbow(self, value):
         self.elbow = int(value)
+        self._q_stale = True
 
     def _qget(self, i):
-        return lambda: self.q[i]
+        def get():
+            if not self.initialized and self._q_stale:
+                # outputs read in initialisation mode are the values at the start time (FMI 2.0);
+                # an unreachable start keeps the old values: exitInitializationMode reports it
+                try:
+                    self._evaluate(self.time)
+                except ValueError:
+                    pass
+                self._q_stale = False
+            return self.q[i]
+        return get
+
+    def on_state_restored(self):
+        self._q_stale = True
 
     def _path(self):
         p = dict(self.p)
@@ -109,6 +126,7 @@ class CoopTrajectory(DeclaringSlave):
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.time = start_time
         self.stop = stop_time
+        self._q_stale = True
 
     def exit_initialization_mode(self):
         if self.elbow not in (-1, 1):
@@ -138,6 +156,7 @@ class CoopTrajectory(DeclaringSlave):
             msg = f"CoopTrajectory: {exc}"
             self.fail(msg)
             raise
+        self.initialized = True
 
     def do_step(self, current_time, step_size):
         t = current_time + step_size

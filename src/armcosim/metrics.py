@@ -83,7 +83,8 @@ def fotouhi_summary(data, *, controller: str = "controller", plant: str = "plant
         out["settling_5pct"][slot] = s5
         out["settling_2pct"][slot] = s2
     late = t >= after - 1e-12
-    out[f"max_abs_e_after_{after:g}s"] = [float(np.abs(c(f"e[{j}]")[late]).max()) for j in (1, 2)]
+    out[f"max_abs_e_after_{after:g}s"] = [float(np.abs(c(f"e[{j}]")[late]).max()) if late.any() else math.nan
+                                          for j in (1, 2)]
     out["max_abs_e"] = [float(np.abs(c(f"e[{j}]")).max()) for j in (1, 2)]
     out["max_abs_de"] = [float(np.abs(c(f"de[{j}]")).max()) for j in (1, 2)]
     out["peak_abs_tau"] = [float(np.abs(c(f"tau[{j}]")).max()) for j in (1, 2)]

@@ -251,6 +251,16 @@ class _Comp:
         self.python = False
 
 
+@functools.lru_cache(maxsize=1)
+def _armcosim_version() -> str:
+    """The installed armcosim version (looked up once per process: ~20 ms the first time)."""
+    try:
+        from importlib.metadata import version
+        return version("armcosim")
+    except Exception:  # noqa: BLE001 - metadata is informative only
+        return "unknown"
+
+
 def _raw_function(fmu, name: str):
     f = fmu.dll[name]  # a new function object, so fmpy's own (with argtypes) is untouched
     f.restype = c_int
@@ -891,11 +901,7 @@ class Execution:
         sysm = self.system
         sc = sysm.scenario
         exp = sysm.experiment
-        try:
-            from importlib.metadata import version
-            arm_version = version("armcosim")
-        except Exception:  # noqa: BLE001
-            arm_version = "unknown"
+        arm_version = _armcosim_version()
         spent = sum(self._spent)
         return {
             "scenario": {"path": str(sc.path), "sha256": sc.sha256, "description": sc.description},

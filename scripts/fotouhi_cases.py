@@ -26,13 +26,19 @@ ELLIPSE = dict(y0=0.5, z0=0.5, a=0.5, b=0.23, theta=math.pi / 4)
 def truth_of(path: Path) -> dict:
     doc = tomllib.loads(path.read_text())
     plant = doc["components"]["plant"]["parameters"]
+    # intervals start at every event (of either mass): settling is measured after each
+    # disturbance, also for the parameter whose true value did not change
+    times = sorted({float(ev["time"]) for ev in doc.get("events", [])
+                    if any(k.startswith("plant.m_") for k in ev["set"])})
     out = {}
     for slot, name in (("p_hat[1]", "m_a"), ("p_hat[2]", "m_b")):
-        changes = [(0.0, float(plant[name]))]
-        for ev in doc.get("events", []):
-            if f"plant.{name}" in ev["set"]:
-                changes.append((float(ev["time"]), float(ev["set"][f"plant.{name}"])))
-        out[slot] = sorted(changes)
+        value = float(plant[name])
+        changes = [(0.0, value)]
+        for t in times:
+            ev = next(e for e in doc["events"] if float(e["time"]) == t)
+            value = float(ev["set"].get(f"plant.{name}", value))
+            changes.append((t, value))
+        out[slot] = changes
     return out
 
 
@@ -56,9 +62,6 @@ def main() -> None:
         s = fotouhi_summary(d, truth=truth, ellipse=ELLIPSE)
         setup = reference.load_setup(path, step=args.step)
         ref = reference.columns(reference.simulate(setup), setup)
-        t = d["time"]
-        phi_norm = np.hypot(d["controller.p_hat[1]"] - np.interp(t, *zip(*[(a, b) for a, b in truth["p_hat[1]"]])),
-                            0)
         extra[case] = {"data": d, "truth": truth}
         rows.append((case, s, ref, res))
     print("| case | final m̂_a (co-sim / ref) | final m̂_b (co-sim / ref) | true at end | 5 % settling m̂_a, m̂_b (s, per interval) | 2 % settling m̂_a, m̂_b (s) | max abs e after 1 s (rad) | peak abs e (rad) | peak abs τ (N.m) | max path deviation (mm) | resets |")

@@ -18,7 +18,7 @@ weights). ``p_true`` feeds the monitoring outputs only (V and the true norms ||M
 
 Defaults: section 4.2 (K_e = 20 I, K = 15 I, k_lambda = 15, boundary 0.01, Gamma = 0.1,
 Q = 0.2, U = 5, 120 nodes per network over q in [-1.2, 1.7] rad, q' in [-1, 1] rad/s) and our
-choices (docs/paper-notes-ge-rbf.md): grids 10 x 12 (M, G) and 5 x 6 x 2 x 2 (C),
+choices (docs/paper-notes.md (Ge 2000, RBF controller)): grids 10 x 12 (M, G) and 5 x 6 x 2 x 2 (C),
 sigma^2 = 40, K_s = 0.5 N.m, initial weights 0.
 """
 import json

@@ -24,7 +24,7 @@ Scenario (section 4.1, stated choices marked *):
   ``q^1'(0) = q_d^1'(0)`` (so the object starts with ``x(0) = x_d(0)``,
   ``x'(0) = x_d'(0)``), ``z(0) = 0``; the error is driven by ``P_hat(0) != P`` alone.
   (Starting at rest instead gives ``max |e^1| = 1.2e-3`` rad after 1 s and a
-  transient ``lambda`` down to -4.9 N: see docs/paper-notes-ge.md);
+  transient ``lambda`` down to -4.9 N: see docs/paper-notes.md (Ge 2000));
 * run length*: ``t_end = 4 pi`` s (two periods of the combined path).
 """
 from __future__ import annotations

@@ -18,7 +18,7 @@ Scenario (section 4.2, stated choices marked *): plant, paths and initial state 
 ``q' in [-1, 1]`` rad/s (``10 x 12`` for M, G; ``5 x 6 x 2 x 2`` for C)*; ``sigma^2 = 40``*;
 ``K_s = 0.5`` N m*; initial weights 0*.
 
-Also here: :func:`run_summary` (the numbers docs/paper-notes-ge-rbf.md quotes),
+Also here: :func:`run_summary` (the numbers docs/paper-notes.md (Ge 2000, RBF controller) quotes),
 :func:`sweep` (sensitivity to the width and K_s) and :func:`controller_cost`;
 ``python3 -m armcosim.reference_ge_rbf`` prints the tables of the notes (about 2 min).
 """
@@ -386,7 +386,7 @@ def controller_cost(*, repeats: int = 5, number: int = 2000) -> dict:
 
 
 def _print_tables(periods: int = 20) -> None:
-    """Print the side-by-side, long-run and sweep tables of docs/paper-notes-ge-rbf.md."""
+    """Print the side-by-side, long-run and sweep tables of docs/paper-notes.md (Ge 2000, RBF controller)."""
     from .reference_ge import sampled_reference_ge
     T = GE_RBF_T_END
     nn = sampled_reference_ge_rbf(t_end=T)

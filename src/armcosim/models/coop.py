@@ -22,7 +22,7 @@ Every dynamic equation here is written in terms of the 7-vector ``P`` of section
 ``P = [p1, m2 d1 l2, I2 + m2 l2^2, (m1 l1 + m2 d1) g, m2 l2 g, M2 d1, M2 d2]``, so the
 plant can be run either with the paper's printed ``P`` (:func:`paper_P`) or with the
 one computed from the physical data (:func:`physical_P`); the two differ in ``p2``
-(see ``docs/paper-notes-ge.md``).  The object mass is ``M2 = p6 / d1``.
+(see ``docs/paper-notes.md (Ge 2000)``).  The object mass is ``M2 = p6 / d1``.
 
 Drift control
 -------------

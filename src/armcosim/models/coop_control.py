@@ -1,6 +1,6 @@
 """Model-based adaptive motion/force controller of Ge, Huang & Lee (2000), section 3.1.
 
-Control law (34), with the misprints corrected (see docs/paper-notes-ge.md)::
+Control law (34), with the misprints corrected (see docs/paper-notes.md (Ge 2000))::
 
     tau = Psi_r P_hat - J^1T n_c (lambda_d + k_lambda z) + L^{+T} K r^1
     z'  = e_lambda = lambda_d - lambda                          (force-error integral)

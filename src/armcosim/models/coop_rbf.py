@@ -41,7 +41,7 @@ Weights are held in ONE flat vector (:func:`split_weights` gives the views): the
 (row-major over k, j), then the 3 G networks (so M and G, which share the basis, are one
 ``(9, l_q)`` matrix-vector product), then the 6 C networks.  One step of the controller
 costs two basis evaluations, two matrix-vector products and two outer products (about 20 us,
-see docs/paper-notes-ge-rbf.md), independent of a loop over the 15 networks.
+see docs/paper-notes.md (Ge 2000, RBF controller)), independent of a loop over the 15 networks.
 
 Pure numpy; relative imports only (bundled into the FMU as ``armcosim_models``).
 """
@@ -73,7 +73,7 @@ PAPER_GRID_Q: tuple[int, int] = (10, 12)
 #: Grid of the 4-D networks (C) over (theta1, theta2, theta1', theta2'): 5 x 6 x 2 x 2 = 120.
 PAPER_GRID_Z: tuple[int, int, int, int] = (5, 6, 2, 2)
 #: Our reading of the paper's "delta^2 = 40" as the variance sigma^2 of (70) (see
-#: docs/paper-notes-ge-rbf.md for the alternatives and the sweep).
+#: docs/paper-notes.md (Ge 2000, RBF controller) for the alternatives and the sweep).
 DEFAULT_SIGMA2: float = 40.0
 
 

@@ -10,7 +10,7 @@
   (``q' = J1^-1 p'``, ``q'' = J1^-1 (p'' - J1' q')``), no finite differences.
 
 Printed (107) swaps ``x_c - a`` and ``y_c``; the correct
-``c1 = ((d1 + d2 c2)(x_c - a) + d2 s2 y_c) / r^2`` is used (see docs/paper-notes-ge.md).
+``c1 = ((d1 + d2 c2)(x_c - a) + d2 s2 y_c) / r^2`` is used (see docs/paper-notes.md (Ge 2000)).
 """
 from __future__ import annotations
 

@@ -168,3 +168,19 @@ def test_an_exported_ssp_runs_in_our_master_bit_identically(fmu_dir, scenarios_d
     a = armcosim.run_scenario(scenarios_dir / "fotouhi_case1.toml", stop=0.5).data
     b = armcosim.run_scenario(ssp, stop=0.5).data
     assert a.dtype.names == b.dtype.names and a.tobytes() == b.tobytes()
+
+
+def test_recording_fewer_outputs_reads_fewer_and_changes_nothing(fmu_dir, scenarios_dir, tmp_path):
+    # outputs that feed no connection and are not recorded are not read at all; the values
+    # that are recorded must be bit-identical to a full run
+    text = (scenarios_dir / "fotouhi_case1.toml").read_text()
+    lean = tmp_path / "lean.toml"
+    lean.write_text(text.replace("[metadata]", '[output]\nvariables = ["controller.p_hat", "plant.phi"]\n\n[metadata]')
+                    .replace('summary = ["controller.p_hat[1]", "controller.p_hat[2]", "controller.e_x", "controller.e_Phi"]',
+                             'summary = ["controller.p_hat[1]"]'))
+    full = armcosim.run_scenario(scenarios_dir / "fotouhi_case1.toml", stop=0.5).data
+    part = armcosim.run_scenario(lean, stop=0.5).data
+    assert part.dtype.names == ("time",) + tuple(f"controller.p_hat[{k}]" for k in range(1, 11)) + (
+        "plant.phi[1]", "plant.phi[2]")
+    for name in part.dtype.names:
+        assert np.array_equal(part[name], full[name]), name

@@ -197,8 +197,12 @@ class Algorithm(ABC):
 
 
 def _needed_outputs(system) -> dict[str, list[str]]:
-    """Per component, the outputs that are exchanged through the store: every numeric output."""
-    return {c.name: list(c.outputs) for c in system.components}
+    """Per component, the outputs read at each communication point: those that feed a
+    connection and those that are recorded (by default every output is recorded). An output
+    that is neither costs nothing: with ``[output] variables`` restricted, a component with
+    many monitoring outputs is read only for what is used."""
+    wanted = {tuple(lk.source) for lk in system.links} | {tuple(cv) for cv in system.columns}
+    return {c.name: [o for o in c.outputs if (c.name, o) in wanted] for c in system.components}
 
 
 class Jacobi(Algorithm):

@@ -460,9 +460,6 @@ class Execution:
                     if _TYPE_FUN[info.variables[v].type] in ((typ,) if typ == "Real" else ("Integer", "Boolean")):
                         if (op.component, v) not in slots:
                             slots[(op.component, v)] = len(slots)
-        for info in self.system.components:  # outputs no op reads (none today) still get a slot
-            for o in info.outputs:
-                slots.setdefault((info.name, o), len(slots))
         self.slots = slots
         self.S = np.zeros(len(slots))
         self._Z = np.zeros(len(slots))
@@ -574,7 +571,8 @@ class Execution:
         """Read every exchanged output of ``c`` into the store (typed, not the hot path)."""
         groups: dict[str, list[str]] = {}
         for o in c.info.outputs:
-            groups.setdefault(_TYPE_FUN[c.info.variables[o].type], []).append(o)
+            if (c.name, o) in self.slots:       # the outputs the plan reads (connected or recorded)
+                groups.setdefault(_TYPE_FUN[c.info.variables[o].type], []).append(o)
         for fun, names in groups.items():
             n = len(names)
             vr = (c_uint * n)(*[c.info.variables[v].vr for v in names])

@@ -23,6 +23,7 @@ _DEFAULT_P = (4.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 class AdaptiveComputedTorque(DeclaringSlave):
     author = "armcosim"
+    caches = ("_out", "_psi_cache", "_est_cache", "_gm_cache", "_ephi_cache")
     description = "Adaptive computed-torque controller with payload identification, Fotouhi 1999"
 
     def __init__(self, **kwargs):
@@ -54,45 +55,45 @@ class AdaptiveComputedTorque(DeclaringSlave):
                              "inp", "theta", "time", "resets")
 
         for j in (1, 2):
-            self.parameter(indexed("kp", j), self._get("kp", j - 1), self._set("kp", j - 1),
+            self.parameter(indexed("kp", j), self.item_getter("kp", j - 1), self.item_setter("kp", j - 1),
                            unit="1/s2", minimum=0.0, description=f"position gain of joint {j}, eq. (6)")
         for j in (1, 2):
-            self.parameter(indexed("kv", j), self._get("kv", j - 1), self._set("kv", j - 1),
+            self.parameter(indexed("kv", j), self.item_getter("kv", j - 1), self.item_setter("kv", j - 1),
                            unit="1/s", minimum=0.0, description=f"velocity gain of joint {j}, eq. (6)")
         for j in (1, 2):
-            self.parameter(indexed("psi", j), self._get("psi_given", j - 1), self._set("psi_given", j - 1),
+            self.parameter(indexed("psi", j), self.item_getter("psi_given", j - 1), self.item_setter("psi_given", j - 1),
                            unit="1/s", minimum=0.0,
                            description=f"filtered-error gain of joint {j}, eq. (14); 0 means eq. (29): kv/(1+kp)")
         for i, (name, desc) in enumerate((("l1", "length of the shoulder link"),
                                           ("l2", "length of the elbow link"),
                                           ("lc1", "centre of mass of the shoulder link"),
                                           ("lc2", "centre of mass of the elbow link"))):
-            self.parameter(name, self._get("geom", i), self._set("geom", i), unit="m", minimum=0.0,
+            self.parameter(name, self.item_getter("geom", i), self.item_setter("geom", i), unit="m", minimum=0.0,
                            description=desc + " (known to the controller)")
-        self.parameter("g", lambda: self.g, self._set_scalar("g"), unit="m/s2",
+        self.parameter("g", lambda: self.g, self.attr_setter("g"), unit="m/s2",
                        description="gravitational acceleration known to the controller")
-        self.parameter("alpha", lambda: self.alpha, self._set_scalar("alpha"), unit="1/s", minimum=0.0,
+        self.parameter("alpha", lambda: self.alpha, self.attr_setter("alpha"), unit="1/s", minimum=0.0,
                        description="rate of the time-varying gain, eq. (34); 0 gives constant Gamma")
-        self.parameter("delta", lambda: self.delta, self._set_scalar("delta"), unit="1", minimum=0.0,
+        self.parameter("delta", lambda: self.delta, self.attr_setter("delta"), unit="1", minimum=0.0,
                        description="reset margin delta of eqs. (13), (32)-(33), in the unit of each parameter")
         for k in range(1, n + 1):
             i = k - 1
             nm, un = _NAMES[i], _UNITS[i]
-            self.parameter(indexed("estimate", k), self._get("estimate", i), self._set("estimate", i),
+            self.parameter(indexed("estimate", k), self.item_getter("estimate", i), self.item_setter("estimate", i),
                            unit="", type_name="Boolean", description=f"estimate {nm} (slot {k})")
-            self.parameter(indexed("p_hat0", k), self._get("p_hat0", i), self._set("p_hat0", i),
+            self.parameter(indexed("p_hat0", k), self.item_getter("p_hat0", i), self.item_setter("p_hat0", i),
                            unit=un, description=f"initial estimate (or known value) of {nm}")
-            self.parameter(indexed("p_low", k), self._get("p_low", i), self._set("p_low", i),
+            self.parameter(indexed("p_low", k), self.item_getter("p_low", i), self.item_setter("p_low", i),
                            unit=un, description=f"lower bound p_l of {nm}, eq. (32)")
-            self.parameter(indexed("p_high", k), self._get("p_high", i), self._set("p_high", i),
+            self.parameter(indexed("p_high", k), self.item_getter("p_high", i), self.item_setter("p_high", i),
                            unit=un, description=f"upper bound p_h of {nm}, eq. (33)")
-            self.parameter(indexed("gamma0", k), self._get("gamma0", i), self._set("gamma0", i),
+            self.parameter(indexed("gamma0", k), self.item_getter("gamma0", i), self.item_setter("gamma0", i),
                            unit="", minimum=0.0, description=f"adaptation gain gamma_{k}(0) for {nm}, eq. (31)/(34)")
-            self.parameter(indexed("R1", k), self._get("r1", i), self._set("r1", i),
+            self.parameter(indexed("R1", k), self.item_getter("r1", i), self.item_setter("r1", i),
                            unit="", minimum=0.0, description=f"diagonal entry {k} of R1 in eq. (34)")
-            self.parameter(indexed("gamma_max", k), self._get("gamma_max", i), self._set("gamma_max", i),
+            self.parameter(indexed("gamma_max", k), self.item_getter("gamma_max", i), self.item_setter("gamma_max", i),
                            unit="", minimum=0.0, description=f"saturation of gamma_{k}(t)")
-            self.parameter(indexed("p_true", k), self._get("p_true", i), self._set("p_true", i),
+            self.parameter(indexed("p_true", k), self.item_getter("p_true", i), self.item_setter("p_true", i),
                            unit=un, tunable=True,
                            description=f"true value of {nm}, for the monitoring norm e_Phi only")
 
@@ -102,7 +103,7 @@ class AdaptiveComputedTorque(DeclaringSlave):
                   ("ddphi_d", "rad/s2", "desired angular acceleration"))
         for b, (name, unit, desc) in enumerate(labels):
             for j in (1, 2):
-                self.input(indexed(name, j), self._get("inp", 2 * b + j - 1), self._set_input(2 * b + j - 1),
+                self.input(indexed(name, j), self.item_getter("inp", 2 * b + j - 1), self._set_input(2 * b + j - 1),
                            unit=unit, description=f"{desc} of joint {j}")
         ph = [indexed(n, j) for n in ("phi", "phi_d") for j in (1, 2)]
         vel = [indexed(n, j) for n in ("dphi", "dphi_d") for j in (1, 2)]
@@ -111,7 +112,7 @@ class AdaptiveComputedTorque(DeclaringSlave):
             self.output(indexed("tau", j), self._out_get(j - 1), unit="N.m", depends=tau_deps,
                         description=f"control torque of joint {j}, eq. (5)")
         for k in range(1, n + 1):
-            self.output(indexed("p_hat", k), self._get("theta", k - 1), unit=_UNITS[k - 1],
+            self.output(indexed("p_hat", k), self.item_getter("theta", k - 1), unit=_UNITS[k - 1],
                         description=f"estimate of {_NAMES[k - 1]}")
         for k in range(1, n + 1):
             self.output(indexed("gamma", k), self._gamma_get(k - 1), unit="",
@@ -136,56 +137,21 @@ class AdaptiveComputedTorque(DeclaringSlave):
                     description="number of parameter resets (32)-(33) so far")
 
     # -- plumbing -----------------------------------------------------------------------------
-    def _get(self, attr, i):
-        return lambda: getattr(self, attr)[i]
-
-    def _set(self, attr, i):
-        def set_value(value):
-            getattr(self, attr)[i] = value
-            self._out = None
-            self._invalidate_parameters()
-        return set_value
-
-    def _set_scalar(self, attr):
-        def set_value(value):
-            setattr(self, attr, value)
-            self._out = None
-            self._invalidate_parameters()
-        return set_value
-
     def _invalidate_parameters(self):
-        """Drop the caches derived from parameters (psi, est, Gamma, e_Phi)."""
-        self._psi_cache = None
-        self._est_cache = None
-        self._gm_cache = None      # (key, gammas)
-        self._ephi_cache = None
+        """Drop the caches derived from parameters (outputs, psi, est, Gamma, e_Phi)."""
+        for name in self.caches:
+            setattr(self, name, None)
 
     def _set_input(self, i):
-        if i in (4, 5):
-            # the measured acceleration enters only the update law (do_step), not the outputs
-            # of _evaluate: setting it keeps them (saves one evaluation per step)
-            def set_acc(value):
-                self.inp[i] = value
-            return set_acc
-
-        def set_value(value):
-            self.inp[i] = value
-            self._out = None
-        return set_value
+        # the measured acceleration enters only the update law (do_step), not the outputs of
+        # _evaluate: setting it keeps them (saves one evaluation per step)
+        return self.item_setter("inp", i, clears=() if i in (4, 5) else ("_out",))
 
     def _out_get(self, i):
-        def get():
-            if self._out is None:
-                self._out = self._evaluate()
-            return self._out[i]
-        return get
+        return self.cached_getter("_out", self._evaluate, i)
 
     def _gamma_get(self, i):
         return lambda: self._gammas(self.time)[i]
-
-    def on_state_restored(self):
-        self._out = None
-        self._invalidate_parameters()
 
     def _psi(self):
         psi = self._psi_cache

@@ -17,6 +17,7 @@ from armcosim_models import tlrm
 
 class TwoLinkArm(DeclaringSlave):
     author = "armcosim"
+    caches = ("_p", "_acc", "_tip_cache")
     description = "Two-link rigid manipulator, Fotouhi et al. 1999 eq. (2) and Appendix 2"
 
     def __init__(self, **kwargs):
@@ -45,7 +46,7 @@ class TwoLinkArm(DeclaringSlave):
                                           ("l2", "length of the elbow link"),
                                           ("lc1", "centre of mass of the shoulder link from its joint"),
                                           ("lc2", "centre of mass of the elbow link from its joint"))):
-            self.parameter(name, self._getter("geom", i), self._setter("geom", i),
+            self.parameter(name, self.item_getter("geom", i), self.item_setter("geom", i),
                            unit="m", description=desc, minimum=0.0)
         for name, unit, desc in (("m1", "kg", "mass of the shoulder link"),
                                  ("m2", "kg", "mass of the elbow link"),
@@ -53,38 +54,38 @@ class TwoLinkArm(DeclaringSlave):
                                  ("I2", "kg.m2", "inertia of the elbow link about its centre of mass"),
                                  ("m_a", "kg", "point mass at the elbow joint"),
                                  ("m_b", "kg", "payload: point mass at the tip")):
-            self.parameter(name, self._getter("mass", name), self._setter("mass", name),
+            self.parameter(name, self.item_getter("mass", name), self.item_setter("mass", name),
                            unit=unit, description=desc + " (tunable)", tunable=True, minimum=0.0)
         self.parameter("g", lambda: self.g, self._set_g, unit="m/s2",
                        description="gravitational acceleration (along -z)")
         for j in (1, 2):
-            self.parameter(indexed("fv", j), self._getter("friction", j - 1),
-                           self._setter("friction", j - 1), unit="N.m.s/rad", tunable=True,
+            self.parameter(indexed("fv", j), self.item_getter("friction", j - 1),
+                           self.item_setter("friction", j - 1), unit="N.m.s/rad", tunable=True,
                            minimum=0.0, description=f"viscous friction coefficient of joint {j}")
         for j in (1, 2):
-            self.parameter(indexed("fc", j), self._getter("friction", j + 1),
-                           self._setter("friction", j + 1), unit="N.m", tunable=True,
+            self.parameter(indexed("fc", j), self.item_getter("friction", j + 1),
+                           self.item_setter("friction", j + 1), unit="N.m", tunable=True,
                            minimum=0.0, description=f"Coulomb friction torque of joint {j}")
         for j in (1, 2):
-            self.parameter(indexed("phi0", j), self._getter("phi0", j - 1),
+            self.parameter(indexed("phi0", j), self.item_getter("phi0", j - 1),
                            self._initial_setter("phi0", j - 1, j - 1), unit="rad",
                            description=f"initial angle of joint {j}")
         for j in (1, 2):
-            self.parameter(indexed("dphi0", j), self._getter("dphi0", j - 1),
+            self.parameter(indexed("dphi0", j), self.item_getter("dphi0", j - 1),
                            self._initial_setter("dphi0", j - 1, j + 1), unit="rad/s",
                            description=f"initial angular velocity of joint {j}")
         self.parameter("n_substeps", lambda: self.n_substeps, self._set_substeps, unit="1",
                        type_name="Integer", minimum=1,
                        description="RK4 sub-steps per communication step")
         for j in (1, 2):
-            self.input(indexed("tau", j), self._getter("tau", j - 1), self._set_tau(j - 1),
+            self.input(indexed("tau", j), self.item_getter("tau", j - 1), self._set_tau(j - 1),
                        unit="N.m", description=f"torque of the motor at joint {j}")
         taus = (indexed("tau", 1), indexed("tau", 2))
         for j in (1, 2):
-            self.output(indexed("phi", j), self._getter("x", j - 1), unit="rad",
+            self.output(indexed("phi", j), self.item_getter("x", j - 1), unit="rad",
                         description=f"angle of joint {j} (joint 1 from the y axis, joint 2 relative to link 1)")
         for j in (1, 2):
-            self.output(indexed("dphi", j), self._getter("x", j + 1), unit="rad/s",
+            self.output(indexed("dphi", j), self.item_getter("x", j + 1), unit="rad/s",
                         description=f"angular velocity of joint {j}")
         for j in (1, 2):
             self.output(indexed("ddphi", j), self._acc_getter(j - 1), unit="rad/s2", depends=taus,
@@ -98,21 +99,11 @@ class TwoLinkArm(DeclaringSlave):
                     description="kinetic plus potential energy (potential zero at z = 0)")
 
     # -- variable plumbing --------------------------------------------------------------------
-    def _getter(self, attr, key):
-        return lambda: getattr(self, attr)[key]
-
-    def _setter(self, attr, key):
-        def set_value(value):
-            getattr(self, attr)[key] = value
-            self._p = None
-            self._acc = None
-            self._tip_cache = None
-        return set_value
 
     def _initial_setter(self, attr, key, state_index):
         """Setter of an initial-state parameter: until initialisation ends the state follows
         it, so outputs read in initialisation mode are the initial values (FMI 2.0)."""
-        plain = self._setter(attr, key)
+        plain = self.item_setter(attr, key)
 
         def set_value(value):
             plain(value)
@@ -167,11 +158,6 @@ class TwoLinkArm(DeclaringSlave):
 
     def _energy(self):
         return tlrm.energy(self.x[0], self.x[1], self.x[2], self.x[3], self._params(), self.g)
-
-    def on_state_restored(self):
-        self._p = None
-        self._acc = None
-        self._tip_cache = None
 
     # -- FMI ------------------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time, tolerance):

@@ -23,6 +23,8 @@ class DeclaringSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self.fmu_meta = {}
         self.state_fields = ()
+        self.initialized = False      # set by a slave at the end of exit_initialization_mode
+        self._start_cache = None
         # value reference -> getter / setter of every Real, for the fast get_real/set_real
         self._real_get = {}
         self._real_set = {}
@@ -86,6 +88,58 @@ class DeclaringSlave(Fmi2Slave):
         for f, value in zip(setters, values):
             f(value)
 
+    # -- plumbing shared by the slaves ----------------------------------------------------------
+    #: cache attributes set to None by :meth:`item_setter` / :meth:`attr_setter` (the values
+    #: derived from parameters and inputs); a slave lists its own
+    caches = ()
+
+    def item_getter(self, attr, key):
+        """Getter of ``getattr(self, attr)[key]`` (looked up at call time: the container may be replaced)."""
+        return lambda: getattr(self, attr)[key]
+
+    def item_setter(self, attr, key, *, clears=None):
+        """Setter of ``getattr(self, attr)[key]`` that drops the caches ``clears`` (default :attr:`caches`)."""
+        names = self.caches if clears is None else tuple(clears)
+
+        def set_value(value):
+            getattr(self, attr)[key] = value
+            for name in names:
+                setattr(self, name, None)
+        return set_value
+
+    def attr_setter(self, attr, *, convert=None, clears=None):
+        """Setter of ``self.<attr>`` (through ``convert``) that drops the caches ``clears``."""
+        names = self.caches if clears is None else tuple(clears)
+
+        def set_value(value):
+            setattr(self, attr, convert(value) if convert is not None else value)
+            for name in names:
+                setattr(self, name, None)
+        return set_value
+
+    def cached_getter(self, cache, compute, i):
+        """Getter of element ``i`` of ``self.<cache>``, filled by ``compute()`` when it is None."""
+        def get():
+            values = getattr(self, cache)
+            if values is None:
+                values = compute()
+                setattr(self, cache, values)
+            return values[i]
+        return get
+
+    def start_value_getter(self, attr, i, start_values):
+        """Getter of ``getattr(self, attr)[i]`` that, until initialisation ends, returns element
+        ``i`` of ``start_values()`` instead (FMI 2.0: outputs read in initialisation mode are the
+        values at the start time). The start values are cached in ``_start_cache``, which a
+        slave lists in :attr:`caches` so that a parameter change recomputes them."""
+        def get():
+            if self.initialized:
+                return getattr(self, attr)[i]
+            if self._start_cache is None:
+                self._start_cache = start_values()
+            return self._start_cache[i]
+        return get
+
     def fail(self, message):
         """Report a failure through the FMU logger; the caller returns False (fmi2Discard)."""
         self.log(message, Fmi2Status.error, "logStatusError")
@@ -103,7 +157,9 @@ class DeclaringSlave(Fmi2Slave):
         self.on_state_restored()
 
     def on_state_restored(self):
-        """Hook: recompute caches after a state was set."""
+        """Hook after a state was set: drop every cache (a slave may extend it)."""
+        for name in self.caches:
+            setattr(self, name, None)
 
     @staticmethod
     def _fmu_state_to_bytes(state):

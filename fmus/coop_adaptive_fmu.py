@@ -23,6 +23,7 @@ _P_DESC = ("I1 + m1 l1^2 + I2 + m2 (d1^2 + l2^2)", "m2 d1 l2", "I2 + m2 l2^2",
 
 class CoopAdaptiveController(DeclaringSlave):
     author = "armcosim"
+    caches = ("_out",)
     description = "Model-based adaptive motion/force controller, Ge, Huang & Lee 2000 eqs. (34), (42), (43)"
 
     def __init__(self, **kwargs):
@@ -45,24 +46,24 @@ class CoopAdaptiveController(DeclaringSlave):
                              "p_hat", "z", "time")
 
         for j in (1, 2):
-            self.parameter(indexed("Ke", j), self._get("Ke", j - 1), self._set("Ke", j - 1),
+            self.parameter(indexed("Ke", j), self.item_getter("Ke", j - 1), self.item_setter("Ke", j - 1),
                            unit="1/s", minimum=0.0, description=f"diagonal entry {j} of K_e, eqs. (31)-(32)")
         for j in (1, 2):
-            self.parameter(indexed("K", j), self._get("K", j - 1), self._set("K", j - 1),
+            self.parameter(indexed("K", j), self.item_getter("K", j - 1), self.item_setter("K", j - 1),
                            unit="N.m.s/rad", minimum=0.0, description=f"diagonal entry {j} of K, eq. (34)")
-        self.parameter("k_lambda", lambda: self.k_lambda, self._set_scalar("k_lambda"), unit="1/s",
+        self.parameter("k_lambda", lambda: self.k_lambda, self.attr_setter("k_lambda"), unit="1/s",
                        minimum=0.0, description="force-error integral gain k_lambda, eq. (34)")
         for k in range(1, 8):
             i = k - 1
-            self.parameter(indexed("Gamma", k), self._get("Gamma", i), self._set("Gamma", i), unit="1",
+            self.parameter(indexed("Gamma", k), self.item_getter("Gamma", i), self.item_setter("Gamma", i), unit="1",
                            minimum=0.0, description=f"diagonal entry {k} of the adaptation gain Gamma, eq. (42)")
-            self.parameter(indexed("p_hat0", k), self._get("p_hat0", i), self._set("p_hat0", i),
+            self.parameter(indexed("p_hat0", k), self.item_getter("p_hat0", i), self.item_setter("p_hat0", i),
                            unit=_P_UNITS[i], description=f"initial estimate of p{k} = {_P_DESC[i]}")
-            self.parameter(indexed("p_true", k), self._get("p_true", i), self._set("p_true", i),
+            self.parameter(indexed("p_true", k), self.item_getter("p_true", i), self.item_setter("p_true", i),
                            unit=_P_UNITS[i], tunable=True,
                            description=f"true p{k}, for the Lyapunov function V (43) only")
         for i, name in enumerate(("d1", "d2")):
-            self.parameter(name, self._get("geom", i), self._set("geom", i), unit="m", minimum=0.0,
+            self.parameter(name, self.item_getter("geom", i), self.item_setter("geom", i), unit="m", minimum=0.0,
                            description=f"link length {name} of manipulator 1 (known to the controller)")
 
         labels = (("theta", "rad", "measured angle"), ("dtheta", "rad/s", "measured angular velocity"),
@@ -70,12 +71,12 @@ class CoopAdaptiveController(DeclaringSlave):
                   ("ddtheta_d", "rad/s2", "desired angular acceleration"))
         for b, (name, unit, desc) in enumerate(labels):
             for j in (1, 2):
-                self.input(indexed(name, j), self._get("inp", 2 * b + j - 1),
+                self.input(indexed(name, j), self.item_getter("inp", 2 * b + j - 1),
                            self._set_input(2 * b + j - 1), unit=unit,
                            description=f"{desc} of joint {j} of manipulator 1")
-        self.input("lambda", self._get("inp", 10), self._set_input(10), unit="N",
+        self.input("lambda", self.item_getter("inp", 10), self._set_input(10), unit="N",
                    description="measured contact force lambda")
-        self.input("lambda_d", self._get("inp", 11), self._set_input(11), unit="N",
+        self.input("lambda_d", self.item_getter("inp", 11), self._set_input(11), unit="N",
                    description="desired contact force lambda_d")
 
         pos = [indexed(n, j) for n in ("theta", "theta_d") for j in (1, 2)]
@@ -87,7 +88,7 @@ class CoopAdaptiveController(DeclaringSlave):
         self.output("f2", self._out_get(2), unit="N", depends=tau_deps,
                     description="force command of manipulator 2, eq. (34)")
         for k in range(1, 8):
-            self.output(indexed("p_hat", k), self._get("p_hat", k - 1), unit=_P_UNITS[k - 1],
+            self.output(indexed("p_hat", k), self.item_getter("p_hat", k - 1), unit=_P_UNITS[k - 1],
                         description=f"estimate of p{k} = {_P_DESC[k - 1]}, eq. (42)")
         for j in (1, 2):
             self.output(indexed("e", j), self._out_get(2 + j), unit="rad",
@@ -108,36 +109,11 @@ class CoopAdaptiveController(DeclaringSlave):
                     description="Lyapunov function (43), with p_true")
 
     # -- plumbing -----------------------------------------------------------------------------
-    def _get(self, attr, i):
-        return lambda: getattr(self, attr)[i]
-
-    def _set(self, attr, i):
-        def set_value(value):
-            getattr(self, attr)[i] = value
-            self._out = None
-        return set_value
-
-    def _set_scalar(self, attr):
-        def set_value(value):
-            setattr(self, attr, value)
-            self._out = None
-        return set_value
-
     def _set_input(self, i):
-        def set_value(value):
-            self.inp[i] = value
-            self._out = None
-        return set_value
+        return self.item_setter("inp", i)
 
     def _out_get(self, i):
-        def get():
-            if self._out is None:
-                self._out = self._evaluate()
-            return self._out[i]
-        return get
-
-    def on_state_restored(self):
-        self._out = None
+        return self.cached_getter("_out", self._evaluate, i)
 
     def _gains(self):
         return cc.CoopGains(Ke=tuple(self.Ke), K=tuple(self.K), k_lambda=self.k_lambda,

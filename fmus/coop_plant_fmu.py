@@ -24,6 +24,7 @@ from armcosim_models.coop_trajectory import desired_joint_trajectory
 
 class CoopArmsPlant(DeclaringSlave):
     author = "armcosim"
+    caches = ("_P", "_acc")
     description = ("Two arms and an object with relative motion, Ge, Huang & Lee 2000 "
                    "eqs. (98)-(112), independent coordinates")
 
@@ -51,7 +52,7 @@ class CoopArmsPlant(DeclaringSlave):
                            ("d2", "length of link 2 of manipulator 1"),
                            ("a", "horizontal offset of manipulator 1's base from the world origin, eq. (98)"),
                            ("b", "height of the object frame origin, eq. (100)")):
-            self.parameter(name, self._getter("geom", name), self._setter("geom", name), unit="m",
+            self.parameter(name, self.item_getter("geom", name), self.item_setter("geom", name), unit="m",
                            description=desc, minimum=0.0 if name in ("d1", "d2") else None)
         for name, unit, desc in (("l1", "m", "distance of link 1's mass centre from its joint"),
                                  ("l2", "m", "distance of link 2's mass centre from its joint"),
@@ -60,39 +61,39 @@ class CoopArmsPlant(DeclaringSlave):
                                  ("I2", "kg.m2", "inertia of link 2 about its mass centre"),
                                  ("M2", "kg", "mass of manipulator 2 with the object"),
                                  ("g", "m/s2", "gravitational acceleration (along -y)")):
-            self.parameter(name, self._getter("mass", name), self._setter("mass", name), unit=unit,
+            self.parameter(name, self.item_getter("mass", name), self.item_setter("mass", name), unit=unit,
                            description=desc + " (used when use_paper_P = false)", minimum=0.0)
         self.parameter("use_paper_P", lambda: self.use_paper_P, self._set_paper, unit="",
                        type_name="Boolean",
                        description="true: the paper's printed P = [0.6 0.04 0.3 0.44 0.15 0.06 0.06]; "
                                    "false: P computed from the masses and inertias")
         for j in (1, 2):
-            self.parameter(indexed("theta0", j), self._getter("theta0", j - 1),
-                           self._setter("theta0", j - 1), unit="rad",
+            self.parameter(indexed("theta0", j), self.item_getter("theta0", j - 1),
+                           self.item_setter("theta0", j - 1), unit="rad",
                            description=f"initial angle of joint {j} of manipulator 1")
         for j in (1, 2):
-            self.parameter(indexed("dtheta0", j), self._getter("dtheta0", j - 1),
-                           self._setter("dtheta0", j - 1), unit="rad/s",
+            self.parameter(indexed("dtheta0", j), self.item_getter("dtheta0", j - 1),
+                           self.item_setter("dtheta0", j - 1), unit="rad/s",
                            description=f"initial angular velocity of joint {j} of manipulator 1")
-        self.parameter("x0", self._getter("obj0", 0), self._setter("obj0", 0), unit="m",
+        self.parameter("x0", self.item_getter("obj0", 0), self.item_setter("obj0", 0), unit="m",
                        description="initial object position q2; must equal eq. (109) at theta0 (1e-9 m)")
-        self.parameter("dx0", self._getter("obj0", 1), self._setter("obj0", 1), unit="m/s",
+        self.parameter("dx0", self.item_getter("obj0", 1), self.item_setter("obj0", 1), unit="m/s",
                        description="initial object velocity; must equal L3 dtheta0, eq. (18) (1e-9 m/s)")
         self.parameter("n_substeps", lambda: self.n_substeps, self._set_substeps, unit="1",
                        type_name="Integer", minimum=1, description="RK4 sub-steps per communication step")
 
         for j in (1, 2):
-            self.input(indexed("tau", j), self._getter("tau", j - 1), self._set_tau(j - 1),
+            self.input(indexed("tau", j), self.item_getter("tau", j - 1), self._set_tau(j - 1),
                        unit="N.m", description=f"torque at joint {j} of manipulator 1")
-        self.input("f2", self._getter("tau", 2), self._set_tau(2), unit="N",
+        self.input("f2", self.item_getter("tau", 2), self._set_tau(2), unit="N",
                    description="force of manipulator 2 (prismatic joint)")
         ins = (indexed("tau", 1), indexed("tau", 2), "f2")
 
         for j in (1, 2):
-            self.output(indexed("theta", j), self._getter("x", j - 1), unit="rad",
+            self.output(indexed("theta", j), self.item_getter("x", j - 1), unit="rad",
                         description=f"angle of joint {j} of manipulator 1 (joint 1 from the x axis)")
         for j in (1, 2):
-            self.output(indexed("dtheta", j), self._getter("x", j + 1), unit="rad/s",
+            self.output(indexed("dtheta", j), self.item_getter("x", j + 1), unit="rad/s",
                         description=f"angular velocity of joint {j} of manipulator 1")
         for j in (1, 2):
             self.output(indexed("ddtheta", j), self._acc_getter(j - 1), unit="rad/s2", depends=ins,
@@ -124,15 +125,6 @@ class CoopArmsPlant(DeclaringSlave):
                     description="kinetic plus potential energy (potential zero at y = 0)")
 
     # -- variable plumbing --------------------------------------------------------------------
-    def _getter(self, attr, key):
-        return lambda: getattr(self, attr)[key]
-
-    def _setter(self, attr, key):
-        def set_value(value):
-            getattr(self, attr)[key] = value
-            self._P = None
-            self._acc = None
-        return set_value
 
     def _set_paper(self, value):
         self.use_paper_P = bool(value)
@@ -194,10 +186,6 @@ class CoopArmsPlant(DeclaringSlave):
     def _energy(self):
         return coop.mechanical_energy((self.x[0], self.x[1]), (self.x[2], self.x[3]),
                                       self._params(), self._geometry())
-
-    def on_state_restored(self):
-        self._P = None
-        self._acc = None
 
     # -- FMI ------------------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time, tolerance):

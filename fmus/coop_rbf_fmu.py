@@ -36,6 +36,7 @@ _P_DESC = ("I1 + m1 l1^2 + I2 + m2 (d1^2 + l2^2)", "m2 d1 l2", "I2 + m2 l2^2",
 
 class CoopRBFController(DeclaringSlave):
     author = "armcosim"
+    caches = ("_out",)
     description = ("RBF neural-network adaptive motion/force controller, Ge, Huang & Lee 2000 "
                    "eqs. (70)-(81), (86)-(88)")
 
@@ -65,23 +66,23 @@ class CoopRBFController(DeclaringSlave):
                              "p_true", "geom", "inp", "w", "z", "time")
 
         for j in (1, 2):
-            self.parameter(indexed("Ke", j), self._get("Ke", j - 1), self._set("Ke", j - 1),
+            self.parameter(indexed("Ke", j), self.item_getter("Ke", j - 1), self.item_setter("Ke", j - 1),
                            unit="1/s", minimum=0.0, description=f"diagonal entry {j} of K_e, eqs. (31)-(32)")
         for j in (1, 2):
-            self.parameter(indexed("K", j), self._get("K", j - 1), self._set("K", j - 1),
+            self.parameter(indexed("K", j), self.item_getter("K", j - 1), self.item_setter("K", j - 1),
                            unit="N.m.s/rad", minimum=0.0, description=f"diagonal entry {j} of K, eq. (81)")
         for j in (1, 2):
-            self.parameter(indexed("Ks", j), self._get("Ks", j - 1), self._set("Ks", j - 1),
+            self.parameter(indexed("Ks", j), self.item_getter("Ks", j - 1), self.item_setter("Ks", j - 1),
                            unit="N.m", minimum=0.0,
                            description=f"diagonal entry {j} of the robust gain K_s, eq. (81) (paper: not given)")
-        self.parameter("k_lambda", lambda: self.k_lambda, self._set_scalar("k_lambda"), unit="1/s",
+        self.parameter("k_lambda", lambda: self.k_lambda, self.attr_setter("k_lambda"), unit="1/s",
                        minimum=0.0, description="force-error integral gain k_lambda, eq. (81)")
         for name, unit, desc in (
                 ("boundary", "rad/s", "boundary layer Delta: sgn(r) of (81) replaced by sat(r / Delta), remark 5"),
                 ("Gamma", "1", "learning rate Gamma_kij of the M^1 networks, eq. (86)"),
                 ("Q", "1", "learning rate Q_kij of the C^1 networks, eq. (87)"),
                 ("U", "1", "learning rate U_kij of the G^1 networks, eq. (88)")):
-            self.parameter(name, self._get("rates", name), self._set("rates", name), unit=unit,
+            self.parameter(name, self.item_getter("rates", name), self.item_setter("rates", name), unit=unit,
                            minimum=0.0, description=desc)
         for name, unit, desc in (
                 ("sigma2", "1", "variance sigma^2 of the Gaussians (70) of the M^1 and G^1 networks (rad^2)"),
@@ -92,23 +93,23 @@ class CoopRBFController(DeclaringSlave):
                 ("dq_min", "rad/s", "lower end of the rate range covered by the centres (paper -1)"),
                 ("dq_max", "rad/s", "upper end of the rate range covered by the centres (paper 1)"),
                 ("w0", "1", "initial value of every network weight")):
-            self.parameter(name, self._get("net_par", name), self._set_net("net_par", name), unit=unit,
+            self.parameter(name, self.item_getter("net_par", name), self._set_net("net_par", name), unit=unit,
                            minimum=0.0 if name.startswith("sigma") else None, description=desc)
         for i, axis in enumerate(("theta1", "theta2")):
-            self.parameter(indexed("grid_q", i + 1), self._get("grid_q", i), self._set_net("grid_q", i),
+            self.parameter(indexed("grid_q", i + 1), self.item_getter("grid_q", i), self._set_net("grid_q", i),
                            unit="1", type_name="Integer", minimum=1,
                            description=f"grid nodes along {axis} for the M^1 and G^1 networks (input q)")
         for i, axis in enumerate(("theta1", "theta2", "dtheta1", "dtheta2")):
-            self.parameter(indexed("grid_z", i + 1), self._get("grid_z", i), self._set_net("grid_z", i),
+            self.parameter(indexed("grid_z", i + 1), self.item_getter("grid_z", i), self._set_net("grid_z", i),
                            unit="1", type_name="Integer", minimum=1,
                            description=f"grid nodes along {axis} for the C^1 networks (input (q, q'))")
         for k in range(1, 8):
             i = k - 1
-            self.parameter(indexed("p_true", k), self._get("p_true", i), self._set("p_true", i),
+            self.parameter(indexed("p_true", k), self.item_getter("p_true", i), self.item_setter("p_true", i),
                            unit=_P_UNITS[i], tunable=True,
                            description=f"true p{k} = {_P_DESC[i]}, for the monitoring outputs only")
         for i, name in enumerate(("d1", "d2")):
-            self.parameter(name, self._get("geom", i), self._set("geom", i), unit="m", minimum=0.0,
+            self.parameter(name, self.item_getter("geom", i), self.item_setter("geom", i), unit="m", minimum=0.0,
                            description=f"link length {name} of manipulator 1 (known to the controller)")
 
         labels = (("theta", "rad", "measured angle"), ("dtheta", "rad/s", "measured angular velocity"),
@@ -116,12 +117,12 @@ class CoopRBFController(DeclaringSlave):
                   ("ddtheta_d", "rad/s2", "desired angular acceleration"))
         for b, (name, unit, desc) in enumerate(labels):
             for j in (1, 2):
-                self.input(indexed(name, j), self._get("inp", 2 * b + j - 1),
+                self.input(indexed(name, j), self.item_getter("inp", 2 * b + j - 1),
                            self._set_input(2 * b + j - 1), unit=unit,
                            description=f"{desc} of joint {j} of manipulator 1")
-        self.input("lambda", self._get("inp", 10), self._set_input(10), unit="N",
+        self.input("lambda", self.item_getter("inp", 10), self._set_input(10), unit="N",
                    description="measured contact force lambda")
-        self.input("lambda_d", self._get("inp", 11), self._set_input(11), unit="N",
+        self.input("lambda_d", self.item_getter("inp", 11), self._set_input(11), unit="N",
                    description="desired contact force lambda_d")
 
         th = [indexed("theta", 1), indexed("theta", 2)]
@@ -175,27 +176,8 @@ class CoopRBFController(DeclaringSlave):
                         description=f"Euclidean norm of all weights of the {desc}")
 
     # -- plumbing -----------------------------------------------------------------------------
-    def _get(self, attr, i):
-        return lambda: getattr(self, attr)[i]
-
-    def _set(self, attr, i):
-        def set_value(value):
-            getattr(self, attr)[i] = value
-            self._out = None
-        return set_value
-
     def _set_net(self, attr, i):
-        def set_value(value):
-            getattr(self, attr)[i] = value
-            self._net = None
-            self._out = None
-        return set_value
-
-    def _set_scalar(self, attr):
-        def set_value(value):
-            setattr(self, attr, value)
-            self._out = None
-        return set_value
+        return self.item_setter(attr, i, clears=("_net", "_out"))
 
     def _set_input(self, i):
         # the cached outputs (_evaluate) do not depend on the measured lambda (index 10): the
@@ -212,11 +194,7 @@ class CoopRBFController(DeclaringSlave):
         return set_value
 
     def _out_get(self, i):
-        def get():
-            if self._out is None:
-                self._out = self._evaluate()
-            return self._out[i]
-        return get
+        return self.cached_getter("_out", self._evaluate, i)
 
     def _wnorm(self, part):
         def get():
@@ -268,7 +246,7 @@ class CoopRBFController(DeclaringSlave):
     def on_state_restored(self):
         self.w = np.array(self.w, dtype=float)
         self._net = None
-        self._out = None
+        super().on_state_restored()
 
     # -- FMI ------------------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time, tolerance):

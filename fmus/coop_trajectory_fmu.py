@@ -17,6 +17,7 @@ from armcosim_models import coop, coop_trajectory as ct
 
 class CoopTrajectory(DeclaringSlave):
     author = "armcosim"
+    caches = ("_start_cache",)
     description = "Object path (114), tip path on the object (113), lambda_d and inverse kinematics (102)-(107), Ge 2000"
 
     def __init__(self, **kwargs):
@@ -30,8 +31,6 @@ class CoopTrajectory(DeclaringSlave):
         self.time = 0.0
         self.stop = None
         self.q = [0.0] * 17
-        self.initialized = False
-        self._q_stale = True      # in initialisation mode: q must follow the parameters
         self.state_fields = ("p", "geom", "elbow", "time", "stop", "q", "initialized")
         for name, unit, desc in (
                 ("obj_offset", "m", "object path (114): offset c_o (paper 0.1)"),
@@ -42,15 +41,15 @@ class CoopTrajectory(DeclaringSlave):
                 ("tip_omega", "rad/s", "tip path on the object (113): angular frequency w_co (paper 1)"),
                 ("tip_phase", "rad", "tip path on the object (113): phase phi_co (paper 2)"),
                 ("lambda_d0", "N", "desired contact force, constant (paper 2)")):
-            self.parameter(name, self._get("p", name), self._set("p", name), unit=unit,
+            self.parameter(name, self.item_getter("p", name), self.item_setter("p", name), unit=unit,
                            description=desc)
         for name, desc in (("d1", "length of link 1 of manipulator 1"),
                            ("d2", "length of link 2 of manipulator 1"),
                            ("a", "horizontal offset of manipulator 1's base, eq. (98)"),
                            ("b", "height of the object frame origin, eq. (100)")):
-            self.parameter(name, self._get("geom", name), self._set("geom", name), unit="m",
+            self.parameter(name, self.item_getter("geom", name), self.item_setter("geom", name), unit="m",
                            description=desc, minimum=0.0 if name in ("d1", "d2") else None)
-        self.parameter("elbow", lambda: self.elbow, self._set_elbow, unit="1", type_name="Integer",
+        self.parameter("elbow", lambda: self.elbow, self.attr_setter("elbow", convert=int), unit="1", type_name="Integer",
                        minimum=-1, maximum=1,
                        description="branch of eq. (105): +1 gives sin(theta2) > 0, -1 the mirrored branch")
         outs = (("theta_d", "rad", "desired angle of joint {j}"),
@@ -75,34 +74,15 @@ class CoopTrajectory(DeclaringSlave):
             self.output(name, self._qget(6 + i), unit=unit, description=desc)
 
     # -- plumbing -----------------------------------------------------------------------------
-    def _get(self, attr, name):
-        return lambda: getattr(self, attr)[name]
-
-    def _set(self, attr, name):
-        def set_value(value):
-            getattr(self, attr)[name] = value
-            self._q_stale = True
-        return set_value
-
-    def _set_elbow(self, value):
-        self.elbow = int(value)
-        self._q_stale = True
-
     def _qget(self, i):
-        def get():
-            if not self.initialized and self._q_stale:
-                # outputs read in initialisation mode are the values at the start time (FMI 2.0);
-                # an unreachable start keeps the old values: exitInitializationMode reports it
-                try:
-                    self._evaluate(self.time)
-                except ValueError:
-                    pass
-                self._q_stale = False
-            return self.q[i]
-        return get
+        return self.start_value_getter("q", i, self._start_values)
 
-    def on_state_restored(self):
-        self._q_stale = True
+    def _start_values(self):
+        # an unreachable start keeps the old values: exitInitializationMode reports it
+        try:
+            return self._values(self.time)
+        except ValueError:
+            return list(self.q)
 
     def _path(self):
         p = dict(self.p)
@@ -113,11 +93,14 @@ class CoopTrajectory(DeclaringSlave):
         return coop.CoopGeometry(d1=g["d1"], d2=g["d2"], a=g["a"], b=g["b"])
 
     def _evaluate(self, t):
+        self.q = self._values(t)
+
+    def _values(self, t):
         path, geo = self._path(), self._geometry()
         d = ct.desired_joint_trajectory(t, path, geo, min_sin=1e-3)
         _, xcod, xcodd = ct.tip_path_on_object(t, path)
         X = d.tip[0] - geo.a
-        self.q = [float(v) for v in (
+        return [float(v) for v in (
             d.q[0], d.q[1], d.qd[0], d.qd[1], d.qdd[0], d.qdd[1], d.x, d.xd, d.xdd,
             d.tip_obj, xcod, xcodd, d.tip[0], d.tip[1], d.lambda_d,
             geo.d1 + geo.d2 - math.hypot(X, d.tip[1]), math.sin(d.q[1]))]
@@ -126,7 +109,7 @@ class CoopTrajectory(DeclaringSlave):
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.time = start_time
         self.stop = stop_time
-        self._q_stale = True
+        self._start_cache = None
 
     def exit_initialization_mode(self):
         if self.elbow not in (-1, 1):

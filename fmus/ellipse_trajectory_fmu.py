@@ -11,6 +11,7 @@ from armcosim_models import kinematics
 
 class EllipseTrajectory(DeclaringSlave):
     author = "armcosim"
+    caches = ("_start_cache",)
     description = "Elliptical task-space trajectory and exact inverse kinematics, Fotouhi 1999 eq. (36)"
 
     def __init__(self, **kwargs):
@@ -20,8 +21,6 @@ class EllipseTrajectory(DeclaringSlave):
         self.elbow = 1
         self.time = 0.0
         self.q = [0.0] * 8        # phi1, phi2, dphi1, dphi2, ddphi1, ddphi2, y, z
-        self.initialized = False
-        self._q_stale = True      # in initialisation mode: q must follow the parameters
         self.state_fields = ("p", "elbow", "time", "q", "initialized")
         for name, unit, desc in (("y0", "m", "ellipse centre, y"),
                                  ("z0", "m", "ellipse centre, z"),
@@ -31,9 +30,9 @@ class EllipseTrajectory(DeclaringSlave):
                                  ("omega", "rad/s", "manoeuvre frequency"),
                                  ("l1", "m", "length of the shoulder link"),
                                  ("l2", "m", "length of the elbow link")):
-            self.parameter(name, self._pget(name), self._pset(name), unit=unit, description=desc,
+            self.parameter(name, self.item_getter("p", name), self.item_setter("p", name), unit=unit, description=desc,
                            minimum=0.0 if name in ("a", "b", "l1", "l2") else None)
-        self.parameter("elbow", lambda: self.elbow, self._set_elbow, unit="1", type_name="Integer",
+        self.parameter("elbow", lambda: self.elbow, self.attr_setter("elbow", convert=int), unit="1", type_name="Integer",
                        minimum=-1, maximum=1,
                        description="elbow branch: +1 gives phi2 >= 0 (paper), -1 the mirrored branch")
         for k, (name, unit, desc) in enumerate((("phi_d", "rad", "desired angle of joint {j}"),
@@ -45,44 +44,28 @@ class EllipseTrajectory(DeclaringSlave):
         self.output("y_d", self._qget(6), unit="m", description="desired tip position, y")
         self.output("z_d", self._qget(7), unit="m", description="desired tip position, z")
 
-    def _pget(self, name):
-        return lambda: self.p[name]
-
-    def _pset(self, name):
-        def set_value(value):
-            self.p[name] = value
-            self._q_stale = True
-        return set_value
-
-    def _set_elbow(self, value):
-        self.elbow = int(value)
-        self._q_stale = True
-
     def _qget(self, i):
-        def get():
-            if not self.initialized and self._q_stale:
-                # outputs read in initialisation mode are the values at the start time (FMI 2.0);
-                # an unreachable start point keeps the old values: exitInitializationMode reports it
-                try:
-                    self._evaluate(self.time)
-                except ValueError:
-                    pass
-                self._q_stale = False
-            return self.q[i]
-        return get
+        return self.start_value_getter("q", i, self._start_values)
 
-    def _evaluate(self, t):
+    def _start_values(self):
+        # an unreachable start point keeps the old values: exitInitializationMode reports it
+        try:
+            return self._joint_trajectory(self.time)
+        except ValueError:
+            return list(self.q)
+
+    def _joint_trajectory(self, t):
         p = self.p
-        self.q = list(kinematics.ellipse_joint_trajectory(
+        return list(kinematics.ellipse_joint_trajectory(
             t, p["y0"], p["z0"], p["a"], p["b"], p["theta"], p["omega"], p["l1"], p["l2"],
             self.elbow))
 
+    def _evaluate(self, t):
+        self.q = self._joint_trajectory(t)
+
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.time = start_time
-        self._q_stale = True
-
-    def on_state_restored(self):
-        self._q_stale = True
+        self._start_cache = None
 
     def exit_initialization_mode(self):
         p = self.p

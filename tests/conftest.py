@@ -38,3 +38,37 @@ def fmu_dir(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def scenarios_dir() -> Path:
     return SCENARIOS
+
+
+_BLOCK_PACKAGE = """
+import sys, importlib.abc
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name == "armcosim" or name.startswith("armcosim."):
+            raise ImportError("armcosim must not be importable here: " + name)
+        return None
+sys.meta_path.insert(0, Block())
+from fmpy import extract, simulate_fmu
+folder, work = sys.argv[1], sys.argv[2]
+# extract into folders that outlive the process's FMU instances: pythonfmu keeps the
+# modules it imported from an FMU's resources, and crashes the next instantiation if
+# that folder was deleted (fmpy's simulate_fmu deletes its own temporary extraction)
+"""
+
+
+@pytest.fixture
+def run_without_package(fmu_dir, tmp_path):
+    """``run_without_package(body)``: run ``body`` in a fresh interpreter in which importing
+    armcosim raises (only fmpy, numpy and the FMUs), with ``folder`` (the built FMUs), ``work``
+    (a scratch folder), ``extract`` and ``simulate_fmu`` defined; asserts it printed
+    ``self-contained OK`` and exited 0 (principle 7 of STYLE.md)."""
+    import textwrap
+
+    def run(body: str) -> None:
+        script = tmp_path / "probe.py"
+        script.write_text(_BLOCK_PACKAGE + textwrap.dedent(body) + '\nprint("self-contained OK")\n')
+        out = subprocess.run([sys.executable, str(script), str(fmu_dir), str(tmp_path)],
+                             capture_output=True, text=True, cwd=tmp_path, timeout=120)
+        assert out.returncode == 0, out.stdout + out.stderr
+        assert "self-contained OK" in out.stdout
+    return run

@@ -6,7 +6,6 @@ controller), energy conservation, and RK4's fourth-order convergence.
 import math
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -252,38 +251,16 @@ def test_controller_outputs_match_the_model(drivers):
     assert d.get("p_hat[3]") == [0.0]
 
 
-SELF_CONTAINED = textwrap.dedent('''
-    import sys, importlib.abc
-    class Block(importlib.abc.MetaPathFinder):
-        def find_spec(self, name, path, target=None):
-            if name == "armcosim" or name.startswith("armcosim."):
-                raise ImportError("armcosim must not be importable here: " + name)
-            return None
-    sys.meta_path.insert(0, Block())
-    from fmpy import extract, simulate_fmu
-    folder, work = sys.argv[1], sys.argv[2]
-    # extract into folders that outlive the process's FMU instances: pythonfmu keeps the
-    # modules it imported from an FMU's resources, and crashes the next instantiation if
-    # that folder was deleted (fmpy's simulate_fmu deletes its own temporary extraction)
-    dirs = {n: extract(folder + "/" + n + ".fmu", unzipdir=work + "/" + n)
-            for n in ("TwoLinkArm", "EllipseTrajectory", "AdaptiveComputedTorque")}
-    r = simulate_fmu(dirs["TwoLinkArm"], stop_time=0.05, output_interval=0.01,
-                     start_values={"phi0[2]": 1.0})
-    assert abs(r["phi[2]"][0] - 1.0) < 1e-15 and r["phi[1]"][-1] < 0, r
-    for name in ("EllipseTrajectory", "AdaptiveComputedTorque"):
-        simulate_fmu(dirs[name], stop_time=0.01, output_interval=0.005)
-    print("self-contained OK")
-''')
-
-
-def test_fmus_run_in_an_interpreter_without_the_package(fmu_dir, tmp_path):
-    # a fresh interpreter where importing armcosim raises: only fmpy + numpy + the FMU itself
-    script = tmp_path / "probe.py"
-    script.write_text(SELF_CONTAINED)
-    out = subprocess.run([sys.executable, str(script), str(fmu_dir), str(tmp_path)], capture_output=True, text=True,
-                         cwd=tmp_path, timeout=120)
-    assert out.returncode == 0, out.stdout + out.stderr
-    assert "self-contained OK" in out.stdout
+def test_fmus_run_in_an_interpreter_without_the_package(run_without_package):
+    run_without_package('''
+        dirs = {n: extract(folder + "/" + n + ".fmu", unzipdir=work + "/" + n)
+                for n in ("TwoLinkArm", "EllipseTrajectory", "AdaptiveComputedTorque")}
+        r = simulate_fmu(dirs["TwoLinkArm"], stop_time=0.05, output_interval=0.01,
+                         start_values={"phi0[2]": 1.0})
+        assert abs(r["phi[2]"][0] - 1.0) < 1e-15 and r["phi[1]"][-1] < 0, r
+        for name in ("EllipseTrajectory", "AdaptiveComputedTorque"):
+            simulate_fmu(dirs[name], stop_time=0.01, output_interval=0.005)
+    ''')
 
 
 def test_outputs_in_initialisation_mode_are_the_initial_values(drivers):

@@ -14,9 +14,7 @@ Oracles and tolerances
 from __future__ import annotations
 
 import math
-import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -231,32 +229,14 @@ def test_controller_rejects_bad_gains(driver):
     assert "Gamma: expected entries > 0" in " ".join(d.messages)
 
 
-SELF_CONTAINED = textwrap.dedent('''
-    import sys, importlib.abc
-    class Block(importlib.abc.MetaPathFinder):
-        def find_spec(self, name, path, target=None):
-            if name == "armcosim" or name.startswith("armcosim."):
-                raise ImportError("armcosim must not be importable here: " + name)
-            return None
-    sys.meta_path.insert(0, Block())
-    from fmpy import extract, simulate_fmu
-    folder, work = sys.argv[1], sys.argv[2]
-    dirs = {n: extract(folder + "/" + n + ".fmu", unzipdir=work + "/" + n)
-            for n in ("CoopArmsPlant", "CoopTrajectory", "CoopAdaptiveController")}
-    r = simulate_fmu(dirs["CoopArmsPlant"], stop_time=0.05, output_interval=0.01,
-                     start_values={"f2": 0.5})
-    assert abs(r["phi"]).max() < 1e-14 and r["theta[1]"][-1] != r["theta[1]"][0], r
-    for name in ("CoopTrajectory", "CoopAdaptiveController"):
-        simulate_fmu(dirs[name], stop_time=0.01, output_interval=0.005)
-    print("self-contained OK")
-''')
-
-
 @pytest.mark.fmu
-def test_fmus_run_without_the_package(fmu_dir, tmp_path):
-    script = tmp_path / "probe.py"
-    script.write_text(SELF_CONTAINED)
-    out = subprocess.run([sys.executable, str(script), str(fmu_dir), str(tmp_path)],
-                         capture_output=True, text=True, cwd=tmp_path, timeout=120)
-    assert out.returncode == 0, out.stdout + out.stderr
-    assert "self-contained OK" in out.stdout
+def test_fmus_run_without_the_package(run_without_package):
+    run_without_package('''
+        dirs = {n: extract(folder + "/" + n + ".fmu", unzipdir=work + "/" + n)
+                for n in ("CoopArmsPlant", "CoopTrajectory", "CoopAdaptiveController")}
+        r = simulate_fmu(dirs["CoopArmsPlant"], stop_time=0.05, output_interval=0.01,
+                         start_values={"f2": 0.5})
+        assert abs(r["phi"]).max() < 1e-14 and r["theta[1]"][-1] != r["theta[1]"][0], r
+        for name in ("CoopTrajectory", "CoopAdaptiveController"):
+            simulate_fmu(dirs[name], stop_time=0.01, output_interval=0.005)
+    ''')

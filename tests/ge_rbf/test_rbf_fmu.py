@@ -6,9 +6,7 @@ model-based CoopAdaptiveController's interface (for the one-line swap), and the 
 """
 from __future__ import annotations
 
-import subprocess
 import sys
-import textwrap
 
 import numpy as np
 import pytest
@@ -153,29 +151,11 @@ def test_fmu_state_round_trips_are_bit_identical(driver):
     assert first.tobytes() == elsewhere.tobytes()
 
 
-SELF_CONTAINED = textwrap.dedent('''
-    import sys, importlib.abc
-    class Block(importlib.abc.MetaPathFinder):
-        def find_spec(self, name, path, target=None):
-            if name == "armcosim" or name.startswith("armcosim."):
-                raise ImportError("armcosim must not be importable here: " + name)
-            return None
-    sys.meta_path.insert(0, Block())
-    from fmpy import extract, simulate_fmu
-    folder, work = sys.argv[1], sys.argv[2]
-    unz = extract(folder + "/CoopRBFController.fmu", unzipdir=work + "/rbf")
-    r = simulate_fmu(unz, stop_time=0.01, output_interval=0.005,
-                     start_values={"theta_d[1]": 0.01, "lambda_d": 2.0})
-    assert abs(r["tau[1]"][-1]) > 0 and r["B_norm"][-1] > 0, r
-    print("self-contained OK")
-''')
-
-
-def test_fmu_runs_without_the_package(fmu_dir, tmp_path):
+def test_fmu_runs_without_the_package(run_without_package):
     """Only fmpy + numpy + the FMU: importing armcosim raises in the probe interpreter."""
-    script = tmp_path / "probe.py"
-    script.write_text(SELF_CONTAINED)
-    out = subprocess.run([sys.executable, str(script), str(fmu_dir), str(tmp_path)],
-                         capture_output=True, text=True, cwd=tmp_path, timeout=120)
-    assert out.returncode == 0, out.stdout + out.stderr
-    assert "self-contained OK" in out.stdout
+    run_without_package('''
+        unz = extract(folder + "/CoopRBFController.fmu", unzipdir=work + "/rbf")
+        r = simulate_fmu(unz, stop_time=0.01, output_interval=0.005,
+                         start_values={"theta_d[1]": 0.01, "lambda_d": 2.0})
+        assert abs(r["tau[1]"][-1]) > 0 and r["B_norm"][-1] > 0, r
+    ''')

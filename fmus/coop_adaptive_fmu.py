@@ -110,7 +110,9 @@ class CoopAdaptiveController(DeclaringSlave):
 
     # -- plumbing -----------------------------------------------------------------------------
     def _set_input(self, i):
-        return self.item_setter("inp", i)
+        # _evaluate (34) uses lambda_d and the integral z, not the measured lambda (index 10),
+        # which the master sets after reading the commands: setting it keeps the outputs
+        return self.item_setter("inp", i, clears=() if i == 10 else None)
 
     def _out_get(self, i):
         return self.cached_getter("_out", self._evaluate, i)

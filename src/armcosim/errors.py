@@ -23,12 +23,14 @@ class ScenarioError(ArmCosimError, ValueError):
         One line per problem, each naming the key path and what was expected.
     """
 
-    def __init__(self, path: str, problems: Sequence[str]):
+    def __init__(self, path: str, problems: Sequence[str], *, note: str | None = None):
         self.path = str(path)
         self.problems = list(problems)
+        self.note = note
         n = len(self.problems)
         head = f"{self.path}: {n} problem{'s' if n != 1 else ''} found"
-        super().__init__(head + ":\n" + "\n".join(f"  - {p}" for p in self.problems))
+        text = head + ":\n" + "\n".join(f"  - {p}" for p in self.problems)
+        super().__init__(text + (f"\n{note}" if note else ""))
 
 
 class StepError(ArmCosimError, RuntimeError):

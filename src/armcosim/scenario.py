@@ -504,7 +504,9 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
                       fmu_path=ssp_fmus + list(fmu_path or []),
                       overrides=overrides)
     if chk.problems:
-        raise ScenarioError(str(path), chk.problems)
+        raise ScenarioError(str(path), chk.problems,
+                            note="(variables, causalities, units and values are checked against the FMUs' "
+                                 "modelDescriptions once these are fixed)")
     assert scenario is not None
     return scenario
 

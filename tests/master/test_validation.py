@@ -186,3 +186,4 @@ def test_override_problems_are_named(fmu_dir, write_scenario, capsys):
     assert "--set 'g.k': expected COMP.VAR=VALUE" in capsys.readouterr().err
     assert main(["validate", str(path), "--set", "g.kk=3"]) == 2
     assert "override g.kk: CGain.fmu has no variable 'kk' (did you mean 'k'?)" in capsys.readouterr().err
+

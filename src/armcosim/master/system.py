@@ -301,6 +301,17 @@ def _settable_at_init(v: VariableInfo) -> bool:
 # --------------------------------------------------------------------------- resolve
 
 
+def _vector_hint(info: ComponentInfo, name: str) -> str | None:
+    """For a scalar value given to a vector's base name (``kp = 225`` where the FMU has
+    ``kp[1]``, ``kp[2]``): what to write instead; None if ``name`` is not such a base name."""
+    elems = [v for v in info.variables if v.startswith(name + "[") and v.endswith("]")]
+    if not elems:
+        return None
+    shown = ", ".join(elems[:4]) + (", ..." if len(elems) > 4 else "")
+    return (f"'{name}' is a vector in {info.fmu_path.name} ({shown}); expected a list of {len(elems)} "
+            f"values ({name} = [...]) or one element ({elems[0]} = ...)")
+
+
 def resolve(scenario: Scenario) -> System:
     """Bind a scenario to its FMUs' modelDescriptions and check everything that needs them.
 
@@ -339,8 +350,9 @@ def resolve(scenario: Scenario) -> System:
         for s in comp.parameters:
             v = info.variables.get(s.variable)
             if v is None:
-                add(s.origin, f"{info.fmu_path.name} has no variable '{s.variable}'"
-                              f"{suggest(s.variable, _candidates(info, _settable_at_init))}")
+                add(s.origin, _vector_hint(info, s.variable) or
+                    f"{info.fmu_path.name} has no variable '{s.variable}'"
+                    f"{suggest(s.variable, _candidates(info, _settable_at_init))}")
                 continue
             if not _settable_at_init(v):
                 add(s.origin, f"'{s.variable}' has causality '{v.causality}' and variability '{v.variability}'; "
@@ -424,8 +436,9 @@ def resolve(scenario: Scenario) -> System:
                 continue
             v = info.variables.get(s.variable)
             if v is None:
-                add(s.origin, f"{info.fmu_path.name} ({s.component}) has no variable '{s.variable}'"
-                              f"{suggest(s.variable, _candidates(info))}")
+                add(s.origin, _vector_hint(info, s.variable) or
+                    f"{info.fmu_path.name} ({s.component}) has no variable '{s.variable}'"
+                    f"{suggest(s.variable, _candidates(info))}")
                 continue
             tunable = v.causality == "parameter" and v.variability == "tunable"
             free_input = v.causality == "input" and (s.component, v.name) not in fed

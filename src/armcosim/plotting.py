@@ -52,7 +52,17 @@ def _is_fotouhi(columns) -> bool:
     return all(_find(columns, s) for s in ("p_hat[1]", "tau[1]", "phi[1]", "phi_d[1]", "tip_y"))
 
 
-def _fotouhi(data, columns, out: Path, title: str, true_values: dict) -> list[Path]:
+def _scenario_metadata(run_dir: Path) -> dict:
+    """The scenario's ``[metadata]`` table as recorded in run.json ({} if unreadable)."""
+    try:
+        meta = json.loads((run_dir / "run.json").read_text()).get("metadata", {})
+    except (OSError, ValueError):
+        return {}
+    return meta if isinstance(meta, dict) else {}
+
+
+def _fotouhi(data, columns, out: Path, title: str, true_values: dict, *,
+             estimates_figure: int = 3) -> list[Path]:
     plt = _plt()
     t = data["time"]
     made = []
@@ -70,7 +80,7 @@ def _fotouhi(data, columns, out: Path, title: str, true_values: dict) -> list[Pa
         if short in true_values:
             ax.plot(t, true_values[short](t), "--", color=line.get_color(), lw=0.9,
                     label=f"true {names.get(short, short)}")
-    ax.set(xlabel="time (s)", ylabel="mass (kg)", title=f"{title}: parameter estimates (fig. 3)")
+    ax.set(xlabel="time (s)", ylabel="mass (kg)", title=f"{title}: parameter estimates (fig. {estimates_figure})")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     made.append(_save(fig, out, "fig03_estimates.png"))
@@ -238,7 +248,8 @@ def plot_run(run_dir: str | Path, *, out_dir: str | Path | None = None) -> list[
         if detect(columns):
             made += maker(data, columns, out, title)
     if _is_fotouhi(columns):
-        made += _fotouhi(data, columns, out, title, _true_value_curves(run_dir, columns))
+        made += _fotouhi(data, columns, out, title, _true_value_curves(run_dir, columns),
+                         estimates_figure=_scenario_metadata(run_dir).get("estimates_figure", 3))
     if not made:
         made += _generic(data, columns, out, title)
     return made

@@ -22,6 +22,7 @@ from __future__ import annotations
 import atexit
 import difflib
 import hashlib
+import logging
 import math
 import os
 import re
@@ -34,6 +35,8 @@ from types import MappingProxyType
 from typing import Any, Union
 
 from .errors import ScenarioError
+
+_log = logging.getLogger(__name__)
 
 __all__ = [
     "ALGORITHMS",
@@ -690,6 +693,15 @@ def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algori
         te = chk.number(eraw, "time", where, required=True)
         index = None
         if te is not None and None not in (t0, t1, h):
+            file_stop = (doc.get("experiment") or {}).get("stop") if isinstance(doc.get("experiment"), dict) else None
+            after_override = (origin_of.get("stop") == "override stop" and _is_number(file_stop)
+                              and t1 + GRID_RTOL * abs(h) < te <= file_stop + GRID_RTOL * abs(h))
+            if after_override:
+                # the run was shortened with --stop/stop=: events the file places later are not
+                # reached; say so (they are also absent from run.json's events_applied)
+                _log.warning("%s: %s at t = %g s is after the overridden stop %g s: not applied",
+                             path.name, where, te, t1)
+                continue
             if te < t0 - GRID_RTOL * abs(h) or te > t1 + GRID_RTOL * abs(h):
                 chk.add(f"{where}.time", f"expected a time within the experiment [{t0!r}, {t1!r}] s, got {te!r}")
             elif n_steps is not None:

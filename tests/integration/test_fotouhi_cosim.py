@@ -193,3 +193,18 @@ def test_a_scalar_for_a_vector_parameter_says_how_to_write_it(fmu_dir, scenarios
         check_scenario(scenarios_dir / "fotouhi_case1.toml", set={"controller.kp": 100.0})
     assert ("override controller.kp: 'kp' is a vector in AdaptiveComputedTorque.fmu (kp[1], kp[2]); "
             "expected a list of 2 values") in str(info.value)
+
+
+def test_shortening_a_run_skips_later_events_with_a_warning(fmu_dir, scenarios_dir, caplog, tmp_path):
+    import logging
+    from armcosim.errors import ScenarioError
+    with caplog.at_level(logging.WARNING, logger="armcosim.scenario"):
+        r = armcosim.run_scenario(scenarios_dir / "fotouhi_case4a.toml", stop=1.0)
+    assert r.data["time"][-1] == pytest.approx(1.0)
+    assert "[[events]] #1 at t = 6.283 s is after the overridden stop 1 s: not applied" in caplog.text
+    # an event outside the file's own experiment is still an error
+    text = (scenarios_dir / "fotouhi_case4a.toml").read_text().replace("time = 18.850", "time = 30.0")
+    bad = tmp_path / "case4a_bad_event.toml"
+    bad.write_text(text)
+    with pytest.raises(ScenarioError, match=r"\[\[events\]\] #3.time: expected a time within the experiment"):
+        armcosim.run_scenario(bad)

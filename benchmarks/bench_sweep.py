@@ -92,8 +92,14 @@ def main(argv=None) -> int:
         fmu_dir = tmp / "fmus"
         build_fmus(fmu_dir)
         os.environ["ARMCOSIM_FMU_PATH"] = str(fmu_dir)       # the workers inherit it
+        # a cluster that is already running, as with --scheduler tcp://HOST:PORT: its start is
+        # not part of the sweep (the LocalCluster row includes starting and closing one)
+        from dask.distributed import Client, LocalCluster
+        cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True)
+        client = Client(cluster)
         backends = {"serial": {"workers": 0}, f"pool ({args.workers})": {"workers": args.workers},
-                    f"dask LocalCluster ({args.workers})": {"dask": args.workers}}
+                    f"dask LocalCluster ({args.workers})": {"dask": args.workers},
+                    f"dask, running cluster ({args.workers})": {"dask": client}}
         sweep(CASE1, {"plant.m_b": "[2.0]"}, stop=0.01, workers=0, progress=False)      # warm-up, not measured
         times = {b: [] for b in backends}
         rows = {}
@@ -116,6 +122,8 @@ def main(argv=None) -> int:
                 if rep == 0:
                     per_run = statistics.median(r["wall_s"] for r in res.rows)
                     rows[name + " per-run"] = per_run
+        client.close()
+        cluster.close()
     base = statistics.median(times["serial"])
     n_steps = int(round(args.stop / 1e-3))
     print(f"sweep: {args.runs} runs of case 1 to {args.stop:g} s ({n_steps} steps each), {args.repeats} repeats "
@@ -134,10 +142,11 @@ def main(argv=None) -> int:
           f"(the machine's parallel ceiling at the time; other sessions share these cores)")
     names = list(backends)
     same = all(rows[n] == rows[names[0]] for n in names[1:])
-    print(f"per-run rows identical across the three backends: {same}")
+    print(f"per-run rows identical across the {len(names)} backends: {same}")
     sp = figures[names[1]]["speedup"]
     print(f"target: >= 1.8x on {args.workers} workers: pool {sp:.2f}x "
-          f"({'met' if sp >= 1.8 else 'NOT met'}), dask {figures[names[2]]['speedup']:.2f}x")
+          f"({'met' if sp >= 1.8 else 'NOT met'}), dask LocalCluster {figures[names[2]]['speedup']:.2f}x, "
+          f"dask on a running cluster {figures[names[3]]['speedup']:.2f}x")
     print(f"load average after: {' '.join(Path('/proc/loadavg').read_text().split()[:3])}")
     if args.json:
         args.json.write_text(json.dumps(figures, indent=2) + "\n")

@@ -371,6 +371,7 @@ class _Checker:
     def __init__(self, path: Path):
         self.path = path
         self.problems: list[str] = []
+        self.partial: "Scenario | None" = None     # what could be built despite the problems
 
     def add(self, where: str, what: str) -> None:
         self.problems.append(f"{self.path.name}: {where}: {what}" if where else f"{self.path.name}: {what}")
@@ -507,9 +508,11 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
                       fmu_path=ssp_fmus + list(fmu_path or []),
                       overrides=overrides)
     if chk.problems:
-        raise ScenarioError(str(path), chk.problems,
+        err = ScenarioError(str(path), chk.problems,
                             note="(variables, causalities, units and values are checked against the FMUs' "
                                  "modelDescriptions once these are fixed)")
+        err.partial = chk.partial
+        raise err
     assert scenario is not None
     return scenario
 
@@ -760,6 +763,17 @@ def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algori
                 _split_ref(ref, f"[metadata].summary[{j}]", chk, names)
 
     if chk.problems or n_steps is None:
+        # still build what can be built, so that the checks against the modelDescriptions can
+        # run on the components whose FMUs were found (all problems are reported at once)
+        if None not in (t0, t1, h) and t1 > t0 and h > 0 and algo in ALGORITHMS:
+            found = tuple(c for c in components if c.fmu_path is not None)
+            chk.partial = Scenario(
+                path=path.resolve(), sha256=sha, description=description, components=found,
+                connections=tuple(connections),
+                experiment=Experiment(start=t0, stop=t1, step=h, n_steps=n_steps or 1, algorithm=algo,
+                                      order=order if order and len(order) == len(found) else ()),
+                events=tuple(events), output=Output(variables=variables, interval=interval),
+                metadata=MappingProxyType(_freeze(metadata)), overrides=MappingProxyType(overrides))
         return None
     experiment = Experiment(start=t0, stop=t1, step=h, n_steps=n_steps, algorithm=algo, order=order)
     return Scenario(path=path.resolve(), sha256=sha, description=description, components=tuple(components),

@@ -166,8 +166,11 @@ def test_all_problems_reported_at_once(fmu_dir, write_scenario):
     path = write_scenario(text)
     with pytest.raises(ScenarioError) as err:
         check_scenario(path)
-    # load-time problems (step, event time) are reported together; resolve-time ones follow once those are fixed
-    assert len(err.value.problems) == 2
+    # load-time problems (step, event time) and those found against the modelDescriptions
+    # (a parameter's type, a connection's causality) come in one report
+    assert len(err.value.problems) == 4, err.value.problems
+    assert "does not divide" in err.value.problems[0] and "expected a time within" in err.value.problems[1]
+    assert "expected a float" in err.value.problems[2] and "expected an input" in err.value.problems[3]
     path.write_text(text.replace("step = 0.3", "step = 0.1").replace("time = 9.0", "time = 0.5"))
     with pytest.raises(ScenarioError) as err:
         check_scenario(path)

@@ -44,7 +44,20 @@ def check_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None
                             "Scenario object; pass the path")
         sc = scenario
     else:
-        sc = load_scenario(scenario, stop=stop, step=step, algorithm=algorithm, set=set, fmu_path=fmu_path)
+        try:
+            sc = load_scenario(scenario, stop=stop, step=step, algorithm=algorithm, set=set, fmu_path=fmu_path)
+        except ScenarioError as err:
+            partial = getattr(err, "partial", None)
+            if partial is None:
+                raise
+            # the file has problems of its own; check what can be checked against the FMUs
+            # that were found too, and report everything at once
+            try:
+                resolve(partial)
+            except ScenarioError as more:
+                problems = err.problems + [p for p in more.problems if p not in err.problems]
+                raise ScenarioError(err.path, problems) from None
+            raise ScenarioError(err.path, err.problems) from None
     return resolve(sc)
 
 

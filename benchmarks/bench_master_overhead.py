@@ -1,10 +1,10 @@
-"""Master overhead: µs per component-step, armcosim's master vs ``fmpy.ssp.simulate_ssp``, side by side.
+"""Master overhead: µs per component-step, armcosim's master vs ``fmpy.ssp.simulate_ssp`` and Ecos, side by side.
 
 The system is a ring of ``--ring`` trivial C integrators (``x' = u``, ``y = x``, no
 direct feedthrough; ``tests/master/c_fmus/cosim_models.c``) built with gcc in a
 temporary folder, each input fed by the previous integrator's output.  The same
 system is written as a scenario TOML (for us) and as an ``.ssp`` (for
-``simulate_ssp``).  The cost per component-step is the *marginal* cost: the
+``simulate_ssp``), and built directly in ecospy (Ecos, in-process).  The cost per component-step is the *marginal* cost: the
 difference between a long and a short run divided by the extra component-steps,
 so FMU extraction, instantiation and initialisation cancel out.  Each figure is
 the median of ``--repeats`` runs; both tools are measured in the same process,
@@ -87,6 +87,24 @@ def time_ssp(ssp: Path, stop: float, step: float) -> float:
     return time.perf_counter() - t0
 
 
+def time_ecos(fmu: Path, n: int, stop: float, step: float) -> float:
+    """Ecos (ecospy, in-process, C++ master) on the same ring: build, init, one step(N) call."""
+    from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
+    EcosLib.set_log_level("warn")
+    t0 = time.perf_counter()
+    with EcosSimulationStructure() as ss:
+        for i in range(n):
+            ss.add_model(f"i{i}", str(fmu))
+        for i in range(n):
+            ss.make_real_connection(f"i{(i - 1) % n}::y", f"i{i}::u")
+        ss.add_parameter_set("init", {"i0::x0": 1.0})
+        with EcosSimulation(structure=ss, step_size=step) as sim:
+            sim.init(0.0, parameter_set="init")
+            sim.step(int(round(stop / step)))
+            sim.terminate()
+    return time.perf_counter() - t0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ring", type=int, default=10, help="number of FMUs in the ring")
@@ -103,19 +121,24 @@ def main(argv=None) -> int:
         ssp = write_ssp(tmp / "ring.ssp", n, fmu)
         time_ours(sc[n1])  # warm-up (imports, extraction cache)
         time_ssp(ssp, n1 * h, h)
-        ours, theirs = [], []
+        time_ecos(fmu, n, n1 * h, h)
+        ours, theirs, ecos = [], [], []
         for _ in range(args.repeats):
             a1, a2 = time_ours(sc[n1]), time_ours(sc[n2])
             b1, b2 = time_ssp(ssp, n1 * h, h), time_ssp(ssp, n2 * h, h)
+            c1, c2 = time_ecos(fmu, n, n1 * h, h), time_ecos(fmu, n, n2 * h, h)
             ours.append((a2 - a1) / ((n2 - n1) * n) * 1e6)
             theirs.append((b2 - b1) / ((n2 - n1) * n) * 1e6)
-    mo, mt = statistics.median(ours), statistics.median(theirs)
+            ecos.append((c2 - c1) / ((n2 - n1) * n) * 1e6)
+    mo, mt, me = statistics.median(ours), statistics.median(theirs), statistics.median(ecos)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}")
     print(f"system: ring of {n} C integrators, step {h:g} s, marginal cost between {n1} and {n2} steps, "
           f"median of {args.repeats}")
     print(f"armcosim master       : {mo:7.2f} µs per component-step   (runs: {', '.join(f'{x:.2f}' for x in ours)})")
     print(f"fmpy.ssp.simulate_ssp : {mt:7.2f} µs per component-step   (runs: {', '.join(f'{x:.2f}' for x in theirs)})")
+    print(f"Ecos (ecospy)         : {me:7.2f} µs per component-step   (runs: {', '.join(f'{x:.2f}' for x in ecos)})")
+    print(f"ratio armcosim / Ecos = {mo / me:.1f}x (Ecos' master is C++; ours records every output every step)")
     print(f"ratio simulate_ssp / armcosim = {mt / mo:.1f}x  (target >= 3x; target <= 3 µs per component-step: "
           f"{'met' if mo <= 3 else 'not met'})")
     return 0

@@ -20,7 +20,6 @@ _LAZY = {
     "ArmCosimError": ("armcosim.errors", "ArmCosimError"),
     "ScenarioError": ("armcosim.errors", "ScenarioError"),
     "StepError": ("armcosim.errors", "StepError"),
-    "ModelError": ("armcosim.errors", "ModelError"),
 }
 
 __all__ = ["__version__", *_LAZY]

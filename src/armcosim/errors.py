@@ -57,7 +57,3 @@ class StepError(ArmCosimError, RuntimeError):
         self.status = status
         self.variable = variable
         super().__init__(message)
-
-
-class ModelError(ArmCosimError, ValueError):
-    """Inputs to a model equation are outside its domain (unreachable point, singular matrix)."""

@@ -40,18 +40,11 @@ def master_run(system_loader, algorithm):
 
 def ecos_run(system):
     from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
-    from hostlib import _typed_values
+    from hostlib import fill_ecos_structure
     EcosLib.set_log_level("warn")
     exp = system.experiment
     with EcosSimulationStructure() as ss:
-        params = {}
-        for info in system.components:
-            ss.add_model(info.name, str(info.fmu_path))
-            for name, _, typ, value in _typed_values(info):
-                params[f"{info.name}::{name}"] = {"Real": float, "Integer": int, "Boolean": bool}[typ](value)
-        for lk in system.links:
-            ss.make_real_connection(f"{lk.source[0]}::{lk.source[1]}", f"{lk.target[0]}::{lk.target[1]}")
-        ss.add_parameter_set("armcosim", params)
+        fill_ecos_structure(ss, system)
         with EcosSimulation(structure=ss, step_size=exp.step) as sim:
             sim.init(exp.start, parameter_set="armcosim")
             t0 = time.perf_counter()

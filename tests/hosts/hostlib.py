@@ -69,6 +69,19 @@ def run_master(system, names=ESTIMATES) -> dict[str, np.ndarray]:
 # ------------------------------------------------------------------------------ Ecos (ecospy)
 
 
+def fill_ecos_structure(ss, system, parameter_set: str = "armcosim") -> None:
+    """Add the resolved system's FMUs, connections and start values (as the parameter set
+    ``parameter_set``) to an ecospy ``EcosSimulationStructure``."""
+    params = {}
+    for info in system.components:
+        ss.add_model(info.name, str(info.fmu_path))
+        for name, _, typ, value in _typed_values(info):
+            params[f"{info.name}::{name}"] = {"Real": float, "Integer": int, "Boolean": bool}[typ](value)
+    for lk in system.links:
+        ss.make_real_connection(f"{lk.source[0]}::{lk.source[1]}", f"{lk.target[0]}::{lk.target[1]}")
+    ss.add_parameter_set(parameter_set, params)
+
+
 def run_ecospy(system, names=ESTIMATES) -> dict[str, np.ndarray]:
     """Ecos in-process: ``EcosSimulationStructure`` built from the resolved system."""
     from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
@@ -79,14 +92,7 @@ def run_ecospy(system, names=ESTIMATES) -> dict[str, np.ndarray]:
     rows = np.empty((n + 1, len(names)))
     times = np.empty(n + 1)
     with EcosSimulationStructure() as ss:
-        params = {}
-        for info in system.components:
-            ss.add_model(info.name, str(info.fmu_path))
-            for name, _, typ, value in _typed_values(info):
-                params[f"{info.name}::{name}"] = {"Real": float, "Integer": int, "Boolean": bool}[typ](value)
-        for lk in system.links:
-            ss.make_real_connection(f"{lk.source[0]}::{lk.source[1]}", f"{lk.target[0]}::{lk.target[1]}")
-        ss.add_parameter_set("armcosim", params)
+        fill_ecos_structure(ss, system)
         ids = [n.replace(".", "::", 1) for n in names]
         with EcosSimulation(structure=ss, step_size=exp.step) as sim:
             sim.init(exp.start, parameter_set="armcosim")

@@ -56,7 +56,7 @@ class TwoLinkArm(DeclaringSlave):
                                  ("m_b", "kg", "payload: point mass at the tip")):
             self.parameter(name, self.item_getter("mass", name), self.item_setter("mass", name),
                            unit=unit, description=desc + " (tunable)", tunable=True, minimum=0.0)
-        self.parameter("g", lambda: self.g, self._set_g, unit="m/s2",
+        self.parameter("g", lambda: self.g, self.attr_setter("g", clears=("_acc",)), unit="m/s2",
                        description="gravitational acceleration (along -z)")
         for j in (1, 2):
             self.parameter(indexed("fv", j), self.item_getter("friction", j - 1),
@@ -74,7 +74,7 @@ class TwoLinkArm(DeclaringSlave):
             self.parameter(indexed("dphi0", j), self.item_getter("dphi0", j - 1),
                            self._initial_setter("dphi0", j - 1, j + 1), unit="rad/s",
                            description=f"initial angular velocity of joint {j}")
-        self.parameter("n_substeps", lambda: self.n_substeps, self._set_substeps, unit="1",
+        self.parameter("n_substeps", lambda: self.n_substeps, self.attr_setter("n_substeps", convert=int, clears=()), unit="1",
                        type_name="Integer", minimum=1,
                        description="RK4 sub-steps per communication step")
         for j in (1, 2):
@@ -116,18 +116,8 @@ class TwoLinkArm(DeclaringSlave):
         # before initialisation ends there is no last step: the acceleration at the current torque
         return lambda: self.ddphi_lag[j] if self.initialized else acc()
 
-    def _set_g(self, value):
-        self.g = value
-        self._acc = None
-
-    def _set_substeps(self, value):
-        self.n_substeps = int(value)
-
     def _set_tau(self, j):
-        def set_value(value):
-            self.tau[j] = value
-            self._acc = None
-        return set_value
+        return self.item_setter("tau", j, clears=("_acc",))
 
     def _acc_getter(self, j):
         def get():

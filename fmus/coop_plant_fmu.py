@@ -79,7 +79,7 @@ class CoopArmsPlant(DeclaringSlave):
                        description="initial object position q2; must equal eq. (109) at theta0 (1e-9 m)")
         self.parameter("dx0", self.item_getter("obj0", 1), self.item_setter("obj0", 1), unit="m/s",
                        description="initial object velocity; must equal L3 dtheta0, eq. (18) (1e-9 m/s)")
-        self.parameter("n_substeps", lambda: self.n_substeps, self._set_substeps, unit="1",
+        self.parameter("n_substeps", lambda: self.n_substeps, self.attr_setter("n_substeps", convert=int, clears=()), unit="1",
                        type_name="Integer", minimum=1, description="RK4 sub-steps per communication step")
 
         for j in (1, 2):
@@ -131,14 +131,8 @@ class CoopArmsPlant(DeclaringSlave):
         self._P = None
         self._acc = None
 
-    def _set_substeps(self, value):
-        self.n_substeps = int(value)
-
     def _set_tau(self, j):
-        def set_value(value):
-            self.tau[j] = value
-            self._acc = None
-        return set_value
+        return self.item_setter("tau", j, clears=("_acc",))
 
     def _geometry(self):
         g = self.geom

@@ -13,6 +13,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from cfmu import build_c_fmu, gcc_available  # noqa: E402
+from cfmu_kinds import KINDS, build_kind  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -33,11 +34,23 @@ def fmu_dir(tmp_path_factory) -> Path:
     return d
 
 
+@pytest.fixture(scope="session")
+def kinds_dir(tmp_path_factory) -> Path:
+    """Folder with the C FMUs of other kinds (FMI 3.0 CS, ME ball in 2.0 and 3.0, early stop, strings)."""
+    if not gcc_available():
+        pytest.skip("gcc is needed to build the C test FMUs")
+    d = tmp_path_factory.mktemp("kinds")
+    for kind in KINDS:
+        build_kind(kind, d)
+    return d
+
+
 @pytest.fixture(autouse=True)
 def _fmu_path(request, monkeypatch):
     """Point ARMCOSIM_FMU_PATH at the session's FMUs for tests that use them."""
-    if "fmu_dir" in request.fixturenames:
-        monkeypatch.setenv("ARMCOSIM_FMU_PATH", str(request.getfixturevalue("fmu_dir")))
+    dirs = [str(request.getfixturevalue(f)) for f in ("fmu_dir", "kinds_dir") if f in request.fixturenames]
+    if dirs:
+        monkeypatch.setenv("ARMCOSIM_FMU_PATH", os.pathsep.join(dirs))
 
 
 @pytest.fixture

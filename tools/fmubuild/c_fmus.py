@@ -30,10 +30,16 @@ class CModel:
     ``variables`` holds ``(name, causality, variability, type, start, unit, min,
     description)`` tuples, the value reference being the position; ``feedthrough`` maps an
     output to the inputs it depends on directly; ``initial_extra`` the further inputs it
-    depends on in initialisation mode.
+    depends on in initialisation mode.  ``states`` (optional) maps each continuous state to
+    the variable that is its derivative: given, the FMU also offers model exchange
+    (``<ModelExchange>``, ``derivative`` attributes, ``<Derivatives>`` whose dependencies are
+    ``derivative_deps``: derivative -> the states and inputs it depends on).
     """
 
-    def __init__(self, identifier, sources, variables, feedthrough, initial_extra, description):
+    def __init__(self, identifier, sources, variables, feedthrough, initial_extra, description, *,
+                 states=None, derivative_deps=None):
+        self.states = dict(states or {})
+        self.derivative_deps = dict(derivative_deps or {})
         self.identifier = identifier
         self.sources = tuple(sources)
         self.variables = variables
@@ -59,6 +65,16 @@ def model_description(model: CModel) -> tuple[bytes, str]:
     files = ET.SubElement(cs, "SourceFiles")
     for src in model.sources:
         ET.SubElement(files, "File", name=src)
+    if model.states:
+        me = ET.Element("ModelExchange", {
+            "modelIdentifier": model.identifier, "needsExecutionTool": "false",
+            "completedIntegratorStepNotNeeded": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
+            "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
+        ET.SubElement(ET.SubElement(me, "SourceFiles"), "File", name=model.sources[0])
+        for src in model.sources[1:]:
+            ET.SubElement(me.find("SourceFiles"), "File", name=src)
+        root.insert(0, me)
     root.append(unit_definitions({v[5] for v in model.variables if v[3] == "Real"}))
     cats = ET.SubElement(root, "LogCategories")
     for name, desc in (("logStatusWarning", "Log messages with fmi2Warning status."),
@@ -69,9 +85,9 @@ def model_description(model: CModel) -> tuple[bytes, str]:
         ET.SubElement(cats, "Category", name=name, description=desc)
     ET.SubElement(root, "DefaultExperiment", DEFAULT_EXPERIMENT)
     mv = ET.SubElement(root, "ModelVariables")
-    index = {}
+    index = {v[0]: vr + 1 for vr, v in enumerate(model.variables)}
+    derivative_of = {der: state for state, der in model.states.items()}
     for vr, (name, caus, var, typ, start, unit, vmin, desc) in enumerate(model.variables):
-        index[name] = vr + 1
         sv = ET.SubElement(mv, "ScalarVariable", {
             "name": name, "valueReference": str(vr), "description": desc,
             "causality": caus, "variability": var})
@@ -82,9 +98,16 @@ def model_description(model: CModel) -> tuple[bytes, str]:
             attrs["unit"] = unit
         if vmin is not None:
             attrs["min"] = repr(float(vmin)) if typ == "Real" else str(int(vmin))
+        if name in derivative_of:
+            attrs["derivative"] = str(index[derivative_of[name]])
         ET.SubElement(sv, typ, attrs)
     ms = ET.SubElement(root, "ModelStructure")
     outs = ET.SubElement(ms, "Outputs")
+    if model.states:
+        ders = ET.SubElement(ms, "Derivatives")
+        for der in model.states.values():
+            deps = sorted(index[d] for d in model.derivative_deps.get(der, ()))
+            ET.SubElement(ders, "Unknown", {"index": str(index[der]), "dependencies": " ".join(map(str, deps))})
     inits = ET.SubElement(ms, "InitialUnknowns")
     params = [index[v[0]] for v in model.variables if v[1] == _P]
     for v in model.variables:

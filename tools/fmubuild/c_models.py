@@ -59,8 +59,15 @@ FEEDTHROUGH = {"ddphi[1]": ("tau[1]", "tau[2]"), "ddphi[2]": ("tau[1]", "tau[2]"
 #: During initialisation ``ddphi_lag`` is evaluated at the initial state and torque input.
 INITIAL_EXTRA = {"ddphi_lag[1]": ("tau[1]", "tau[2]"), "ddphi_lag[2]": ("tau[1]", "tau[2]")}
 
+#: Model exchange: the continuous states and their derivatives (der(phi) = dphi, der(dphi) = ddphi).
+STATES = {"phi[1]": "dphi[1]", "phi[2]": "dphi[2]", "dphi[1]": "ddphi[1]", "dphi[2]": "ddphi[2]"}
+_X = ("phi[1]", "phi[2]", "dphi[1]", "dphi[2]")
+DERIVATIVE_DEPS = {"dphi[1]": ("dphi[1]",), "dphi[2]": ("dphi[2]",),
+                   "ddphi[1]": _X + ("tau[1]", "tau[2]"), "ddphi[2]": _X + ("tau[1]", "tau[2]")}
+
 #: Every C FMU that build_fmus.py builds.
 MODELS = (
     CModel("TwoLinkArmC", ("two_link_arm.c",), VARIABLES, FEEDTHROUGH, INITIAL_EXTRA,
-           "Two-link rigid manipulator, Fotouhi et al. 1999 eq. (2) and Appendix 2 (hand-written C)"),
+           "Two-link rigid manipulator, Fotouhi et al. 1999 eq. (2) and Appendix 2 (hand-written C; "
+           "co-simulation with RK4 and model exchange)", states=STATES, derivative_deps=DERIVATIVE_DEPS),
 )

@@ -111,9 +111,14 @@ def run_ecospy(system, names=ESTIMATES) -> dict[str, np.ndarray]:
 def ecos_executable(work: Path) -> Path:
     """The ``ecos`` binary shipped in the ecospy wheel, copied to ``work`` and made executable
     (the wheel installs it without the execute bit)."""
-    import ecospy
+    import importlib.util
 
-    src = Path(ecospy.__file__).parent / "binaries" / "ecos"
+    # located without importing ecospy: its import loads libecos, which needs libtbb.so.12
+    # on the loader path of this process (the binary gets it through with_tbb)
+    spec = importlib.util.find_spec("ecospy")
+    if spec is None or spec.origin is None:
+        raise FileNotFoundError("ecospy is not installed")
+    src = Path(spec.origin).parent / "binaries" / "ecos"
     if not src.is_file():
         raise FileNotFoundError(f"no ecos binary in the ecospy wheel at {src}")
     dest = work / "ecos"

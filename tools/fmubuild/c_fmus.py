@@ -28,20 +28,22 @@ class CModel:
     """One C FMU: model identifier, C sources (in ``fmus/c/``), variables and structure.
 
     ``variables`` holds ``(name, causality, variability, type, start, unit, min,
-    description)`` tuples, the value reference being the position; ``feedthrough`` maps an
+    description[, max])`` tuples, the value reference being the position; ``feedthrough`` maps an
     output to the inputs it depends on directly; ``initial_extra`` the further inputs it
     depends on in initialisation mode.  ``states`` (optional) maps each continuous state to
     the variable that is its derivative: given, the FMU also offers model exchange
     (``<ModelExchange>``, ``derivative`` attributes, ``<Derivatives>`` whose dependencies are
-    ``derivative_deps``: derivative -> the states and inputs it depends on).
+    ``derivative_deps``: derivative -> the states and inputs it depends on). ``headers`` are
+    shipped in ``sources/`` beside the C files (included by them, not compiled on their own).
     """
 
     def __init__(self, identifier, sources, variables, feedthrough, initial_extra, description, *,
-                 states=None, derivative_deps=None):
+                 states=None, derivative_deps=None, headers=()):
         self.states = dict(states or {})
         self.derivative_deps = dict(derivative_deps or {})
         self.identifier = identifier
         self.sources = tuple(sources)
+        self.headers = tuple(headers)
         self.variables = variables
         self.feedthrough = feedthrough
         self.initial_extra = initial_extra
@@ -87,19 +89,23 @@ def model_description(model: CModel) -> tuple[bytes, str]:
     mv = ET.SubElement(root, "ModelVariables")
     index = {v[0]: vr + 1 for vr, v in enumerate(model.variables)}
     derivative_of = {der: state for state, der in model.states.items()}
-    for vr, (name, caus, var, typ, start, unit, vmin, desc) in enumerate(model.variables):
+    for vr, (name, caus, var, typ, start, unit, vmin, desc, *rest) in enumerate(model.variables):
+        vmax = rest[0] if rest else None
         sv = ET.SubElement(mv, "ScalarVariable", {
             "name": name, "valueReference": str(vr), "description": desc,
             "causality": caus, "variability": var})
         attrs = {}
         if start is not None:
-            attrs["start"] = repr(float(start)) if typ == "Real" else str(int(start))
+            attrs["start"] = (repr(float(start)) if typ == "Real" else
+                              ("true" if start else "false") if typ == "Boolean" else str(int(start)))
         if typ == "Real":
             attrs["unit"] = unit
         if vmin is not None:
             attrs["min"] = repr(float(vmin)) if typ == "Real" else str(int(vmin))
         if name in derivative_of:
             attrs["derivative"] = str(index[derivative_of[name]])
+        if vmax is not None:
+            attrs["max"] = repr(float(vmax)) if typ == "Real" else str(int(vmax))
         ET.SubElement(sv, typ, attrs)
     ms = ET.SubElement(root, "ModelStructure")
     outs = ET.SubElement(ms, "Outputs")
@@ -168,7 +174,7 @@ def build_one(model: CModel, out_dir: Path) -> Path:
     entries = {"modelDescription.xml": xml,
                f"binaries/linux64/{model.identifier}.so": binary,
                "sources/model_guid.h": guid_header(guid)}
-    for src in model.sources:
+    for src in model.sources + model.headers:
         entries[f"sources/{src}"] = (C_SOURCES / src).read_bytes()
     return write_archive(out_dir / f"{model.identifier}.fmu", entries)
 

@@ -87,8 +87,10 @@ def load_setup(scenario: str | Path, *, fmu_path: str | Path | None = None,
     values = {}
     for inst, comp in doc["components"].items():
         defaults, model = _start_values(_find_fmu(comp["fmu"], path, fmu_path))
-        role = {PLANT_MODEL: "plant", TRAJECTORY_MODEL: "trajectory",
-                CONTROLLER_MODEL: "controller"}.get(model)
+        role = {PLANT_MODEL: "plant", TRAJECTORY_MODEL: "trajectory", CONTROLLER_MODEL: "controller",
+                # the hand-written C twins (fmus/c/): the same interface and equations
+                PLANT_MODEL + "C": "plant", TRAJECTORY_MODEL + "C": "trajectory",
+                CONTROLLER_MODEL + "C": "controller"}.get(model)
         if role is None:
             raise ValueError(f"{path}: component {inst} ({model}) is not part of the Fotouhi system")
         defaults.update(_expand(comp.get("parameters", {})))

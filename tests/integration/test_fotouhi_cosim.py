@@ -25,13 +25,35 @@ def _run(scenarios_dir, name, **kw):
 
 
 def _ref(scenarios_dir, name, **kw):
+    return _ref_and_resets(scenarios_dir, name, **kw)[0]
+
+
+def _ref_and_resets(scenarios_dir, name, set=None, **kw):
+    """Reference columns and its resets [(time, slot, value)] (event-located, eqs. 32-33)."""
     setup = reference.load_setup(scenarios_dir / f"{name}.toml", **kw)
-    return reference.columns(reference.simulate(setup), setup)
+    setup.controller.update(set or {})
+    res = reference.simulate(setup)
+    return reference.columns(res, setup), res["resets"]
+
+
+def _cosim_resets(data, slots=(1, 2)):
+    """Co-simulation resets [(time, slot, value)]: where the ``resets`` counter steps, the
+    slot whose estimate jumped (its value there is the reset target)."""
+    t, count = data["time"], data["controller.resets"]
+    out = []
+    for i in np.nonzero(np.diff(count))[0] + 1:
+        assert count[i] - count[i - 1] == 1, "two resets in one step"
+        jumps = {k: abs(data[f"controller.p_hat[{k}]"][i] - data[f"controller.p_hat[{k}]"][i - 1])
+                 for k in slots}
+        k = max(jumps, key=jumps.get)
+        out.append((round(float(t[i]), 9), k, float(data[f"controller.p_hat[{k}]"][i])))
+    return out
 
 
 @pytest.fixture(scope="module")
 def case1(fmu_dir, scenarios_dir):
-    return _run(scenarios_dir, "fotouhi_case1").data, _ref(scenarios_dir, "fotouhi_case1")
+    ref, resets = _ref_and_resets(scenarios_dir, "fotouhi_case1")
+    return _run(scenarios_dir, "fotouhi_case1").data, {**ref, "resets": resets}
 
 
 def test_case1_meets_the_paper_figures(case1):
@@ -52,6 +74,11 @@ def test_case1_meets_the_paper_figures(case1):
     tip_err = np.hypot(data["plant.tip_y"] - data["trajectory.y_d"], data["plant.tip_z"] - data["trajectory.z_d"])
     assert tip_err[late].max() < 1e-3
     assert s["resets"] == 0
+
+
+def test_case1_resets_as_the_reference(case1):
+    data, ref = case1
+    assert _cosim_resets(data) == ref["resets"] == []
 
 
 def test_case1_estimates_agree_with_the_reference(case1):
@@ -130,12 +157,65 @@ FINAL_RTOL = {"fotouhi_case4a": 0.015}
 @pytest.mark.parametrize("name", CASES[1:])
 def test_every_case_runs_and_agrees_with_the_reference(fmu_dir, scenarios_dir, name):
     data = _run(scenarios_dir, name).data
-    ref = _ref(scenarios_dir, name)
+    ref, ref_resets = _ref_and_resets(scenarios_dir, name)
+    # resets (count, times, slots, values) as the reference's, except case 4a (below)
+    co_resets = _cosim_resets(data)
+    if name == "fotouhi_case4a":
+        # one reset of m_b^ to p_h = 3 at t = 12.588 s, 22 ms after m_b steps 2 -> 3; the
+        # reference peaks at 3.038 there, 0.062 below p_h + δ = 3.1: the O(h) overshoot of
+        # the held-input Euler update (~0.1 at h = 1 ms, see the next test) crosses it
+        assert co_resets == [(12.588, 2, 3.0)] and ref_resets == []
+        late = ref["time"] > 12.566
+        assert 3.0 < ref["controller.p_hat[2]"][late].max() < 3.1
+    else:
+        assert co_resets == [] and ref_resets == []
     for slot in ("p_hat[1]", "p_hat[2]"):
         co, rf = data[f"controller.{slot}"], ref[f"controller.{slot}"]
         rtol = FINAL_RTOL.get(name, 5e-3)
         assert abs(co[-1] - rf[-1]) < rtol * abs(rf[-1]), (slot, co[-1], rf[-1])
     assert np.max(np.abs(data["controller.e[1]"][data["time"] > 1.0])) < 2e-3
+
+
+def test_case4a_reset_is_an_O_h_overshoot_at_the_bound(fmu_dir, scenarios_dir):
+    # docs/paper-notes.md (case 4a resets). Up to t = 12.7 s (after the transient that
+    # follows the m_b step at 12.566 s): at h = 1 ms the co-simulation resets m_b^ once, at
+    # h = 0.5 ms it does not; its peak approaches the reference's (3.0378) as O(h):
+    # measured 3.0872 (h = 0.5 ms) and 3.0617 (h = 0.25 ms), i.e. excess 0.049 -> 0.024.
+    # A defect in either reset path would show as a reset at small h or a wrong value.
+    ref, ref_resets = _ref_and_resets(scenarios_dir, "fotouhi_case4a", stop=12.7)
+    assert ref_resets == []
+    ref_peak = ref["controller.p_hat[2]"][ref["time"] > 12.5].max()
+    assert ref_peak == pytest.approx(3.0378, abs=1e-3)
+    assert _cosim_resets(_run(scenarios_dir, "fotouhi_case4a", stop=12.7).data) == [(12.588, 2, 3.0)]
+    excess = []
+    for h in (5e-4, 2.5e-4):
+        co = _run(scenarios_dir, "fotouhi_case4a", stop=12.7, step=h).data
+        assert _cosim_resets(co) == []
+        excess.append(co["controller.p_hat[2]"][co["time"] > 12.5].max() - ref_peak)
+    assert 0 < excess[1] < excess[0] < 0.062 and 1.6 < excess[0] / excess[1] < 2.6, excess
+
+
+@pytest.mark.parametrize("p_high, expected", [
+    # measured: reference event times 45.78 ms; 40.79 and 54.88 ms
+    (2.05, [(0.0458, 2, 2.05)]),
+    (2.0, [(0.0408, 2, 2.0), (0.0549, 2, 2.0)]),
+])
+def test_forced_resets_agree_between_cosimulation_and_reference(fmu_dir, scenarios_dir, p_high, expected):
+    # case 1 with m_b's upper bound lowered so that the identification transient (peak
+    # m_b^ = 2.19) crosses p_h + δ: both reset paths run. The reference locates the crossing
+    # as an ODE event and resets to p_h there (eq. 33); the co-simulation resets at the end
+    # of the step in which its Euler update crossed (it leads the reference by 1-2 steps in
+    # this transient; measured 1.8 ms, and 0.8 / 3.9 ms for the two resets at p_h = 2):
+    # times agree to 5 steps, values exactly, counts exactly.
+    over = {"p_high[2]": p_high}
+    _, ref_resets = _ref_and_resets(scenarios_dir, "fotouhi_case1", stop=0.3, set=over)
+    co = _run(scenarios_dir, "fotouhi_case1", stop=0.3, set={"controller.p_high[2]": p_high}).data
+    co_resets = _cosim_resets(co)
+    assert len(ref_resets) == len(co_resets) == len(expected)
+    for (tr, kr, vr), (tc, kc, vc), (te, ke, ve) in zip(ref_resets, co_resets, expected):
+        assert kr == kc == ke and vr == vc == ve
+        assert tr == pytest.approx(te, abs=1e-4) and abs(tc - tr) <= 5e-3
+    assert co["controller.resets"][-1] == len(expected)
 
 
 def test_cli_run_and_plot_write_results_and_the_paper_figures(fmu_dir, scenarios_dir, tmp_path):

@@ -229,6 +229,9 @@ def test_unreachable_ellipse_fails_at_initialisation_with_where(fmu_dir):
 
 
 def test_controller_outputs_match_the_model(drivers):
+    """Adapter test: the FMU's τ and one update step equal the model functions it wraps
+    (through the FMI C API). Its expectations come from ``adaptive`` itself, so it cannot find
+    an error in the equations: tests/unit/test_fotouhi_oracles.py checks those."""
     d = drivers("AdaptiveComputedTorque")
     d.fmu.exitInitializationMode()
     u = {"phi[1]": 0.1, "phi[2]": 1.7, "dphi[1]": 0.2, "dphi[2]": -0.1, "ddphi[1]": 0.5,
@@ -249,6 +252,37 @@ def test_controller_outputs_match_the_model(drivers):
                                     (1, 1, .5, .5), 9.81)
     assert np.allclose(d.get("p_hat[1]", "p_hat[2]"), [3.0 + h * rates[0], 1.5 + h * rates[1]], rtol=1e-13)
     assert d.get("p_hat[3]") == [0.0]
+
+
+def test_controller_euler_update_uses_gamma_at_the_start_of_the_step(drivers):
+    # eq. (34) with α ≠ 0: over [t_k, t_k + h] the estimates advance by h Γ(t_k) Wᵀ M̂⁻¹ e_f.
+    # Two controllers with the same held inputs, α = 0 and α = 0.5 (R1 = 300): the first
+    # step from t = 0 is identical (Γ(0) = γ0); after it both hold the same θ̂, so the second
+    # step from t = h = 1 s differs only by Γ: Δθ̂_α / Δθ̂_0 = 1 + (1 - e^{-α h}) R1 / γ0 exactly
+    # (eq. 34 typed here), not 1 + (1 - e^{-2 α h}) R1 / γ0 as Γ(t_{k+1}) would give.
+    u = {"phi[1]": 0.1, "phi[2]": 1.7, "dphi[1]": 0.2, "dphi[2]": -0.1, "ddphi[1]": 0.5,
+         "ddphi[2]": -0.3, "phi_d[1]": 0.11, "phi_d[2]": 1.69, "dphi_d[1]": 0.21,
+         "dphi_d[2]": -0.12, "ddphi_d[1]": 0.4, "ddphi_d[2]": -0.2}
+    wide = {"p_low[1]": -1e6, "p_high[1]": 1e6, "p_low[2]": -1e6, "p_high[2]": 1e6,
+            "R1[1]": 300.0, "R1[2]": 300.0}
+    steps = {}
+    for alpha in (0.0, 0.5):
+        d = drivers("AdaptiveComputedTorque")
+        d.setv({**wide, "alpha": alpha})
+        d.fmu.exitInitializationMode()
+        d.setv(u)
+        p0 = np.array(d.get("p_hat[1]", "p_hat[2]"))
+        d.fmu.doStep(0.0, 1.0)
+        p1 = np.array(d.get("p_hat[1]", "p_hat[2]"))
+        d.setv(u)
+        d.fmu.doStep(1.0, 1.0)
+        p2 = np.array(d.get("p_hat[1]", "p_hat[2]"))
+        steps[alpha] = (p1 - p0, p2 - p1)
+    assert np.array_equal(steps[0.0][0], steps[0.5][0])
+    assert np.all(np.abs(steps[0.0][1]) > 1e-6)
+    ratio = steps[0.5][1] / steps[0.0][1]
+    expected = [1.0 + (1.0 - math.exp(-0.5)) * 300.0 / g0 for g0 in (400.0, 180.0)]
+    np.testing.assert_allclose(ratio, expected, rtol=1e-12)
 
 
 def test_fmus_run_in_an_interpreter_without_the_package(run_without_package):

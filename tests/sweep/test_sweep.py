@@ -168,6 +168,10 @@ def test_resume_runs_only_the_missing_rows(fmu_dir, scenarios_dir, tmp_path):
     # a different stop time is a different run (the key includes the fixed overrides)
     other = sw.sweep(scenarios_dir / CASE1, vary, **{**kw, "stop": 0.1})
     assert (other.ran, other.skipped, len(other)) == (3, 0, 6)
+    # and so is a different step: the runs changed, resume must not skip them
+    finer = sw.sweep(scenarios_dir / CASE1, vary, **{**kw, "stop": 0.1, "step": 5e-4})
+    assert (finer.ran, finer.skipped, len(finer)) == (3, 0, 9)
+    assert sorted({r["t_end"] for r in finer.rows}) == [0.1, 0.2]
 
 
 @pytest.mark.integration
@@ -188,6 +192,26 @@ def test_a_failing_run_is_recorded_and_the_others_complete(fmu_dir, scenarios_di
     runs = sorted(p.name for p in (tmp_path / "runs").iterdir())
     assert len(runs) == 2          # the ok run and the partial result of the failed step
     assert all((tmp_path / "runs" / r / "results.csv").is_file() for r in runs)
+    # --retry-failed (through the CLI) reruns exactly the three failed rows: the ok row is
+    # skipped and keeps its recorded wall time; the failed ones are run again (new wall
+    # times) and fail again the same way (the failures are deterministic)
+    before = {r["run"]: r for r in res.rows}
+    cmd = [sys.executable, "-m", "armcosim.cli", "sweep", str(scenarios_dir / CASE1),
+           "--vary", "controller.p_low[2]=[1.0, -5.0]", "--vary", "plant.m_b=[2.0, -1.0]",
+           "--set", "controller.p_hat0[2]=-4.0", "--stop", "0.1", "--workers", "1",
+           "--out", str(tmp_path), "--no-progress", "--per-run-csv"]
+    plain = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert plain.returncode == 1 and "0 run now, 4 already" in plain.stdout, plain.stdout + plain.stderr
+    p = subprocess.run(cmd + ["--retry-failed"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1 and "3 run now, 1 already" in p.stdout, p.stdout + p.stderr
+    after = {r["run"]: r for r in sw._read_table(tmp_path / "sweep.csv")}
+    assert after.keys() == before.keys()
+    for run, row in before.items():
+        assert after[run]["status"] == row["status"] and after[run]["key"] == row["key"]
+        if row["status"] == "ok":
+            assert after[run]["wall_s"] == row["wall_s"]
+        else:
+            assert after[run]["wall_s"] != row["wall_s"] and after[run]["message"] == row["message"]
 
 
 @pytest.mark.integration

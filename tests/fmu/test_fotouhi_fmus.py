@@ -285,15 +285,25 @@ def test_controller_euler_update_uses_gamma_at_the_start_of_the_step(drivers):
     np.testing.assert_allclose(ratio, expected, rtol=1e-12)
 
 
-def test_fmus_run_in_an_interpreter_without_the_package(run_without_package):
-    run_without_package('''
-        dirs = {n: extract(folder + "/" + n + ".fmu", unzipdir=work + "/" + n)
-                for n in ("TwoLinkArm", "EllipseTrajectory", "AdaptiveComputedTorque")}
-        r = simulate_fmu(dirs["TwoLinkArm"], stop_time=0.05, output_interval=0.01,
-                         start_values={"phi0[2]": 1.0})
-        assert abs(r["phi[2]"][0] - 1.0) < 1e-15 and r["phi[1]"][-1] < 0, r
-        for name in ("EllipseTrajectory", "AdaptiveComputedTorque"):
-            simulate_fmu(dirs[name], stop_time=0.01, output_interval=0.005)
+def test_fmus_run_in_an_interpreter_without_the_package(run_without_package, fmu_dir, tmp_path):
+    # the probe interpreter (no armcosim) must give bit for bit what the same FMUs give here,
+    # where their equations are checked against scipy and the model oracles
+    from fmpy import simulate_fmu
+    runs = {"TwoLinkArm": (dict(stop_time=0.05, output_interval=0.01, start_values={"phi0[2]": 1.0}),
+                           ("phi[1]", "phi[2]", "dphi[1]")),
+            "EllipseTrajectory": (dict(stop_time=0.01, output_interval=0.005), ("phi_d[1]", "y_d", "ddphi_d[2]")),
+            "AdaptiveComputedTorque": (dict(stop_time=0.01, output_interval=0.005), ("tau[1]", "tau[2]", "p_hat[1]"))}
+    expected = {}
+    for name, (opts, cols) in runs.items():
+        r = simulate_fmu(extract(str(fmu_dir / f"{name}.fmu"), unzipdir=str(tmp_path / f"here_{name}")), **opts)
+        expected[name] = [float(r[c][-1]) for c in cols]
+    assert expected["TwoLinkArm"][1] != 1.0 and expected["AdaptiveComputedTorque"][0] != 0.0
+    run_without_package(f'''
+        runs, expected = {runs!r}, {expected!r}
+        for name, (opts, cols) in runs.items():
+            r = simulate_fmu(extract(folder + "/" + name + ".fmu", unzipdir=work + "/" + name), **opts)
+            got = [float(r[c][-1]) for c in cols]
+            assert got == expected[name], (name, got, expected[name])
     ''')
 
 

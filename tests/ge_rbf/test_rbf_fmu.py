@@ -151,11 +151,18 @@ def test_fmu_state_round_trips_are_bit_identical(driver):
     assert first.tobytes() == elsewhere.tobytes()
 
 
-def test_fmu_runs_without_the_package(run_without_package):
-    """Only fmpy + numpy + the FMU: importing armcosim raises in the probe interpreter."""
-    run_without_package('''
+def test_fmu_runs_without_the_package(run_without_package, fmu_dir, tmp_path):
+    """Only fmpy + numpy + the FMU: importing armcosim raises in the probe interpreter, and
+    the outputs there are bit for bit the ones the same FMU gives in this process (where
+    tests above check it against the model and the reference)."""
+    from fmpy import extract, simulate_fmu
+    opts = dict(stop_time=0.01, output_interval=0.005, start_values={"theta_d[1]": 0.01, "lambda_d": 2.0})
+    r = simulate_fmu(extract(str(fmu_dir / "CoopRBFController.fmu"), unzipdir=str(tmp_path / "here")), **opts)
+    expected = [float(r[c][-1]) for c in ("tau[1]", "tau[2]", "f2", "B_norm")]
+    assert expected[0] != 0.0 and expected[3] > 0.0
+    run_without_package(f'''
         unz = extract(folder + "/CoopRBFController.fmu", unzipdir=work + "/rbf")
-        r = simulate_fmu(unz, stop_time=0.01, output_interval=0.005,
-                         start_values={"theta_d[1]": 0.01, "lambda_d": 2.0})
-        assert abs(r["tau[1]"][-1]) > 0 and r["B_norm"][-1] > 0, r
+        r = simulate_fmu(unz, **{opts!r})
+        got = [float(r[c][-1]) for c in ("tau[1]", "tau[2]", "f2", "B_norm")]
+        assert got == {expected!r}, got
     ''')

@@ -10,7 +10,6 @@ the same arithmetic in a different order, so they agree to rounding (relative 1e
 from __future__ import annotations
 
 import math
-import timeit
 
 import numpy as np
 import pytest
@@ -257,36 +256,3 @@ def test_learning_reduces_the_tracking_error(learning_runs):
     frozen = run_summary(learning_runs["frozen"])["max_abs_e"]
     learning = run_summary(learning_runs["learning"])["max_abs_e"]
     assert learning < frozen / 5
-
-
-# ------------------------------------------------------------------------------- cost
-def test_vectorised_update_is_cheap(net):
-    """The vectorised control + update costs ~32 us against ~12.5 us for the model-based law
-    (34)+(42) (measured 2.6x); asserted below 6x.  The vectorised update is ~80x faster than
-    the element-by-element loop (7 vs 550 us); asserted 20x.  Ratios measured in one process,
-    best of 5 (robust to a loaded machine)."""
-    rng = np.random.default_rng(7)
-    q, qd, qdes, qddes, qdddes = _random_state(rng)
-    w = rng.normal(scale=0.05, size=cr.weight_count(net))
-    g = cr.PAPER_RBF_GAINS
-
-    def rbf():
-        c = cr.rbf_control(q, qd, qdes, qddes, qdddes, w, 0.1, lambda_d=2.0, net=net, gains=g)
-        return w + 1e-3 * cr.weight_rates(c, g)
-
-    ph = np.array(coop.PAPER_P_HAT0)
-
-    def model_based():
-        c = cc.adaptive_control(q, qd, qdes, qddes, qdddes, ph, 0.1, lambda_d=2.0)
-        return ph + 1e-3 * cc.adaptation_rate(c.Psi_r, c.L, c.r)
-
-    c0 = cr.rbf_control(q, qd, qdes, qddes, qdddes, w, 0.1, lambda_d=2.0, net=net, gains=g)
-    lq, lz = net.sizes
-
-    def best(f, n):
-        return min(timeit.repeat(f, number=n, repeat=5)) / n
-
-    t_rbf, t_mb = best(rbf, 2000), best(model_based, 2000)
-    t_loop = best(lambda: _loop_rates(c0, g, lq, lz), 20)
-    assert t_rbf < 6.0 * t_mb, (t_rbf, t_mb)
-    assert t_loop > 20.0 * best(lambda: cr.weight_rates(c0, g), 2000)

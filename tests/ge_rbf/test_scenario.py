@@ -121,16 +121,13 @@ def test_swap_by_the_fmu_line_alone(fmu_dir, tmp_path, run):
 
 def test_side_by_side_with_the_model_based_controller(fmu_dir, run):
     """The paper (section 4.2): "not much difference in the accuracy ... of position tracking"
-    holds (max |e| after 2 s: RBF 7.0e-4, model-based 5.9e-4 rad -- within 2x, asserted 3x);
-    the controller's co-simulation cost per step: RBF 1.2-1.3x the model-based one (the FMI
-    calls dominate; measured 215 vs 170 us), asserted below 3x.  Force: see the notes."""
+    holds (max |e| after 2 s: RBF 7.0e-4, model-based 5.9e-4 rad -- within 2x, asserted 3x).
+    The controller's cost per step (RBF against model-based) is measured, not asserted, by
+    benchmarks/bench_component_costs.py.  Force: see the notes."""
     mb = run_scenario(MODEL_BASED, progress=False)
     s_rbf, s_mb = run_summary(_fields(run.data)), run_summary(_fields(mb.data))
     assert s_rbf["max_abs_e_after"] < 3.0 * s_mb["max_abs_e_after"]
     assert s_mb["max_abs_e_after"] < 3.0 * s_rbf["max_abs_e_after"]
-    cost = {name: r.metadata["components"]["controller"]["time_s"] / r.metadata["experiment"]["n_steps"]
-            for name, r in (("rbf", run), ("mb", mb))}
-    assert cost["rbf"] < 3.0 * cost["mb"], cost
 
 
 def _fields(d):

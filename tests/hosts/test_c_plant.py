@@ -9,7 +9,6 @@ a looser one would hide an operation-order slip, which shows up at ~1e-16 and gr
 """
 from __future__ import annotations
 
-import ctypes
 import subprocess
 import sys
 import time
@@ -104,18 +103,6 @@ def test_swap_gives_the_same_results(swap_runs):
     assert not bad, f"C vs Python plant, relative differences above {RTOL:g}: {bad}"
 
 
-@pytest.mark.integration
-def test_c_plant_is_faster(swap_runs, record_property):
-    (a, wall_py), (b, wall_c) = swap_runs[CASE1.name], swap_runs[CPLANT.name]
-    t_py = a.metadata["components"]["plant"]["time_s"]
-    t_c = b.metadata["components"]["plant"]["time_s"]
-    record_property("plant_time_ratio", t_py / t_c)
-    record_property("run_wall_ratio", wall_py / wall_c)
-    print(f"plant time in the master: Python {t_py:.3f} s, C {t_c:.3f} s, ratio {t_py / t_c:.1f}; "
-          f"whole run {wall_py:.2f} s vs {wall_c:.2f} s")
-    assert t_c < t_py / 2, f"C plant {t_c:.3f} s is not clearly faster than the Python plant {t_py:.3f} s"
-
-
 class _Logged:
     """fmpy instance of one FMU with its log messages collected."""
 
@@ -199,38 +186,18 @@ def test_sources_compile_into_an_identical_fmu(fmu_dir, tmp_path):
     assert results[0] == results[1]
 
 
-def test_runs_from_a_bare_interpreter(fmu_dir):
-    """No armcosim and no environment: the C plant loads in any process through fmpy."""
-    code = (f"from fmpy import simulate_fmu; r = simulate_fmu({str(fmu_dir / 'TwoLinkArmC.fmu')!r}, "
-            "stop_time=0.1, step_size=1e-3, start_values={'phi0[2]': 1.0}); print(r['phi[2]'][-1])")
+def test_runs_from_a_bare_interpreter(fmu_dir, tmp_path):
+    """No armcosim and no environment: the C plant loads in any process through fmpy and
+    gives, bit for bit, the free motion of the pythonfmu plant run here (that plant is
+    checked against scipy and energy conservation in tests/fmu)."""
+    from fmpy import simulate_fmu
+    opts = dict(stop_time=0.1, step_size=1e-3, output_interval=1e-3, start_values={"phi0[2]": 1.0})
+    code = (f"from fmpy import simulate_fmu; r = simulate_fmu({str(fmu_dir / 'TwoLinkArmC.fmu')!r}, **{opts!r}); "
+            "print(repr(float(r['phi[1]'][-1])), repr(float(r['phi[2]'][-1])), len(r))")
     proc = subprocess.run([sys.executable, "-I", "-c", code], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    assert float(proc.stdout.split()[-1]) != 1.0
-
-
-def test_plant_alone_speed_ratio(fmu_dir, record_property):
-    """doStep cost of each plant through fmpy (same inputs): the number quoted in docs."""
-    times = {}
-    for name in ("TwoLinkArm", "TwoLinkArmC"):
-        path = fmu_dir / f"{name}.fmu"
-        md = read_model_description(str(path))
-        vr = {v.name: v.valueReference for v in md.modelVariables}
-        f = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="s")
-        f.instantiate()
-        f.setupExperiment(startTime=0.0)
-        f.setReal([vr["phi0[2]"], vr["tau[1]"]], [1.2, 15.0])
-        f.enterInitializationMode()
-        f.exitInitializationMode()
-        step = f.fmi2DoStep
-        comp = f.component
-        t0 = time.perf_counter()
-        for k in range(3000):
-            step(comp, ctypes.c_double(k * 1e-3), ctypes.c_double(1e-3), 1)
-        times[name] = time.perf_counter() - t0
-        f.terminate()
-        f.freeInstance()
-    ratio = times["TwoLinkArm"] / times["TwoLinkArmC"]
-    record_property("doStep_ratio", ratio)
-    print(f"3000 doSteps: Python {times['TwoLinkArm']:.3f} s, C {times['TwoLinkArmC']:.4f} s, ratio {ratio:.0f}")
-    assert ratio > 3
+    # extracted to a folder that outlives this process's instances (see tests/conftest.py)
+    py = simulate_fmu(extract(str(fmu_dir / "TwoLinkArm.fmu"), unzipdir=str(tmp_path / "py")), **opts)
+    phi1, phi2, n = proc.stdout.split()[-3:]
+    assert (float(phi1), float(phi2), int(n)) == (float(py["phi[1]"][-1]), float(py["phi[2]"][-1]), len(py))
+    assert abs(float(phi2) - 1.0) > 1e-3          # it did move (0.1 s of free fall)

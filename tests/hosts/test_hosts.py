@@ -59,22 +59,17 @@ def reference(systems):
     return {p: hostlib.run_master_sampled_jacobi(s) for p, s in systems.items()}
 
 
-@pytest.fixture(scope="module")
-def init_defects(fmu_dir) -> list[str]:
-    return hostlib.probe_initial_outputs(fmu_dir)
+def test_fmus_report_initial_values_in_initialisation_mode(fmu_dir):
+    """The hosts exchange initial values in initialisation mode and then step (our master
+    exchanges once more after initialisation), so FMUs that reported stale outputs there
+    would start the hosts' runs from a different first torque: FMI 2.0 requires the
+    initial unknowns to be computed from the parameters. This used to turn any host
+    mismatch into an xfail; now it is its own expectation and the comparisons are plain."""
+    assert hostlib.probe_initial_outputs(fmu_dir) == []
 
 
-def _check(name: str, plant: str, diff: float, which: str, tol: float, defects: list[str]) -> None:
-    msg = f"{name} with {plant}: max relative difference {diff:.3g} in {which} (tolerance {tol:g})"
-    if diff <= tol:
-        return
-    if defects:
-        # The hosts exchange initial values in initialisation mode and then step; FMUs that
-        # report stale outputs there start the hosts' runs from a different first torque than
-        # ours (our master exchanges once more after initialisation). Fix the FMUs, not this.
-        pytest.xfail(msg + "; known cause: " + "; ".join(defects)
-                     + " (FMI 2.0: outputs in initialisation mode must be the initial values)")
-    pytest.fail(msg)
+def _check(name: str, plant: str, diff: float, which: str, tol: float) -> None:
+    assert diff <= tol, f"{name} with {plant}: max relative difference {diff:.3g} in {which} (tolerance {tol:g})"
 
 
 @pytest.fixture(scope="module")
@@ -88,20 +83,20 @@ def libcosim_runs(systems):
 
 
 @pytest.mark.parametrize("plant", PLANTS)
-def test_ecospy_in_process_matches_master(plant, ecospy_runs, reference, init_defects):
+def test_ecospy_in_process_matches_master(plant, ecospy_runs, reference):
     run, ref = ecospy_runs[plant], reference[plant]
     assert len(run["time"]) == len(ref["time"])
     np.testing.assert_allclose(run["time"], ref["time"], rtol=0, atol=1e-9)
     diff, which = hostlib.relative_difference(ref, run)
-    _check("ecospy", plant, diff, which, RTOL, init_defects)
+    _check("ecospy", plant, diff, which, RTOL)
 
 
 @pytest.mark.parametrize("plant", PLANTS)
-def test_libcosim_matches_master(plant, libcosim_runs, reference, init_defects):
+def test_libcosim_matches_master(plant, libcosim_runs, reference):
     run, ref = libcosim_runs[plant], reference[plant]
     np.testing.assert_allclose(run["time"], ref["time"][1:], rtol=0, atol=1e-12)
     diff, which = hostlib.relative_difference(ref, run)      # aligned at t_1 .. t_N
-    _check("libcosim", plant, diff, which, RTOL, init_defects)
+    _check("libcosim", plant, diff, which, RTOL)
 
 
 @pytest.mark.parametrize("plant", PLANTS)
@@ -112,8 +107,7 @@ def test_ecos_and_libcosim_agree(plant, ecospy_runs, libcosim_runs):
 
 
 @pytest.mark.parametrize("plant", PLANTS)
-def test_ecos_binary_runs_exported_ssp_with_host_env(plant, scenarios, fmu_dir, reference, init_defects,
-                                                     tmp_path):
+def test_ecos_binary_runs_exported_ssp_with_host_env(plant, scenarios, fmu_dir, reference, tmp_path):
     ssp = export_ssp(scenarios[plant], tmp_path / "case1_lag.ssp", fmu_path=[fmu_dir])
     sysm = hostlib.system_of(scenarios[plant], fmu_dir)
     run, proc = hostlib.run_ecos_binary(ssp, tmp_path, stop=sysm.experiment.stop, step=sysm.experiment.step,
@@ -125,9 +119,6 @@ def test_ecos_binary_runs_exported_ssp_with_host_env(plant, scenarios, fmu_dir, 
         m = len(run[nm])
         np.testing.assert_allclose(run["time"], ref["time"][:m], rtol=0, atol=1e-9)
         err = float(np.max(np.abs(run[nm] - ref[nm][:m])))
-        if err > 1e-6 and init_defects:
-            pytest.xfail(f"ecos binary with {plant}: {nm} differs by {err:.3g} (print resolution 1e-6); "
-                         f"known cause: {'; '.join(init_defects)}")
         assert err <= 1e-6, f"ecos binary with {plant}: {nm} differs by {err:.3g} (print resolution 1e-6)"
 
 
@@ -157,8 +148,3 @@ def test_c_plant_needs_no_environment_in_the_ecos_binary(fmu_dir, tmp_path):
     for nm in names:
         m = len(run[nm])
         assert float(np.max(np.abs(run[nm] - ref[nm][:m]))) <= 1e-6
-
-
-def test_init_outputs_probe_sees_the_c_plant_right(init_defects):
-    """The C plant reports its initial state in initialisation mode (the probe is not blind)."""
-    assert not any(d.startswith("TwoLinkArmC.") for d in init_defects)

@@ -127,8 +127,22 @@ def test_ecos_binary_needs_host_env_for_pythonfmu(scenarios, fmu_dir, tmp_path):
     ``armcosim host-env`` exists."""
     ssp = export_ssp(scenarios["TwoLinkArm"], tmp_path / "case1_lag.ssp", fmu_path=[fmu_dir])
     env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
-    _, proc = hostlib.run_ecos_binary(ssp, tmp_path, stop=0.01, step=0.001, env=env)
-    assert proc.returncode != 0
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    _, proc = hostlib.run_ecos_binary(ssp, bare, stop=0.01, step=0.001, env=env)
+    # measured: killed by SIGSEGV (-11) while loading the Python FMUs, no CSV written
+    assert proc.returncode != 0 and not list(bare.glob("*.csv")), proc.returncode
+    # the same archive, the same run, with only `armcosim host-env`'s variables added: runs
+    # and gives the estimates of our master (print resolution 1e-6) -- the environment is the cause
+    env_on = environ_for_host(env)
+    fixed = tmp_path / "host_env"
+    fixed.mkdir()
+    run, proc = hostlib.run_ecos_binary(ssp, fixed, stop=0.01, step=0.001, env=env_on)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    ref = hostlib.run_master_sampled_jacobi(hostlib.system_of(scenarios["TwoLinkArm"], fmu_dir, stop=0.01))
+    for nm in hostlib.ESTIMATES:
+        m = len(run[nm])
+        assert m >= 10 and float(np.max(np.abs(run[nm] - ref[nm][:m]))) <= 1e-6
 
 
 def test_c_plant_needs_no_environment_in_the_ecos_binary(fmu_dir, tmp_path):

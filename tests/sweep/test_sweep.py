@@ -113,7 +113,7 @@ def pool_sweep(fmu_dir, scenarios_dir, tmp_path_factory):
 
 
 @pytest.mark.integration
-def test_64_runs_on_the_pool(pool_sweep):
+def test_64_runs_on_the_pool(pool_sweep, scenarios_dir):
     out, res = pool_sweep
     assert (res.design_size, res.ran, res.skipped, res.failed, len(res)) == (64, 64, 0, 0, 64)
     assert [r["run"] for r in res.rows] == list(range(64))
@@ -124,7 +124,11 @@ def test_64_runs_on_the_pool(pool_sweep):
     # payload: more than halfway for every draw (case 1 reaches 5 % of m_b in about 0.3 s)
     assert np.all(np.abs(final - m_b) < 0.5 * np.abs(1.5 - m_b) + 0.02)
     assert np.all(np.isnan(res.column("max_abs_e_after_1s:controller.e[1]")))      # run shorter than 1 s
-    assert np.all(res.column("peak_abs_tau:controller.tau[1]") > 0)
+    # the summary columns are the figures of that run: run 0 again on its own, bit-identical
+    import armcosim
+    one = armcosim.run_scenario(scenarios_dir / CASE1, stop=STOP, set={"plant.m_b": float(m_b[0])}).data
+    assert res.column("peak_abs_tau:controller.tau[1]")[0] == np.max(np.abs(one["controller.tau[1]"]))
+    assert final[0] == one["controller.p_hat[2]"][-1]
     # the table on disk is the returned one
     with (out / "sweep.csv").open() as f:
         disk = list(csv.DictReader(f))

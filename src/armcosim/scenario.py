@@ -19,14 +19,14 @@ of :data:`GRID_RTOL`.
 """
 from __future__ import annotations
 
-import atexit
+import copy
 import difflib
 import hashlib
 import logging
 import math
 import os
 import re
-import shutil
+import threading
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -480,14 +480,12 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
         raw_bytes = path.read_bytes()
     except OSError as e:
         raise ScenarioError(str(path), [f"cannot read the scenario file: {e.strerror or e}"]) from None
-    ssp_fmus: list[str] = []
+    ssp_dir: Path | None = None
     if path.suffix.lower() == ".ssp":
         # an SSP 1.0 archive: its SSD becomes the same document a TOML file parses to, and
-        # its FMUs are searched in the folder they were extracted to (kept for the process)
-        from .ssp import scenario_document_from_ssp
-        doc, fmu_dir = scenario_document_from_ssp(path)
-        atexit.register(shutil.rmtree, fmu_dir, True)
-        ssp_fmus = [str(fmu_dir)]
+        # its FMUs are taken from the folder they were extracted to, only (a file beside the
+        # .ssp never replaces one inside it); extracted once per process and content
+        doc, ssp_dir = _ssp_document(path, hashlib.sha256(raw_bytes).hexdigest())
     else:
         try:
             doc = tomllib.loads(raw_bytes.decode("utf-8"))
@@ -505,7 +503,7 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
         overrides["fmu_path"] = [str(p) for p in fmu_path]
     scenario = _build(doc, path=path, sha=hashlib.sha256(raw_bytes).hexdigest(), chk=chk,
                       stop=stop, step=step, algorithm=algorithm, set_=set,
-                      fmu_path=ssp_fmus + list(fmu_path or []),
+                      fmu_path=list(fmu_path or []), ssp_dir=ssp_dir,
                       overrides=overrides)
     if chk.problems:
         err = ScenarioError(str(path), chk.problems,
@@ -517,8 +515,23 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
     return scenario
 
 
+_SSP_CACHE: dict[tuple[str, str], tuple[dict, Path]] = {}
+_SSP_LOCK = threading.Lock()
+
+
+def _ssp_document(path: Path, sha: str) -> tuple[dict, Path]:
+    """The scenario document of an SSP and its extraction folder, once per process and content."""
+    from .ssp import scenario_document_from_ssp
+    key = (str(path.resolve()), sha)
+    with _SSP_LOCK:
+        hit = _SSP_CACHE.get(key)
+        if hit is None or not hit[1].is_dir():
+            hit = _SSP_CACHE[key] = scenario_document_from_ssp(path)   # removed at exit and on SIGTERM
+    return copy.deepcopy(hit[0]), hit[1]
+
+
 def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algorithm, set_, fmu_path,
-           overrides: dict) -> Scenario | None:
+           overrides: dict, ssp_dir: Path | None = None) -> Scenario | None:
     chk.unknown_keys(doc, _TOP_KEYS, "")
 
     description = doc.get("description", "")
@@ -539,7 +552,7 @@ def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algori
         chk.add("[components]", f"expected a table of [components.NAME] tables, got {_type_name(comps_raw)}")
         comps_raw = {}
     names = list(comps_raw)
-    search = fmu_search_path(path.parent.resolve(), extra=fmu_path)
+    search = [ssp_dir] if ssp_dir is not None else fmu_search_path(path.parent.resolve(), extra=fmu_path)
 
     # ---- experiment (needed for step_multiple checks)
     exp_raw = doc.get("experiment")

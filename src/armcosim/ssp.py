@@ -29,13 +29,13 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import tempfile
 import zipfile
 from collections.abc import Sequence
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
+from .archive import SafeArchive, check_fmu, make_extraction_dir, open_archive, remove_extraction_dir, safe_name
 from .errors import ScenarioError
 
 NS = {
@@ -73,8 +73,8 @@ def _unit_definitions(fmu_paths: Sequence[Path]) -> dict[str, dict[str, str]]:
     """name -> BaseUnit attributes, from the FMUs' UnitDefinitions."""
     units: dict[str, dict[str, str]] = {}
     for path in fmu_paths:
-        with zipfile.ZipFile(path) as z:
-            root = ET.fromstring(z.read("modelDescription.xml"))
+        with open_archive(path, what="FMU") as z:
+            root = ET.fromstring(z.read_text("modelDescription.xml"))
         for u in root.iterfind("UnitDefinitions/Unit"):
             base = u.find("BaseUnit")
             attrs = {} if base is None else {k: v for k, v in base.attrib.items()
@@ -267,14 +267,12 @@ def _parameter_set(pset: ET.Element, problems: list[str], where: str) -> dict[st
     return out
 
 
-def _read_member(z: zipfile.ZipFile, base: PurePosixPath, source: str, problems, where) -> bytes | None:
-    entry = str(base / source) if not source.startswith("/") else source.lstrip("/")
-    entry = os.path.normpath(entry).replace(os.sep, "/")
-    try:
-        return z.read(entry)
-    except KeyError:
+def _read_member(z: SafeArchive, source: str, problems, where) -> bytes | None:
+    entry = safe_name(source)
+    if entry is None or entry not in z:
         problems.append(f"{where}: {source!r} is not in the archive")
         return None
+    return z.read_text(entry)
 
 
 def load_ssp(path: str | os.PathLike) -> dict:
@@ -302,13 +300,10 @@ def load_ssp(path: str | os.PathLike) -> dict:
     """
     path = Path(path)
     problems: list[str] = []
-    try:
-        z = zipfile.ZipFile(path)
-    except (OSError, zipfile.BadZipFile) as exc:
-        raise ScenarioError(str(path), [f"not a readable zip archive: {exc}"]) from None
+    z = open_archive(path, what="SSP")        # an untrusted archive: names, entry count and size checked
     with z:
         try:
-            root = ET.fromstring(z.read("SystemStructure.ssd"))
+            root = ET.fromstring(z.read_text("SystemStructure.ssd"))
         except KeyError:
             raise ScenarioError(str(path), ["no SystemStructure.ssd at the root of the archive"]) from None
         except ET.ParseError as exc:
@@ -316,7 +311,6 @@ def load_ssp(path: str | os.PathLike) -> dict:
         if root.tag != _q("ssd", "SystemStructureDescription"):
             raise ScenarioError(str(path), [f"SystemStructure.ssd: root element {root.tag}, expected "
                                             f"ssd:SystemStructureDescription of SSP 1.0"])
-        base = PurePosixPath(".")
         system = root.find("ssd:System", NS)
         if system is None:
             raise ScenarioError(str(path), ["SystemStructure.ssd: no ssd:System"])
@@ -338,9 +332,10 @@ def load_ssp(path: str | os.PathLike) -> dict:
             if not source:
                 problems.append(f"{where}: no source")
                 continue
-            entry = os.path.normpath(str(base / source)).replace(os.sep, "/")
-            if entry not in z.namelist():
+            entry = safe_name(source)
+            if entry is None or entry not in z:
                 problems.append(f"{where}: source {source!r} is not in the archive (FMUs must be inside)")
+                entry = source
             params: dict[str, tuple] = {}
             for b in comp.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
                 prefix = b.get("prefix") or ""
@@ -348,9 +343,12 @@ def load_ssp(path: str | os.PathLike) -> dict:
                     problems.append(f"{where}: ssd:ParameterMapping is not supported")
                 sets = []
                 if b.get("source"):
-                    data = _read_member(z, base, b.get("source"), problems, where)
+                    data = _read_member(z, b.get("source"), problems, where)
                     if data is not None:
-                        sets.append(ET.fromstring(data))
+                        try:
+                            sets.append(ET.fromstring(data))
+                        except ET.ParseError as exc:
+                            problems.append(f"{where}: {b.get('source')}: {exc}")
                 sets += b.findall("ssd:ParameterValues/ssv:ParameterSet", NS)
                 for pset in sets:
                     for pname, value in _parameter_set(pset, problems, where).items():
@@ -436,15 +434,30 @@ def scenario_document_from_ssp(path: str | os.PathLike, *, extract_to: str | os.
     """
     path = Path(path)
     data = load_ssp(path)
-    fmu_dir = Path(extract_to) if extract_to is not None else Path(tempfile.mkdtemp(prefix="armcosim_ssp_"))
-    fmu_dir.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(path) as z:
+    if extract_to is None:
+        fmu_dir = make_extraction_dir("armcosim-ssp-")       # removed at exit and on SIGTERM
+    else:
+        fmu_dir = Path(extract_to)
+        fmu_dir.mkdir(parents=True, exist_ok=True)
+        if any(fmu_dir.iterdir()):
+            raise ScenarioError(str(path), [f"extraction folder {fmu_dir} is not empty; expected a new "
+                                            "or empty folder"])
+    try:
+        with open_archive(path, what="SSP") as z:
+            z.extract(fmu_dir, sorted({comp["source"] for comp in data["components"].values()}))
         for comp in data["components"].values():
-            target = fmu_dir / comp["source"]
-            target.parent.mkdir(parents=True, exist_ok=True)
-            with z.open(comp["source"]) as src, open(target, "wb") as dst:
-                shutil.copyfileobj(src, dst)
-    _check_units(data, fmu_dir, path)
+            check_fmu(fmu_dir / comp["source"])            # before fmpy reads its modelDescription
+        _check_units(data, fmu_dir, path)
+        return _document(data, fmu_dir, path), fmu_dir
+    except BaseException:
+        if extract_to is None:
+            remove_extraction_dir(fmu_dir)
+        else:
+            shutil.rmtree(fmu_dir, ignore_errors=True)
+        raise
+
+
+def _document(data: dict, fmu_dir: Path, path: Path) -> dict:
     exp = dict(data["experiment"])
     if "step" not in exp:
         step = _default_step(data, fmu_dir)
@@ -460,7 +473,7 @@ def scenario_document_from_ssp(path: str | os.PathLike, *, extract_to: str | os.
            "experiment": exp}
     if not all(math.isfinite(x) for x in (exp.get("start", 0.0), exp.get("stop", 0.0))):
         raise ScenarioError(str(path), ["ssd:DefaultExperiment: start and stop must be finite"])
-    return doc, fmu_dir
+    return doc
 
 
 def _toml_key(key: str) -> str:

@@ -30,7 +30,6 @@ about 0.6 µs through fmpy's wrappers); every status code is checked in
 """
 from __future__ import annotations
 
-import atexit
 import collections
 import ctypes
 import functools
@@ -41,13 +40,10 @@ import logging
 import math
 import os
 import platform as _platform
-import shutil
 import sys
-import tempfile
 import threading
 import time as _time
 import traceback
-import zipfile
 from collections.abc import Sequence
 from ctypes import POINTER, byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
@@ -55,6 +51,7 @@ from typing import Any
 
 import numpy as np
 
+from ..archive import extract_fmu, make_extraction_dir
 from ..errors import ArmCosimError, StepError
 from .algorithms import Op, get_algorithm
 from .observers import Observer, ProgressObserver
@@ -218,11 +215,8 @@ def _extract(fmu_path: Path, sha256: str) -> Path:
         if sha256 in _EXTRACTED and _EXTRACTED[sha256].is_dir():
             return _EXTRACTED[sha256]
         if _EXTRACT_ROOT is None:
-            _EXTRACT_ROOT = Path(tempfile.mkdtemp(prefix="armcosim-fmus-"))
-            atexit.register(shutil.rmtree, _EXTRACT_ROOT, True)
-        dest = _EXTRACT_ROOT / sha256[:16]
-        with zipfile.ZipFile(fmu_path) as zf:
-            zf.extractall(dest)
+            _EXTRACT_ROOT = make_extraction_dir("armcosim-fmus-")    # removed at exit and on SIGTERM
+        dest = extract_fmu(fmu_path, _EXTRACT_ROOT / sha256[:16])   # untrusted archive: checked names, caps
         _EXTRACTED[sha256] = dest
         return dest
 

@@ -13,13 +13,13 @@ from __future__ import annotations
 import hashlib
 import math
 import re
-import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from ..archive import ArchiveError, check_fmu
 from ..errors import ScenarioError
 from ..scenario import Scenario, Setting, Value, suggest
 
@@ -175,6 +175,13 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
     before = len(own)
     fmu_path = Path(fmu_path)
     try:
+        names = check_fmu(fmu_path)     # an untrusted archive: checked before fmpy reads it
+    except ArchiveError as e:
+        own.append(f"{where}: {e}")
+        if problems is None:
+            raise ScenarioError(str(fmu_path), own) from None
+        return None
+    try:
         data = fmu_path.read_bytes()
         md = read_model_description(str(fmu_path), validate=False)
     except Exception as e:  # noqa: BLE001 - any reader failure is a user-facing problem
@@ -187,16 +194,11 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
                    "expected an FMI 2.0 co-simulation FMU")
         return None
     ident = md.coSimulation.modelIdentifier
-    try:
-        with zipfile.ZipFile(fmu_path) as zf:
-            names = zf.namelist()
-        lib = f"binaries/{platform}/{ident}{sharedLibraryExtension}"
-        if lib not in names:
-            have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
-            own.append(f"{where}: {fmu_path.name} has no binary for this platform ({lib}); "
-                       f"it has: {', '.join(have) or 'none'}")
-    except zipfile.BadZipFile:
-        own.append(f"{where}: {fmu_path} is not a zip archive; expected an .fmu file")
+    lib = f"binaries/{platform}/{ident}{sharedLibraryExtension}"
+    if lib not in names:
+        have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
+        own.append(f"{where}: {fmu_path.name} has no binary for this platform ({lib}); "
+                   f"it has: {', '.join(have) or 'none'}")
     if problems is None and len(own) > before:
         raise ScenarioError(str(fmu_path), own)
 

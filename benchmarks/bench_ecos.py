@@ -39,6 +39,8 @@ def master_run(system_loader, algorithm):
 
 
 def ecos_run(system):
+    from armcosim.hostenv import import_ecospy
+    import_ecospy()             # loads the tbb wheel's libtbb.so.12 first (ecospy links it)
     from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
     from hostlib import fill_ecos_structure
     EcosLib.set_log_level("warn")
@@ -61,6 +63,11 @@ def main() -> None:
     ap.add_argument("--c-plant", action="store_true", help="use TwoLinkArmC for the plant")
     ap.add_argument("--stop", type=float, default=None)
     args = ap.parse_args()
+    from armcosim.hostenv import HostEnvError, import_ecospy
+    try:
+        import_ecospy()
+    except HostEnvError as exc:
+        sys.exit(f"bench_ecos: {exc}")
     from armcosim.master import check_scenario
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run([sys.executable, str(ROOT / "build_fmus.py"), "--out", tmp, "--quiet"], check=True)

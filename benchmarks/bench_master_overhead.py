@@ -89,6 +89,8 @@ def time_ssp(ssp: Path, stop: float, step: float) -> float:
 
 def time_ecos(fmu: Path, n: int, stop: float, step: float) -> float:
     """Ecos (ecospy, in-process, C++ master) on the same ring: build, init, one step(N) call."""
+    from armcosim.hostenv import import_ecospy
+    import_ecospy()             # loads the tbb wheel's libtbb.so.12 first (ecospy links it)
     from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
     EcosLib.set_log_level("warn")
     t0 = time.perf_counter()
@@ -114,6 +116,13 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     n, h = args.ring, 1e-3
     n1, n2 = args.steps
+    from armcosim.hostenv import HostEnvError, import_ecospy
+    try:
+        import_ecospy()
+        with_ecos = True
+    except HostEnvError as exc:
+        print(f"no Ecos column: {exc}")
+        with_ecos = False
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         fmu = build_c_fmu("integrator", tmp)
@@ -121,24 +130,28 @@ def main(argv=None) -> int:
         ssp = write_ssp(tmp / "ring.ssp", n, fmu)
         time_ours(sc[n1])  # warm-up (imports, extraction cache)
         time_ssp(ssp, n1 * h, h)
-        time_ecos(fmu, n, n1 * h, h)
+        if with_ecos:
+            time_ecos(fmu, n, n1 * h, h)
         ours, theirs, ecos = [], [], []
         for _ in range(args.repeats):
             a1, a2 = time_ours(sc[n1]), time_ours(sc[n2])
             b1, b2 = time_ssp(ssp, n1 * h, h), time_ssp(ssp, n2 * h, h)
-            c1, c2 = time_ecos(fmu, n, n1 * h, h), time_ecos(fmu, n, n2 * h, h)
             ours.append((a2 - a1) / ((n2 - n1) * n) * 1e6)
             theirs.append((b2 - b1) / ((n2 - n1) * n) * 1e6)
-            ecos.append((c2 - c1) / ((n2 - n1) * n) * 1e6)
-    mo, mt, me = statistics.median(ours), statistics.median(theirs), statistics.median(ecos)
+            if with_ecos:
+                c1, c2 = time_ecos(fmu, n, n1 * h, h), time_ecos(fmu, n, n2 * h, h)
+                ecos.append((c2 - c1) / ((n2 - n1) * n) * 1e6)
+    mo, mt = statistics.median(ours), statistics.median(theirs)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}")
     print(f"system: ring of {n} C integrators, step {h:g} s, marginal cost between {n1} and {n2} steps, "
           f"median of {args.repeats}")
     print(f"armcosim master       : {mo:7.2f} µs per component-step   (runs: {', '.join(f'{x:.2f}' for x in ours)})")
     print(f"fmpy.ssp.simulate_ssp : {mt:7.2f} µs per component-step   (runs: {', '.join(f'{x:.2f}' for x in theirs)})")
-    print(f"Ecos (ecospy)         : {me:7.2f} µs per component-step   (runs: {', '.join(f'{x:.2f}' for x in ecos)})")
-    print(f"ratio armcosim / Ecos = {mo / me:.1f}x (Ecos' master is C++; ours records every output every step)")
+    if with_ecos:
+        me = statistics.median(ecos)
+        print(f"Ecos (ecospy)         : {me:7.2f} µs per component-step   (runs: {', '.join(f'{x:.2f}' for x in ecos)})")
+        print(f"ratio armcosim / Ecos = {mo / me:.1f}x (Ecos' master is C++; ours records every output every step)")
     print(f"ratio simulate_ssp / armcosim = {mt / mo:.1f}x  (target >= 3x; target <= 3 µs per component-step: "
           f"{'met' if mo <= 3 else 'not met'})")
     return 0

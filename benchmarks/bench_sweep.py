@@ -81,6 +81,10 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
+    import importlib.util
+    if importlib.util.find_spec("distributed") is None:
+        sys.exit("bench_sweep: the dask rows need the 'sweep' extra: pip install 'armcosim[sweep]' "
+                 "(or '.[sweep]' in a clone)")
     import logging
     logging.getLogger("armcosim").setLevel(logging.ERROR)
     from armcosim.sweep import sweep

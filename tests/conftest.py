@@ -3,9 +3,17 @@
 ``fmu_dir`` builds every ``fmus/*_fmu.py`` with ``build_fmus.py`` (the same code path as
 the README's first command) and puts the folder on ``ARMCOSIM_FMU_PATH`` so scenario files
 resolve their FMUs there, not in a possibly stale ``build/fmus``.
+
+Optional extras: a test that needs packages of an optional extra of ``pyproject.toml`` says
+so with ``@pytest.mark.extra("hosts", "ecospy", "tbb")`` (the extra, then the distributions
+it needs from it). Where one of them is not installed the test is skipped with a reason
+naming the extra. With ``ARMCOSIM_REQUIRE_EXTRAS=1`` (set by ``.ci/run``, which installs
+every extra) such a test fails instead, and so does any other test skipped because an
+import failed (``pytest.importorskip``): CI always runs everything.
 """
 from __future__ import annotations
 
+import importlib.metadata
 import os
 import subprocess
 import sys
@@ -15,6 +23,58 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
+
+#: Set (to anything but "" or "0") by .ci/run: a skip for a missing package is a failure.
+REQUIRE_EXTRAS = os.environ.get("ARMCOSIM_REQUIRE_EXTRAS", "") not in ("", "0")
+_MISSING_MARKERS = ("missing the optional extra", "could not import")
+
+
+def _installed(dist: str) -> bool:
+    try:
+        importlib.metadata.distribution(dist)
+        return True
+    except importlib.metadata.PackageNotFoundError:
+        return False
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    """Skip (or, under ``ARMCOSIM_REQUIRE_EXTRAS``, fail) a test whose ``extra`` marker names
+    a distribution that is not installed, before any fixture runs."""
+    for mark in item.iter_markers("extra"):
+        extra, *dists = mark.args
+        missing = [d for d in dists if not _installed(d)]
+        if missing:
+            reason = (f"missing the optional extra '{extra}' (pip install -e '.[{extra}]'): "
+                      f"{', '.join(missing)} not installed")
+            if REQUIRE_EXTRAS:
+                pytest.fail(reason + " [ARMCOSIM_REQUIRE_EXTRAS is set]", pytrace=False)
+            pytest.skip(reason)
+
+
+def _skip_reason(report) -> str:
+    lr = report.longrepr
+    return lr[2] if isinstance(lr, tuple) and len(lr) == 3 else str(lr)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Under ``ARMCOSIM_REQUIRE_EXTRAS`` a skip for a missing package is a failure."""
+    outcome = yield
+    report = outcome.get_result()
+    if REQUIRE_EXTRAS and report.skipped and any(m in _skip_reason(report) for m in _MISSING_MARKERS):
+        report.outcome = "failed"
+        report.longrepr = f"skipped for a missing package under ARMCOSIM_REQUIRE_EXTRAS: {_skip_reason(report)}"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    """The same for a whole module skipped at import (``pytest.importorskip`` at top level)."""
+    outcome = yield
+    report = outcome.get_result()
+    if REQUIRE_EXTRAS and report.skipped and any(m in _skip_reason(report) for m in _MISSING_MARKERS):
+        report.outcome = "failed"
+        report.longrepr = f"skipped for a missing package under ARMCOSIM_REQUIRE_EXTRAS: {_skip_reason(report)}"
 
 
 @pytest.fixture(scope="session")

@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import csv
 import os
-import shutil
-import stat
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from armcosim import hostenv
 from armcosim.master import Execution, Op, Plan, check_scenario
 
 ESTIMATES = ("controller.p_hat[1]", "controller.p_hat[2]")
@@ -84,6 +83,7 @@ def fill_ecos_structure(ss, system, parameter_set: str = "armcosim") -> None:
 
 def run_ecospy(system, names=ESTIMATES) -> dict[str, np.ndarray]:
     """Ecos in-process: ``EcosSimulationStructure`` built from the resolved system."""
+    hostenv.load_tbb()          # ecospy's libecosc.so links libtbb.so.12 (the tbb wheel's)
     from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
 
     EcosLib.set_log_level("warn")
@@ -109,34 +109,18 @@ def run_ecospy(system, names=ESTIMATES) -> dict[str, np.ndarray]:
 
 
 def ecos_executable(work: Path) -> Path:
-    """The ``ecos`` binary shipped in the ecospy wheel, copied to ``work`` and made executable
-    (the wheel installs it without the execute bit)."""
-    import importlib.util
-
-    # located without importing ecospy: its import loads libecos, which needs libtbb.so.12
-    # on the loader path of this process (the binary gets it through with_tbb)
-    spec = importlib.util.find_spec("ecospy")
-    if spec is None or spec.origin is None:
-        raise FileNotFoundError("ecospy is not installed")
-    src = Path(spec.origin).parent / "binaries" / "ecos"
-    if not src.is_file():
-        raise FileNotFoundError(f"no ecos binary in the ecospy wheel at {src}")
-    dest = work / "ecos"
-    shutil.copy2(src, dest)
-    dest.chmod(dest.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
-    return dest
+    """An executable copy in ``work`` of the ``ecos`` binary shipped in the ecospy wheel
+    (which installs it without the execute bit): :func:`armcosim.hostenv.ecos_executable`."""
+    return hostenv.ecos_executable(work)
 
 
 def with_tbb(env: dict | None) -> dict:
-    """``env`` (default: ours) with the folder of the pip ``tbb`` wheel's libtbb.so.12 on
-    LD_LIBRARY_PATH: the ecos binary links libtbb.so.12, which Debian's libtbb12 or that
-    wheel (in the ``test`` extra) provides."""
-    import sysconfig
+    """``env`` (default: ours) with the folder of the ``tbb`` wheel's libtbb.so.12 on
+    LD_LIBRARY_PATH (the ecos binary links it), the same folder
+    :func:`armcosim.hostenv.ecos_environment` uses."""
     env = dict(os.environ if env is None else env)
-    for d in {Path(sysconfig.get_config_var("prefix")) / "lib", Path(sys.prefix) / "lib"}:
-        if (d / "libtbb.so.12").exists():
-            env["LD_LIBRARY_PATH"] = os.pathsep.join(p for p in (str(d), env.get("LD_LIBRARY_PATH", "")) if p)
-            break
+    env["LD_LIBRARY_PATH"] = os.pathsep.join(
+        p for p in (str(hostenv.tbb_library().parent), env.get("LD_LIBRARY_PATH", "")) if p)
     return env
 
 

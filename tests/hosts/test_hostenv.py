@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shlex
 import subprocess
 import sys
@@ -80,3 +81,70 @@ def test_missing_libpython_is_a_clear_error(monkeypatch, capsys):
 def test_format_rejects_unknown():
     with pytest.raises(ValueError, match="expected 'sh' or 'json'"):
         hostenv.format_environment({"A": "1"}, fmt="fish")
+
+
+# --- Ecos: libtbb.so.12 of the tbb wheel (no Debian libtbb12 needed) ------------------------
+
+_BARE = {k: v for k, v in os.environ.items() if k not in ("LD_LIBRARY_PATH", "LD_PRELOAD")}
+
+
+def _system_has_libtbb() -> bool:
+    """Whether the dynamic loader finds a libtbb.so.12 by itself (Debian's libtbb12)."""
+    out = subprocess.run(["/sbin/ldconfig", "-p"], capture_output=True, text=True)
+    return "libtbb.so.12 " in out.stdout
+
+
+@pytest.mark.extra("hosts", "tbb")
+def test_tbb_library_is_the_wheels_from_its_file_list():
+    import importlib.metadata
+    lib = hostenv.tbb_library()
+    assert lib.name == "libtbb.so.12" and lib.is_file()
+    listed = [Path(importlib.metadata.distribution("tbb").locate_file(f)).resolve()
+              for f in importlib.metadata.files("tbb")]
+    assert lib in listed
+    out = subprocess.run(["readelf", "-d", str(lib)], capture_output=True, text=True)
+    if out.returncode == 0:
+        assert "Library soname: [libtbb.so.12]" in out.stdout
+
+
+@pytest.mark.extra("hosts", "ecospy", "tbb")
+def test_load_tbb_lets_ecospy_import_in_a_bare_process():
+    """A fresh interpreter without LD_LIBRARY_PATH: ecospy imports after load_tbb, and the
+    libtbb in the process's memory map is the wheel's. Without load_tbb the import fails
+    unless the system's loader has its own libtbb.so.12 (then that half is not checked)."""
+    code = ("import sys; from armcosim.hostenv import import_ecospy, load_tbb\n"
+            "lib = load_tbb(); ecospy = import_ecospy()\n"
+            "maps = open('/proc/self/maps').read()\n"
+            "print(ecospy.EcosLib.version(), str(lib) in maps)")
+    proc = subprocess.run([sys.executable, "-c", code], env=_BARE, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["v0.7.2", "True"]
+    if not _system_has_libtbb():
+        plain = subprocess.run([sys.executable, "-c", "import ecospy"], env=_BARE, capture_output=True,
+                               text=True, timeout=120)
+        assert plain.returncode != 0 and "libtbb.so.12" in plain.stderr
+
+
+@pytest.mark.extra("hosts", "ecospy", "tbb")
+def test_host_env_ecos_runs_the_ecos_binary(tmp_path):
+    """``eval "$(armcosim host-env --ecos)"`` then ``ecos --version``, as the README does."""
+    env = dict(_BARE, XDG_CACHE_HOME=str(tmp_path / "cache"))
+    script = f'eval "$({shlex.quote(sys.executable)} -m armcosim.hostenv --ecos)" && command -v ecos && ecos --version'
+    proc = subprocess.run(["sh", "-c", script], env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    where, version = proc.stdout.split()[-2:]
+    assert Path(where) == tmp_path / "cache" / "armcosim" / "ecospy-0.7.2" / "ecos"
+    assert version == "v0.7.2"
+
+
+def test_missing_tbb_names_the_extra(monkeypatch, capsys):
+    import importlib.metadata
+
+    def absent(name):
+        raise importlib.metadata.PackageNotFoundError(name)
+    monkeypatch.setattr(importlib.metadata, "distribution", absent)
+    with pytest.raises(hostenv.HostEnvError, match=r"needs the 'hosts' extra: pip install 'armcosim\[hosts\]'"):
+        hostenv.tbb_library()
+    assert hostenv.run(argparse.Namespace(format="sh", ecos=True)) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'hosts' extra" in err[0]

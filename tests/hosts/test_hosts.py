@@ -83,6 +83,7 @@ def libcosim_runs(systems):
 
 
 @pytest.mark.parametrize("plant", PLANTS)
+@pytest.mark.extra("hosts", "ecospy", "tbb")
 def test_ecospy_in_process_matches_master(plant, ecospy_runs, reference):
     run, ref = ecospy_runs[plant], reference[plant]
     assert len(run["time"]) == len(ref["time"])
@@ -92,6 +93,7 @@ def test_ecospy_in_process_matches_master(plant, ecospy_runs, reference):
 
 
 @pytest.mark.parametrize("plant", PLANTS)
+@pytest.mark.extra("hosts", "libcosimpy")
 def test_libcosim_matches_master(plant, libcosim_runs, reference):
     run, ref = libcosim_runs[plant], reference[plant]
     np.testing.assert_allclose(run["time"], ref["time"][1:], rtol=0, atol=1e-12)
@@ -100,6 +102,7 @@ def test_libcosim_matches_master(plant, libcosim_runs, reference):
 
 
 @pytest.mark.parametrize("plant", PLANTS)
+@pytest.mark.extra("hosts", "ecospy", "tbb", "libcosimpy")
 def test_ecos_and_libcosim_agree(plant, ecospy_runs, libcosim_runs):
     """The two engines run our FMUs identically (no master of ours involved)."""
     diff, which = hostlib.relative_difference(libcosim_runs[plant], ecospy_runs[plant])
@@ -107,6 +110,7 @@ def test_ecos_and_libcosim_agree(plant, ecospy_runs, libcosim_runs):
 
 
 @pytest.mark.parametrize("plant", PLANTS)
+@pytest.mark.extra("hosts", "ecospy", "tbb")
 def test_ecos_binary_runs_exported_ssp_with_host_env(plant, scenarios, fmu_dir, reference, tmp_path):
     ssp = export_ssp(scenarios[plant], tmp_path / "case1_lag.ssp", fmu_path=[fmu_dir])
     sysm = hostlib.system_of(scenarios[plant], fmu_dir)
@@ -122,6 +126,7 @@ def test_ecos_binary_runs_exported_ssp_with_host_env(plant, scenarios, fmu_dir, 
         assert err <= 1e-6, f"ecos binary with {plant}: {nm} differs by {err:.3g} (print resolution 1e-6)"
 
 
+@pytest.mark.extra("hosts", "ecospy", "tbb")
 def test_ecos_binary_needs_host_env_for_pythonfmu(scenarios, fmu_dir, tmp_path):
     """Without libpython preloaded a pythonfmu FMU crashes a non-Python host: the reason
     ``armcosim host-env`` exists."""
@@ -145,6 +150,7 @@ def test_ecos_binary_needs_host_env_for_pythonfmu(scenarios, fmu_dir, tmp_path):
         assert m >= 10 and float(np.max(np.abs(run[nm] - ref[nm][:m]))) <= 1e-6
 
 
+@pytest.mark.extra("hosts", "ecospy", "tbb")
 def test_c_plant_needs_no_environment_in_the_ecos_binary(fmu_dir, tmp_path):
     """The C plant alone (open loop, constant torque) in the ecos binary with a bare environment,
     against the same system in our master (print resolution 1e-6)."""

@@ -79,8 +79,11 @@ def test_round_trip_through_ssp_is_bit_identical(exported, lag_run, tmp_path):
 
 
 @pytest.mark.integration
+@pytest.mark.extra("hosts", "ecospy", "tbb")
 def test_ecos_runs_the_exported_ssp(exported, fmu_dir):
     """Ecos's own SSP loader (ecospy ``ssp_path=``) gives what the structure-built Ecos run gives."""
+    from armcosim.hostenv import import_ecospy
+    import_ecospy()
     from ecospy import EcosLib, EcosSimulation
     EcosLib.set_log_level("warn")
     n = round(STOP / 0.001)

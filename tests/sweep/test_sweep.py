@@ -137,6 +137,7 @@ def test_64_runs_on_the_pool(pool_sweep, scenarios_dir):
 
 
 @pytest.mark.integration
+@pytest.mark.extra("sweep", "distributed")
 def test_dask_local_cluster_gives_identical_runs(pool_sweep, scenarios_dir, tmp_path):
     _, pool = pool_sweep
     res = sw.sweep(scenarios_dir / CASE1, {"plant.m_b": "normal(2,0.1)x64"}, out=tmp_path, seed=3, stop=STOP,

@@ -18,7 +18,9 @@ import math
 
 import numpy as np
 import pytest
-import sympy as sp
+
+sp = pytest.importorskip("sympy", reason="missing the optional extra 'test' (pip install -e '.[test]'): "
+                                         "sympy not installed")
 
 from armcosim.models import adaptive, gains, tlrm
 

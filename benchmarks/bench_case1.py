@@ -1,29 +1,34 @@
-"""Case 1 end to end: the co-simulation (three FMUs, h = 1 ms) against the monolithic reference.
+"""Case 1 end to end: the co-simulation against the efficient monolithic solve, side by side.
 
-Fotouhi case 1 (``scenarios/fotouhi_case1.toml``, 12 566 communication steps) is run
+Fotouhi case 1 (``scenarios/fotouhi_case1.toml``, 12 566 communication steps of 1 ms) is run
 
-* through our master with the three pythonfmu FMUs (plant, trajectory, controller),
-* through our master with the C plant ``TwoLinkArmC`` (``scenarios/fotouhi_case1_cplant.toml``)
-  and the same Python trajectory and controller, when ``TwoLinkArmC.fmu`` can be built,
-* as the monolithic scipy reference of the same closed loop (``armcosim.reference``:
-  one ODE, DOP853, rtol 1e-10, sampled on the same 1 ms grid),
+* as the **efficient reference** (``armcosim.reference_fast``: one ODE, DOP853, rtol 1e-10,
+  atol 1e-12, resets as events, outputs computed over the grid with numpy) -- the anchor:
+  what a user who weighs co-simulation against one monolithic solve would write;
+* as the project reference (``armcosim.reference``, the test oracle: the same solve, the
+  outputs sampled one grid point at a time);
+* through our master with the three pythonfmu FMUs;
+* with the C plant ``TwoLinkArmC`` (``scenarios/fotouhi_case1_cplant.toml``);
+* with all three blocks native (``scenarios/fotouhi_case1_native.toml``: TwoLinkArmC,
+  EllipseTrajectoryC, AdaptiveComputedTorqueC);
+* and, when ecospy can be loaded (in a subprocess with the tbb wheel's libtbb on
+  LD_LIBRARY_PATH), Ecos' C++ master on the three native FMUs with the wiring Ecos can
+  execute (``fotouhi_case1_lag.toml``: no feedthrough resolved at communication points),
+  next to our master on the same FMUs and wiring with Ecos' semantics (``jacobi-sampled``),
+  recording only the final estimate like Ecos ("lean").
 
-interleaved in one process, ``--repeats`` times each; every figure is a median.  For the
-co-simulations the wall time of ``Execution.run`` is split with the run metadata into the
-time spent inside each FMU's calls (``components.<name>.time_s``: ctypes call, pythonfmu's
-C++ layer and the slave's Python code) and the master's own time (the rest of the loop).
-``total`` also counts loading the scenario, resolving it against the modelDescriptions and
-instantiating the FMUs.  The ratio that the target refers to is
-``co-simulation run / reference`` (both without loading: the reference time is
-``reference.simulate``, the co-simulation time is ``Execution.run``).
+interleaved in one process, ``--repeats`` times each; every figure is a median and every
+ratio is to the efficient reference measured in the same run. For the co-simulations the
+time is ``Execution.run`` (the stepping loop with recording; loading the scenario,
+resolving it and instantiating the FMUs are the ``total`` column), split with the run
+metadata into the time inside each FMU's calls and the master's own time; for the
+references it is ``simulate`` (``total`` adds reading the scenario).
 
 Peak memory is the ``ru_maxrss`` of a fresh interpreter that runs case 1 once with the
-Python FMUs (imports, FMU extraction, the whole recording).
+Python FMUs. The FMUs are built from the current sources into a temporary folder first
+(``--fmu-dir`` uses prebuilt ones instead).
 
-The FMUs are built from the current sources into a temporary folder first (``--fmu-dir``
-uses prebuilt ones instead).
-
-Run: ``python3 benchmarks/bench_case1.py [--repeats 5] [--stop 12.566]``.
+Run: ``python3 benchmarks/bench_case1.py [--repeats 5] [--stop 12.566] [--no-ecos]``.
 """
 from __future__ import annotations
 
@@ -45,6 +50,10 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
 CASE1 = SCENARIOS / "fotouhi_case1.toml"
 CASE1_C = SCENARIOS / "fotouhi_case1_cplant.toml"
+CASE1_NATIVE = SCENARIOS / "fotouhi_case1_native.toml"
+CASE1_LAG = SCENARIOS / "fotouhi_case1_lag.toml"
+NATIVE = {"TwoLinkArm": "TwoLinkArmC", "EllipseTrajectory": "EllipseTrajectoryC",
+          "AdaptiveComputedTorque": "AdaptiveComputedTorqueC"}
 
 
 def machine() -> str:
@@ -79,7 +88,7 @@ def build_fmus(out: Path) -> bool:
                 _load("build_c_fmus").build_c_fmus(out)
             except Exception as e:  # noqa: BLE001 - no compiler: benchmark the Python FMUs only
                 print(f"(C plant not built: {e})", file=sys.stderr)
-    return (out / "TwoLinkArmC.fmu").is_file()
+    return all((out / f"{m}.fmu").is_file() for m in NATIVE.values())
 
 
 def cosim_once(scenario: Path, stop: float | None, fmu_dir: Path) -> dict:
@@ -99,8 +108,9 @@ def cosim_once(scenario: Path, stop: float | None, fmu_dir: Path) -> dict:
     return out
 
 
-def reference_once(stop: float | None, fmu_dir: Path) -> dict:
-    from armcosim import reference
+def reference_once(stop: float | None, fmu_dir: Path, module: str = "reference") -> dict:
+    import importlib
+    reference = importlib.import_module(f"armcosim.{module}")
 
     t0 = time.perf_counter()
     setup = reference.load_setup(CASE1, fmu_path=fmu_dir, stop=stop)
@@ -125,6 +135,71 @@ def peak_memory(fmu_dir: Path) -> dict:
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
+ECOS = r"""
+import json, statistics, sys, time
+sys.path.insert(0, sys.argv[1])
+from armcosim.master import Execution, check_scenario
+from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
+from hostlib import fill_ecos_structure
+EcosLib.set_log_level("warn")
+scen, lean, fmu_dir, repeats = sys.argv[2], sys.argv[3], sys.argv[4], int(sys.argv[5])
+stop = None if sys.argv[6] == "None" else float(sys.argv[6])
+def ours(path):
+    system = check_scenario(path, fmu_path=[fmu_dir], algorithm="jacobi-sampled", stop=stop)
+    with Execution(system, progress=False) as ex:
+        return ex.run().metadata["wall_time_s"]
+def ecos():
+    system = check_scenario(scen, fmu_path=[fmu_dir], algorithm="jacobi-sampled", stop=stop)
+    exp = system.experiment
+    with EcosSimulationStructure() as ss:
+        fill_ecos_structure(ss, system)
+        with EcosSimulation(structure=ss, step_size=exp.step) as sim:
+            sim.init(exp.start, parameter_set="armcosim")
+            t0 = time.perf_counter()
+            sim.step(exp.n_steps)
+            wall = time.perf_counter() - t0
+            sim.terminate()
+    return wall, exp.n_steps
+ecos(); ours(lean)
+e, o, ol = [], [], []
+for _ in range(repeats):
+    w, n = ecos(); e.append(w)
+    o.append(ours(scen)); ol.append(ours(lean))
+print(json.dumps({"n": n, "ecos": statistics.median(e), "ours": statistics.median(o),
+                  "ours_lean": statistics.median(ol)}))
+"""
+
+
+def ecos_native(fmu_dir: Path, repeats: int, stop: float | None) -> dict | None:
+    """Ecos (ecospy) and our master on the three native FMUs, lag wiring, in a subprocess
+    (ecospy's library needs libtbb.so.12 on the loader path when the process starts)."""
+    sys.path.insert(0, str(ROOT / "tests" / "hosts"))
+    try:
+        from hostlib import with_tbb
+    finally:
+        sys.path.pop(0)
+    with tempfile.TemporaryDirectory(prefix="armcosim-bench-ecos-") as tmp:
+        text = CASE1_LAG.read_text()
+        for py, c in NATIVE.items():
+            text = text.replace(f'fmu = "{py}.fmu"', f'fmu = "{c}.fmu"')
+        scen = Path(tmp) / "case1_lag_native.toml"
+        scen.write_text(text)
+        lean = Path(tmp) / "case1_lag_native_lean.toml"
+        last = stop if stop is not None else 12.566
+        lean.write_text(text.replace("[metadata]", '[output]\nvariables = ["controller.p_hat[1]"]\n'
+                                     f"output_interval = {last!r}\n\n[metadata]"))
+        env = with_tbb(None)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT / "src"), env.get("PYTHONPATH", "")) if p)
+        p = subprocess.run([sys.executable, "-c", ECOS, str(ROOT / "tests" / "hosts"), str(scen), str(lean),
+                            str(fmu_dir), str(repeats), repr(stop)], capture_output=True, text=True, env=env,
+                           timeout=1800)
+    if p.returncode != 0:
+        print(f"(Ecos not measured: {p.stderr.strip().splitlines()[-1] if p.stderr.strip() else p.returncode})",
+              file=sys.stderr)
+        return None
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
 def med(rows: list[dict], key: str) -> float:
     return statistics.median(r[key] for r in rows)
 
@@ -135,6 +210,7 @@ def main(argv=None) -> int:
     ap.add_argument("--stop", type=float, default=None, help="stop time (s); default: the scenario's (12.566)")
     ap.add_argument("--fmu-dir", type=Path, default=None, help="use these prebuilt FMUs instead of building")
     ap.add_argument("--json", type=Path, default=None, help="also write the figures to this file")
+    ap.add_argument("--no-ecos", action="store_true", help="skip the Ecos comparison")
     args = ap.parse_args(argv)
     import logging
     logging.getLogger("armcosim").setLevel(logging.ERROR)
@@ -142,48 +218,76 @@ def main(argv=None) -> int:
     print(f"machine: {machine()}")
     with tempfile.TemporaryDirectory(prefix="armcosim-bench-") as tmp:
         fmu_dir = args.fmu_dir or Path(tmp)
-        has_c = (fmu_dir / "TwoLinkArmC.fmu").is_file() if args.fmu_dir else build_fmus(fmu_dir)
-        has_c = has_c and CASE1_C.is_file()
+        has_c = (all((fmu_dir / f"{m}.fmu").is_file() for m in NATIVE.values()) if args.fmu_dir
+                 else build_fmus(fmu_dir))
+        runs = {"fast": [], "ref": [], "python": [], "cplant": [], "native": []}
+        scen = {"python": CASE1, "cplant": CASE1_C, "native": CASE1_NATIVE}
+        if not has_c:
+            del runs["cplant"], runs["native"]
         # warm-up: imports, FMU extraction, first instantiation (not measured)
-        cosim_once(CASE1, 0.01, fmu_dir)
-        if has_c:
-            cosim_once(CASE1_C, 0.01, fmu_dir)
+        for key in scen:
+            if key in runs:
+                cosim_once(scen[key], 0.01, fmu_dir)
         reference_once(0.01, fmu_dir)
-        py, cp, ref = [], [], []
+        reference_once(0.01, fmu_dir, "reference_fast")
         for _ in range(args.repeats):
-            py.append(cosim_once(CASE1, args.stop, fmu_dir))
-            ref.append(reference_once(args.stop, fmu_dir))
-            if has_c:
-                cp.append(cosim_once(CASE1_C, args.stop, fmu_dir))
+            runs["fast"].append(reference_once(args.stop, fmu_dir, "reference_fast"))
+            runs["ref"].append(reference_once(args.stop, fmu_dir))
+            for key in ("python", "cplant", "native"):
+                if key in runs:
+                    runs[key].append(cosim_once(scen[key], args.stop, fmu_dir))
+        ecos = None if (args.no_ecos or not has_c) else ecos_native(fmu_dir, args.repeats, args.stop)
         mem = peak_memory(fmu_dir)
-    n = py[0]["n"]
+    n = runs["python"][0]["n"]
+    r_fast = med(runs["fast"], "run")
+    r_ref = med(runs["ref"], "run")
     print(f"case 1: {n} steps of 1 ms, {args.repeats} repeats (medians), interleaved; load average after: "
           f"{' '.join(Path('/proc/loadavg').read_text().split()[:3]) if Path('/proc/loadavg').exists() else 'n/a'}")
-    print(f"{'':34s}{'run s':>9s}{'µs/step':>10s}{'total s':>10s}{'/ ref':>8s}")
-    r_ref = med(ref, "run")
-    figures = {"machine": machine(), "n_steps": n, "repeats": args.repeats, "reference_s": r_ref}
-    print(f"{'monolithic reference (DOP853)':34s}{r_ref:9.3f}{1e6 * r_ref / n:10.1f}{med(ref, 'total'):10.3f}{1.0:8.2f}")
-    for label, rows, key in (("co-simulation, Python FMUs", py, "python"), ("co-simulation, C plant", cp, "cplant")):
+    print(f"{'':36s}{'run s':>9s}{'µs/step':>10s}{'total s':>10s}{'/ eff. ref':>12s}")
+    figures = {"machine": machine(), "n_steps": n, "repeats": args.repeats, "efficient_reference_s": r_fast,
+               "project_reference_s": r_ref}
+    for label, key in (("efficient reference (DOP853)", "fast"), ("project reference (DOP853)", "ref")):
+        rows = runs[key]
+        print(f"{label:36s}{med(rows, 'run'):9.3f}{1e6 * med(rows, 'run') / n:10.1f}{med(rows, 'total'):10.3f}"
+              f"{med(rows, 'run') / r_fast:12.2f}")
+    for label, key in (("co-simulation, Python FMUs", "python"), ("co-simulation, C plant", "cplant"),
+                       ("co-simulation, all native", "native")):
+        rows = runs.get(key)
         if not rows:
+            print(f"{label}: skipped (the C FMUs could not be built)")
             continue
         run = med(rows, "run")
-        print(f"{label:34s}{run:9.3f}{1e6 * run / n:10.1f}{med(rows, 'total'):10.3f}{run / r_ref:8.2f}")
+        print(f"{label:36s}{run:9.3f}{1e6 * run / n:10.1f}{med(rows, 'total'):10.3f}{run / r_fast:12.2f}")
         parts = {name: med(rows, name) for name in ("plant", "trajectory", "controller", "master")}
         print("    per step: " + ", ".join(f"{k} {1e6 * v / n:.1f} µs" for k, v in parts.items())
               + f"; setup (load, resolve, instantiate) {med(rows, 'setup'):.3f} s")
-        figures[key] = {"run_s": run, "us_per_step": 1e6 * run / n, "ratio_to_reference": run / r_ref,
+        figures[key] = {"run_s": run, "us_per_step": 1e6 * run / n, "ratio_to_efficient_reference": run / r_fast,
+                        "ratio_to_project_reference": run / r_ref,
                         "total_s": med(rows, "total"), **{f"{k}_us_per_step": 1e6 * v / n for k, v in parts.items()}}
-    if not cp:
-        print("co-simulation, C plant: skipped (TwoLinkArmC.fmu or scenarios/fotouhi_case1_cplant.toml missing)")
-    d = [abs(a - b) for a, b in zip(py[0]["p_hat"], ref[0]["p_hat"])]
-    print(f"final estimates: co-simulation {py[0]['p_hat']}, reference {ref[0]['p_hat']} (|difference| "
-          f"{max(d):.2e} kg, the O(h) zero-order-hold effect)")
+    print(f"project reference / efficient reference: {r_ref / r_fast:.2f}")
+    if ecos:
+        print(f"lag wiring, all native, stepping loop only ({ecos['n']} steps, medians of {args.repeats}):")
+        for label, key in (("Ecos (ecospy), step(N)", "ecos"), ("ours, jacobi-sampled, lean", "ours_lean"),
+                           ("ours, jacobi-sampled, all recorded", "ours")):
+            v = ecos[key]
+            print(f"    {label:36s}{v:9.3f} s {1e6 * v / ecos['n']:8.2f} µs/step {v / r_fast:8.3f} of eff. ref"
+                  f"  {v / ecos['ecos']:6.2f}x Ecos")
+        figures["ecos_native_lag"] = ecos
+    elif not args.no_ecos:
+        print("Ecos: skipped (ecospy could not be loaded, or no C FMUs)")
+    d = [abs(a - b) for a, b in zip(runs["python"][0]["p_hat"], runs["fast"][0]["p_hat"])]
+    print(f"final estimates: co-simulation {runs['python'][0]['p_hat']}, reference {runs['fast'][0]['p_hat']} "
+          f"(|difference| {max(d):.2e} kg, the O(h) zero-order-hold effect)")
+    if "native" in runs:
+        same = runs["native"][0]["p_hat"] == runs["python"][0]["p_hat"]
+        print(f"all-native final estimates identical to the Python FMUs': {same}")
     print(f"peak memory of case 1 in a fresh process: {mem['maxrss_mb']:.0f} MB (ru_maxrss; target < 300 MB), "
           f"{mem['rows']} rows x {mem['columns']} columns recorded")
-    print("targets: Python FMUs / reference <= 1.0: "
-          + ("met" if figures["python"]["ratio_to_reference"] <= 1.0 else "NOT met")
-          + ("; C plant / reference <= 0.6: " + ("met" if figures["cplant"]["ratio_to_reference"] <= 0.6 else "NOT met")
-             if cp else ""))
+    goals = [("Python FMUs", "python", 1.0), ("C plant", "cplant", 0.7), ("all native", "native", 0.15)]
+    print("goals against the efficient reference: " + "; ".join(
+        f"{label} <= {g}: {figures[key]['ratio_to_efficient_reference']:.2f} "
+        f"({'met' if figures[key]['ratio_to_efficient_reference'] <= g else 'NOT met'})"
+        for label, key, g in goals if key in figures))
     figures["peak_memory_mb"] = mem["maxrss_mb"]
     if args.json:
         args.json.write_text(json.dumps(figures, indent=2) + "\n")

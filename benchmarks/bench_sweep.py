@@ -18,7 +18,14 @@ Two more figures put the speed-up in context: the start-up of each backend (a sw
 CPU loop get at the same moment (start-up excluded), which is the ceiling the machine
 offers then (on a shared machine, other processes take cores too).
 
-Run: ``python3 benchmarks/bench_sweep.py [--runs 32] [--stop 12.566] [--repeats 3]``.
+Throughput by FMU set: the same sweep on the 2-process pool with the three pythonfmu
+blocks (``fotouhi_case1.toml``), with the C plant (``fotouhi_case1_cplant.toml``) and with
+all three blocks native (``fotouhi_case1_native.toml``), interleaved, in runs per second
+(start-up included, as a user sees it) and per run (the median wall time of one run inside
+a worker).
+
+Run: ``python3 benchmarks/bench_sweep.py [--runs 32] [--stop 12.566] [--repeats 3]
+[--throughput-only | --no-throughput]``.
 """
 from __future__ import annotations
 
@@ -37,7 +44,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_case1 import CASE1, build_fmus, machine  # noqa: E402
+from bench_case1 import CASE1, CASE1_C, CASE1_NATIVE, build_fmus, machine  # noqa: E402
+
+FMU_SETS = {"Python blocks": CASE1, "C plant": CASE1_C, "all native": CASE1_NATIVE}
 
 
 def _rows(res):
@@ -73,6 +82,40 @@ def calibration(workers: int, tasks: int = 8, n: int = 4_000_000) -> float:
     return serial / parallel
 
 
+def throughput(args, vary, out: Path) -> dict:
+    """Runs per second of the sweep on a pool of ``args.workers`` for each FMU set, interleaved."""
+    from armcosim.sweep import sweep
+    times = {name: [] for name in FMU_SETS}
+    per_run = {name: [] for name in FMU_SETS}
+    rows = {}
+    for rep in range(args.repeats):
+        for name, scen in FMU_SETS.items():
+            with contextlib.redirect_stderr(io.StringIO()):
+                t0 = time.perf_counter()
+                res = sweep(scen, vary, out=out / f"{rep}-{name.replace(' ', '_')}", stop=args.stop,
+                            progress=False, workers=args.workers)
+                times[name].append(time.perf_counter() - t0)
+            assert res.ran == args.runs and res.failed == 0, (name, res.failed, res.rows[:1])
+            per_run[name].append(statistics.median(r["wall_s"] for r in res.rows))
+            # the run key hashes the scenario (which names other FMU files): compare the figures
+            rows.setdefault(name, [{k: v for k, v in r.items() if k != "key"} for r in _rows(res)])
+    n_steps = int(round(args.stop / 1e-3))
+    print(f"throughput: {args.runs} runs of case 1 to {args.stop:g} s ({n_steps} steps each) on a pool of "
+          f"{args.workers}, {args.repeats} repeats (medians), interleaved, start-up included")
+    print(f"{'':16s}{'wall s':>9s}{'runs/s':>9s}{'per run s':>11s}{'vs Python':>11s}")
+    base = statistics.median(times["Python blocks"])
+    figures = {}
+    for name in FMU_SETS:
+        m = statistics.median(times[name])
+        pr = statistics.median(per_run[name])
+        print(f"{name:16s}{m:9.2f}{args.runs / m:9.1f}{pr:11.3f}{base / m:10.2f}x")
+        figures[name] = {"wall_s": m, "runs_per_s": args.runs / m, "median_run_wall_s": pr, "all_s": times[name]}
+    same = all(rows[n] == rows["Python blocks"] for n in FMU_SETS)
+    print(f"per-run rows identical across the FMU sets (the twins are bit-identical): {same}")
+    figures["rows_identical"] = same
+    return figures
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=32)
@@ -80,6 +123,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--throughput-only", action="store_true", help="only the throughput by FMU set")
+    ap.add_argument("--no-throughput", action="store_true", help="only the backend comparison")
     args = ap.parse_args(argv)
     import importlib.util
     if importlib.util.find_spec("distributed") is None:
@@ -96,6 +141,14 @@ def main(argv=None) -> int:
         fmu_dir = tmp / "fmus"
         build_fmus(fmu_dir)
         os.environ["ARMCOSIM_FMU_PATH"] = str(fmu_dir)       # the workers inherit it
+        figures = {"machine": machine(), "runs": args.runs, "stop": args.stop, "repeats": args.repeats}
+        if not args.no_throughput:
+            figures["throughput"] = throughput(args, vary, tmp / "throughput")
+        if args.throughput_only:
+            print(f"load average after: {' '.join(Path('/proc/loadavg').read_text().split()[:3])}")
+            if args.json:
+                args.json.write_text(json.dumps(figures, indent=2) + "\n")
+            return 0
         # a cluster that is already running, as with --scheduler tcp://HOST:PORT: its start is
         # not part of the sweep (the LocalCluster row includes starting and closing one)
         from dask.distributed import Client, LocalCluster
@@ -133,7 +186,6 @@ def main(argv=None) -> int:
     print(f"sweep: {args.runs} runs of case 1 to {args.stop:g} s ({n_steps} steps each), {args.repeats} repeats "
           f"(medians), interleaved; start-up included")
     print(f"{'':28s}{'wall s':>9s}{'runs/s':>9s}{'speed-up':>10s}{'per run s':>11s}{'start-up s':>12s}")
-    figures = {"machine": machine(), "runs": args.runs, "stop": args.stop, "repeats": args.repeats}
     for name in backends:
         m = statistics.median(times[name])
         su = statistics.median(startup[name])

@@ -93,9 +93,9 @@ BASE_COLUMNS = ("run", "key", "status", "message", "wall_s", "t_end")
 _TEXT_COLUMNS = ("key", "status", "message")
 #: Estimated-parameter slots of the controller (tlrm.LINEAR_PARAMETERS) -> plant parameter.
 _SLOT_TO_PLANT = ("m_a", "m_b", "m1", "m2", "I1", "I2", "fv[1]", "fv[2]", "fc[1]", "fc[2]")
-_CONTROLLERS = ("AdaptiveComputedTorque",)
+_CONTROLLERS = ("AdaptiveComputedTorque", "AdaptiveComputedTorqueC")
 _PLANTS = ("TwoLinkArm", "TwoLinkArmC")
-_TRAJECTORIES = ("EllipseTrajectory",)
+_TRAJECTORIES = ("EllipseTrajectory", "EllipseTrajectoryC")
 #: Rewrite sweep.csv at most this often while runs complete (s); always at the end.
 _WRITE_EVERY_S = 2.0
 _MAX_MESSAGE = 2000

@@ -108,7 +108,7 @@ def throughput(args, vary, out: Path) -> dict:
     for name in FMU_SETS:
         m = statistics.median(times[name])
         pr = statistics.median(per_run[name])
-        print(f"{name:16s}{m:9.2f}{args.runs / m:9.1f}{pr:11.3f}{base / m:10.2f}x")
+        print(f"{name:16s}{m:9.2f}{args.runs / m:9.2f}{pr:11.3f}{base / m:10.2f}x")
         figures[name] = {"wall_s": m, "runs_per_s": args.runs / m, "median_run_wall_s": pr, "all_s": times[name]}
     same = all(rows[n] == rows["Python blocks"] for n in FMU_SETS)
     print(f"per-run rows identical across the FMU sets (the twins are bit-identical): {same}")

@@ -6,7 +6,8 @@ A module that cannot be imported still gets a subcommand, which says it is not
 available and why.  Errors: without ``--debug``, an
 :class:`~armcosim.errors.ArmCosimError` prints its message to stderr, no
 traceback; exit code 2 for invalid input (scenario, overrides, usage), 1 for a
-failed run.  ``--debug`` (anywhere on the line) shows tracebacks and debug logs.
+failed run (also a write error during the run), 130/143 for a run stopped by
+SIGINT/SIGTERM (:mod:`armcosim.signals`).  ``--debug`` (anywhere on the line) shows tracebacks and debug logs.
 """
 from __future__ import annotations
 
@@ -103,12 +104,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         if debug:
             raise
         print(f"armcosim {args.command}: error: {e}", file=sys.stderr)
-        return EXIT_INVALID if isinstance(e, ValueError) else EXIT_FAILED
-    except KeyboardInterrupt:
+        invalid = isinstance(e, ValueError) and not getattr(e, "during_run", False)
+        return EXIT_INVALID if invalid else EXIT_FAILED
+    except KeyboardInterrupt as e:
         if debug:
             raise
-        print(f"armcosim {args.command}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        from .signals import exit_code_for
+        print(f"armcosim {args.command}: {e or 'interrupted'}", file=sys.stderr)
+        return exit_code_for(e)
     except BrokenPipeError:
         # the reader of our output went away (``armcosim run ... | head``): not an error of ours
         import os

@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
+
+from .outputs import save_png
 
 #: (name, detector(columns) -> bool, maker(data, columns, out_dir, title) -> list[Path])
 FIGURE_SETS: list[tuple[str, Callable, Callable]] = []
@@ -35,7 +38,7 @@ def _plt():
 def _save(fig, out_dir: Path, name: str) -> Path:
     path = out_dir / name
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_png(fig, path)
     _plt().close(fig)
     return path
 
@@ -230,28 +233,46 @@ def _true_value_curves(run_dir: Path, columns) -> dict:
     return curves
 
 
-def plot_run(run_dir: str | Path, *, out_dir: str | Path | None = None) -> list[Path]:
-    """Write the figures of a run folder; returns the PNG paths."""
-    from fmpy.util import read_csv
+def plot_run(run_dir: str | Path, *, out_dir: str | Path | None = None, overwrite: bool = False,
+             notes: list[str] | None = None) -> list[Path]:
+    """Write the figures of a run folder; returns the PNG paths.
+
+    The run is read with :func:`armcosim.results.load` (a run that failed, was
+    interrupted or never finished is plotted, marked "partial" in the titles, with a
+    note in ``notes``).  The plots folder follows the output policy of
+    :mod:`armcosim.outputs`: PNGs already there are kept unless ``overwrite``.
+    """
+    from .outputs import OutputError, prepare_output_dir
+    from .results import load
+
     run_dir = Path(run_dir)
-    csv = run_dir / "results.csv"
-    if not csv.is_file():
-        from .errors import ArmCosimError
-        raise ArmCosimError(f"{run_dir}: no results.csv here (expected the --out folder of 'armcosim run')")
-    data = read_csv(str(csv))
+    res = load(run_dir)
+    data = res.data
     columns = list(data.dtype.names)
-    out = Path(out_dir) if out_dir else run_dir / "plots"
-    out.mkdir(parents=True, exist_ok=True)
+    if len(data) == 0:
+        raise OutputError(run_dir, f"the run recorded no rows (status {res.status}); nothing to plot")
     title = run_dir.name
+    if res.partial:
+        why = "never finished" if res.never_finished else res.status
+        title = f"{title} (partial: {why}, to t = {data['time'][-1]:.6g} s)"
+        if notes is not None:
+            notes.append(f"{run_dir}: partial run ({why}): {res.error or 'no message'}; plotting the "
+                         f"{len(data)} rows up to t = {data['time'][-1]:.9g} s")
+    out = Path(out_dir) if out_dir else run_dir / "plots"
+    existing = sorted(p.name for p in out.glob("*.png")) if out.is_dir() else []
+    lock = prepare_output_dir(out, existing=existing, overwrite=overwrite, what="plots folder")
     made = []
-    for _, detect, maker in FIGURE_SETS:
-        if detect(columns):
-            made += maker(data, columns, out, title)
-    if _is_fotouhi(columns):
-        made += _fotouhi(data, columns, out, title, _true_value_curves(run_dir, columns),
-                         estimates_figure=_scenario_metadata(run_dir).get("estimates_figure", 3))
-    if not made:
-        made += _generic(data, columns, out, title)
+    try:
+        for _, detect, maker in FIGURE_SETS:
+            if detect(columns):
+                made += maker(data, columns, out, title)
+        if _is_fotouhi(columns):
+            made += _fotouhi(data, columns, out, title, _true_value_curves(run_dir, columns),
+                             estimates_figure=_scenario_metadata(run_dir).get("estimates_figure", 3))
+        if not made:
+            made += _generic(data, columns, out, title)
+    finally:
+        lock.release()
     return made
 
 
@@ -261,9 +282,13 @@ def add_parser(subparsers) -> None:
                                           "of the results of 'armcosim run --out DIR'.")
     p.add_argument("run_dir", help="folder written by 'armcosim run --out'")
     p.add_argument("--out", help="where to write the PNGs (default RUN_DIR/plots)")
+    p.add_argument("--overwrite", action="store_true", help="replace PNGs the plots folder already holds")
 
 
 def run(args: argparse.Namespace) -> int:
-    for path in plot_run(args.run_dir, out_dir=args.out):
+    notes: list[str] = []
+    for path in plot_run(args.run_dir, out_dir=args.out, overwrite=args.overwrite, notes=notes):
         print(path)
+    for note in notes:
+        print(f"armcosim plot: note: {note}", file=sys.stderr)
     return 0

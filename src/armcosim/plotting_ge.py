@@ -37,6 +37,9 @@ def is_ge_rbf(columns) -> bool:
     return all(_find(columns, s) for s in _NORMS + ("lambda", "f2", "tau[1]"))
 
 
+from .outputs import save_png  # noqa: E402
+
+
 def _plt():
     import matplotlib
     matplotlib.use("Agg")
@@ -47,7 +50,7 @@ def _plt():
 def _save(fig, out_dir: Path, name: str) -> Path:
     path = Path(out_dir) / name
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_png(fig, path)
     _plt().close(fig)
     return path
 

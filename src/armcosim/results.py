@@ -72,25 +72,261 @@ class SimulationResult:
         """The last recorded value of a column."""
         return float(self.data[name][-1])
 
-    def save(self, directory: str | os.PathLike) -> Path:
-        """Write ``results.csv`` and ``run.json`` into ``directory`` (created); return it."""
-        from fmpy.util import write_csv
+    @property
+    def status(self) -> str:
+        """``ok``, ``failed``, ``interrupted``, ``stopped by the FMU``, or ``running`` for a
+        run that never finished (see :func:`load`)."""
+        return str(self.metadata.get("status") or ("ok" if not self.partial else "failed"))
+
+    @property
+    def never_finished(self) -> bool:
+        """True for a folder whose ``run.json`` still says ``running`` (killed or crashed)."""
+        return self.metadata.get("status") == "running"
+
+    def save(self, directory: str | os.PathLike, *, overwrite: bool = True) -> Path:
+        """Write ``results.csv`` and ``run.json`` into ``directory`` (created); return it.
+
+        The folder is locked while writing; ``run.json`` is removed first and written
+        last (atomically), so the folder never pairs an old ``run.json`` with new rows.
+        With ``overwrite=False`` a folder that holds a run is refused
+        (:class:`~armcosim.outputs.OutputError`).
+        """
+        from .outputs import prepare_output_dir
 
         d = Path(directory)
-        d.mkdir(parents=True, exist_ok=True)
-        write_csv(str(d / "results.csv"), self.data)
-        meta = dict(self.metadata)
-        meta["partial"] = self.partial
-        meta["error"] = self.error
-        (d / "run.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
+        lock = prepare_output_dir(d, existing=RUN_FILES, overwrite=overwrite, what="run folder",
+                                  describe=describe_run_folder)
+        try:
+            w = ResultsWriter(d)
+            w.start(self.columns, self.metadata)
+            w.finish(self)
+        finally:
+            lock.release()
         return d
 
 
+#: What a run folder holds, in the order ``--overwrite`` removes them (``run.json``
+#: first: without it the folder reads as "not a finished run", never as a mix).
+RUN_FILES = ("run.json", "results.csv", "plots")
+
+#: Rows are appended to ``results.csv`` at least this often while a run steps (s) ...
+FLUSH_SECONDS = 1.0
+#: ... or when this many rows are waiting.
+FLUSH_ROWS = 20000
+
+
+def write_run_json(directory: str | os.PathLike, meta: dict) -> Path:
+    """Write ``directory/run.json`` atomically (the one function that writes it)."""
+    from .outputs import atomic_write
+
+    return atomic_write(Path(directory) / "run.json", json.dumps(meta, indent=2, default=str) + "\n")
+
+
+def _csv_lines(block: np.ndarray) -> bytes:
+    """Rows of floats as fmpy's ``write_csv`` writes them (shortest round-trip repr)."""
+    if len(block) == 0:
+        return b""
+    return ("\n".join(",".join(map(str, row)) for row in block.tolist()) + "\n").encode("ascii")
+
+
+class ResultsWriter:
+    """Streams a run into a folder: ``run.json`` (status ``running``) first, rows appended
+    to ``results.csv`` as they are recorded, ``run.json`` replaced at the end.
+
+    A crash at any moment (``SIGKILL``, ``abort()`` in an FMU) leaves ``run.json`` saying
+    ``running`` beside the rows written so far (at most :data:`FLUSH_SECONDS` or
+    :data:`FLUSH_ROWS` lost; a last line cut mid-row is dropped by :func:`load`).
+    The caller holds the folder's lock and has removed an old run (see
+    :func:`armcosim.outputs.prepare_output_dir`).
+    """
+
+    def __init__(self, directory: str | os.PathLike, *, flush_seconds: float | None = None,
+                 flush_rows: int | None = None):
+        self.directory = Path(directory)
+        self.csv_path = self.directory / "results.csv"
+        self.flush_seconds = FLUSH_SECONDS if flush_seconds is None else flush_seconds
+        self.flush_rows = FLUSH_ROWS if flush_rows is None else flush_rows
+        self.rows_written = 0
+        self.fd: int | None = None
+        self._last = 0.0
+        self._meta: dict = {}
+
+    def start(self, columns: Sequence[str], meta: dict) -> None:
+        """Write ``run.json`` (status ``running``) and the CSV header."""
+        import socket
+        import time
+
+        from .outputs import append_bytes, open_new_for_append
+
+        self._meta = {**meta, "status": "running", "partial": True, "error": None, "columns": list(columns),
+                      "writer": {"pid": os.getpid(), "host": socket.gethostname(),
+                                 "started": time.strftime("%Y-%m-%dT%H:%M:%S")}}
+        write_run_json(self.directory, self._meta)
+        self.fd = open_new_for_append(self.csv_path)
+        append_bytes(self.fd, (",".join(f'"{c}"' for c in columns) + "\n").encode("utf-8"), self.csv_path)
+        self._last = time.monotonic()
+
+    def due(self, pending_rows: int) -> bool:
+        """True when the rows waiting should be appended now."""
+        import time
+
+        return pending_rows >= self.flush_rows or (pending_rows > 0 and
+                                                   time.monotonic() - self._last >= self.flush_seconds)
+
+    def append(self, block: np.ndarray) -> None:
+        """Append rows (a 2-D float array in column order, ``time`` first)."""
+        import time
+
+        from .outputs import append_bytes
+
+        if self.fd is None:
+            raise RuntimeError("ResultsWriter.append before start()")
+        append_bytes(self.fd, _csv_lines(block), self.csv_path)
+        self.rows_written += len(block)
+        self._last = time.monotonic()
+
+    def finish(self, result: "SimulationResult") -> None:
+        """Append the rows not yet written, ``fsync``, then replace ``run.json`` with the final metadata."""
+        from .outputs import path_problem
+
+        if self.fd is None:
+            raise RuntimeError("ResultsWriter.finish before start()")
+        data = result.data
+        rest = data[self.rows_written:]
+        if len(rest):
+            block = np.column_stack([rest[n] for n in data.dtype.names]) if data.dtype.names else rest
+            self.append(block)
+        try:
+            os.fsync(self.fd)
+        except OSError as e:
+            raise path_problem(self.csv_path, "write the file", e, during_run=True) from None
+        finally:
+            self.close()
+        meta = {k: v for k, v in self._meta.items() if k != "writer"}
+        meta.update(result.metadata)
+        meta["partial"] = result.partial
+        meta["error"] = result.error
+        meta["rows"] = len(data)
+        write_run_json(self.directory, meta)
+
+    def close(self) -> None:
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
+
+
+def describe_run_folder(directory: str | os.PathLike) -> str:
+    """A few words on the run a folder holds: ``"status ok"``, ``"never finished"`` ..."""
+    try:
+        meta = json.loads((Path(directory) / "run.json").read_text())
+    except (OSError, ValueError):
+        return "no readable run.json"
+    st = meta.get("status")
+    return "never finished" if st == "running" else f"status {st}"
+
+
+def read_results_csv(path: str | os.PathLike, *, columns: Sequence[str] | None = None) -> tuple[np.ndarray, int]:
+    """Read a ``results.csv``; return ``(data, cut)``: the complete rows, and 1 if a last line
+    cut mid-row (a run killed while writing) was dropped, else 0.
+
+    Raises
+    ------
+    OutputError
+        Not a regular file, unreadable, or malformed before its last line.
+    """
+    from .outputs import OutputError, check_input_file, path_problem
+
+    p = check_input_file(path, what="a results.csv")
+    try:
+        raw = p.read_bytes()
+    except OSError as e:
+        raise path_problem(p, "read the file", e) from None
+    lines = raw.split(b"\n")
+    cut = 0
+    if lines and lines[-1] == b"":
+        lines.pop()                        # the file ends with a complete line
+    elif lines:
+        lines.pop()                        # cut mid-line by a crash: not a row
+        cut = 1
+    if not lines:
+        if columns is None:
+            raise OutputError(p, "is empty (no header line): the run was killed before it wrote anything")
+        names = list(columns)
+    else:
+        names = [n.strip().strip('"') for n in lines[0].decode("utf-8", "replace").split(",")]
+    body = lines[1:]
+    dtype = np.dtype([(n, np.float64) for n in names])
+    commas = len(names) - 1
+    bad = [i for i, line in enumerate(body) if line.count(b",") != commas]
+    if bad:
+        i = bad[0]
+        raise OutputError(p, f"line {i + 2} has {body[i].count(b',') + 1} values, expected {len(names)} "
+                             f"(the header's); the file is damaged")
+    try:
+        flat = np.array(b",".join(body).split(b",") if body else [], dtype="S").astype(np.float64)
+    except ValueError as e:
+        raise OutputError(p, f"a value is not a number ({e}); the file is damaged") from None
+    arr = flat.reshape(len(body), len(names))
+    data = np.empty(len(body), dtype=dtype)
+    for j, n in enumerate(names):
+        data[n] = arr[:, j]
+    return data, cut
+
+
 def load(directory: str | os.PathLike) -> SimulationResult:
-    """Read a run folder written by :meth:`SimulationResult.save`."""
-    from fmpy.util import read_csv
+    """Read a run folder written by :meth:`SimulationResult.save` or a streamed run.
+
+    A folder whose ``run.json`` says ``running`` loads as ``partial`` with an ``error``
+    saying whether the run is still going (a live process holds the folder) or never
+    finished (killed or crashed: the rows it wrote are kept).
+
+    Raises
+    ------
+    OutputError
+        One line: no such folder, no ``run.json`` (never started or not a run folder),
+        unreadable or damaged files.
+    """
+    from .outputs import OutputError, check_input_file, folder_in_use, path_problem
 
     d = Path(directory)
-    meta = json.loads((d / "run.json").read_text())
-    data = read_csv(str(d / "results.csv"))
-    return SimulationResult(data=data, metadata=meta, partial=bool(meta.get("partial")), error=meta.get("error"))
+    if not d.is_dir():
+        raise OutputError(d, "no such run folder" if not d.exists() else "is not a folder; expected a run folder")
+    rj = d / "run.json"
+    if not rj.exists():
+        why = ("has results.csv but no run.json: the run was interrupted while starting or being replaced"
+               if (d / "results.csv").exists() else "is not a run folder (no run.json)")
+        raise OutputError(d, why)
+    check_input_file(rj, what="a run.json")
+    try:
+        meta = json.loads(rj.read_text())
+    except OSError as e:
+        raise path_problem(rj, "read the file", e) from None
+    except ValueError as e:
+        raise OutputError(rj, f"is not valid JSON ({e})") from None
+    if not isinstance(meta, dict):
+        raise OutputError(rj, "is not a run.json (expected a JSON object)")
+    csv_path = d / "results.csv"
+    running = meta.get("status") == "running"
+    if not csv_path.exists():
+        if not running:
+            raise OutputError(d, "has run.json but no results.csv")
+        data, cut = read_results_csv_or_empty(meta.get("columns") or ["time"]), 0
+    else:
+        data, cut = read_results_csv(csv_path, columns=meta.get("columns"))
+    error = meta.get("error")
+    partial = bool(meta.get("partial"))
+    if running:
+        partial = True
+        t = f", last t = {data['time'][-1]:.9g} s" if len(data) else ""
+        if folder_in_use(d):
+            error = f"the run is still going (another process is writing it); {len(data)} rows so far{t}"
+        else:
+            error = (f"the run never finished (run.json says 'running' and no process is writing it: killed or "
+                     f"crashed); the {len(data)} rows it wrote are kept{t}")
+    elif cut:
+        error = (error + "; " if error else "") + "results.csv ends in a cut line (dropped)"
+    return SimulationResult(data=data, metadata=meta, partial=partial, error=error)
+
+
+def read_results_csv_or_empty(columns: Sequence[str]) -> np.ndarray:
+    return np.empty(0, dtype=np.dtype([(n, np.float64) for n in columns]))

@@ -57,7 +57,7 @@ def test_cli_run_failure_exit_1_no_traceback(fmu_dir, write_scenario, tmp_path, 
     assert "armcosim run: error: src: fmi2DoStep(t=0.5, h=0.1) returned error at t = 0.5 s." in err
     assert f"partial results (6 rows, last t = 0.5 s) written to {tmp_path / 'o'}/" in err
     with pytest.raises(StepError):
-        main(["run", str(path), "--out", str(tmp_path / "o"), "--debug"])
+        main(["run", str(path), "--out", str(tmp_path / "o"), "--overwrite", "--debug"])
 
 
 def test_non_finite_output_names_variable_and_time(fmu_dir, write_scenario):

@@ -125,7 +125,7 @@ owner = { anything = [1, 2] }
     assert set(meta["components"]["src"]) >= {"fmu", "sha256", "guid", "modelName", "generationTool", "time_s"}
     assert set(meta["versions"]) == {"armcosim", "fmpy", "numpy", "python"}
     assert meta["columns"] == res.columns and meta["partial"] is False
-    assert cli.main(["run", str(path), "--out", str(out), "--quiet"]) == 0
+    assert cli.main(["run", str(path), "--out", str(out), "--quiet", "--overwrite"]) == 0
     assert capsys.readouterr().out == ""
 
 

@@ -16,6 +16,7 @@ from ..errors import ScenarioError, StepError
 from ..scenario import Scenario, load_scenario
 from .algorithms import Algorithm, GaussSeidel, Jacobi, Op, Plan, get_algorithm
 from .execution import Execution
+from .limits import check_limits
 from .observers import Observer, ProgressObserver, ValueObserver
 from .system import ComponentInfo, Link, System, VariableInfo, read_component_info, resolve
 
@@ -58,13 +59,15 @@ def check_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None
                 problems = err.problems + [p for p in more.problems if p not in err.problems]
                 raise ScenarioError(err.path, problems) from None
             raise ScenarioError(err.path, err.problems) from None
-    return resolve(sc)
+    system = resolve(sc)
+    check_limits(system)
+    return system
 
 
 def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None = None, step: float | None = None,
                  algorithm: str | None = None, set: Mapping[str, Any] | None = None,
                  fmu_path: Sequence[str | os.PathLike] | None = None, out: str | os.PathLike | None = None,
-                 observers: Sequence[Observer] = (), progress: bool | None = None):
+                 overwrite: bool = False, observers: Sequence[Observer] = (), progress: bool | None = None):
     """Run a scenario file and return its :class:`~armcosim.results.SimulationResult`.
 
     Parameters
@@ -80,7 +83,12 @@ def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None =
     fmu_path : sequence of path-like, optional
         Extra folders to search for FMUs.
     out : path-like, optional
-        If given, write ``results.csv`` and ``run.json`` there (also for a partial run).
+        Stream the run into this folder: ``run.json`` (status ``running``) at the start,
+        rows appended to ``results.csv`` while stepping, ``run.json`` replaced at the end
+        (also for a failed or interrupted run).  Checked, created and locked before
+        anything runs (:func:`armcosim.outputs.prepare_output_dir`).
+    overwrite : bool
+        Replace a run the folder already holds (default: refuse, the old run is kept).
     observers : sequence of Observer, optional
     progress : bool or None, optional
         Progress bar: ``None`` = only on a terminal for runs longer than about 2 s.
@@ -93,24 +101,66 @@ def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None =
     ------
     ScenarioError
         Invalid scenario or overrides (nothing was run).
+    OutputError
+        ``out`` cannot be used (nothing was run), or writing failed during the run
+        (``err.during_run``; the rows written so far are kept).
     StepError
         The run failed; ``err.result`` holds the partial result (saved to ``out``
         when given).
+    Interrupted
+        SIGINT or SIGTERM (a ``KeyboardInterrupt``): the run stopped at the next
+        communication point; ``err.result`` holds what was recorded (saved to ``out``).
     """
+    from ..outputs import OutputError, check_free_space, prepare_output_dir
+    from ..results import RUN_FILES, ResultsWriter, describe_run_folder
+    from ..signals import Interrupted, deferred_signals
+
     system = check_scenario(scenario, stop=stop, step=step, algorithm=algorithm, set=set, fmu_path=fmu_path)
-    ex = Execution(system, observers=observers, progress=progress)
-    try:
-        with ex:
-            result = ex.run()
-    except StepError as e:
-        res = getattr(e, "result", None)
-        if out is not None and res is not None:
-            res.save(out)
-        raise
-    except KeyboardInterrupt:
-        if out is not None and ex.result is not None:
-            ex.result.save(out)
-        raise
+    lock = writer = None
     if out is not None:
-        result.save(out)
-    return result
+        lock = prepare_output_dir(out, existing=RUN_FILES, overwrite=overwrite, what="run folder",
+                                  describe=describe_run_folder)
+        exp = system.experiment
+        rows = exp.n_steps // system.scenario.output.interval + 2
+        try:
+            check_free_space(out, rows * (1 + len(system.columns)) * 12, what="results.csv")
+        except BaseException:
+            lock.release()
+            raise
+        writer = ResultsWriter(out)
+    try:
+        with deferred_signals() as flag:
+            ex = Execution(system, observers=observers, progress=progress, sink=writer, stop=flag)
+            try:
+                with ex:
+                    result = ex.run()
+            except (StepError, OutputError) as e:
+                _finish(writer, getattr(e, "result", None), e)
+                raise
+            except KeyboardInterrupt:
+                res = ex.result
+                _finish(writer, res, None)
+                err = Interrupted(flag[0], res.error if res is not None else "")
+                err.result = res
+                raise err from None
+            _finish(writer, result, None)
+        return result
+    finally:
+        if writer is not None:
+            writer.close()
+        if lock is not None:
+            lock.release()
+
+
+def _finish(writer, result, error) -> None:
+    """Write what was recorded and the final run.json; a write error during a failed run is noted in it."""
+    from ..outputs import OutputError
+
+    if writer is None or result is None or writer.fd is None:
+        return
+    try:
+        writer.finish(result)
+    except OutputError as e:
+        if error is None:
+            raise
+        log.error("%s (while saving the partial results of a failed run)", e)

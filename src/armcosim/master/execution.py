@@ -53,6 +53,7 @@ import numpy as np
 
 from ..archive import extract_fmu, make_extraction_dir
 from ..errors import ArmCosimError, StepError
+from ..outputs import OutputError
 from .algorithms import Op, get_algorithm
 from .observers import Observer, ProgressObserver
 from .system import System
@@ -285,8 +286,11 @@ class Execution:
     ...     result = ex.run()
     """
 
-    def __init__(self, system: System, *, observers: Sequence[Observer] = (), progress: bool | None = None):
+    def __init__(self, system: System, *, observers: Sequence[Observer] = (), progress: bool | None = None,
+                 sink=None, stop: list | None = None):
         self.system = system
+        self.sink = sink            # a results.ResultsWriter: rows streamed to disk while stepping
+        self.stop = stop if stop is not None else [0]   # stop[0] != 0: stop at the next communication point
         self.observers = tuple(observers)
         self.progress = progress
         self.algorithm = get_algorithm(system.algorithm)
@@ -669,7 +673,13 @@ class Execution:
         for o in self.observers:
             o.started(sysm, columns=self._column_names())
         bar = None
+        sink = self.sink
+        stop = self.stop
+        cols = np.array([0] + self._column_index(), dtype=np.intp)
+        written = 0
         try:
+            if sink is not None:
+                sink.start(["time"] + self._column_names(), self._metadata(0.0, "running", None))
             self._initialize()
             spent = self._spent
             pc = _time.perf_counter
@@ -692,6 +702,8 @@ class Execution:
             prop, adv = plan_for(0)
             self._run_ops(prop, t_start)
             self._after_point(0, t_start, every)
+            if stop[0]:
+                raise KeyboardInterrupt
             while k < N:
                 k_end = min(N, k + chunk)
                 while k < k_end:
@@ -755,9 +767,14 @@ class Execution:
                     if observers:
                         for o in observers:
                             o.stepped(k, t_now, S)
+                    if stop[0]:
+                        raise KeyboardInterrupt
+                if sink is not None and sink.due(self._nrec - written):
+                    sink.append(rec[written:self._nrec][:, cols])
+                    written = self._nrec
                 if show_bar:
                     bar = self._progress(bar, k, N, wall0)
-        except StepError as e:
+        except (StepError, OutputError) as e:
             error = e
         except KeyboardInterrupt:
             interrupted = True
@@ -769,7 +786,8 @@ class Execution:
         for o in self.observers:
             o.finished(status)
         if interrupted:
-            msg = f"interrupted by the user (KeyboardInterrupt) at t = {t_now:.9g} s"
+            why = {2: "SIGINT (Ctrl-C)", 15: "SIGTERM"}.get(stop[0], "the user (KeyboardInterrupt)")
+            msg = f"interrupted by {why} at t = {t_now:.9g} s"
         else:
             msg = None if error is None else str(error)
         result = SimulationResult.from_recording(

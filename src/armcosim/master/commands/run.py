@@ -10,10 +10,14 @@ from . import add_override_arguments, overrides
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("run", help="run a scenario",
                               description="Run a scenario and write DIR/results.csv and DIR/run.json "
-                                          "(default DIR: runs/<scenario name>). Exit code 0, 1 (the run failed; "
-                                          "partial results are written) or 2 (invalid scenario).")
+                                          "(default DIR: runs/<scenario name>), streamed while the run steps. Exit code 0, "
+                                          "1 (the run failed; partial results are kept), 2 (invalid scenario or "
+                                          "output folder), 130/143 (stopped by SIGINT/SIGTERM at a communication "
+                                          "point; partial results kept).")
     p.add_argument("scenario", help="scenario .toml file")
-    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: runs/<scenario name>)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: runs/<scenario name>); "
+                   "a folder that holds a run is refused unless --overwrite")
+    p.add_argument("--overwrite", action="store_true", help="replace the run the output folder holds")
     add_override_arguments(p)
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
@@ -40,7 +44,18 @@ def run(args) -> int:
     out = Path(args.out) if args.out else Path("runs") / Path(args.scenario).stem
     kw = overrides(args)
     try:
-        result = run_scenario(args.scenario, out=out, progress=False if args.no_progress else None, **kw)
+        result = run_scenario(args.scenario, out=out, overwrite=args.overwrite,
+                              progress=False if args.no_progress else None, **kw)
+    except KeyboardInterrupt as e:
+        from ...signals import exit_code_for
+        res = getattr(e, "result", None)
+        if args.debug:
+            raise
+        print(f"armcosim run: {e}", file=sys.stderr)
+        if res is not None:
+            print(f"armcosim run: partial results ({len(res.data)} rows) written to {out}/ (status interrupted)",
+                  file=sys.stderr)
+        return exit_code_for(e)
     except StepError as e:
         res = getattr(e, "result", None)
         if args.debug:

@@ -1,0 +1,411 @@
+"""Nothing lost, whatever happens (issue 15): streamed results, output-folder policy, signals, kills.
+
+Root causes and their tests:
+
+* results written only at the end, in place -> ``test_rows_are_on_disk_while_the_run_steps``,
+  ``test_sigkill_at_random_moments_leaves_a_loadable_or_never_finished_folder``;
+* an old run.json beside new rows -> ``test_existing_run_is_kept_unless_overwrite`` and the
+  kill test (every kill goes into a folder holding an older, different run);
+* two writers in one folder -> ``test_second_writer_is_refused_before_running``;
+* ``--out`` a file / unwritable, disk full -> ``test_out_problems_are_one_line_before_simulating``;
+* Ctrl-C inside a pythonfmu slave became an FMU 'fatal' -> ``test_signal_inside_a_python_slave_*``;
+* SIGTERM lost everything -> ``test_cli_sigterm_and_sigint_exit_codes``.
+"""
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from armcosim import run_scenario
+from armcosim.cli import main
+from armcosim.errors import StepError
+from armcosim.outputs import DirLock, OutputError, folder_in_use
+from armcosim.results import load, read_results_csv
+from armcosim.signals import Interrupted
+
+pytestmark = [pytest.mark.fmu, pytest.mark.integration]
+
+HERE = Path(__file__).resolve().parent
+
+CHAIN = """
+[experiment]
+stop = {stop}
+step = {step}
+[components.src]
+fmu = "CSource.fmu"
+parameters = {{ slope = {slope} }}
+[components.int]
+fmu = "CIntegrator.fmu"
+[components.gain]
+fmu = "CGain.fmu"
+parameters = {{ k = 2.0 }}
+[[connections]]
+from = "src.y"
+to = "int.u"
+[[connections]]
+from = "int.y"
+to = "gain.u"
+"""
+
+
+@pytest.fixture(scope="module")
+def signal_fmu(fmu_dir):
+    """The pythonfmu slave that signals its own process from inside do_step (built once)."""
+    out = fmu_dir / "AmSignalTestSlave.fmu"
+    if not out.exists():
+        subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f",
+                        str(HERE / "py_slaves" / "am_signal_test_slave.py"), "-d", str(fmu_dir)],
+                       check=True, capture_output=True)
+    return out
+
+
+def _chain(write_scenario, *, stop=1.0, step=0.01, slope=1.0, name="s.toml"):
+    return write_scenario(CHAIN.format(stop=stop, step=step, slope=slope), name)
+
+
+# --------------------------------------------------------------------------- folder policy
+
+
+def test_existing_run_is_kept_unless_overwrite(fmu_dir, write_scenario, tmp_path, capsys):
+    path = _chain(write_scenario)
+    out = tmp_path / "run"
+    first = run_scenario(path, out=out)
+    before = {n: (out / n).read_bytes() for n in ("run.json", "results.csv")}
+    with pytest.raises(OutputError, match=r"already holds a run \(run.json, results.csv; status ok\); it is kept: "
+                                          r"give --overwrite"):
+        run_scenario(path, out=out, set={"src.slope": 3.0})
+    assert {n: (out / n).read_bytes() for n in before} == before          # untouched
+    assert main(["run", str(path), "--out", str(out), "--set", "src.slope=3.0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and str(out) in err
+    second = run_scenario(path, out=out, set={"src.slope": 3.0}, overwrite=True)
+    got = load(out)
+    np.testing.assert_array_equal(got.data, second.data)                  # bit-identical round trip
+    assert got.status == "ok" and got.metadata["overrides"] == {"set": {"src.slope": 3.0}}
+    assert not np.array_equal(second["int.y"], first["int.y"])
+    # --overwrite removes only armcosim's own files
+    (out / "notes.txt").write_text("mine")
+    run_scenario(path, out=out, overwrite=True)
+    assert (out / "notes.txt").read_text() == "mine"
+
+
+def test_second_writer_is_refused_before_running(fmu_dir, write_scenario, tmp_path):
+    path = _chain(write_scenario)
+    out = tmp_path / "busy"
+    out.mkdir()
+    with DirLock(out):
+        assert folder_in_use(out)
+        with pytest.raises(OutputError, match=r"busy: in use by another armcosim process \(pid \d+"):
+            run_scenario(path, out=out)
+        assert not (out / "run.json").exists() and not (out / "results.csv").exists()
+    assert not folder_in_use(out)
+    run_scenario(path, out=out)
+
+
+def test_two_cli_runs_into_one_folder_at_once(fmu_dir, write_scenario, tmp_path):
+    """Issue 15 item 1: two runs into the same --out at once gave one CSV with lines of both."""
+    path = _chain(write_scenario, stop=20.0, step=1e-4)
+    out = tmp_path / "both"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    cmd = [sys.executable, "-m", "armcosim.cli", "run", str(path), "--out", str(out), "--quiet", "--no-progress"]
+    a = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_for(out / "run.json")
+    b = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    ra = a.communicate(timeout=300)
+    assert b.returncode == 2 and "in use by another armcosim process" in b.stderr, b.stderr
+    assert a.returncode == 0, ra[1]
+    res = load(out)
+    assert res.status == "ok" and len(res.data) == 200001
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_read_only_out_is_refused_before_simulating(fmu_dir, write_scenario, tmp_path):
+    path = _chain(write_scenario)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        with pytest.raises(OutputError, match="permission denied"):
+            run_scenario(path, out=ro)
+    finally:
+        ro.chmod(0o700)
+
+
+def test_out_problems_are_one_line_before_simulating(fmu_dir, write_scenario, tmp_path, capsys, monkeypatch):
+    path = _chain(write_scenario)
+    a_file = tmp_path / "file.txt"
+    a_file.write_text("x")
+    assert main(["run", str(path), "--out", str(a_file)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"armcosim run: error: {a_file}: is a file; --out expects a folder (it is created when missing)\n"
+    under_file = a_file / "sub"
+    assert main(["run", str(path), "--out", str(under_file)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"armcosim run: error: {under_file}: cannot create the run folder: ") and err.count("\n") == 1
+    # disk full: refused with the numbers before anything runs (statvfs reports 1 block free)
+    import armcosim.outputs as outputs
+
+    class Tiny:
+        f_bavail, f_frsize = 1, 4096
+    monkeypatch.setattr(outputs.os, "statvfs", lambda p: Tiny())
+    full = tmp_path / "full"
+    assert main(["run", str(path), "--out", str(full)]) == 2
+    err = capsys.readouterr().err
+    assert "results.csv needs about" in err and "but the device has 4 KiB free" in err
+    assert not (full / "run.json").exists()
+
+
+def test_write_error_during_the_run_is_one_line_exit_1(fmu_dir, write_scenario, tmp_path, capsys, monkeypatch):
+    """ENOSPC while appending rows: the run stops as failed, the rows written are kept, one line, exit 1."""
+    import errno
+
+    import armcosim.outputs as outputs
+    import armcosim.results as results
+
+    path = _chain(write_scenario, stop=2.0, step=1e-3)
+    monkeypatch.setattr(results, "FLUSH_ROWS", 100)
+    real = outputs._write_all
+    calls = [0]
+
+    def failing(fd, data):
+        if bytes(data[:1]).isdigit():           # a block of rows (not run.json, not the header)
+            calls[0] += 1
+            if calls[0] == 3:                   # the third block of rows hits a full disk
+                raise OSError(errno.ENOSPC, "No space left on device")
+        real(fd, data)
+    monkeypatch.setattr(outputs, "_write_all", failing)
+    out = tmp_path / "enospc"
+    code = main(["run", str(path), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1, err
+    assert err.count("\n") == 1 and "results.csv: cannot append to the file: no space left on the device" in err
+    res = load(out)
+    assert res.status == "failed" and "no space left" in res.error
+    assert len(res.data) >= 200 and res.data["time"][0] == 0.0
+
+
+# --------------------------------------------------------------------------- streaming
+
+
+def test_rows_are_on_disk_while_the_run_steps(fmu_dir, write_scenario, tmp_path, monkeypatch):
+    """run.json says 'running' from the first step; rows reach results.csv during the run."""
+    import armcosim.results as results
+    from armcosim.master import ValueObserver  # noqa: F401 - the observer protocol
+
+    monkeypatch.setattr(results, "FLUSH_SECONDS", 0.0)     # every chunk of 256 steps
+    path = _chain(write_scenario, stop=2.0, step=1e-3)
+    out = tmp_path / "live"
+    seen = []
+
+    class Peek:
+        def started(self, system, columns):
+            pass
+
+        def stepped(self, k, t, values):
+            if k in (1000, 1900):
+                seen.append(load(out))
+
+        def finished(self, status):
+            pass
+    final = run_scenario(path, out=out, observers=[Peek()])
+    assert [r.never_finished for r in seen] == [True, True]
+    assert all("still going" in r.error for r in seen)
+    assert 0 < len(seen[0].data) < len(seen[1].data) < len(final.data)
+    n = len(seen[1].data)
+    np.testing.assert_array_equal(seen[1].data, final.data[:n])
+    done = load(out)
+    assert done.status == "ok" and not done.partial and done.metadata["rows"] == 2001
+
+
+def test_cut_last_line_is_dropped_and_said(tmp_path):
+    d = tmp_path / "cut"
+    d.mkdir()
+    (d / "results.csv").write_text('"time","a.y"\n0,1\n0.5,2\n1,3')
+    (d / "run.json").write_text(json.dumps({"status": "running", "columns": ["time", "a.y"]}))
+    res = load(d)
+    assert res.never_finished and res.partial and "never finished" in res.error
+    np.testing.assert_array_equal(res["a.y"], [1.0, 2.0])
+    data, cut = read_results_csv(d / "results.csv")
+    assert cut == 1 and len(data) == 2
+    (d / "results.csv").write_text('"time","a.y"\n0,1\n0.5\n1,3\n')
+    with pytest.raises(OutputError, match=r"line 3 has 1 values, expected 2"):
+        load(d)
+
+
+def test_plot_says_partial_never_finished_and_refuses_empty_or_cut(fmu_dir, write_scenario, tmp_path, capsys):
+    """Issue 15 item 6/7: plot on a half-written folder, a cut CSV or 0 rows gave tracebacks; a partial
+    run was plotted without a word."""
+    path = _chain(write_scenario)
+    out = tmp_path / "p"
+    run_scenario(path, out=out)
+    assert main(["plot", str(out)]) == 0
+    assert capsys.readouterr().err == ""
+    assert (out / "plots" / "generic.png").exists() or list((out / "plots").glob("*.png"))
+    assert main(["plot", str(out)]) == 2                                   # PNGs kept unless --overwrite
+    assert "already holds a plots" in capsys.readouterr().err
+    assert main(["plot", str(out), "--overwrite"]) == 0
+    capsys.readouterr()
+    # never finished: run.json 'running', last line cut
+    meta = json.loads((out / "run.json").read_text())
+    meta["status"] = "running"
+    (out / "run.json").write_text(json.dumps(meta))
+    text = (out / "results.csv").read_text()
+    (out / "results.csv").write_text(text[:len(text) // 2])
+    assert main(["plot", str(out), "--overwrite"]) == 0
+    err = capsys.readouterr().err
+    assert "note: " in err and "partial run (never finished)" in err and "Traceback" not in err
+    # 0 rows, no results.csv, not a folder: one line, exit 2
+    (out / "results.csv").write_text(text.splitlines()[0] + "\n")
+    meta["status"] = "failed"
+    (out / "run.json").write_text(json.dumps(meta))
+    for target, words in ((out, "the run recorded no rows (status failed); nothing to plot"),
+                          (tmp_path / "nope", "no such run folder"), (path, "is not a folder")):
+        assert main(["plot", str(target)]) == 2
+        err = capsys.readouterr().err
+        assert words in err and err.count("\n") == 1, err
+
+
+# --------------------------------------------------------------------------- signals
+
+
+def test_signal_inside_a_python_slave_stops_at_the_next_point_not_fatal(fmu_dir, signal_fmu, write_scenario,
+                                                                        tmp_path):
+    """Issue 15 item 2: Ctrl-C landing in a pythonfmu do_step became 'fmi2DoStep returned fatal'."""
+    path = write_scenario("""
+[experiment]
+stop = 1.0
+step = 0.01
+[components.py]
+fmu = "AmSignalTestSlave.fmu"
+parameters = { signal_at = 0.5, signum = 2 }
+""")
+    with pytest.raises(Interrupted) as err:
+        run_scenario(path, out=tmp_path / "sig")
+    e = err.value
+    assert isinstance(e, KeyboardInterrupt) and e.exit_code == 130
+    assert "fatal" not in str(e) and "interrupted by SIGINT (Ctrl-C) at t = 0.51 s" in str(e)
+    res = load(tmp_path / "sig")
+    assert res.status == "interrupted" and res.partial
+    np.testing.assert_allclose(res["time"][-1], 0.51, rtol=1e-12)       # the point after the step it landed in
+    np.testing.assert_allclose(res["py.y"], res["time"], rtol=1e-12)    # every row complete and right
+
+
+def test_cli_sigterm_and_sigint_exit_codes(fmu_dir, signal_fmu, write_scenario, tmp_path):
+    for signum, code, name in ((signal.SIGTERM, 143, "SIGTERM"), (signal.SIGINT, 130, "SIGINT")):
+        path = write_scenario(f"""
+[experiment]
+stop = 1.0
+step = 0.01
+[components.py]
+fmu = "AmSignalTestSlave.fmu"
+parameters = {{ signal_at = 0.3, signum = {int(signum)} }}
+""", f"s{int(signum)}.toml")
+        out = tmp_path / name
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+        done = subprocess.run([sys.executable, "-m", "armcosim.cli", "run", str(path), "--out", str(out),
+                               "--no-progress"], env=env, capture_output=True, text=True, timeout=120)
+        assert done.returncode == code, done.stderr
+        assert "Traceback" not in done.stderr and f"interrupted by {name}" in done.stderr
+        res = load(out)
+        assert res.status == "interrupted" and res["time"][-1] == pytest.approx(0.31)
+
+
+# --------------------------------------------------------------------------- SIGKILL at random moments
+
+
+def _wait_for(p: Path, timeout: float = 60.0) -> None:
+    t_end = time.monotonic() + timeout
+    while not p.exists():
+        if time.monotonic() > t_end:
+            raise AssertionError(f"{p} did not appear")
+        time.sleep(0.002)
+
+
+def test_sigkill_at_random_moments_leaves_a_loadable_or_never_finished_folder(fmu_dir, write_scenario, tmp_path):
+    """20 SIGKILLs while stepping and while finishing, each into a folder holding an older, different run.
+
+    Oracle: two uninterrupted runs (slope 1 = the old run, slope 2 = the new one).  After
+    each kill the folder must either load as the complete new run (bit-identical), or as
+    a never-finished new run whose rows are a bit-identical prefix of the new run's, or be
+    refused as 'not a finished run' (killed between removing the old run and starting):
+    never old rows under a new run.json, never a new run.json over old rows.
+    """
+    stop, step = 5.0, 1e-4
+    path = _chain(write_scenario, stop=stop, step=step, slope=2.0)
+    old_path = _chain(write_scenario, stop=stop, step=step, slope=1.0, name="old.toml")
+    ref_new = run_scenario(path, out=tmp_path / "ref_new").data
+    ref_old_dir = tmp_path / "ref_old"
+    t0 = time.monotonic()
+    ref_old = run_scenario(old_path, out=ref_old_dir).data
+    run_s = time.monotonic() - t0
+    assert not np.array_equal(ref_old["int.y"], ref_new["int.y"])
+    rng = random.Random(15)
+    # half while stepping, half around the end (writing the last rows, fsync, run.json)
+    delays = [rng.uniform(0, run_s) for _ in range(10)] + [rng.uniform(0.8 * run_s, 1.3 * run_s) for _ in range(10)]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    outcomes = {"complete": 0, "never finished": 0, "no run.json": 0}
+    for i, delay in enumerate(delays):
+        out = tmp_path / f"k{i}"
+        out.mkdir()
+        for n in ("run.json", "results.csv"):                       # an older, different run is there
+            (out / n).write_bytes((ref_old_dir / n).read_bytes())
+        proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(path), str(out)], env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        # wait until the child has the folder (the lock's holder note names it), then the delay
+        _wait_until(lambda: b'"pid": %d' % proc.pid in _read(out / ".armcosim.lock") or proc.poll() is not None)
+        time.sleep(delay)
+        proc.kill()
+        proc.wait()
+        try:
+            res = load(out)
+        except OutputError as e:
+            assert "no run.json" in str(e) or "is not a run folder" in str(e), e
+            assert not (out / "results.csv").exists() or _csv_is_old(out, ref_old), f"kill {i}: mixed folder"
+            outcomes["no run.json"] += 1
+            continue
+        assert res.metadata["overrides"] == {}                      # the new run's run.json ...
+        assert res.metadata["scenario"]["path"] == str(path)
+        n = len(res.data)
+        np.testing.assert_array_equal(res.data, ref_new[:n])        # ... over the new run's rows only
+        if res.never_finished:
+            assert "never finished" in res.error and res.partial
+            outcomes["never finished"] += 1
+        else:
+            assert res.status == "ok" and n == len(ref_new) and not res.partial
+            outcomes["complete"] += 1
+    assert sum(outcomes.values()) == 20
+    assert outcomes["never finished"] >= 5, outcomes                # most kills land while stepping
+
+
+# what `armcosim run --overwrite` does, without the CLI's start-up (it imports every command)
+_CHILD = ("import sys; from armcosim.master import run_scenario; "
+          "run_scenario(sys.argv[1], out=sys.argv[2], overwrite=True, progress=False)")
+
+
+def _read(p: Path) -> bytes:
+    try:
+        return p.read_bytes()
+    except OSError:
+        return b""
+
+
+def _wait_until(cond, timeout: float = 60.0) -> None:
+    t_end = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > t_end:
+            raise AssertionError("timed out")
+        time.sleep(0.001)
+
+
+def _csv_is_old(out: Path, ref_old) -> bool:
+    data, _ = read_results_csv(out / "results.csv")
+    return np.array_equal(data, ref_old[:len(data)])

@@ -63,7 +63,7 @@ def check_limits(system, *, memory: int | None = None) -> None:
     span = max(abs(exp.start), abs(exp.stop))
     if span > 0 and h < 8 * math.ulp(span):
         problems.append(f"[experiment].step: {h:g} s is below the resolution of float64 time near t = {span:g} s "
-                        f"({math.ulp(span):.3g} s); consecutive communication points would not differ")
+                        f"({math.ulp(span):.3g} s): each t_k = start + k*step would be rounded by more than 1/8 of a step")
     # columns: time, the exchanged outputs (each link's source) and the recorded variables
     exchanged = {lk.source for lk in system.links}
     n_cols = 1 + len(exchanged | set(system.columns))

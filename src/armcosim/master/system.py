@@ -270,6 +270,15 @@ def _range_text(v: VariableInfo) -> str:
     return ""
 
 
+#: Integer types and their ranges: fmi2Integer (and enumerations) are C ``int``, 32 bits.
+_INT_RANGE = {"Integer": (-2 ** 31, 2 ** 31 - 1), "Enumeration": (-2 ** 31, 2 ** 31 - 1)}
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:12]}...{text[-6:]} (an integer of {len(text)} digits)"
+
+
 def check_value(v: VariableInfo, value: Any) -> str | None:
     """``None`` if ``value`` fits variable ``v`` (type and min/max), else what was expected vs got."""
     t = v.type
@@ -284,7 +293,15 @@ def check_value(v: VariableInfo, value: Any) -> str | None:
     if not ok:
         return f"{expected}, got {value!r}"
     if t in ("Real", "Integer", "Enumeration"):
-        x = float(value)
+        if isinstance(value, int) and t in _INT_RANGE:
+            lo, hi = _INT_RANGE[t]
+            if not lo <= value <= hi:
+                return (f"{expected}, got {_short(value)}: outside the range of the FMI {t} type "
+                        f"[{lo}, {hi}] (it would wrap around, not arrive)")
+        try:
+            x = float(value)
+        except OverflowError:
+            return f"{expected}, got {_short(value)}: too large for a 64-bit float"
         if not math.isfinite(x):
             return f"{expected}, got {value!r}"
         if (v.min is not None and x < v.min) or (v.max is not None and x > v.max):

@@ -82,6 +82,8 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ArmCosimError
+from .journal import Journal
+from .outputs import atomic_write, prepare_output_dir
 
 __all__ = ["Grid", "RandomDraw", "SweepResult", "SweepSpecError", "design", "parse_vary", "run_key",
            "run_one", "sweep", "add_parser", "run"]
@@ -99,6 +101,10 @@ _TRAJECTORIES = ("EllipseTrajectory", "EllipseTrajectoryC")
 #: Rewrite sweep.csv at most this often while runs complete (s); always at the end.
 _WRITE_EVERY_S = 2.0
 _MAX_MESSAGE = 2000
+#: The journal of finished runs (the source of truth; sweep.csv is derived from it).
+JOURNAL_NAME = "sweep.journal"
+#: What ``overwrite`` removes (only these; per-run folders under runs/ are replaced run by run).
+SWEEP_FILES = (JOURNAL_NAME, "sweep.csv", "sweep.json")
 
 
 class SweepSpecError(ArmCosimError, ValueError):
@@ -422,7 +428,7 @@ def _one_line(text: str) -> str:
     return text if len(text) <= _MAX_MESSAGE else text[:_MAX_MESSAGE - 3] + "..."
 
 
-def run_one(task: Mapping[str, Any]) -> dict[str, Any]:
+def run_one(task: Mapping[str, Any], *, stop: list | None = None) -> dict[str, Any]:
     """Run one design point; never raises for a failing run (the row says why).
 
     This is the task function of every backend (process pool, dask, in-process).
@@ -454,7 +460,7 @@ def run_one(task: Mapping[str, Any]) -> dict[str, Any]:
         system = check_scenario(task["scenario"], stop=task.get("stop"), step=task.get("step"),
                                 algorithm=task.get("algorithm"), set=dict(task["set"]),
                                 fmu_path=task.get("fmu_path"))
-        with Execution(system, progress=False) as ex:
+        with Execution(system, progress=False, stop=stop) as ex:
             result = ex.run()
     except StepError as e:
         row["status"], row["message"] = "failed", _one_line(e)
@@ -485,7 +491,30 @@ def _failed_row(task: Mapping[str, Any], message: str) -> dict[str, Any]:
 
 
 def _pool_worker_init() -> None:
+    """Pool workers: quiet logs; SIGINT/SIGTERM are the parent's to handle (it kills the workers); a worker
+    whose parent dies (even by SIGKILL) is killed by the kernel (Linux ``PR_SET_PDEATHSIG``)."""
+    import signal
+
     logging.getLogger("armcosim").setLevel(logging.CRITICAL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)     # a terminal's Ctrl-C reaches the whole group
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)    # so does `kill -TERM -PGID`: the parent decides
+    _die_with_parent()
+
+
+def _die_with_parent() -> None:
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        PR_SET_PDEATHSIG = 1
+        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        if os.getppid() == 1:           # the parent died before prctl: do not linger
+            os._exit(1)
+    except (OSError, AttributeError):
+        pass
 
 
 # --------------------------------------------------------------------------- the table
@@ -581,13 +610,14 @@ def _read_table(path: Path) -> list[dict[str, Any]]:
 
 
 def _write_table(path: Path, rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    with tmp.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(columns)
-        for r in rows:
-            w.writerow([_fmt(r.get(c)) for c in columns])
-    os.replace(tmp, path)
+    import io
+
+    f = io.StringIO(newline="")
+    w = csv.writer(f)
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([_fmt(r.get(c)) for c in columns])
+    atomic_write(path, f.getvalue())
 
 
 def _sort(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -626,7 +656,7 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
           seed: int = 0, workers: int | None = None, dask: Any = None, stop: float | None = None,
           step: float | None = None, algorithm: str | None = None, set: Mapping[str, Any] | None = None,
           fmu_path: Sequence[str | os.PathLike] | None = None, per_run_csv: bool = False,
-          retry_failed: bool = False, progress: bool | None = None) -> SweepResult:
+          retry_failed: bool = False, progress: bool | None = None, overwrite: bool = False) -> SweepResult:
     """Run a scenario over a design; return (and write to ``out/sweep.csv``) the results table.
 
     Parameters
@@ -654,6 +684,9 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
         Rerun the runs that ``sweep.csv`` records as failed.
     progress : bool or None
         tqdm progress bar; None: only on a terminal.
+    overwrite : bool
+        Start a new table: remove ``sweep.journal``, ``sweep.csv`` and ``sweep.json`` first
+        (default: keep every row they hold; runs already there are skipped).
 
     Returns
     -------
@@ -694,7 +727,39 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
     sha = base.scenario.sha256
     out_dir = Path(out) if out is not None else None
     table_path = out_dir / "sweep.csv" if out_dir is not None else None
-    existing = _read_table(table_path) if table_path is not None else []
+    lock = journal = None
+    if out_dir is not None:
+        # checked and locked before anything runs; existing rows are kept (merged by key)
+        # unless overwrite: see armcosim.outputs for the policy
+        lock = prepare_output_dir(out_dir, existing=SWEEP_FILES if overwrite else (), overwrite=overwrite,
+                                  what="sweep folder")
+        try:
+            journal = Journal(out_dir / JOURNAL_NAME).open()
+            if not journal.rows and table_path.is_file():   # a table written before the journal existed
+                for r in _read_table(table_path):
+                    if r.get("key"):
+                        journal.append(r["key"], r)
+        except BaseException:
+            if journal is not None:
+                journal.close()
+            lock.release()
+            raise
+    try:
+        return _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, seed, workers, dask,
+                             stop, step, algorithm, per_run_csv, retry_failed, progress, out_dir, table_path,
+                             journal, w0)
+    finally:
+        if journal is not None:
+            journal.close()
+        if lock is not None:
+            lock.release()
+
+
+def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, seed, workers, dask, stop, step,
+                  algorithm, per_run_csv, retry_failed, progress, out_dir, table_path, journal, w0):
+    from .signals import Interrupted, deferred_signals
+
+    existing = list(journal.rows.values()) if journal is not None else []
     done = {r["key"]: r for r in existing if r.get("key")}
     tasks, notes, seen = [], [], {}  # ('set' is the overrides argument here)
     skipped = 0
@@ -715,8 +780,7 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
     rows = {r["key"]: r for r in existing if r.get("key")}
     varied = list(vary)
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "sweep.json").write_text(json.dumps({
+        atomic_write(out_dir / "sweep.json", json.dumps({
             "scenario": str(scenario_path), "scenario_sha256": sha, "vary": {k: (v if isinstance(v, str) else list(v))
                                                                             for k, v in vary.items()},
             "seed": seed, "fixed": fixed, "design_size": len(points), "combination":
@@ -727,6 +791,8 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
 
     def record(task, row):
         row = {**{k: v for k, v in task["_values"].items()}, **row}
+        if journal is not None:
+            journal.append(task["key"], row)          # on disk before it counts as done
         rows[task["key"]] = row
         ran[0] += 1
         now = time.perf_counter()
@@ -739,19 +805,27 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
         _write_table(table_path, ordered, _columns(ordered, varied))
 
     bar = _bar(len(tasks), progress, scenario_path.stem)
-    try:
-        if tasks:
-            if dask is not None:
-                _run_dask(tasks, dask, record, bar)
-            elif workers == 0:
-                _run_serial(tasks, record, bar)
-            else:
-                _run_pool(tasks, workers or os.cpu_count() or 1, record, bar)
-    finally:
-        if bar is not None:
-            bar.close()
-        if table_path is not None and (ran[0] or not table_path.exists()):
-            _flush()
+    interrupted = False
+    with deferred_signals() as flag:
+        try:
+            if tasks:
+                if dask is not None:
+                    _run_dask(tasks, dask, record, bar, flag)
+                elif workers == 0:
+                    _run_serial(tasks, record, bar, flag)
+                else:
+                    _run_pool(tasks, workers or os.cpu_count() or 1, record, bar, flag)
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            if bar is not None:
+                bar.close()
+            if table_path is not None and (ran[0] or not table_path.exists()):
+                _flush()
+    if interrupted or flag[0]:
+        where = f"; the {len(rows)} finished runs are in {journal.path}: rerun the same command to resume" \
+            if journal is not None else ""
+        raise Interrupted(flag[0], f"sweep interrupted after {ran[0]} runs of {len(tasks)}{where}")
     ordered = _sort(list(rows.values()))
     return SweepResult(rows=ordered, columns=_columns(ordered, varied), path=table_path, ran=ran[0],
                        skipped=skipped, failed=sum(1 for r in ordered if r.get("status") != "ok"),
@@ -784,16 +858,18 @@ def _task_for_worker(task):
     return {k: v for k, v in task.items() if not k.startswith("_")}
 
 
-def _run_serial(tasks, record, bar) -> None:
+def _run_serial(tasks, record, bar, flag) -> None:
     for task in tasks:
+        if flag[0]:
+            return
         t = _task_for_worker(task)
         t["quiet_logs"] = False
-        row = run_one(t)
+        row = run_one(t, stop=flag)     # a signal stops the run in flight: KeyboardInterrupt, no row
         record(task, row)
         _tick(bar, row)
 
 
-def _run_pool(tasks, n_workers: int, record, bar) -> None:
+def _run_pool(tasks, n_workers: int, record, bar, flag) -> None:
     """Process pool (spawn). A worker that dies (e.g. a crash inside an FMU) breaks the pool:
     the runs in flight are resubmitted to a new pool, and a run that was in flight in two
     broken pools is recorded as failed."""
@@ -812,7 +888,9 @@ def _run_pool(tasks, n_workers: int, record, bar) -> None:
             pending = []
             remaining = set(futs)
             while remaining:
-                finished, remaining = wait(remaining, return_when=FIRST_COMPLETED)
+                finished, remaining = wait(remaining, timeout=0.2, return_when=FIRST_COMPLETED)
+                if flag[0]:
+                    raise KeyboardInterrupt
                 for f in finished:
                     task = futs[f]
                     try:
@@ -830,12 +908,25 @@ def _run_pool(tasks, n_workers: int, record, bar) -> None:
                     record(task, row)
                     _tick(bar, row)
         except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
+            _kill_pool(pool)
             raise
         pool.shutdown(wait=True)
 
 
-def _run_dask(tasks, dask, record, bar) -> None:
+def _kill_pool(pool) -> None:
+    """Stop a pool now: cancel what is queued, end the workers (their runs in flight are not recorded)."""
+    procs = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        try:
+            p.kill()
+        except Exception:  # noqa: BLE001 - already gone
+            pass
+    for p in procs:
+        p.join(5)
+
+
+def _run_dask(tasks, dask, record, bar, flag) -> None:
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError as e:  # pragma: no cover - depends on the environment
@@ -874,6 +965,8 @@ def _run_dask(tasks, dask, record, bar) -> None:
             record(task, row)
             _tick(bar, row)
             f.release()
+            if flag[0]:
+                raise KeyboardInterrupt
     finally:
         if own:
             client.close()
@@ -919,6 +1012,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="folder of sweep.csv (resumable)")
     p.add_argument("--per-run-csv", action="store_true", help="also write DIR/runs/<run>-<key>/results.csv")
     p.add_argument("--retry-failed", action="store_true", help="rerun the runs sweep.csv records as failed")
+    p.add_argument("--overwrite", action="store_true",
+                   help="start a new table in DIR (default: keep its rows; runs already there are skipped)")
     p.add_argument("--dry-run", action="store_true", help="print the design and exit")
     p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     add_override_arguments(p)
@@ -952,7 +1047,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     dask = args.dask_local if args.dask_local is not None else args.scheduler
     res = sweep(args.scenario, vary, out=args.out, seed=args.seed, workers=args.workers, dask=dask,
-                per_run_csv=args.per_run_csv, retry_failed=args.retry_failed,
+                per_run_csv=args.per_run_csv, retry_failed=args.retry_failed, overwrite=args.overwrite,
                 progress=False if args.no_progress else None, **kw)
     for note in res.notes:
         print(f"armcosim sweep: note: {note}", file=sys.stderr)

@@ -165,8 +165,8 @@ def test_resume_runs_only_the_missing_rows(fmu_dir, scenarios_dir, tmp_path):
     vary = {"controller.gamma0[2]": "150:200:25"}
     full = sw.sweep(scenarios_dir / CASE1, vary, **kw)
     assert full.ran == 3
-    lines = (tmp_path / "sweep.csv").read_text().splitlines(keepends=True)
-    (tmp_path / "sweep.csv").write_text("".join(lines[:2]))          # header + run 0: as if interrupted
+    lines = (tmp_path / "sweep.journal").read_text().splitlines(keepends=True)
+    (tmp_path / "sweep.journal").write_text(lines[0] + lines[1][:20])  # run 0 and a cut line: as if killed
     again = sw.sweep(scenarios_dir / CASE1, vary, **kw)
     assert (again.ran, again.skipped) == (2, 1)
     assert _comparable(again.rows)[1:] == _comparable(full.rows)[1:]

@@ -1,0 +1,200 @@
+"""Sweeps survive SIGKILL, SIGINT and SIGTERM at random moments (issue 15 items 2, 4, 5).
+
+Root causes and their tests:
+
+* sweep.csv rewritten from memory at most every 2 s (a crash lost finished runs) ->
+  ``test_kill_or_interrupt_then_resume_equals_an_uninterrupted_sweep`` (the journal);
+* Ctrl-C inside a run recorded as a failed run (kept by resume) -> the same test: after a
+  SIGINT no row is failed, and the run in flight is simply run again on resume;
+* SIGTERM to a pool sweep left an orphaned worker -> ``test_pool_workers_end_with_their_parent``;
+* two sweeps into one folder lost one sweep's rows -> ``test_second_sweep_into_a_busy_folder_is_refused``
+  and ``test_a_different_sweep_merges_and_overwrite_starts_afresh``.
+"""
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+
+import armcosim.sweep as sw
+from armcosim.outputs import DirLock, OutputError
+
+pytestmark = [pytest.mark.fmu, pytest.mark.integration]
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "master"))
+from cfmu import build_c_fmu, gcc_available  # noqa: E402
+
+SCENARIO = """
+[experiment]
+stop = {stop}
+step = 1e-4
+[components.src]
+fmu = "CSource.fmu"
+[components.int]
+fmu = "CIntegrator.fmu"
+[[connections]]
+from = "src.y"
+to = "int.u"
+[metadata]
+summary = ["int.y"]
+"""
+VARY = {"src.slope": "1:10:1"}
+
+_CHILD = """
+import sys
+from armcosim.signals import exit_code_for
+from armcosim.sweep import sweep
+try:
+    sweep(sys.argv[1], {"src.slope": "1:10:1"}, out=sys.argv[2], workers=int(sys.argv[3]), progress=False)
+except KeyboardInterrupt as e:
+    print(e, file=sys.stderr)
+    sys.exit(exit_code_for(e))
+"""
+
+
+@pytest.fixture(scope="module")
+def c_scenario(tmp_path_factory):
+    if not gcc_available():
+        pytest.skip("gcc is needed to build the C test FMUs")
+    d = tmp_path_factory.mktemp("sweepfmus")
+    build_c_fmu("source", d)
+    build_c_fmu("integrator", d)
+    path = d / "chain.toml"
+    path.write_text(SCENARIO.format(stop=1.0))
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(c_scenario, tmp_path_factory):
+    """An uninterrupted sweep: the oracle (its table, and its wall time to place the signals)."""
+    out = tmp_path_factory.mktemp("ref")
+    t0 = time.monotonic()
+    res = sw.sweep(c_scenario, VARY, out=out, workers=0, progress=False)
+    assert res.failed == 0 and len(res) == 10
+    return res, time.monotonic() - t0
+
+
+def _comparable(rows):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+def _env(tag: str = "") -> dict:
+    return {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "ARMCOSIM_TEST_TAG": tag}
+
+
+def _journal_keys(out: Path) -> list[str]:
+    text = (out / sw.JOURNAL_NAME).read_text()
+    return [json.loads(line)["key"] for line in text.splitlines() if line.endswith("}")]
+
+
+def test_kill_or_interrupt_then_resume_equals_an_uninterrupted_sweep(c_scenario, reference, tmp_path):
+    ref, sweep_s = reference
+    rng = random.Random(1999)
+    plan = [(signal.SIGKILL, rng.uniform(0, sweep_s)) for _ in range(5)] + \
+           [(signal.SIGINT, rng.uniform(0, sweep_s)) for _ in range(5)]
+    interrupted_mid_sweep = 0
+    for i, (sig, delay) in enumerate(plan):
+        out = tmp_path / f"s{i}"
+        proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(c_scenario), str(out), "0"], env=_env(),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        t_end = time.monotonic() + 60
+        while not (out / sw.JOURNAL_NAME).exists() and proc.poll() is None and time.monotonic() < t_end:
+            time.sleep(0.002)
+        time.sleep(delay)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+        if sig == signal.SIGINT and proc.returncode != 0:
+            assert proc.returncode == 130, err
+            assert "sweep interrupted after" in err and "rerun the same command to resume" in err, err
+        elif sig == signal.SIGKILL:
+            assert proc.returncode in (-9, 0), err
+        before = sw.Journal(out / sw.JOURNAL_NAME).open()
+        finished = dict(before.rows)
+        before.close()
+        assert all(r["status"] == "ok" for r in finished.values()), "a signal became a failed run"
+        if 0 < len(finished) < 10:
+            interrupted_mid_sweep += 1
+        again = sw.sweep(c_scenario, VARY, out=out, workers=0, progress=False)
+        assert (again.ran, again.skipped) == (10 - len(finished), len(finished))
+        assert again.failed == 0
+        assert _comparable(again.rows) == _comparable(ref.rows), f"attempt {i} ({sig.name} after {delay:.2f} s)"
+        keys = _journal_keys(out)
+        assert sorted(keys) == sorted(set(keys)) and len(keys) == 10      # every finished run kept once
+        # the derived table says the same (what the user opens)
+        assert _comparable(sw._read_table(out / "sweep.csv")) == _comparable(ref.rows)
+    assert interrupted_mid_sweep >= 3
+
+
+def _processes_with_tag(tag: str) -> list[int]:
+    pids = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            if f"ARMCOSIM_TEST_TAG={tag}".encode() in (d / "environ").read_bytes().split(b"\0"):
+                pids.append(int(d.name))
+        except OSError:
+            continue
+    return pids
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_pool_workers_end_with_their_parent(c_scenario, reference, tmp_path, sig):
+    """Issue 15 item 5: SIGTERM to a pool sweep left a worker blocked on a pipe."""
+    tag = uuid.uuid4().hex
+    out = tmp_path / "pool"
+    proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(c_scenario), str(out), "2"], env=_env(tag),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t_end = time.monotonic() + 120
+    while len(_processes_with_tag(tag)) < 3 and proc.poll() is None and time.monotonic() < t_end:
+        time.sleep(0.01)                                      # the parent and its two workers
+    assert proc.poll() is None, proc.communicate()
+    time.sleep(0.3)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == (143 if sig == signal.SIGTERM else -9), err
+    t_end = time.monotonic() + 10
+    while _processes_with_tag(tag) and time.monotonic() < t_end:
+        time.sleep(0.05)
+    assert _processes_with_tag(tag) == [], "orphaned sweep workers"
+    before = sw.Journal(out / sw.JOURNAL_NAME).open()
+    assert all(r["status"] == "ok" for r in before.rows.values())
+    before.close()
+    again = sw.sweep(c_scenario, VARY, out=out, workers=0, progress=False)
+    assert again.failed == 0 and _comparable(again.rows) == _comparable(reference[0].rows)
+
+
+def test_second_sweep_into_a_busy_folder_is_refused(c_scenario, tmp_path):
+    out = tmp_path / "busy"
+    out.mkdir()
+    with DirLock(out):
+        with pytest.raises(OutputError, match="in use by another armcosim process"):
+            sw.sweep(c_scenario, VARY, out=out, workers=0, progress=False)
+    assert not (out / "sweep.csv").exists()
+
+
+def test_a_different_sweep_merges_and_overwrite_starts_afresh(c_scenario, tmp_path):
+    out = tmp_path / "merge"
+    a = sw.sweep(c_scenario, {"src.slope": "[1, 2]"}, out=out, workers=0, progress=False)
+    b = sw.sweep(c_scenario, {"src.slope": "[2, 3]"}, out=out, workers=0, progress=False)
+    assert (a.ran, b.ran, b.skipped, len(b)) == (2, 1, 1, 3)        # no row of either sweep lost
+    c = sw.sweep(c_scenario, {"src.slope": "[5]"}, out=out, workers=0, progress=False, overwrite=True)
+    assert (c.ran, len(c)) == (1, 1) and len(_journal_keys(out)) == 1
+
+
+def test_a_legacy_table_without_journal_is_imported(c_scenario, reference, tmp_path):
+    out = tmp_path / "legacy"
+    out.mkdir()
+    ref = reference[0]
+    sw._write_table(out / "sweep.csv", ref.rows[:4], ref.columns)
+    res = sw.sweep(c_scenario, VARY, out=out, workers=0, progress=False)
+    assert (res.ran, res.skipped) == (6, 4)
+    assert _comparable(res.rows) == _comparable(ref.rows)

@@ -700,6 +700,7 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
         The scenario itself (with the fixed overrides) is invalid (nothing was run).
     """
     from .master import check_scenario
+    from .signals import deferred_signals
 
     w0 = time.perf_counter()
     problems = []
@@ -728,36 +729,44 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
     out_dir = Path(out) if out is not None else None
     table_path = out_dir / "sweep.csv" if out_dir is not None else None
     lock = journal = None
-    if out_dir is not None:
-        # checked and locked before anything runs; existing rows are kept (merged by key)
-        # unless overwrite: see armcosim.outputs for the policy
-        lock = prepare_output_dir(out_dir, existing=SWEEP_FILES if overwrite else (), overwrite=overwrite,
-                                  what="sweep folder")
+    with deferred_signals() as flag:      # from here on a signal stops the sweep cleanly
+        if out_dir is not None:
+            lock, journal = _open_folder(out_dir, table_path, overwrite)
         try:
-            journal = Journal(out_dir / JOURNAL_NAME).open()
-            if not journal.rows and table_path.is_file():   # a table written before the journal existed
-                for r in _read_table(table_path):
-                    if r.get("key"):
-                        journal.append(r["key"], r)
-        except BaseException:
+            return _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, seed, workers, dask,
+                                 stop, step, algorithm, per_run_csv, retry_failed, progress, out_dir, table_path,
+                                 journal, w0, flag)
+        finally:
             if journal is not None:
                 journal.close()
-            lock.release()
-            raise
+            if lock is not None:
+                lock.release()
+
+
+def _open_folder(out_dir: Path, table_path: Path, overwrite: bool):
+    """Check, lock and open the sweep folder: ``(lock, journal)``."""
+    journal = None
+    # checked and locked before anything runs; existing rows are kept (merged by key)
+    # unless overwrite: see armcosim.outputs for the policy
+    lock = prepare_output_dir(out_dir, existing=SWEEP_FILES if overwrite else (), overwrite=overwrite,
+                              what="sweep folder")
     try:
-        return _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, seed, workers, dask,
-                             stop, step, algorithm, per_run_csv, retry_failed, progress, out_dir, table_path,
-                             journal, w0)
-    finally:
+        journal = Journal(out_dir / JOURNAL_NAME).open()
+        if not journal.rows and table_path.is_file():   # a table written before the journal existed
+            for r in _read_table(table_path):
+                if r.get("key"):
+                    journal.append(r["key"], r)
+    except BaseException:
         if journal is not None:
             journal.close()
-        if lock is not None:
-            lock.release()
+        lock.release()
+        raise
+    return lock, journal
 
 
 def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, seed, workers, dask, stop, step,
-                  algorithm, per_run_csv, retry_failed, progress, out_dir, table_path, journal, w0):
-    from .signals import Interrupted, deferred_signals
+                  algorithm, per_run_csv, retry_failed, progress, out_dir, table_path, journal, w0, flag):
+    from .signals import Interrupted
 
     existing = list(journal.rows.values()) if journal is not None else []
     done = {r["key"]: r for r in existing if r.get("key")}
@@ -806,22 +815,21 @@ def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, se
 
     bar = _bar(len(tasks), progress, scenario_path.stem)
     interrupted = False
-    with deferred_signals() as flag:
-        try:
-            if tasks:
-                if dask is not None:
-                    _run_dask(tasks, dask, record, bar, flag)
-                elif workers == 0:
-                    _run_serial(tasks, record, bar, flag)
-                else:
-                    _run_pool(tasks, workers or os.cpu_count() or 1, record, bar, flag)
-        except KeyboardInterrupt:
-            interrupted = True
-        finally:
-            if bar is not None:
-                bar.close()
-            if table_path is not None and (ran[0] or not table_path.exists()):
-                _flush()
+    try:
+        if tasks:
+            if dask is not None:
+                _run_dask(tasks, dask, record, bar, flag)
+            elif workers == 0:
+                _run_serial(tasks, record, bar, flag)
+            else:
+                _run_pool(tasks, workers or os.cpu_count() or 1, record, bar, flag)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+        if table_path is not None and (ran[0] or not table_path.exists()):
+            _flush()
     if interrupted or flag[0]:
         where = f"; the {len(rows)} finished runs are in {journal.path}: rerun the same command to resume" \
             if journal is not None else ""

@@ -28,13 +28,30 @@ def test_detects_only_rbf_runs():
     assert not plotting_ge.is_ge_rbf(["time", *[c for c in COLS if "hat_norm" not in c]])
 
 
-def test_writes_figures_7_to_12(tmp_path):
+def test_writes_figures_7_to_12(tmp_path, monkeypatch):
+    # every column of the table is drawn, against time, with its own values (each column
+    # is a distinct sinusoid, so a curve drawn from the wrong column does not match)
     data = _table()
+    drawn = []
+    save = plotting_ge._save
+
+    def keep(fig, out_dir, name):
+        for ax in fig.axes:
+            for line in ax.get_lines():
+                drawn.append((name, np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)))
+        return save(fig, out_dir, name)
+    monkeypatch.setattr(plotting_ge, "_save", keep)
     made = plotting_ge.ge_rbf_figures(data, list(data.dtype.names), tmp_path, "run")
     names = sorted(p.name for p in made)
     for no in ("07", "08", "09", "10", "11", "12"):
         assert any(f"fig{no}" in n for n in names), no
-    assert all(p.is_file() and p.stat().st_size > 1000 for p in made)
+    assert all(p.is_file() and p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in made)
+    curves = [(x, y) for _, x, y in drawn if len(y) == len(data)]
+    for c in COLS:
+        want = data[c]
+        if c.endswith("_err_norm"):             # drawn relative to the true norm, floored at 1e-6
+            want = np.maximum(want / data[c.replace("_err_norm", "_norm")], 1e-6)
+        assert any(np.array_equal(x, data["time"]) and np.array_equal(y, want) for x, y in curves), c
 
 
 def test_register_once():

@@ -239,6 +239,26 @@ def test_cli_run_and_plot_write_results_and_the_paper_figures(fmu_dir, scenarios
                         "fig06_rate_errors.png", "fig07_angles.png", "fig08_rates.png",
                         "fig09_tip_path.png", "fig10_error_norms.png"]
     assert all((out / "plots" / p).stat().st_size > 10_000 for p in pngs)
+    # the figures draw the recorded columns (in-process, the figures captured before saving):
+    # fig. 3 the two estimates, figs. 4-8 torques, errors, angles and rates, each against time
+    from armcosim import plotting
+    drawn = {}
+    save = plotting._save
+
+    def keep(fig, out_dir, name):
+        drawn[name] = [(np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
+                       for ax in fig.axes for ln in ax.get_lines()]
+        return save(fig, out_dir, name)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(plotting, "_save", keep)
+        plotting.plot_run(out, out_dir=tmp_path / "again")
+    for name, cols in (("fig03_estimates.png", ["controller.p_hat[1]", "controller.p_hat[2]"]),
+                       ("fig04_torques.png", ["controller.tau[1]", "controller.tau[2]"]),
+                       ("fig05_angle_errors.png", ["controller.e[1]", "controller.e[2]"]),
+                       ("fig07_angles.png", ["plant.phi[1]", "trajectory.phi_d[2]"]),
+                       ("fig08_rates.png", ["plant.dphi[2]", "trajectory.dphi_d[1]"])):
+        for c in cols:
+            assert any(np.array_equal(x, data["time"]) and np.array_equal(y, data[c]) for x, y in drawn[name]), (name, c)
 
 
 def test_an_exported_ssp_runs_in_our_master_bit_identically(fmu_dir, scenarios_dir, tmp_path):

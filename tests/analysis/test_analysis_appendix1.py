@@ -40,7 +40,9 @@ def test_gamma_scales_as_one_over_tx_squared_and_remainder_is_eq30():
 def test_case1_initial_state_u0_from_the_models(fmu_dir, scenarios_dir):
     st = initial_state(scenarios_dir / "fotouhi_case1.toml")
     assert st.names == ("m_a", "m_b") and st.p_hat0 == (3.0, 1.5)
-    # independent recomputation from the models: M^ with the estimates, W of eq. (35) at the
+    # recomputation from the same model functions (an adapter check of the wiring, not an
+    # independent oracle: the regressor itself is checked against a Lagrangian derivation in
+    # tests/unit/test_fotouhi_oracles.py): M^ with the estimates, W of eq. (35) at the
     # acceleration the plant answers with; the same float operations -> 1e-12 relative
     arm = tlrm.ArmParameters()
     hat = arm.replace(m_a=3.0, m_b=1.5)

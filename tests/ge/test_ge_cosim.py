@@ -5,7 +5,10 @@ Oracles and tolerances
 ----------------------
 * ``sampled_reference_ge`` is the sampled-data loop the master is expected to compute
   (Jacobi with the plant's lambda resolved through its direct feedthrough, torques held,
-  RK4 plant, Euler adaptation): same arithmetic, so agreement to rounding (1e-10).
+  RK4 plant, Euler adaptation): same arithmetic, so agreement to rounding (1e-10). This
+  is an adapter check of the master and the FMUs (it shares the model functions, so an
+  equation error moves both); the equations have their own oracles in test_coop_models.py
+  and test_ge_adaptive_oracle.py.
 * ``reference_ge`` (continuous, rtol 1e-10) differs by the O(h) error of the zero-order
   hold and of the Euler adaptation: measured at h = 1 ms over the full scenario
   |theta| 1.9e-5 rad, |x| 7.6e-6 m, |lambda| 5.9e-3 N; asserted with a 2.5x margin, and
@@ -197,7 +200,9 @@ def test_plant_rejects_inconsistent_initial_state(driver):
 
 @pytest.mark.fmu
 def test_plant_outputs_match_the_model(driver):
-    """Outputs at a state and input equal the model functions (1e-14: same code path)."""
+    """Adapter test: outputs at a state and input equal the model functions the FMU wraps
+    (1e-14: same code path). It cannot find an equation error; tests/ge/test_coop_models.py
+    checks the equations against the textbook arm, energy and a KKT solve."""
     d = driver("CoopArmsPlant")
     d.fmu.exitInitializationMode()
     tau = {"tau[1]": 1.1, "tau[2]": 0.4, "f2": 0.9}

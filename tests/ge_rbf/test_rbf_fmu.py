@@ -59,7 +59,9 @@ def test_interface_matches_the_model_based_controller(fmu_dir):
 
 
 def test_outputs_and_step_match_the_model(driver):
-    """Outputs at given inputs equal rbf_control / estimate_norms; after one doStep the weights
+    """Adapter test (expectations from the model it wraps, so blind to equation errors; the
+    update law's own oracle is the element-by-element loop in test_rbf_models.py).
+    Outputs at given inputs equal rbf_control / estimate_norms; after one doStep the weights
     are w + h w' (explicit Euler of (86)-(88)) and z = h e_lambda, seen through the torques."""
     d = driver(NAME)
     d.set({"Ks[1]": 0.8, "sigma2": 10.0, "sigma2_z": 20.0, "w0": 0.01})

@@ -5,7 +5,7 @@ Oracles and tolerances
 ----------------------
 * ``sampled_reference_ge_rbf`` computes the loop the master is expected to compute (Jacobi,
   plant lambda through its direct feedthrough, torques held, RK4 plant, Euler weights and
-  force integral): same arithmetic, agreement to rounding (measured 3e-12 on lambda after
+  force integral; an adapter check -- it shares the model functions): same arithmetic, agreement to rounding (measured 3e-12 on lambda after
   12566 steps; asserted 1e-10).
 * ``reference_ge_rbf`` (continuous, rtol 1e-9) differs by the O(h) zero-order-hold and Euler
   error: measured at h = 1 ms over the full run |theta| 1.5e-5 rad, |x| 7.8e-6 m,

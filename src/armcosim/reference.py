@@ -221,6 +221,7 @@ def simulate(setup: FotouhiSetup, *, rtol: float = 1e-10, atol: float = 1e-12,
         y = list(sol.y[:, -1])
         t = float(sol.t[-1])
         if sol.status == 1:                        # a reset event
+            n_before = len(resets)
             for k, i in enumerate(est):
                 if y[4 + k] <= loop.low[i] - loop.delta + 1e-9:
                     y[4 + k] = loop.low[i]
@@ -228,6 +229,14 @@ def simulate(setup: FotouhiSetup, *, rtol: float = 1e-10, atol: float = 1e-12,
                 elif y[4 + k] >= loop.high[i] + loop.delta - 1e-9:
                     y[4 + k] = loop.high[i]
                     resets.append((t, i + 1, loop.high[i]))
+            # with delta = 0 the reset target lies on the reset threshold: an estimate pushed
+            # outwards is reset again at once, forever (Zeno); eq. (13) needs delta > 0
+            if n_before >= 10 and len(resets) > n_before and t - resets[n_before - 10][0] <= 1e-9:
+                _, slot, value = resets[-1]
+                raise RuntimeError(
+                    f"reference: p_hat[{slot}] is reset to {value} again and again at t = {t:.9g} s "
+                    f"(delta = {loop.delta}: the reset value is on the reset threshold); eqs. (13), "
+                    f"(32)-(33) need delta > 0 for the continuous reference")
     return _sample(grid, segments, setup, resets)
 
 

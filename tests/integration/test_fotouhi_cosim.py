@@ -218,6 +218,13 @@ def test_forced_resets_agree_between_cosimulation_and_reference(fmu_dir, scenari
     assert co["controller.resets"][-1] == len(expected)
 
 
+def test_reference_stops_with_a_reason_when_delta_is_zero_at_a_bound(fmu_dir, scenarios_dir):
+    # δ = 0: the reset value p_h is its own reset threshold, so the continuous reference would
+    # reset again at the same instant forever (found by the mutation check: it hung)
+    with pytest.raises(RuntimeError, match=r"p_hat\[2\] is reset to 2.0 again and again .* need delta > 0"):
+        _ref_and_resets(scenarios_dir, "fotouhi_case1", stop=0.1, set={"p_high[2]": 2.0, "delta": 0.0})
+
+
 def test_cli_run_and_plot_write_results_and_the_paper_figures(fmu_dir, scenarios_dir, tmp_path):
     import subprocess
     import sys

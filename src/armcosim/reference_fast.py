@@ -147,6 +147,7 @@ def simulate(setup: FotouhiSetup, *, rtol: float = 1e-10, atol: float = 1e-12,
         t = float(sol.t[-1])
         if sol.status == 1:
             b = loop.base
+            n_before = len(resets)
             for k, i in enumerate(loop.est):
                 if y[4 + k] <= b.low[i] - b.delta + 1e-9:
                     y[4 + k] = b.low[i]
@@ -154,6 +155,13 @@ def simulate(setup: FotouhiSetup, *, rtol: float = 1e-10, atol: float = 1e-12,
                 elif y[4 + k] >= b.high[i] + b.delta - 1e-9:
                     y[4 + k] = b.high[i]
                     resets.append((t, i + 1, b.high[i]))
+            # as reference.simulate: with delta = 0 the reset value is on the threshold (Zeno)
+            if n_before >= 10 and len(resets) > n_before and t - resets[n_before - 10][0] <= 1e-9:
+                _, slot, value = resets[-1]
+                raise RuntimeError(
+                    f"reference: p_hat[{slot}] is reset to {value} again and again at t = {t:.9g} s "
+                    f"(delta = {b.delta}: the reset value is on the reset threshold); eqs. (13), "
+                    f"(32)-(33) need delta > 0 for the continuous reference")
     return _sample(grid, segments, resets)
 
 

@@ -47,6 +47,27 @@ def test_fast_reference_agrees_with_the_project_reference(case, stop, fmu_dir, s
             assert float(np.max(np.abs(a - b))) <= bound, f"{case}: {key}"
 
 
+def test_fast_reference_resets_as_the_project_reference(fmu_dir, scenarios_dir):
+    """Bounds that the estimates cross: the resets (time, slot, value) and the series agree."""
+    setup = reference.load_setup(scenarios_dir / "fotouhi_case1.toml", fmu_path=fmu_dir, stop=2.0)
+    setup.controller.update({"p_high[1]": 3.3, "p_low[2]": 1.6, "delta": 0.05})
+    fast = reference_fast.simulate(setup)
+    slow = reference.simulate(setup)
+    assert len(slow["resets"]) >= 2
+    assert fast["resets"] == slow["resets"]
+    for key in STATES:
+        assert np.array_equal(fast[key], slow[key]), key
+    bound = 1e-12 * (1.0 + float(np.max(np.abs(slow["tau"]))))
+    assert float(np.max(np.abs(fast["tau"] - slow["tau"]))) <= bound
+
+
+def test_fast_reference_stops_with_a_reason_when_delta_is_zero_at_a_bound(fmu_dir, scenarios_dir):
+    setup = reference.load_setup(scenarios_dir / "fotouhi_case1.toml", fmu_path=fmu_dir, stop=0.1)
+    setup.controller.update({"p_high[2]": 2.0, "delta": 0.0})
+    with pytest.raises(RuntimeError, match=r"p_hat\[2\] is reset to 2.0 again and again .* need delta > 0"):
+        reference_fast.simulate(setup)
+
+
 def test_native_scenario_reads_as_case1(fmu_dir, scenarios_dir):
     a = reference.load_setup(scenarios_dir / "fotouhi_case1.toml", fmu_path=fmu_dir)
     b = reference.load_setup(scenarios_dir / "fotouhi_case1_native.toml", fmu_path=fmu_dir)

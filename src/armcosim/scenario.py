@@ -90,12 +90,17 @@ class Setting:
         The value as written in the scenario (or the override).
     origin : str
         Where it was written, for messages: ``"[components.plant].parameters.m_b"``.
+    vector : int
+        For an element of a list (``kp = [1, 2]`` gives ``kp[1]``, ``kp[2]``): the list's
+        length, which :func:`armcosim.master.resolve` checks against the vector's; 0 otherwise.
+        A scalar given to a vector's base name (``kp = 5``) is expanded to every element there.
     """
 
     component: str
     variable: str
     value: Value
     origin: str
+    vector: int = 0
 
 
 @dataclass(frozen=True)
@@ -428,7 +433,7 @@ def _expand_value(component: str, variable: str, value: Any, origin: str, chk: _
             if isinstance(v, (list, dict)):
                 chk.add(f"{origin}[{i}]", f"expected a boolean, number or string, got {_type_name(v)} {_show(v)}")
                 continue
-            out.append(Setting(component, f"{variable}[{i}]", v, f"{origin}[{i}]"))
+            out.append(Setting(component, f"{variable}[{i}]", v, f"{origin}[{i}]", len(value)))
         return out
     if isinstance(value, dict):
         chk.add(origin, f"expected a boolean, number, string or array, got {_show(value)}; "

@@ -293,15 +293,6 @@ def test_recording_fewer_outputs_reads_fewer_and_changes_nothing(fmu_dir, scenar
         assert np.array_equal(part[name], full[name]), name
 
 
-def test_a_scalar_for_a_vector_parameter_says_how_to_write_it(fmu_dir, scenarios_dir):
-    from armcosim.errors import ScenarioError
-    from armcosim.master import check_scenario
-    with pytest.raises(ScenarioError) as info:
-        check_scenario(scenarios_dir / "fotouhi_case1.toml", set={"controller.kp": 100.0})
-    assert ("override controller.kp: 'kp' is a vector in AdaptiveComputedTorque.fmu (kp[1], kp[2]); "
-            "expected a list of 2 values") in str(info.value)
-
-
 def test_shortening_a_run_skips_later_events_with_a_warning(fmu_dir, scenarios_dir, caplog, tmp_path):
     import logging
     from armcosim.errors import ScenarioError

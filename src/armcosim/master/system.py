@@ -331,6 +331,59 @@ def _vector_hint(info: ComponentInfo, name: str) -> str | None:
             f"values ({name} = [...]) or one element ({elems[0]} = ...)")
 
 
+def _is_override(origin: str) -> bool:
+    return origin.startswith("override")
+
+
+def apply_vector_rule(info: ComponentInfo, settings, add) -> list:
+    """The one vector rule, for parameters, overrides and events.
+
+    * a scalar given to a vector's base name applies to every element (``kp = 5`` sets
+      ``kp[1]`` and ``kp[2]``);
+    * a list must have the vector's length (``kp = [100.0]`` for a 2-vector is an error);
+    * a vector and one of its elements set in the same place (``kp = [..]`` with
+      ``"kp[1]" = 100``; two ``--set``) is an error; an override (``--set``) replaces
+      what the scenario file sets.
+
+    Returns the settings expanded to scalar variables; problems go to ``add(origin, text)``.
+    """
+    from dataclasses import replace as _replace
+
+    out = []
+    for s in settings:
+        if s.variable not in info.variables:
+            elems = expand(info, s.variable)
+            if elems is not None and not s.vector:         # scalar on a vector's base name
+                out += [_replace(s, variable=e, vector=0) for e in elems]
+                continue
+        if s.vector:
+            m = _INDEX_RE.match(s.variable)
+            base = m.group(1) if m else s.variable
+            elems = expand(info, base)
+            if elems is not None and elems != [base] and len(elems) != s.vector:
+                if s.variable.endswith("[1]"):
+                    shown = ", ".join(elems[:4]) + (", ..." if len(elems) > 4 else "")
+                    add(s.origin[:-3] if s.origin.endswith("[1]") else s.origin,
+                        f"a list of {s.vector} value{'s' if s.vector != 1 else ''} for '{base}', which has "
+                        f"{len(elems)} elements in {info.fmu_path.name} ({shown}); expected {len(elems)} values, "
+                        f"or one number for every element")
+                continue
+        out.append(s)
+    # one place per variable: an override replaces the file; two in the same place clash
+    by_var: dict[str, object] = {}
+    for s in out:
+        prev = by_var.get(s.variable)
+        if prev is None:
+            by_var[s.variable] = s
+        elif _is_override(s.origin) and not _is_override(prev.origin):
+            by_var[s.variable] = s
+        elif _is_override(prev.origin) and not _is_override(s.origin):
+            continue
+        else:
+            add(s.origin, f"'{s.variable}' is also set by {prev.origin}; set the vector or its element, not both")
+    return list(by_var.values())
+
+
 def resolve(scenario: Scenario) -> System:
     """Bind a scenario to its FMUs' modelDescriptions and check everything that needs them.
 
@@ -366,12 +419,11 @@ def resolve(scenario: Scenario) -> System:
         if info is None:
             continue
         starts = []
-        for s in comp.parameters:
+        for s in apply_vector_rule(info, comp.parameters, add):
             v = info.variables.get(s.variable)
             if v is None:
-                add(s.origin, _vector_hint(info, s.variable) or
-                    f"{info.fmu_path.name} has no variable '{s.variable}'"
-                    f"{suggest(s.variable, _candidates(info, _settable_at_init))}")
+                add(s.origin, f"{info.fmu_path.name} has no variable '{s.variable}'"
+                              f"{suggest(s.variable, _candidates(info, _settable_at_init))}")
                 continue
             if not _settable_at_init(v):
                 add(s.origin, f"'{s.variable}' has causality '{v.causality}' and variability '{v.variability}'; "
@@ -447,17 +499,25 @@ def resolve(scenario: Scenario) -> System:
 
     # ---- events
     events: list[tuple[int, float, tuple, str]] = []
+    set_at: dict[tuple[int, str, str], str] = {}
     for ev in scenario.events:
         settings = []
-        for s in ev.settings:
-            info = infos.get(s.component)
-            if info is None:
-                continue
+        expanded = []
+        for cname in dict.fromkeys(s.component for s in ev.settings):
+            info = infos.get(cname)
+            if info is not None:
+                expanded += apply_vector_rule(info, [s for s in ev.settings if s.component == cname], add)
+        for s in expanded:
+            info = infos[s.component]
             v = info.variables.get(s.variable)
             if v is None:
-                add(s.origin, _vector_hint(info, s.variable) or
-                    f"{info.fmu_path.name} ({s.component}) has no variable '{s.variable}'"
-                    f"{suggest(s.variable, _candidates(info))}")
+                add(s.origin, f"{info.fmu_path.name} ({s.component}) has no variable '{s.variable}'"
+                              f"{suggest(s.variable, _candidates(info))}")
+                continue
+            first = set_at.setdefault((ev.index, s.component, v.name), s.origin)
+            if first != s.origin:
+                add(s.origin, f"{s.component}.{v.name} is also set at t = {ev.time:g} s by {first}; two "
+                              "events at one time on one variable would apply in file order: merge them")
                 continue
             tunable = v.causality == "parameter" and v.variability == "tunable"
             free_input = v.causality == "input" and (s.component, v.name) not in fed

@@ -493,7 +493,8 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
         doc, ssp_dir = _ssp_document(path, hashlib.sha256(raw_bytes).hexdigest())
     else:
         try:
-            doc = tomllib.loads(raw_bytes.decode("utf-8"))
+            # utf-8-sig: a byte-order mark (Windows editors write one) is not a TOML statement
+            doc = tomllib.loads(raw_bytes.decode("utf-8-sig"))
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
             raise ScenarioError(str(path), [f"{path.name}: not valid TOML: {e}"]) from None
     overrides: dict[str, Any] = {}
@@ -506,6 +507,10 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
         fmu_path = [fmu_path]          # one folder, not a sequence of characters
     if fmu_path:
         overrides["fmu_path"] = [str(p) for p in fmu_path]
+        for p in fmu_path:
+            if not Path(p).is_dir():
+                chk.add("--fmu-path", f"{p}: {'is not a folder' if Path(p).exists() else 'no such folder'}; "
+                                      "expected a folder to search for FMUs")
     scenario = _build(doc, path=path, sha=hashlib.sha256(raw_bytes).hexdigest(), chk=chk,
                       stop=stop, step=step, algorithm=algorithm, set_=set,
                       fmu_path=list(fmu_path or []), ssp_dir=ssp_dir,

@@ -217,12 +217,22 @@ def export_ssp(scenario_path: str | os.PathLike, out_path: str | os.PathLike, *,
     entries = {"SystemStructure.ssd": ssd, **extra}
     for fname, path in files.items():
         entries[f"resources/{fname}"] = Path(path).read_bytes()
+    import io
+
+    from .outputs import OutputError, atomic_write
+
     out = Path(out_path)
-    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
+    if out.is_dir():
+        raise OutputError(out, "is a folder; -o expects the .ssp file to write")
+    if not out.parent.is_dir():
+        raise OutputError(out, f"cannot write the file: no such folder {out.parent}")
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
         for entry in sorted(entries):
             info = zipfile.ZipInfo(entry, _FIXED_ZIP_TIME)
             info.compress_type = zipfile.ZIP_DEFLATED
             z.writestr(info, entries[entry])
+    atomic_write(out, buf.getvalue())      # one line for a read-only folder or a full disk
     return out
 
 

@@ -27,6 +27,8 @@ __all__ = ["add_parser", "main", "run"]
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
 DEFAULT_SCENARIO = Path("scenarios") / "fotouhi_case1.toml"
+#: Largest gain magnitude accepted (kp**2, kv**4 and their products must stay finite in float64).
+MAX_GAIN = 1e10
 
 
 def _pair(text: str) -> tuple[float, ...]:
@@ -39,6 +41,9 @@ def _pair(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"expected numbers like 225 or 225,200, got {text!r}") from None
     if not all(math.isfinite(v) for v in vals):
         raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    if any(abs(v) > MAX_GAIN for v in vals):
+        raise argparse.ArgumentTypeError(f"expected gains of magnitude <= {MAX_GAIN:g} (the SPR and Lyapunov "
+                                         f"computations square them in float64), got {text!r}")
     return vals
 
 

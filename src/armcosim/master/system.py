@@ -162,6 +162,28 @@ def _float_or_none(text: Any) -> float | None:
         return None
 
 
+def _explain_md_failure(fmu_path: Path, e: Exception) -> str:
+    """fmpy's reader fails with e.g. ``KeyError: 'ScalarVariable'``: say what is inconsistent."""
+    import re as _re
+    import zipfile as _zipfile
+
+    text = f"{type(e).__name__}: {e}"
+    try:
+        with _zipfile.ZipFile(fmu_path) as z:
+            head = z.read("modelDescription.xml")[:1 << 20].decode("utf-8", "replace")
+    except (OSError, KeyError, _zipfile.BadZipFile):
+        return text
+    m = _re.search(r"""fmiVersion\s*=\s*["']([^"']*)["']""", head)
+    declared = m.group(1) if m else None
+    fmi2_vars = "<ScalarVariable" in head
+    if declared and declared.startswith("3") and fmi2_vars:
+        return (f"it declares fmiVersion=\"{declared}\" but its variables are FMI 2.0 <ScalarVariable> "
+                f"elements (an FMI 2.0 modelDescription with a wrong fmiVersion?) ({text})")
+    if declared and declared.startswith("2") and not fmi2_vars and "<Float64" in head:
+        return (f"it declares fmiVersion=\"{declared}\" but its variables are FMI 3.0 elements ({text})")
+    return text
+
+
 def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None = None,
                         where: str = "") -> ComponentInfo | None:
     """Read one FMU's modelDescription into a :class:`ComponentInfo` (no instantiation).
@@ -185,7 +207,7 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
         data = fmu_path.read_bytes()
         md = read_model_description(str(fmu_path), validate=False)
     except Exception as e:  # noqa: BLE001 - any reader failure is a user-facing problem
-        own.append(f"{where}: cannot read modelDescription.xml of {fmu_path}: {e}")
+        own.append(f"{where}: cannot read modelDescription.xml of {fmu_path}: {_explain_md_failure(fmu_path, e)}")
         return None
     if md.fmiVersion != "2.0":
         own.append(f"{where}: {fmu_path.name} is FMI {md.fmiVersion}; expected an FMI 2.0 FMU")

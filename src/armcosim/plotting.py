@@ -18,6 +18,7 @@ from typing import Callable
 import numpy as np
 
 from .outputs import save_png
+from .safeio import read_regular, safe_filename
 
 #: (name, detector(columns) -> bool, maker(data, columns, out_dir, title) -> list[Path])
 FIGURE_SETS: list[tuple[str, Callable, Callable]] = []
@@ -36,7 +37,8 @@ def _plt():
 
 
 def _save(fig, out_dir: Path, name: str) -> Path:
-    path = out_dir / name
+    # the name may come from a column name (``_generic``): one plain file name, in out_dir
+    path = Path(out_dir) / safe_filename(name.removesuffix(".png"), suffix=".png")
     fig.tight_layout()
     save_png(fig, path)
     _plt().close(fig)
@@ -58,7 +60,7 @@ def _is_fotouhi(columns) -> bool:
 def _scenario_metadata(run_dir: Path) -> dict:
     """The scenario's ``[metadata]`` table as recorded in run.json ({} if unreadable)."""
     try:
-        meta = json.loads((run_dir / "run.json").read_text()).get("metadata", {})
+        meta = json.loads(read_regular(run_dir / "run.json", "run.json")).get("metadata", {})
     except (OSError, ValueError):
         return {}
     return meta if isinstance(meta, dict) else {}
@@ -204,11 +206,11 @@ def _true_value_curves(run_dir: Path, columns) -> dict:
     if not meta_path.is_file():
         return {}
     try:
-        meta = json.loads(meta_path.read_text())
+        meta = json.loads(read_regular(meta_path, "run.json"))
         scenario = Path(meta.get("scenario", {}).get("path") if isinstance(meta.get("scenario"), dict)
                         else meta.get("scenario_path") or meta.get("scenario", ""))
         import tomllib
-        doc = tomllib.loads(scenario.read_text())
+        doc = tomllib.loads(read_regular(scenario, "scenario file").decode("utf-8"))   # no device, FIFO
     except (OSError, ValueError, TypeError, AttributeError):
         return {}
     plant = next((n for n, c in doc.get("components", {}).items() if "TwoLinkArm" in c.get("fmu", "")), None)
@@ -259,6 +261,9 @@ def plot_run(run_dir: str | Path, *, out_dir: str | Path | None = None, overwrit
             notes.append(f"{run_dir}: partial run ({why}): {res.error or 'no message'}; plotting the "
                          f"{len(data)} rows up to t = {data['time'][-1]:.9g} s")
     out = Path(out_dir) if out_dir else run_dir / "plots"
+    if not out_dir and out.is_symlink():       # the folder we create: never one planted in the run folder
+        raise OutputError(out, "is a symbolic link, not a folder armcosim made; refusing to write through it "
+                               "(remove it, or give --out)")
     existing = sorted(p.name for p in out.glob("*.png")) if out.is_dir() else []
     lock = prepare_output_dir(out, existing=existing, overwrite=overwrite, what="plots folder")
     made = []

@@ -48,7 +48,8 @@ def _plt():
 
 
 def _save(fig, out_dir: Path, name: str) -> Path:
-    path = Path(out_dir) / name
+    from .safeio import safe_filename
+    path = Path(out_dir) / safe_filename(name.removesuffix(".png"), suffix=".png")
     fig.tight_layout()
     save_png(fig, path)
     _plt().close(fig)

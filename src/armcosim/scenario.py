@@ -481,10 +481,11 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
     """
     path = Path(path)
     chk = _Checker(path)
-    try:
-        raw_bytes = path.read_bytes()
-    except OSError as e:
-        raise ScenarioError(str(path), [f"cannot read the scenario file: {e.strerror or e}"]) from None
+    from .safeio import FileRefused, read_regular
+    try:      # a regular file only (no device, FIFO, folder); a TOML file at most ARMCOSIM_MAX_TEXT_BYTES
+        raw_bytes = read_regular(path, "scenario file", max_bytes=0 if path.suffix.lower() == ".ssp" else None)
+    except FileRefused as e:
+        raise ScenarioError(str(path), [str(e).removeprefix(f"{path}: ")]) from None
     ssp_dir: Path | None = None
     if path.suffix.lower() == ".ssp":
         # an SSP 1.0 archive: its SSD becomes the same document a TOML file parses to, and

@@ -934,6 +934,20 @@ def _kill_pool(pool) -> None:
         p.join(5)
 
 
+def _local_cluster(LocalCluster, n: int):
+    """A LocalCluster that only this process can use: every port (scheduler, workers, their HTTP
+    servers) bound to 127.0.0.1, the dashboard off, and TLS with temporary credentials made
+    for this cluster (``security=True``), so another local process cannot attach a client.
+    """
+    try:
+        import cryptography  # noqa: F401 - distributed makes the temporary certificates with it
+    except ImportError as e:  # pragma: no cover - a dependency of the sweep extra
+        raise SweepSpecError([f"dask: a local cluster needs 'cryptography' for its TLS credentials ({e})"]) from None
+    return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                        dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
+                        worker_dashboard_address="127.0.0.1:0", security=True, silence_logs=logging.ERROR)
+
+
 def _run_dask(tasks, dask, record, bar, flag) -> None:
     try:
         from distributed import Client, LocalCluster, as_completed
@@ -951,9 +965,8 @@ def _run_dask(tasks, dask, record, bar, flag) -> None:
             raise SweepSpecError([f"dask: expected at least 1 local worker, got {dask}"])
         for lg in quiet:                    # the scheduler runs in this process: keep its INFO lines quiet
             lg.setLevel(logging.WARNING)
-        cluster = LocalCluster(n_workers=dask, threads_per_worker=1, processes=True, dashboard_address=":0",
-                               silence_logs=logging.ERROR)
-        client, own = Client(cluster), True
+        cluster = _local_cluster(LocalCluster, dask)
+        client, own = Client(cluster, security=cluster.security), True
     elif isinstance(dask, str):
         client, own = Client(dask), True
     else:

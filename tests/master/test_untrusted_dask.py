@@ -1,0 +1,118 @@
+"""``sweep --dask-local`` on a shared machine (issue 18): nothing answers on a non-loopback
+address, no other process can attach a client, no port stays open after the sweep.
+
+Oracles: the operating system's list of listening sockets of this process and its children
+(psutil), and plain TCP connections to this machine's non-loopback IPv4 address.
+"""
+from __future__ import annotations
+
+import socket
+import tempfile
+import urllib.error
+import urllib.request
+
+import pytest
+
+pytestmark = pytest.mark.integration
+
+distributed = pytest.importorskip("distributed")
+psutil = pytest.importorskip("psutil")
+
+from armcosim import sweep as sw  # noqa: E402
+
+SCENARIO = """
+[experiment]
+stop = 0.1
+step = 0.05
+[components.src]
+fmu = "CSource.fmu"
+[components.g]
+fmu = "CGain.fmu"
+[[connections]]
+from = "src.y"
+to = "g.u"
+"""
+
+
+def listening() -> list[tuple[str, int]]:
+    """(ip, port) of every listening TCP socket of this process and its children."""
+    me = psutil.Process()
+    out = []
+    for p in [me] + me.children(recursive=True):
+        try:
+            conns = p.net_connections(kind="inet")
+        except psutil.Error:
+            continue
+        out += [(c.laddr.ip, c.laddr.port) for c in conns if c.status == psutil.CONN_LISTEN]
+    return out
+
+
+def non_loopback_ipv4() -> str | None:
+    for addrs in psutil.net_if_addrs().values():
+        for a in addrs:
+            if a.family == socket.AF_INET and not a.address.startswith("127."):
+                return a.address
+    return None
+
+
+def answers(ip: str, port: int) -> bool:
+    try:
+        with socket.create_connection((ip, port), timeout=2):
+            return True
+    except OSError:
+        return False
+
+
+def test_local_cluster_is_loopback_only_and_closed_afterwards():
+    from distributed import Client, LocalCluster
+    before = set(listening())
+    cluster = sw._local_cluster(LocalCluster, 2)
+    try:
+        ports = [a for a in listening() if a not in before]
+        assert len(ports) >= 3, ports            # scheduler, 2 workers (and their HTTP servers)
+        assert all(ip == "127.0.0.1" for ip, _ in ports), ports
+        ip = non_loopback_ipv4()
+        if ip is not None:                       # this machine has one: nothing answers there
+            assert not [p for _, p in ports if answers(ip, p)]
+        assert all(answers("127.0.0.1", p) for _, p in ports)   # the check above can fail
+        # the dashboard is off: its HTTP server answers /status with 404, on loopback only
+        dash = cluster.scheduler.http_server.port
+        with pytest.raises(urllib.error.HTTPError) as e:
+            urllib.request.urlopen(f"http://127.0.0.1:{dash}/status", timeout=5)
+        assert e.value.code == 404
+        # another process with no credentials, or its own, cannot attach a client
+        assert cluster.scheduler_address.startswith("tls://127.0.0.1:")
+        with pytest.raises(Exception):
+            Client(cluster.scheduler_address, timeout=3)
+        from distributed.security import Security
+        with pytest.raises(Exception):
+            Client(cluster.scheduler_address, security=Security.temporary(), timeout=3)
+        with Client(cluster, security=cluster.security) as c:    # the sweep's own client works
+            assert c.submit(pow, 2, 10).result() == 1024
+    finally:
+        cluster.close()
+    assert set(listening()) <= before
+
+
+def test_dask_sweep_leaves_no_port_and_no_extraction(tmp_path, fmu_dir, monkeypatch):
+    for n in ("CSource.fmu", "CGain.fmu"):
+        (tmp_path / n).write_bytes((fmu_dir / n).read_bytes())
+    (tmp_path / "s.toml").write_text(SCENARIO)
+    from armcosim.ssp import export_ssp
+    ssp = export_ssp(tmp_path / "s.toml", tmp_path / "s.ssp")
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    monkeypatch.setenv("TMPDIR", str(tmp))           # the workers' temp folder
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
+    before = set(listening())
+    res = sw.sweep(ssp, {"g.k": "1:4:1"}, out=tmp_path / "out", dask=2, progress=False)
+    assert (res.ran, res.failed) == (4, 0)
+    assert set(res.column("t_end")) == {0.1} and sorted(res.column("g.k")) == [1, 2, 3, 4]
+    assert set(listening()) <= before
+    # the workers' extraction folders are gone with them; this process keeps its one copy
+    # of the SSP until it exits (tested with SIGTERM in test_untrusted_archives)
+    ours = [p.name for p in tmp.iterdir() if p.name.startswith("armcosim")]
+    assert len(ours) == 1 and ours[0].startswith("armcosim-ssp-"), ours
+    # dask's own scratch folder stays (distributed's choice), with no file left in it
+    files = [p for p in tmp.rglob("*") if p.is_file() and "dask-scratch-space" in p.parts]
+    assert not [f for f in files if not f.name.endswith(".lock")], files

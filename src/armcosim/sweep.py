@@ -751,6 +751,10 @@ def _open_folder(out_dir: Path, table_path: Path, overwrite: bool):
     lock = prepare_output_dir(out_dir, existing=SWEEP_FILES if overwrite else (), overwrite=overwrite,
                               what="sweep folder")
     try:
+        if (out_dir / "runs").is_symlink():     # per-run folders are made here, never through a planted link
+            from .outputs import OutputError
+            raise OutputError(out_dir / "runs", "is a symbolic link, not a folder armcosim made; refusing to "
+                                                "write through it (remove it)")
         journal = Journal(out_dir / JOURNAL_NAME).open()
         if not journal.rows and table_path.is_file():   # a table written before the journal existed
             for r in _read_table(table_path):

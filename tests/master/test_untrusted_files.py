@@ -202,3 +202,15 @@ def test_a_sweep_over_an_ssp_extracts_it_once(scenario, tmp_path, monkeypatch, c
     rows = (tmp_path / "sw" / "sweep.csv").read_text().splitlines()
     assert len(rows) == 5
 
+
+
+@pytest.mark.integration
+def test_sweep_does_not_follow_a_planted_runs_symlink(scenario, tmp_path, capsys):
+    out = tmp_path / "sw"
+    out.mkdir()
+    (out / "runs").symlink_to(tmp_path / "escape")
+    code, _, err = run_cli(["sweep", scenario, "--vary", "g.k=1:2:1", "--workers", "0", "--out", out,
+                            "--per-run-csv", "--no-progress"], capsys)
+    assert code == 2 and "runs: is a symbolic link, not a folder armcosim made" in err, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert list((tmp_path / "escape").iterdir()) == []

@@ -2,10 +2,10 @@
 
 Fotouhi case 1 (``scenarios/fotouhi_case1.toml``, 12 566 communication steps of 1 ms) is run
 
-* as the **efficient reference** (``armcosim.reference_fast``: one ODE, DOP853, rtol 1e-10,
+* as the **efficient reference** (``armcosim.papers.fotouhi1999.reference_fast``: one ODE, DOP853, rtol 1e-10,
   atol 1e-12, resets as events, outputs computed over the grid with numpy) -- the anchor:
   what a user who weighs co-simulation against one monolithic solve would write;
-* as the project reference (``armcosim.reference``, the test oracle: the same solve, the
+* as the project reference (``armcosim.papers.fotouhi1999.reference``, the test oracle: the same solve, the
   outputs sampled one grid point at a time);
 * through our master with the three pythonfmu FMUs;
 * with the C plant ``TwoLinkArmC`` (``scenarios/fotouhi_case1_cplant.toml``);

@@ -39,7 +39,7 @@ def master_run(system_loader, algorithm):
 
 
 def ecos_run(system):
-    from armcosim.hostenv import import_ecospy
+    from armcosim.master.fmi.hostenv import import_ecospy
     import_ecospy()             # loads the tbb wheel's libtbb.so.12 first (ecospy links it)
     from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
     from hostlib import fill_ecos_structure
@@ -63,7 +63,7 @@ def main() -> None:
     ap.add_argument("--c-plant", action="store_true", help="use TwoLinkArmC for the plant")
     ap.add_argument("--stop", type=float, default=None)
     args = ap.parse_args()
-    from armcosim.hostenv import HostEnvError, import_ecospy
+    from armcosim.master.fmi.hostenv import HostEnvError, import_ecospy
     try:
         import_ecospy()
     except HostEnvError as exc:

@@ -89,7 +89,7 @@ def time_ssp(ssp: Path, stop: float, step: float) -> float:
 
 def time_ecos(fmu: Path, n: int, stop: float, step: float) -> float:
     """Ecos (ecospy, in-process, C++ master) on the same ring: build, init, one step(N) call."""
-    from armcosim.hostenv import import_ecospy
+    from armcosim.master.fmi.hostenv import import_ecospy
     import_ecospy()             # loads the tbb wheel's libtbb.so.12 first (ecospy links it)
     from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
     EcosLib.set_log_level("warn")
@@ -116,7 +116,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     n, h = args.ring, 1e-3
     n1, n2 = args.steps
-    from armcosim.hostenv import HostEnvError, import_ecospy
+    from armcosim.master.fmi.hostenv import HostEnvError, import_ecospy
     try:
         import_ecospy()
         with_ecos = True

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 import armcosim
-from armcosim import reference
-from armcosim.metrics import fotouhi_summary
+from armcosim.papers.fotouhi1999 import reference
+from armcosim.papers.fotouhi1999.metrics import fotouhi_summary
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ("case1", "case2", "case3", "case4a", "case4b", "case5")

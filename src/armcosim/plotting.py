@@ -177,7 +177,7 @@ def _ge(data, columns, out: Path, title: str) -> list[Path]:
 
 
 FIGURE_SETS.append(("ge2000", _is_ge, _ge))
-from .plotting_ge import register as _register_ge_rbf  # noqa: E402  (RBF figures 7-12)
+from .papers.ge2000.figures import register as _register_ge_rbf  # noqa: E402  (RBF figures 7-12)
 _register_ge_rbf(FIGURE_SETS)
 
 

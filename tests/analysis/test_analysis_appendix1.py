@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from armcosim.analysis.appendix1 import estimate_gamma, gamma_for_scenario, initial_state
+from armcosim.papers.fotouhi1999.analysis.appendix1 import estimate_gamma, gamma_for_scenario, initial_state
 from armcosim.models import gains as model_gains, tlrm
 
 

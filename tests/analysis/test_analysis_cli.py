@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from armcosim.analysis import cli
+from armcosim.papers.fotouhi1999.analysis import cli
 
 pytestmark = pytest.mark.unit
 

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 import armcosim
-from armcosim.analysis.linearize import linear_error_response, sampled_error_response
+from armcosim.papers.fotouhi1999.analysis.linearize import linear_error_response, sampled_error_response
 
 pytestmark = pytest.mark.integration
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from armcosim.analysis.gains import design_report
+from armcosim.papers.fotouhi1999.analysis.gains import design_report
 
 pytestmark = pytest.mark.unit
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from armcosim.analysis.linearize import (EllipseParameters, error_dynamics, linear_error_response,
+from armcosim.papers.fotouhi1999.analysis.linearize import (EllipseParameters, error_dynamics, linear_error_response,
                                          linearize_along)
 from armcosim.models import gains as model_gains, tlrm
 

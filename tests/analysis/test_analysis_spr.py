@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from armcosim.analysis.spr import _ispassive, _joint_matrices, joint_spr, kyp_sdp, re_g, spr_margin, spr_report
+from armcosim.papers.fotouhi1999.analysis.spr import _ispassive, _joint_matrices, joint_spr, kyp_sdp, re_g, spr_margin, spr_report
 
 pytestmark = pytest.mark.unit
 

@@ -9,7 +9,7 @@ from armcosim.models.coop import CoopGeometry
 from armcosim.models.coop_control import (PAPER_GAINS, CoopGains, adaptation_rate,
                                           adaptive_control, check_gains, lyapunov)
 from armcosim.models.coop_trajectory import CoopPath, desired_joint_trajectory
-from armcosim.reference_ge import closed_loop_rhs
+from armcosim.papers.ge2000.reference import closed_loop_rhs
 
 pytestmark = pytest.mark.unit
 

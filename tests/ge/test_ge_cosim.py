@@ -29,7 +29,7 @@ from fmpy.fmi2 import FMU2Slave
 from armcosim import run_scenario
 from armcosim.models import coop
 from armcosim.models.coop_trajectory import desired_joint_trajectory
-from armcosim.reference_ge import reference_ge, sampled_reference_ge
+from armcosim.papers.ge2000.reference import reference_ge, sampled_reference_ge
 
 SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "ge_model_based.toml"
 NAMES = ("CoopArmsPlant", "CoopTrajectory", "CoopAdaptiveController")

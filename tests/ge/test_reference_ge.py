@@ -1,6 +1,6 @@
 """Monolithic reference of the section 4.1 closed loop: what the paper's theorem 1 claims.
 
-Scenario: ``armcosim.reference_ge`` defaults (section 4.1 numbers, start on the desired
+Scenario: ``armcosim.papers.ge2000.reference`` defaults (section 4.1 numbers, start on the desired
 trajectory, ``t_end = 4 pi`` s, DOP853 with rtol 1e-10, atol 1e-12).
 """
 from __future__ import annotations
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from armcosim.models import coop
-from armcosim.reference_ge import FIELDS, GE_T_END, reference_ge
+from armcosim.papers.ge2000.reference import FIELDS, GE_T_END, reference_ge
 
 pytestmark = pytest.mark.unit
 

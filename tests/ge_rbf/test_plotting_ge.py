@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from armcosim import plotting_ge
+from armcosim.papers.ge2000 import figures as plotting_ge
 
 pytestmark = pytest.mark.unit
 

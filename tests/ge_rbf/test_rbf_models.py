@@ -16,7 +16,7 @@ import pytest
 
 from armcosim.models import coop, coop_control as cc, coop_rbf as cr
 from armcosim.models.coop_trajectory import desired_joint_trajectory
-from armcosim.reference_ge_rbf import rbf_setup, run_summary, sampled_reference_ge_rbf
+from armcosim.papers.ge2000.reference_rbf import rbf_setup, run_summary, sampled_reference_ge_rbf
 
 pytestmark = pytest.mark.unit
 

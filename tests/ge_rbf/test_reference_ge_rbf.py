@@ -1,6 +1,6 @@
 """The section 4.2 closed loop without FMI: what theorem 3 claims, and the two references agree.
 
-Scenario: ``armcosim.reference_ge_rbf`` defaults (= ``scenarios/ge_rbf.toml``: section 4.2
+Scenario: ``armcosim.papers.ge2000.reference_rbf`` defaults (= ``scenarios/ge_rbf.toml``: section 4.2
 numbers, sigma^2 = 40, K_s = 0.5 N m, zero initial weights, start on the desired trajectory,
 12.566 s).  ``sampled_reference_ge_rbf`` is the 1 ms sampled-data loop; ``reference_ge_rbf``
 the continuous loop (DOP853, 1805 states).
@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from armcosim.reference_ge_rbf import (FIELDS, GE_RBF_T_END, reference_ge_rbf, run_summary,
+from armcosim.papers.ge2000.reference_rbf import (FIELDS, GE_RBF_T_END, reference_ge_rbf, run_summary,
                                        sampled_reference_ge_rbf, sweep)
 
 pytestmark = pytest.mark.unit

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from armcosim import run_scenario
-from armcosim.reference_ge_rbf import (GE_RBF_T_END, reference_ge_rbf, run_summary,
+from armcosim.papers.ge2000.reference_rbf import (GE_RBF_T_END, reference_ge_rbf, run_summary,
                                        sampled_reference_ge_rbf)
 
 pytestmark = pytest.mark.integration

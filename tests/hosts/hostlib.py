@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armcosim import hostenv
+from armcosim.master.fmi import hostenv
 from armcosim.master import Execution, Op, Plan, check_scenario
 
 ESTIMATES = ("controller.p_hat[1]", "controller.p_hat[2]")
@@ -110,14 +110,14 @@ def run_ecospy(system, names=ESTIMATES) -> dict[str, np.ndarray]:
 
 def ecos_executable(work: Path) -> Path:
     """An executable copy in ``work`` of the ``ecos`` binary shipped in the ecospy wheel
-    (which installs it without the execute bit): :func:`armcosim.hostenv.ecos_executable`."""
+    (which installs it without the execute bit): :func:`armcosim.master.fmi.hostenv.ecos_executable`."""
     return hostenv.ecos_executable(work)
 
 
 def with_tbb(env: dict | None) -> dict:
     """``env`` (default: ours) with the folder of the ``tbb`` wheel's libtbb.so.12 on
     LD_LIBRARY_PATH (the ecos binary links it), the same folder
-    :func:`armcosim.hostenv.ecos_environment` uses."""
+    :func:`armcosim.master.fmi.hostenv.ecos_environment` uses."""
     env = dict(os.environ if env is None else env)
     env["LD_LIBRARY_PATH"] = os.pathsep.join(
         p for p in (str(hostenv.tbb_library().parent), env.get("LD_LIBRARY_PATH", "")) if p)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from armcosim import hostenv
+from armcosim.master.fmi import hostenv
 
 pytestmark = pytest.mark.unit
 
@@ -40,7 +40,7 @@ def test_the_preloaded_library_is_a_shared_libpython():
 
 @pytest.mark.parametrize("fmt", ["sh", "json"])
 def test_module_entry_point_prints_the_environment(fmt):
-    proc = subprocess.run([sys.executable, "-m", "armcosim.hostenv", "--format", fmt], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "armcosim.master.fmi.hostenv", "--format", fmt], capture_output=True,
                           text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     env = hostenv.host_environment()
@@ -112,7 +112,7 @@ def test_load_tbb_lets_ecospy_import_in_a_bare_process():
     """A fresh interpreter without LD_LIBRARY_PATH: ecospy imports after load_tbb, and the
     libtbb in the process's memory map is the wheel's. Without load_tbb the import fails
     unless the system's loader has its own libtbb.so.12 (then that half is not checked)."""
-    code = ("import sys; from armcosim.hostenv import import_ecospy, load_tbb\n"
+    code = ("import sys; from armcosim.master.fmi.hostenv import import_ecospy, load_tbb\n"
             "lib = load_tbb(); ecospy = import_ecospy()\n"
             "maps = open('/proc/self/maps').read()\n"
             "print(ecospy.EcosLib.version(), str(lib) in maps)")
@@ -129,7 +129,7 @@ def test_load_tbb_lets_ecospy_import_in_a_bare_process():
 def test_host_env_ecos_runs_the_ecos_binary(tmp_path):
     """``eval "$(armcosim host-env --ecos)"`` then ``ecos --version``, as the README does."""
     env = dict(_BARE, XDG_CACHE_HOME=str(tmp_path / "cache"))
-    script = f'eval "$({shlex.quote(sys.executable)} -m armcosim.hostenv --ecos)" && command -v ecos && ecos --version'
+    script = f'eval "$({shlex.quote(sys.executable)} -m armcosim.master.fmi.hostenv --ecos)" && command -v ecos && ecos --version'
     proc = subprocess.run(["sh", "-c", script], env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     where, version = proc.stdout.split()[-2:]

@@ -27,8 +27,8 @@ import numpy as np
 import pytest
 
 import hostlib
-from armcosim.hostenv import environ_for_host
-from armcosim.ssp import export_ssp
+from armcosim.master.fmi.hostenv import environ_for_host
+from armcosim.scenario.ssp import export_ssp
 
 pytestmark = pytest.mark.integration
 

@@ -18,7 +18,7 @@ from fmpy.ssp.ssd import read_ssd
 import armcosim
 import hostlib
 from armcosim.errors import ScenarioError
-from armcosim.ssp import document_to_toml, export_ssp, load_ssp, scenario_document_from_ssp
+from armcosim.scenario.ssp import document_to_toml, export_ssp, load_ssp, scenario_document_from_ssp
 
 ROOT = Path(__file__).resolve().parents[2]
 LAG = ROOT / "scenarios" / "fotouhi_case1_lag.toml"
@@ -82,7 +82,7 @@ def test_round_trip_through_ssp_is_bit_identical(exported, lag_run, tmp_path):
 @pytest.mark.extra("hosts", "ecospy", "tbb")
 def test_ecos_runs_the_exported_ssp(exported, fmu_dir):
     """Ecos's own SSP loader (ecospy ``ssp_path=``) gives what the structure-built Ecos run gives."""
-    from armcosim.hostenv import import_ecospy
+    from armcosim.master.fmi.hostenv import import_ecospy
     import_ecospy()
     from ecospy import EcosLib, EcosSimulation
     EcosLib.set_log_level("warn")
@@ -244,7 +244,7 @@ def test_export_rejects_events(fmu_dir, tmp_path):
 
 def test_export_ssp_command(fmu_dir, tmp_path, capsys):
     import argparse
-    from armcosim import ssp
+    from armcosim.scenario import ssp
     ap = argparse.ArgumentParser(prog="armcosim")
     ssp.add_parser(ap.add_subparsers(dest="command"))
     args = ap.parse_args(["export-ssp", str(LAG), "-o", str(tmp_path / "c.ssp"), "--fmu-path", str(fmu_dir)])

@@ -2,7 +2,7 @@
 
 The co-simulation holds the torque and the measured acceleration over each communication
 step (zero-order hold), and advances the estimates by explicit Euler with the inputs held;
-the reference (``armcosim.reference``) integrates the same equations as one continuous ODE
+the reference (``armcosim.papers.fotouhi1999.reference``) integrates the same equations as one continuous ODE
 with rtol 1e-10. Their difference is therefore O(h): the tolerances below are a few times
 the measured differences at h = 1 ms (stated at each assertion), and the step-halving test
 checks that the difference really is first order.
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import armcosim
-from armcosim import reference
-from armcosim.metrics import fotouhi_summary
+from armcosim.papers.fotouhi1999 import reference
+from armcosim.papers.fotouhi1999.metrics import fotouhi_summary
 
 pytestmark = pytest.mark.integration
 PAPER_ELLIPSE = dict(y0=0.5, z0=0.5, a=0.5, b=0.23, theta=0.7853981633974483)
@@ -269,7 +269,7 @@ def test_cli_run_and_plot_write_results_and_the_paper_figures(fmu_dir, scenarios
 
 
 def test_an_exported_ssp_runs_in_our_master_bit_identically(fmu_dir, scenarios_dir, tmp_path):
-    from armcosim.ssp import export_ssp
+    from armcosim.scenario.ssp import export_ssp
     ssp = tmp_path / "case1.ssp"
     export_ssp(scenarios_dir / "fotouhi_case1.toml", ssp)
     a = armcosim.run_scenario(scenarios_dir / "fotouhi_case1.toml", stop=0.5).data

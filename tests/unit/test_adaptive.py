@@ -53,7 +53,7 @@ def test_gamma_schedule_eq_34_with_saturation():
 
 def test_ellipse_distance_is_the_geometric_distance():
     # points pushed off the ellipse along its normal by a known distance d
-    from armcosim.metrics import ellipse_distance
+    from armcosim.papers.fotouhi1999.metrics import ellipse_distance
     a, b, th, y0, z0 = 0.5, 0.23, math.pi / 4, 0.5, 0.5
     s = np.linspace(0, 2 * math.pi, 50)
     u, v = a * np.cos(s), b * np.sin(s)

@@ -1,5 +1,5 @@
-"""The efficient reference (``armcosim.reference_fast``) against the project reference
-(``armcosim.reference``, the test oracle), and the array equations it uses against the
+"""The efficient reference (``armcosim.papers.fotouhi1999.reference_fast``) against the project reference
+(``armcosim.papers.fotouhi1999.reference``, the test oracle), and the array equations it uses against the
 scalar ones.
 
 Tolerances and why: the two references integrate with the same right-hand side (the same
@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from armcosim import reference, reference_fast
+from armcosim.papers.fotouhi1999 import reference, reference_fast
 from armcosim.models import adaptive, kinematics, tlrm, vectorised
 
 pytestmark = pytest.mark.fmu       # needs the built FMUs' start values (fmu_dir)

@@ -21,7 +21,8 @@ from typing import Any
 
 from ..archive import ArchiveError, check_fmu
 from ..errors import ScenarioError
-from ..scenario import Scenario, Setting, Value, suggest
+from ..scenario import Scenario, Setting, Value
+from ..scenario.toml import suggest
 
 __all__ = ["ComponentInfo", "Link", "ResolvedEvent", "System", "VariableInfo", "expand", "resolve",
            "read_component_info"]

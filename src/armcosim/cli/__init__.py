@@ -21,14 +21,14 @@ __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: ``(subcommand, module)``; add a line to add a subcommand.
 COMMANDS: list[tuple[str, str]] = [
-    ("run", "armcosim.master.commands.run"),
-    ("validate", "armcosim.master.commands.validate"),
-    ("inspect", "armcosim.master.commands.inspect"),
+    ("run", "armcosim.cli.run"),
+    ("validate", "armcosim.cli.validate"),
+    ("inspect", "armcosim.cli.inspect"),
     ("plot", "armcosim.plotting"),
-    ("analyze", "armcosim.analysis.cli"),
-    ("sweep", "armcosim.sweep"),
-    ("host-env", "armcosim.hostenv"),
-    ("export-ssp", "armcosim.ssp"),
+    ("analyze", "armcosim.papers.fotouhi1999.analysis.cli"),
+    ("sweep", "armcosim.sweep.runner"),
+    ("host-env", "armcosim.master.fmi.hostenv"),
+    ("export-ssp", "armcosim.scenario.ssp"),
 ]
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -82,7 +82,7 @@ def build_parser(commands: Sequence[tuple[str, str]] | None = None) -> tuple[arg
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``armcosim``; returns the exit code."""
-    from .errors import ArmCosimError
+    from ..errors import ArmCosimError
 
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
@@ -109,7 +109,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as e:
         if debug:
             raise
-        from .signals import exit_code_for
+        from ..signals import exit_code_for
         print(f"armcosim {args.command}: {e or 'interrupted'}", file=sys.stderr)
         return exit_code_for(e)
     except BrokenPipeError:

@@ -10,7 +10,7 @@ set is a valid SPR design (``gains``) / the map was written (``sweep``); 1 the g
 (the report says why and where); 2 invalid input (the message says which option and what
 was expected). No tracebacks unless ``--debug`` is given to ``armcosim``.
 
-Also runnable as ``python3 -m armcosim.analysis.cli gains ...``.
+Also runnable as ``python3 -m armcosim.papers.fotouhi1999.analysis.cli gains ...``.
 """
 from __future__ import annotations
 
@@ -86,7 +86,7 @@ def _configure(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--scenario", type=Path, default=None, metavar="S",
                    help=f"scenario whose initial state gives U0 for --tx (default {DEFAULT_SCENARIO})")
     g.add_argument("--match", choices=("ef", "position"), default="ef",
-                   help="how eq. (41) is reduced to diagonal gamma_i (see armcosim.analysis.appendix1)")
+                   help="how eq. (41) is reduced to diagonal gamma_i (see armcosim.papers.fotouhi1999.analysis.appendix1)")
     g.add_argument("--fmu-path", type=Path, default=None, help="folder with the FMUs (for scenario defaults)")
     g.add_argument("--json", action="store_true", help="print the report as JSON")
     g.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write bode.png and nyquist.png here")
@@ -214,7 +214,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python3 -m armcosim.analysis.cli``: the ``analyze`` command on its own."""
+    """``python3 -m armcosim.papers.fotouhi1999.analysis.cli``: the ``analyze`` command on its own."""
     parser = argparse.ArgumentParser(prog="armcosim analyze", description=__doc__.split("\n\n")[0])
     _configure(parser)
     args = parser.parse_args(argv)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from . import add_override_arguments, overrides
+from .options import add_override_arguments, overrides
 
 
 def add_parser(subparsers) -> None:
@@ -38,8 +38,8 @@ def _summary_names(result, scenario_meta: dict) -> list[str]:
 
 
 def run(args) -> int:
-    from ...errors import StepError
-    from .. import run_scenario
+    from ..errors import StepError
+    from ..master import run_scenario
 
     out = Path(args.out) if args.out else Path("runs") / Path(args.scenario).stem
     kw = overrides(args)
@@ -47,7 +47,7 @@ def run(args) -> int:
         result = run_scenario(args.scenario, out=out, overwrite=args.overwrite,
                               progress=False if args.no_progress else None, **kw)
     except KeyboardInterrupt as e:
-        from ...signals import exit_code_for
+        from ..signals import exit_code_for
         res = getattr(e, "result", None)
         if args.debug:
             raise

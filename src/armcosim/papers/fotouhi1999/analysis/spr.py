@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-from ..models import gains as model_gains
+from ....models import gains as model_gains
 from .gains import as_pair, resolve_psi
 
 __all__ = ["JointSPR", "KYPCheck", "PassivityCheck", "SPRReport", "joint_spr", "kyp_sdp",

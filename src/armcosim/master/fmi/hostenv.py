@@ -17,7 +17,7 @@ numpy. Loaded by a host that is not Python itself (the ``ecos`` command line, li
 
 This module prints those three variables for the *running* interpreter::
 
-    eval "$(python3 -m armcosim.hostenv)"       # or: eval "$(armcosim host-env)"
+    eval "$(python3 -m armcosim.master.fmi.hostenv)"       # or: eval "$(armcosim host-env)"
     eval "$(armcosim host-env --ecos)"          # the same, plus what the ecos binary needs
     ecos simulate --path system.ssp --stopTime 12.566 --stepSize 0.001
 
@@ -49,7 +49,7 @@ import sys
 import sysconfig
 from pathlib import Path
 
-from .errors import ArmCosimError
+from ...errors import ArmCosimError
 
 #: The variables :func:`host_environment` sets, in the order they are printed.
 VARIABLES = ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")
@@ -299,7 +299,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = _configure(argparse.ArgumentParser(prog="python3 -m armcosim.hostenv",
+    ap = _configure(argparse.ArgumentParser(prog="python3 -m armcosim.master.fmi.hostenv",
                                             description=__doc__.split("\n\n")[0]))
     return run(ap.parse_args(argv))
 

@@ -35,12 +35,12 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .models.coop import (CoopGeometry, CoopInertia, PAPER_P_HAT0, check_P, plant_rk4_step,
+from ...models.coop import (CoopGeometry, CoopInertia, PAPER_P_HAT0, check_P, plant_rk4_step,
                           constrained_dynamics, constraint_residuals, dynamics_residual,
                           object_from_arm, object_rates, plant_P, tip_in_object, tip_position)
-from .models.coop_control import (PAPER_GAINS, CoopGains, adaptation_rate, adaptive_control,
+from ...models.coop_control import (PAPER_GAINS, CoopGains, adaptation_rate, adaptive_control,
                                   check_gains, lyapunov)
-from .models.coop_trajectory import CoopPath, desired_joint_trajectory
+from ...models.coop_trajectory import CoopPath, desired_joint_trajectory
 
 __all__ = ["GE_T_END", "reference_ge", "sampled_reference_ge", "closed_loop_rhs",
            "initial_state", "FIELDS"]

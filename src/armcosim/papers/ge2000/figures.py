@@ -8,7 +8,7 @@ with the robust term (not in the paper).  The norms are Frobenius norms.
 
 Registration in :data:`armcosim.plotting.FIGURE_SETS`::
 
-    from .plotting_ge import register as _register_ge_rbf; _register_ge_rbf(FIGURE_SETS)
+    from ...plotting_ge import register as _register_ge_rbf; _register_ge_rbf(FIGURE_SETS)
 
 This module imports nothing from :mod:`armcosim.plotting` (no import cycle).
 """
@@ -37,7 +37,7 @@ def is_ge_rbf(columns) -> bool:
     return all(_find(columns, s) for s in _NORMS + ("lambda", "f2", "tau[1]"))
 
 
-from .outputs import save_png  # noqa: E402
+from ...outputs import save_png  # noqa: E402
 
 
 def _plt():
@@ -48,7 +48,7 @@ def _plt():
 
 
 def _save(fig, out_dir: Path, name: str) -> Path:
-    from .safeio import safe_filename
+    from ...safeio import safe_filename
     path = Path(out_dir) / safe_filename(name.removesuffix(".png"), suffix=".png")
     fig.tight_layout()
     save_png(fig, path)

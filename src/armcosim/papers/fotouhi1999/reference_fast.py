@@ -1,6 +1,6 @@
 """Efficient monolithic reference for the Fotouhi 1999 closed loop.
 
-The same closed loop as :mod:`armcosim.reference` (plant eq. 1-2, ellipse (36) with exact
+The same closed loop as :mod:`armcosim.papers.fotouhi1999.reference` (plant eq. 1-2, ellipse (36) with exact
 inverse kinematics, control law (5)-(6), update law (31) with Γ(t) of (34), resets
 (32)-(33) as terminal events, a scenario's timed events splitting the integration), read
 from the same scenario file with the same :func:`reference.load_setup`, solved with the same
@@ -15,7 +15,7 @@ monolithic solve would write:
 * the outputs are computed once over the whole grid with numpy from the dense output
   (:mod:`armcosim.models.vectorised`), not one Python call per grid point.
 
-Against :mod:`armcosim.reference` (the test oracle): the states come from the same dense
+Against :mod:`armcosim.papers.fotouhi1999.reference` (the test oracle): the states come from the same dense
 output, so they agree to rounding; the outputs differ only by numpy's element-wise
 cos/sin/arccos versus libm's (an ulp) -- ``tests/unit/test_reference_fast.py`` bounds the
 difference at 1e-12 relative to each signal's range.
@@ -26,7 +26,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import reference
-from .models import adaptive, gains, kinematics, tlrm, vectorised
+from ...models import adaptive, gains, kinematics, tlrm, vectorised
 
 load_setup = reference.load_setup
 FotouhiSetup = reference.FotouhiSetup

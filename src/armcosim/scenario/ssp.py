@@ -35,8 +35,8 @@ from pathlib import Path
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
-from .archive import SafeArchive, check_fmu, make_extraction_dir, open_archive, remove_extraction_dir, safe_name
-from .errors import ScenarioError
+from ..archive import SafeArchive, check_fmu, make_extraction_dir, open_archive, remove_extraction_dir, safe_name
+from ..errors import ScenarioError
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -198,7 +198,7 @@ def export_ssp(scenario_path: str | os.PathLike, out_path: str | os.PathLike, *,
     ScenarioError
         If the scenario is invalid, or has timed events (SSP 1.0 cannot hold them).
     """
-    from .master import check_scenario
+    from ..master import check_scenario
 
     system = check_scenario(scenario_path, fmu_path=fmu_path)
     if system.events:
@@ -219,7 +219,7 @@ def export_ssp(scenario_path: str | os.PathLike, out_path: str | os.PathLike, *,
         entries[f"resources/{fname}"] = Path(path).read_bytes()
     import io
 
-    from .outputs import OutputError, atomic_write
+    from ..outputs import OutputError, atomic_write
 
     out = Path(out_path)
     if out.is_dir():

@@ -1,7 +1,7 @@
 """``armcosim validate SCENARIO``: every check, no FMU instantiated; exit 0 (OK) or 2 (problems)."""
 from __future__ import annotations
 
-from . import add_override_arguments, overrides
+from .options import add_override_arguments, overrides
 
 
 def add_parser(subparsers) -> None:
@@ -13,7 +13,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from .. import check_scenario
+    from ..master import check_scenario
 
     system = check_scenario(args.scenario, **overrides(args))
     sc = system.scenario

@@ -16,7 +16,7 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-from .outputs import OutputError, append_bytes, path_problem
+from ..outputs import OutputError, append_bytes, path_problem
 
 __all__ = ["Journal", "read_journal"]
 

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import argparse
 
-from ...errors import ScenarioError
-from ...scenario import parse_override_value
+from ..errors import ScenarioError
+from ..scenario import parse_override_value
 
 
 def add_override_arguments(p: argparse.ArgumentParser) -> None:

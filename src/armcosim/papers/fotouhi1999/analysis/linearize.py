@@ -28,7 +28,7 @@ from typing import NamedTuple
 import control
 import numpy as np
 
-from ..models import adaptive, gains as model_gains, kinematics, tlrm
+from ....models import adaptive, gains as model_gains, kinematics, tlrm
 from .gains import as_pair, error_statespace, resolve_psi
 
 __all__ = ["EllipseParameters", "ErrorDynamicsReport", "LinearizationPoint", "closed_loop",

@@ -2,7 +2,7 @@
 
 G(s) = (s + ψ)/(s² + kv s + kp) is the filtered-error transfer function of Fotouhi 1999,
 section 3.3. The SPR map colours each grid point by the SPR margin ε* of
-:func:`armcosim.analysis.spr.spr_margin` (the largest ε with G(s − ε) positive real, 1/s)
+:func:`armcosim.papers.fotouhi1999.analysis.spr.spr_margin` (the largest ε with G(s − ε) positive real, 1/s)
 and marks the points that are not SPR.
 """
 from __future__ import annotations

@@ -53,7 +53,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import nnls
 
-from ..models import adaptive, gains as model_gains, kinematics, tlrm
+from ....models import adaptive, gains as model_gains, kinematics, tlrm
 from .gains import as_pair, resolve_psi
 
 __all__ = ["GammaEstimate", "InitialState", "estimate_gamma", "gamma_for_scenario", "initial_state"]
@@ -81,7 +81,7 @@ def initial_state(scenario: str | Path, *, fmu_path: str | Path | None = None) -
     """Evaluate a Fotouhi scenario's loop at t = start with the model functions.
 
     Parameter defaults come from the FMUs' modelDescriptions (via
-    :func:`armcosim.reference.load_setup`), so the FMUs must be findable.
+    :func:`armcosim.papers.fotouhi1999.reference.load_setup`), so the FMUs must be findable.
     """
     from ..reference import _Loop, load_setup
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-from ..models import gains as model_gains
+from ....models import gains as model_gains
 
 __all__ = ["DesignReport", "as_pair", "design_report", "error_statespace", "resolve_psi"]
 

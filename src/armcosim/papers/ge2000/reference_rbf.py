@@ -12,7 +12,7 @@ CoopTrajectory + CoopRBFController):
   up to rounding.
 
 Scenario (section 4.2, stated choices marked *): plant, paths and initial state as in
-:mod:`armcosim.reference_ge` (paper P*, start on the desired trajectory*, 4 pi s*);
+:mod:`armcosim.papers.ge2000.reference` (paper P*, start on the desired trajectory*, 4 pi s*);
 ``K_e = 20 I``, ``K = 15 I``, ``k_lambda = 15``, boundary layer 0.01, ``Gamma = 0.1``,
 ``Q = 0.2``, ``U = 5``; 120 nodes per network on grids over ``q in [-1.2, 1.7]`` rad,
 ``q' in [-1, 1]`` rad/s (``10 x 12`` for M, G; ``5 x 6 x 2 x 2`` for C)*; ``sigma^2 = 40``*;
@@ -20,7 +20,7 @@ Scenario (section 4.2, stated choices marked *): plant, paths and initial state 
 
 Also here: :func:`run_summary` (the numbers docs/paper-notes.md (Ge 2000, RBF controller) quotes),
 :func:`sweep` (sensitivity to the width and K_s) and :func:`controller_cost`;
-``python3 -m armcosim.reference_ge_rbf`` prints the tables of the notes (about 2 min).
+``python3 -m armcosim.papers.ge2000.reference_rbf`` prints the tables of the notes (about 2 min).
 """
 from __future__ import annotations
 
@@ -32,11 +32,11 @@ from typing import NamedTuple
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .models import coop_rbf as cr
-from .models.coop import (CoopGeometry, CoopInertia, check_P, constrained_dynamics,
+from ...models import coop_rbf as cr
+from ...models.coop import (CoopGeometry, CoopInertia, check_P, constrained_dynamics,
                           object_from_arm, object_rates, plant_P, plant_rk4_step)
-from .models.coop_trajectory import CoopPath, desired_joint_trajectory
-from .reference_ge import GE_T_END
+from ...models.coop_trajectory import CoopPath, desired_joint_trajectory
+from .reference import GE_T_END
 
 __all__ = ["FIELDS", "RBFSetup", "rbf_setup", "reference_ge_rbf", "sampled_reference_ge_rbf",
            "closed_loop_rhs", "run_summary", "sweep", "controller_cost", "GE_RBF_T_END"]
@@ -364,8 +364,8 @@ def controller_cost(*, repeats: int = 5, number: int = 2000) -> dict:
     """
     import timeit
 
-    from .models import coop_control as cc
-    from .models.coop import PAPER_P_HAT0
+    from ...models import coop_control as cc
+    from ...models.coop import PAPER_P_HAT0
     net = cr.paper_networks()
     g = cr.PAPER_RBF_GAINS
     d = desired_joint_trajectory(0.3)
@@ -387,7 +387,7 @@ def controller_cost(*, repeats: int = 5, number: int = 2000) -> dict:
 
 def _print_tables(periods: int = 20) -> None:
     """Print the side-by-side, long-run and sweep tables of docs/paper-notes.md (Ge 2000, RBF controller)."""
-    from .reference_ge import sampled_reference_ge
+    from .reference import sampled_reference_ge
     T = GE_RBF_T_END
     nn = sampled_reference_ge_rbf(t_end=T)
     mb = sampled_reference_ge(step=1e-3, t_end=T)

@@ -34,7 +34,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Union
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
 
 _log = logging.getLogger(__name__)
 
@@ -457,7 +457,7 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
     ----------
     path : str or os.PathLike
         The ``.toml`` file, or an SSP 1.0 archive (``.ssp``) whose SSD is read with
-        :func:`armcosim.ssp.scenario_document_from_ssp`.
+        :func:`armcosim.scenario.ssp.scenario_document_from_ssp`.
     stop, step : float, optional
         Override ``[experiment].stop`` / ``.step`` (s).
     algorithm : {"jacobi", "gauss-seidel", "jacobi-sampled"}, optional
@@ -481,7 +481,7 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
     """
     path = Path(path)
     chk = _Checker(path)
-    from .safeio import FileRefused, read_regular
+    from ..safeio import FileRefused, read_regular
     try:      # a regular file only (no device, FIFO, folder); a TOML file at most ARMCOSIM_MAX_TEXT_BYTES
         raw_bytes = read_regular(path, "scenario file", max_bytes=0 if path.suffix.lower() == ".ssp" else None)
     except FileRefused as e:

@@ -52,7 +52,7 @@ Columns of ``sweep.csv``
 ``run`` (index in the design), ``key``, ``status`` (ok/failed), ``message``, ``wall_s``
 (worker wall time of the run, including loading the scenario), ``t_end`` (last time
 reached), one column per varied variable, then the summary of
-:func:`armcosim.metrics.fotouhi_summary` when the scenario has an AdaptiveComputedTorque
+:func:`armcosim.papers.fotouhi1999.metrics.fotouhi_summary` when the scenario has an AdaptiveComputedTorque
 controller: ``final:<c>.p_hat[k]`` (and e_x, e_Phi, resets), ``settle5:`` / ``settle2:``
 (5 % / 2 % settling times of each estimated slot against the plant's true value, s, nan
 if not settled; one column per interval between payload events), ``max_abs_e_after_1s:``
@@ -81,9 +81,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ArmCosimError
+from ..errors import ArmCosimError
 from .journal import Journal
-from .outputs import atomic_write, prepare_output_dir
+from ..outputs import atomic_write, prepare_output_dir
 
 __all__ = ["Grid", "RandomDraw", "SweepResult", "SweepSpecError", "design", "parse_vary", "run_key",
            "run_one", "sweep", "add_parser", "run"]
@@ -228,7 +228,7 @@ def _parse_spec(name: str, spec: Any, problems: list[str]) -> Grid | RandomDraw 
         if all(isinstance(x, int) for x in (a, b, s)):
             return Grid(name, tuple(a + k * s for k in range(n)))
         return Grid(name, tuple(_clean(a + k * s) for k in range(n)))
-    from .scenario import parse_override_value
+    from ..scenario import parse_override_value
 
     value = parse_override_value(text)
     values = tuple(value) if isinstance(value, list) else (value,)
@@ -358,7 +358,7 @@ def summarize(result, system) -> dict[str, Any]:
     system : System
         The resolved system of the run (for the true parameter values and events).
     """
-    from .metrics import fotouhi_summary
+    from ..papers.fotouhi1999.metrics import fotouhi_summary
 
     data = result.data
     names = set(data.dtype.names)
@@ -447,8 +447,8 @@ def run_one(task: Mapping[str, Any], *, stop: list | None = None) -> dict[str, A
     dict
         The row: :data:`BASE_COLUMNS` and the metrics of :func:`summarize`.
     """
-    from .errors import StepError
-    from .master import Execution, check_scenario
+    from ..errors import StepError
+    from ..master import Execution, check_scenario
 
     if task.get("quiet_logs"):
         logging.getLogger("armcosim").setLevel(logging.CRITICAL)
@@ -699,8 +699,8 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
     ScenarioError
         The scenario itself (with the fixed overrides) is invalid (nothing was run).
     """
-    from .master import check_scenario
-    from .signals import deferred_signals
+    from ..master import check_scenario
+    from ..signals import deferred_signals
 
     w0 = time.perf_counter()
     problems = []
@@ -752,7 +752,7 @@ def _open_folder(out_dir: Path, table_path: Path, overwrite: bool):
                               what="sweep folder")
     try:
         if (out_dir / "runs").is_symlink():     # per-run folders are made here, never through a planted link
-            from .outputs import OutputError
+            from ..outputs import OutputError
             raise OutputError(out_dir / "runs", "is a symbolic link, not a folder armcosim made; refusing to "
                                                 "write through it (remove it)")
         journal = Journal(out_dir / JOURNAL_NAME).open()
@@ -770,7 +770,7 @@ def _open_folder(out_dir: Path, table_path: Path, overwrite: bool):
 
 def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, seed, workers, dask, stop, step,
                   algorithm, per_run_csv, retry_failed, progress, out_dir, table_path, journal, w0, flag):
-    from .signals import Interrupted
+    from ..signals import Interrupted
 
     existing = list(journal.rows.values()) if journal is not None else []
     done = {r["key"]: r for r in existing if r.get("key")}
@@ -1006,7 +1006,7 @@ def _run_dask(tasks, dask, record, bar, flag) -> None:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register ``sweep`` on the ``armcosim`` subparsers."""
-    from .master.commands import add_override_arguments
+    from ..cli.options import add_override_arguments
 
     p = subparsers.add_parser(
         "sweep", help="run a scenario over a grid / random design, on a process pool or dask",
@@ -1048,7 +1048,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """``armcosim sweep``: returns 0 (all ok), 1 (some run failed), 2 (invalid specification)."""
-    from .master.commands import overrides
+    from ..cli.options import overrides
 
     vary: dict[str, str] = {}
     problems = []

@@ -12,9 +12,9 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ...errors import ScenarioError
-    from ...scenario import find_fmu, fmu_search_path
-    from ..system import read_component_info
+    from ..errors import ScenarioError
+    from ..scenario import find_fmu, fmu_search_path
+    from ..master.system import read_component_info
 
     path = find_fmu(args.fmu, [Path.cwd()] + fmu_search_path(Path.cwd()))
     if path is None:

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .models import adaptive, gains, kinematics, tlrm
+from ...models import adaptive, gains, kinematics, tlrm
 
 PLANT_MODEL = "TwoLinkArm"
 TRAJECTORY_MODEL = "EllipseTrajectory"

@@ -33,14 +33,14 @@ def test_writes_figures_7_to_12(tmp_path, monkeypatch):
     # is a distinct sinusoid, so a curve drawn from the wrong column does not match)
     data = _table()
     drawn = []
-    save = plotting_ge._save
+    save = plotting_ge.save_figure
 
     def keep(fig, out_dir, name):
         for ax in fig.axes:
             for line in ax.get_lines():
                 drawn.append((name, np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)))
         return save(fig, out_dir, name)
-    monkeypatch.setattr(plotting_ge, "_save", keep)
+    monkeypatch.setattr(plotting_ge, "save_figure", keep)
     made = plotting_ge.ge_rbf_figures(data, list(data.dtype.names), tmp_path, "run")
     names = sorted(p.name for p in made)
     for no in ("07", "08", "09", "10", "11", "12"):
@@ -54,9 +54,10 @@ def test_writes_figures_7_to_12(tmp_path, monkeypatch):
         assert any(np.array_equal(x, data["time"]) and np.array_equal(y, want) for x, y in curves), c
 
 
-def test_register_once():
-    sets = []
-    plotting_ge.register(sets)
-    plotting_ge.register(sets)
-    assert [s[0] for s in sets] == [plotting_ge.NAME]
-    assert sets[0][1] is plotting_ge.is_ge_rbf
+def test_offered_to_plotting_through_the_paper():
+    from armcosim.papers import figure_sets
+    from armcosim.papers.ge2000 import PAPER
+    names = [fs.name for fs in figure_sets()]
+    assert names.count(plotting_ge.NAME) == 1
+    rbf = next(fs for fs in PAPER.figures if fs.name == plotting_ge.NAME)
+    assert rbf.detect is plotting_ge.is_ge_rbf and rbf.make is plotting_ge.ge_rbf_figures

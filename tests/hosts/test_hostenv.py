@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from armcosim.cli import host_env
 from armcosim.master.fmi import hostenv
 
 pytestmark = pytest.mark.unit
@@ -40,7 +41,7 @@ def test_the_preloaded_library_is_a_shared_libpython():
 
 @pytest.mark.parametrize("fmt", ["sh", "json"])
 def test_module_entry_point_prints_the_environment(fmt):
-    proc = subprocess.run([sys.executable, "-m", "armcosim.master.fmi.hostenv", "--format", fmt], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "armcosim.cli", "host-env", "--format", fmt], capture_output=True,
                           text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     env = hostenv.host_environment()
@@ -58,9 +59,9 @@ def test_module_entry_point_prints_the_environment(fmt):
 def test_cli_parser_registration():
     ap = argparse.ArgumentParser(prog="armcosim")
     sub = ap.add_subparsers(dest="command")
-    hostenv.add_parser(sub)
+    host_env.add_parser(sub)
     args = ap.parse_args(["host-env", "--format", "json"])
-    assert args.func is hostenv.run and args.format == "json"
+    assert args.func is host_env.run and args.format == "json"
     with pytest.raises(SystemExit):
         ap.parse_args(["host-env", "--format", "csh"])
 
@@ -74,7 +75,7 @@ def test_missing_libpython_is_a_clear_error(monkeypatch, capsys):
     monkeypatch.setattr(sys, "base_prefix", "/nonexistent")
     with pytest.raises(hostenv.HostEnvError, match="no shared libpython"):
         hostenv.libpython_path()
-    assert hostenv.run(argparse.Namespace(format="sh")) == 1
+    assert host_env.run(argparse.Namespace(format="sh")) == 1
     assert "armcosim host-env: no shared libpython" in capsys.readouterr().err
 
 
@@ -129,7 +130,7 @@ def test_load_tbb_lets_ecospy_import_in_a_bare_process():
 def test_host_env_ecos_runs_the_ecos_binary(tmp_path):
     """``eval "$(armcosim host-env --ecos)"`` then ``ecos --version``, as the README does."""
     env = dict(_BARE, XDG_CACHE_HOME=str(tmp_path / "cache"))
-    script = f'eval "$({shlex.quote(sys.executable)} -m armcosim.master.fmi.hostenv --ecos)" && command -v ecos && ecos --version'
+    script = f'eval "$({shlex.quote(sys.executable)} -m armcosim.cli host-env --ecos)" && command -v ecos && ecos --version'
     proc = subprocess.run(["sh", "-c", script], env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     where, version = proc.stdout.split()[-2:]
@@ -145,6 +146,6 @@ def test_missing_tbb_names_the_extra(monkeypatch, capsys):
     monkeypatch.setattr(importlib.metadata, "distribution", absent)
     with pytest.raises(hostenv.HostEnvError, match=r"needs the 'hosts' extra: pip install 'armcosim\[hosts\]'"):
         hostenv.tbb_library()
-    assert hostenv.run(argparse.Namespace(format="sh", ecos=True)) == 1
+    assert host_env.run(argparse.Namespace(format="sh", ecos=True)) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "'hosts' extra" in err[0]

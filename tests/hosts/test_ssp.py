@@ -244,7 +244,7 @@ def test_export_rejects_events(fmu_dir, tmp_path):
 
 def test_export_ssp_command(fmu_dir, tmp_path, capsys):
     import argparse
-    from armcosim.scenario import ssp
+    from armcosim.cli import export_ssp as ssp
     ap = argparse.ArgumentParser(prog="armcosim")
     ssp.add_parser(ap.add_subparsers(dest="command"))
     args = ap.parse_args(["export-ssp", str(LAG), "-o", str(tmp_path / "c.ssp"), "--fmu-path", str(fmu_dir)])

@@ -249,15 +249,16 @@ def test_cli_run_and_plot_write_results_and_the_paper_figures(fmu_dir, scenarios
     # the figures draw the recorded columns (in-process, the figures captured before saving):
     # fig. 3 the two estimates, figs. 4-8 torques, errors, angles and rates, each against time
     from armcosim import plotting
+    from armcosim.papers.fotouhi1999 import figures
     drawn = {}
-    save = plotting._save
+    save = figures.save_figure
 
     def keep(fig, out_dir, name):
         drawn[name] = [(np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
                        for ax in fig.axes for ln in ax.get_lines()]
         return save(fig, out_dir, name)
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(plotting, "_save", keep)
+        mp.setattr(figures, "save_figure", keep)
         plotting.plot_run(out, out_dir=tmp_path / "again")
     for name, cols in (("fig03_estimates.png", ["controller.p_hat[1]", "controller.p_hat[2]"]),
                        ("fig04_torques.png", ["controller.tau[1]", "controller.tau[2]"]),

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from armcosim import sweep as sw
+from armcosim.sweep.table import read_table
 
 CASE1 = "fotouhi_case1.toml"
 STOP = 0.5          # s: shortened case 1 (see the module docstring)
@@ -209,7 +210,7 @@ def test_a_failing_run_is_recorded_and_the_others_complete(fmu_dir, scenarios_di
     assert plain.returncode == 1 and "0 run now, 4 already" in plain.stdout, plain.stdout + plain.stderr
     p = subprocess.run(cmd + ["--retry-failed"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 1 and "3 run now, 1 already" in p.stdout, p.stdout + p.stderr
-    after = {r["run"]: r for r in sw._read_table(tmp_path / "sweep.csv")}
+    after = {r["run"]: r for r in read_table(tmp_path / "sweep.csv")}
     assert after.keys() == before.keys()
     for run, row in before.items():
         assert after[run]["status"] == row["status"] and after[run]["key"] == row["key"]

@@ -25,6 +25,9 @@ from pathlib import Path
 import pytest
 
 import armcosim.sweep as sw
+from armcosim.sweep.journal import Journal
+from armcosim.sweep.runner import JOURNAL_NAME
+from armcosim.sweep.table import read_table, write_table
 from armcosim.outputs import DirLock, OutputError
 
 pytestmark = [pytest.mark.fmu, pytest.mark.integration]
@@ -91,7 +94,7 @@ def _env(tag: str = "") -> dict:
 
 
 def _journal_keys(out: Path) -> list[str]:
-    text = (out / sw.JOURNAL_NAME).read_text()
+    text = (out / JOURNAL_NAME).read_text()
     return [json.loads(line)["key"] for line in text.splitlines() if line.endswith("}")]
 
 
@@ -106,7 +109,7 @@ def test_kill_or_interrupt_then_resume_equals_an_uninterrupted_sweep(c_scenario,
         proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(c_scenario), str(out), "0"], env=_env(),
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         t_end = time.monotonic() + 60
-        while not (out / sw.JOURNAL_NAME).exists() and proc.poll() is None and time.monotonic() < t_end:
+        while not (out / JOURNAL_NAME).exists() and proc.poll() is None and time.monotonic() < t_end:
             time.sleep(0.002)
         time.sleep(delay)
         proc.send_signal(sig)
@@ -116,7 +119,7 @@ def test_kill_or_interrupt_then_resume_equals_an_uninterrupted_sweep(c_scenario,
             assert "sweep interrupted after" in err and "rerun the same command to resume" in err, err
         elif sig == signal.SIGKILL:
             assert proc.returncode in (-9, 0), err
-        before = sw.Journal(out / sw.JOURNAL_NAME).open()
+        before = Journal(out / JOURNAL_NAME).open()
         finished = dict(before.rows)
         before.close()
         assert all(r["status"] == "ok" for r in finished.values()), "a signal became a failed run"
@@ -129,7 +132,7 @@ def test_kill_or_interrupt_then_resume_equals_an_uninterrupted_sweep(c_scenario,
         keys = _journal_keys(out)
         assert sorted(keys) == sorted(set(keys)) and len(keys) == 10      # every finished run kept once
         # the derived table says the same (what the user opens)
-        assert _comparable(sw._read_table(out / "sweep.csv")) == _comparable(ref.rows)
+        assert _comparable(read_table(out / "sweep.csv")) == _comparable(ref.rows)
     assert interrupted_mid_sweep >= 3
 
 
@@ -165,7 +168,7 @@ def test_pool_workers_end_with_their_parent(c_scenario, reference, tmp_path, sig
     while _processes_with_tag(tag) and time.monotonic() < t_end:
         time.sleep(0.05)
     assert _processes_with_tag(tag) == [], "orphaned sweep workers"
-    before = sw.Journal(out / sw.JOURNAL_NAME).open()
+    before = Journal(out / JOURNAL_NAME).open()
     assert all(r["status"] == "ok" for r in before.rows.values())
     before.close()
     again = sw.sweep(c_scenario, VARY, out=out, workers=0, progress=False)
@@ -194,7 +197,7 @@ def test_a_legacy_table_without_journal_is_imported(c_scenario, reference, tmp_p
     out = tmp_path / "legacy"
     out.mkdir()
     ref = reference[0]
-    sw._write_table(out / "sweep.csv", ref.rows[:4], ref.columns)
+    write_table(out / "sweep.csv", ref.rows[:4], ref.columns)
     res = sw.sweep(c_scenario, VARY, out=out, workers=0, progress=False)
     assert (res.ran, res.skipped) == (6, 4)
     assert _comparable(res.rows) == _comparable(ref.rows)

@@ -17,18 +17,20 @@ import logging
 import sys
 from collections.abc import Sequence
 
+from ..papers import commands as paper_commands
+
 __all__ = ["COMMANDS", "build_parser", "main"]
 
-#: ``(subcommand, module)``; add a line to add a subcommand.
+#: ``(subcommand, module)``; add a line to add a subcommand (the papers add theirs:
+#: :func:`armcosim.papers.commands`).
 COMMANDS: list[tuple[str, str]] = [
     ("run", "armcosim.cli.run"),
     ("validate", "armcosim.cli.validate"),
     ("inspect", "armcosim.cli.inspect"),
-    ("plot", "armcosim.plotting"),
-    ("analyze", "armcosim.papers.fotouhi1999.analysis.cli"),
-    ("sweep", "armcosim.sweep.runner"),
-    ("host-env", "armcosim.master.fmi.hostenv"),
-    ("export-ssp", "armcosim.scenario.ssp"),
+    ("plot", "armcosim.cli.plot"),
+    ("sweep", "armcosim.cli.sweep"),
+    ("host-env", "armcosim.cli.host_env"),
+    ("export-ssp", "armcosim.cli.export_ssp"),
 ]
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -70,7 +72,9 @@ def build_parser(commands: Sequence[tuple[str, str]] | None = None) -> tuple[arg
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     modules = {}
-    for name, module in (COMMANDS if commands is None else commands):
+    if commands is None:
+        commands = COMMANDS + paper_commands()
+    for name, module in commands:
         mod = _load(name, module)
         before = set(sub.choices)
         mod.add_parser(sub)

@@ -6,8 +6,10 @@ against the FMUs' modelDescriptions happen later, in :func:`armcosim.master.reso
 """
 from __future__ import annotations
 
-from .toml import (ALGORITHMS, GRID_RTOL, Component, Connection, Event, Experiment, Output, Scenario, Setting,
-                   Value, find_fmu, fmu_search_path, load_scenario, parse_override_value)
+from .model import (ALGORITHMS, GRID_RTOL, Component, Connection, Event, Experiment, Output, Scenario, Setting,
+                    Value)
+from .search import find_fmu, fmu_search_path
+from .toml import load_scenario, parse_override_value
 
 __all__ = ["ALGORITHMS", "GRID_RTOL", "Component", "Connection", "Event", "Experiment", "Output", "Scenario",
            "Setting", "Value", "find_fmu", "fmu_search_path", "load_scenario", "parse_override_value"]

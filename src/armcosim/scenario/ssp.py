@@ -525,32 +525,3 @@ def document_to_toml(doc: dict, *, header: str = "") -> str:
     if doc.get("experiment"):
         lines += ["", "[experiment]"] + [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in doc["experiment"].items()]
     return "\n".join(lines) + "\n"
-
-
-# ---------------------------------------------------------------------------------- CLI
-
-
-def add_parser(subparsers):
-    """Register ``export-ssp`` on an ``argparse`` subparsers object."""
-    p = subparsers.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive with its FMUs",
-                              description="Write SCENARIO as an SSP 1.0 archive (SystemStructure.ssd, "
-                                          "parameter sets, the FMUs under resources/).")
-    p.add_argument("scenario", type=Path, help="scenario TOML")
-    p.add_argument("-o", "--output", type=Path, required=True, help="the .ssp file to write")
-    p.add_argument("--fmu-path", action="append", type=Path, default=None, metavar="DIR",
-                   help="extra folder to look for FMUs in (repeatable)")
-    p.add_argument("--ssv", action="store_true", help="parameters in resources/<component>.ssv files")
-    p.set_defaults(func=run)
-    return p
-
-
-def run(args) -> int:
-    """``armcosim export-ssp``: 0 on success, 2 with the problems on stderr otherwise."""
-    import sys
-    try:
-        out = export_ssp(args.scenario, args.output, fmu_path=args.fmu_path, ssv=args.ssv)
-    except ScenarioError as exc:
-        print(exc, file=sys.stderr)
-        return 2
-    print(f"wrote {out}")
-    return 0

@@ -51,53 +51,35 @@ Columns of ``sweep.csv``
 ------------------------
 ``run`` (index in the design), ``key``, ``status`` (ok/failed), ``message``, ``wall_s``
 (worker wall time of the run, including loading the scenario), ``t_end`` (last time
-reached), one column per varied variable, then the summary of
-:func:`armcosim.papers.fotouhi1999.metrics.fotouhi_summary` when the scenario has an AdaptiveComputedTorque
-controller: ``final:<c>.p_hat[k]`` (and e_x, e_Phi, resets), ``settle5:`` / ``settle2:``
-(5 % / 2 % settling times of each estimated slot against the plant's true value, s, nan
-if not settled; one column per interval between payload events), ``max_abs_e_after_1s:``
-(nan for runs shorter than 1 s), ``max_abs_e:``, ``max_abs_de:``, ``peak_abs_tau:``,
-``max_tip_error_m`` (tip to desired point), ``max_path_deviation_m`` (tip to the ellipse) and ``resets``; for other scenarios the final values of the
-scenario's ``[metadata].summary`` variables.
+reached), one column per varied variable, then the metric columns of
+:func:`summarize`: those of the paper that recognises the system (the papers offer them
+through :func:`armcosim.papers.sweep_metrics`, e.g.
+:mod:`armcosim.papers.fotouhi1999.sweep_metrics`), else the final values of the scenario's
+``[metadata].summary`` variables.
 """
 from __future__ import annotations
 
-import argparse
-import csv
-import hashlib
-import inspect
-import itertools
 import json
 import logging
 import math
 import os
-import re
 import sys
 import time
 import uuid
-import zlib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..errors import ArmCosimError
+from .design import SweepSpecError, design, run_key
+from .table import BASE_COLUMNS, SweepResult, read_table, sort_rows, table_columns, write_table
 from .journal import Journal
 from ..outputs import atomic_write, prepare_output_dir
 
-__all__ = ["Grid", "RandomDraw", "SweepResult", "SweepSpecError", "design", "parse_vary", "run_key",
-           "run_one", "sweep", "add_parser", "run"]
+__all__ = ["JOURNAL_NAME", "SWEEP_FILES", "run_one", "summarize", "sweep"]
 
 log = logging.getLogger("armcosim.sweep")
 
-#: Columns every row has, in this order, before the varied variables.
-BASE_COLUMNS = ("run", "key", "status", "message", "wall_s", "t_end")
-_TEXT_COLUMNS = ("key", "status", "message")
-#: Estimated-parameter slots of the controller (tlrm.LINEAR_PARAMETERS) -> plant parameter.
-_SLOT_TO_PLANT = ("m_a", "m_b", "m1", "m2", "I1", "I2", "fv[1]", "fv[2]", "fc[1]", "fc[2]")
-_CONTROLLERS = ("AdaptiveComputedTorque", "AdaptiveComputedTorqueC")
-_PLANTS = ("TwoLinkArm", "TwoLinkArmC")
-_TRAJECTORIES = ("EllipseTrajectory", "EllipseTrajectoryC")
 #: Rewrite sweep.csv at most this often while runs complete (s); always at the end.
 _WRITE_EVERY_S = 2.0
 _MAX_MESSAGE = 2000
@@ -107,250 +89,15 @@ JOURNAL_NAME = "sweep.journal"
 SWEEP_FILES = (JOURNAL_NAME, "sweep.csv", "sweep.json")
 
 
-class SweepSpecError(ArmCosimError, ValueError):
-    """A ``--vary`` specification (or a sweep option) is invalid; nothing was run.
-
-    ``problems`` lists every problem found, each naming the option and what was expected.
-    """
-
-    def __init__(self, problems: Sequence[str]):
-        self.problems = list(problems)
-        n = len(self.problems)
-        super().__init__(f"{n} problem{'s' if n != 1 else ''} in the sweep specification:\n"
-                         + "\n".join(f"  - {p}" for p in self.problems))
-
-
-# --------------------------------------------------------------------------- design
-
-
-@dataclass(frozen=True)
-class Grid:
-    """Values of one variable, every one of which is run (a factor of the full factorial)."""
-
-    name: str
-    values: tuple
-
-    def __len__(self) -> int:
-        return len(self.values)
-
-
-@dataclass(frozen=True)
-class RandomDraw:
-    """``n`` values of one variable drawn from ``dist`` (``"normal"``: mean ``a``, standard
-    deviation ``b``; ``"uniform"``: on ``[a, b)``)."""
-
-    name: str
-    dist: str
-    a: float
-    b: float
-    n: int
-
-    def draw(self, seed: int) -> tuple[float, ...]:
-        """The n values for ``seed`` (PCG64 seeded with ``(seed, crc32(name))``)."""
-        import numpy as np
-
-        rng = np.random.default_rng(np.random.SeedSequence([int(seed), zlib.crc32(self.name.encode())]))
-        x = rng.normal(self.a, self.b, self.n) if self.dist == "normal" else rng.uniform(self.a, self.b, self.n)
-        return tuple(float(v) for v in x)
-
-
-_NAME = re.compile(r"^[A-Za-z_][\w]*\.[A-Za-z_][\w.]*(\[\d+\])?$")
-_GRID = re.compile(r"^([^:\[\]]+):([^:\[\]]+):([^:\[\]]+)$")
-_RANDOM = re.compile(r"^(normal|uniform)\(([^,()]+),([^,()]+)\)\s*[xX]\s*(\d+)$")
-_INT = re.compile(r"^[+-]?\d+$")
-
-
-def _number(text: str, what: str, problems: list[str]):
-    t = text.strip()
-    if _INT.match(t):
-        return int(t)
-    try:
-        v = float(t)
-    except ValueError:
-        problems.append(f"{what}: expected a number, got {t!r}")
-        return None
-    if not math.isfinite(v):
-        problems.append(f"{what}: expected a finite number, got {t!r}")
-        return None
-    return v
-
-
-def _clean(v: float) -> float:
-    """``a + k*step`` rounded to 12 significant digits (0.1*3 -> 0.3, not 0.30000000000000004)."""
-    return float(f"{v:.12g}")
-
-
-def _parse_spec(name: str, spec: Any, problems: list[str]) -> Grid | RandomDraw | None:
-    where = f"--vary {name}"
-    if not isinstance(spec, str):                       # Python API: a sequence of values
-        try:
-            values = tuple(spec)
-        except TypeError:
-            problems.append(f"{where}: expected a spec string or a sequence of values, got {type(spec).__name__}")
-            return None
-        if not values:
-            problems.append(f"{where}: expected at least one value, got an empty sequence")
-            return None
-        return Grid(name, values)
-    text = spec.strip()
-    m = _RANDOM.match(text.replace(" ", ""))
-    if m:
-        dist = m.group(1)
-        a = _number(m.group(2), f"{where}: {dist} first parameter", problems)
-        b = _number(m.group(3), f"{where}: {dist} second parameter", problems)
-        n = int(m.group(4))
-        if n < 1:
-            problems.append(f"{where}: expected at least 1 draw (xN with N >= 1), got x{n}")
-        if a is None or b is None:
-            return None
-        if dist == "normal" and not b >= 0:
-            problems.append(f"{where}: normal(mu, sigma) needs sigma >= 0, got sigma = {b}")
-        if dist == "uniform" and not a <= b:
-            problems.append(f"{where}: uniform(a, b) needs a <= b, got a = {a}, b = {b}")
-        return RandomDraw(name, dist, float(a), float(b), n)
-    if re.match(r"^(normal|uniform)\b", text) or re.match(r"^\w+\(", text):
-        problems.append(f"{where}: expected normal(mu,sigma)xN or uniform(a,b)xN (e.g. normal(2,0.1)x64), "
-                        f"got {text!r}")
-        return None
-    m = _GRID.match(text.replace(" ", ""))
-    if m:
-        a, b, s = (_number(g, f"{where}: grid a:b:step", problems) for g in m.groups())
-        if a is None or b is None or s is None:
-            return None
-        if s == 0 or (b - a) * s < 0:
-            problems.append(f"{where}: grid a:b:step needs a step of the sign of b - a (and not 0), "
-                            f"got {a}:{b}:{s}")
-            return None
-        n = int(math.floor((b - a) / s + 1e-9)) + 1
-        if n > 1_000_000:
-            problems.append(f"{where}: grid {a}:{b}:{s} has {n} points; expected at most 1e6")
-            return None
-        if all(isinstance(x, int) for x in (a, b, s)):
-            return Grid(name, tuple(a + k * s for k in range(n)))
-        return Grid(name, tuple(_clean(a + k * s) for k in range(n)))
-    from ..scenario import parse_override_value
-
-    value = parse_override_value(text)
-    values = tuple(value) if isinstance(value, list) else (value,)
-    if not values:
-        problems.append(f"{where}: expected at least one value, got an empty list")
-        return None
-    bad = [v for v in values if not isinstance(v, (bool, int, float))]
-    if bad:
-        problems.append(f"{where}: expected a:b:step, [v1, v2, ...] of numbers/booleans, normal(mu,sigma)xN "
-                        f"or uniform(a,b)xN, got {text!r}")
-        return None
-    return Grid(name, values)
-
-
-def parse_vary(text: str) -> tuple[str, str]:
-    """Split ``NAME=SPEC`` (the CLI form) into ``(name, spec)``.
-
-    Raises
-    ------
-    SweepSpecError
-        If there is no ``=`` or the name is not ``instance.variable``.
-    """
-    if "=" not in text:
-        raise SweepSpecError([f"--vary {text!r}: expected NAME=SPEC, e.g. --vary plant.m_b=normal(2,0.1)x64"])
-    name, spec = text.split("=", 1)
-    name = name.strip()
-    if not _NAME.match(name):
-        raise SweepSpecError([f"--vary {text!r}: expected NAME as instance.variable (e.g. controller.gamma0[2]), "
-                              f"got {name!r}"])
-    return name, spec
-
-
-def design(vary: Mapping[str, Any], *, seed: int = 0) -> list[dict[str, Any]]:
-    """The design points: full factorial of the grids times the random draws.
-
-    Parameters
-    ----------
-    vary : mapping of str to spec
-        ``{"controller.gamma0[2]": "150:200:10", "plant.m_b": "normal(2,0.1)x64"}``; a spec is
-        a string as on the command line or a sequence of values (a grid).
-    seed : int
-        Seed of the random draws.
-
-    Returns
-    -------
-    list of dict
-        One ``{name: value}`` per run, grids in the given order (the first varies
-        slowest), the random sample index fastest.
-
-    Raises
-    ------
-    SweepSpecError
-        With every problem found.
-    """
-    problems: list[str] = []
-    if not vary:
-        problems.append("nothing to vary: give at least one --vary NAME=SPEC")
-    factors = []
-    for name, spec in vary.items():
-        if not _NAME.match(name):
-            problems.append(f"--vary {name}: expected NAME as instance.variable (e.g. plant.m_b)")
-            continue
-        f = _parse_spec(name, spec, problems)
-        if f is not None:
-            factors.append(f)
-    grids = [f for f in factors if isinstance(f, Grid)]
-    randoms = [f for f in factors if isinstance(f, RandomDraw)]
-    sizes = {r.n for r in randoms}
-    if len(sizes) > 1:
-        problems.append("random variables are drawn together (draw i of each forms sample i), so they need the "
-                        "same N; got " + ", ".join(f"{r.name} x{r.n}" for r in randoms))
-    if problems:
-        raise SweepSpecError(problems)
-    n_random = randoms[0].n if randoms else 1
-    draws = {r.name: r.draw(seed) for r in randoms}
-    points = []
-    for combo in itertools.product(*(g.values for g in grids)):
-        base = dict(zip((g.name for g in grids), combo))
-        for i in range(n_random):
-            p = dict(base)
-            for r in randoms:
-                p[r.name] = draws[r.name][i]
-            points.append(p)
-    return points
-
-
-def run_key(scenario_sha256: str, values: Mapping[str, Any], fixed: Mapping[str, Any]) -> str:
-    """Identity of a run: 16 hex digits of SHA-256 over the scenario hash, varied values and
-    fixed overrides (JSON, sorted keys; floats by their shortest exact repr)."""
-    doc = {"scenario": scenario_sha256, "vary": {k: values[k] for k in sorted(values)},
-           "fixed": {k: fixed[k] for k in sorted(fixed)}}
-    text = json.dumps(doc, sort_keys=True, allow_nan=True, default=str)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
-
-
 # --------------------------------------------------------------------------- one run (worker side)
-
-
-def _start_value(info, name: str):
-    for var, value, _origin in info.start_values:
-        if var.name == name:
-            return value
-    v = info.variables.get(name)
-    if v is None or v.start is None:
-        return None
-    if v.type == "Boolean":
-        return str(v.start).lower() in ("true", "1")
-    try:
-        return float(v.start)
-    except ValueError:
-        return None
-
-
-def _role(system, models: Sequence[str]):
-    for info in system.components:
-        if info.model_name in models:
-            return info
-    return None
 
 
 def summarize(result, system) -> dict[str, Any]:
     """Summary metrics of one run (the metric columns of ``sweep.csv``).
+
+    The first paper that recognises the system gives the metrics
+    (:func:`armcosim.papers.sweep_metrics`); for any other system (or a run with no rows),
+    ``final:<column>`` of the scenario's ``[metadata].summary`` variables.
 
     Parameters
     ----------
@@ -358,68 +105,18 @@ def summarize(result, system) -> dict[str, Any]:
     system : System
         The resolved system of the run (for the true parameter values and events).
     """
-    from ..papers.fotouhi1999.metrics import fotouhi_summary
+    from ..papers import sweep_metrics
 
     data = result.data
-    names = set(data.dtype.names)
+    if len(data):
+        metrics = sweep_metrics(result, system)
+        if metrics is not None:
+            return metrics
     out: dict[str, Any] = {}
-    ctrl, plant, traj = _role(system, _CONTROLLERS), _role(system, _PLANTS), _role(system, _TRAJECTORIES)
-    if ctrl is None or len(data) == 0:
-        meta = system.scenario.metadata or {}
-        for ref in meta.get("summary", ()) if isinstance(meta, Mapping) else ():
-            for col in [c for c in data.dtype.names if c == ref or c.startswith(ref + "[")]:
-                out[f"final:{col}"] = float(data[col][-1]) if len(data) else math.nan
-        return out
-    c = ctrl.name
-    est = [k for k in range(1, len(_SLOT_TO_PLANT) + 1) if _start_value(ctrl, f"estimate[{k}]")]
-    truth = {}
-    if plant is not None:
-        t0 = float(data["time"][0])
-        for k in est:
-            pname = _SLOT_TO_PLANT[k - 1]
-            v0 = _start_value(plant, pname)
-            if v0 is None:
-                continue
-            changes = [(float(ev.time), float(value)) for ev in system.events
-                       for comp, var, value in ev.settings if comp == plant.name and var.name == pname]
-            truth[f"p_hat[{k}]"] = sorted([(t0, float(v0))] + changes)
-    t = data["time"]
-    after = 1.0
-    short = float(t[-1]) < after - 1e-12
-    ellipse = None
-    if traj is not None and plant is not None:
-        geo = {k: _start_value(traj, k) for k in ("y0", "z0", "a", "b", "theta")}
-        if all(isinstance(v, float) for v in geo.values()):
-            ellipse = geo
-    kw = {"ellipse": ellipse} if ellipse is not None and "ellipse" in inspect.signature(fotouhi_summary).parameters else {}
-    s = fotouhi_summary(data, controller=c, plant=plant.name if plant else "plant",
-                        trajectory=traj.name if traj else "trajectory", truth=truth,
-                        after=float(t[0]) if short else after, **kw)
-    for k in est:
-        out[f"final:{c}.p_hat[{k}]"] = float(data[f"{c}.p_hat[{k}]"][-1])
-    for v in ("e_x", "e_Phi"):
-        if f"{c}.{v}" in names:
-            out[f"final:{c}.{v}"] = float(data[f"{c}.{v}"][-1])
-    for kind, label in (("settling_5pct", "settle5"), ("settling_2pct", "settle2")):
-        for slot, values in s[kind].items():
-            if len(values) == 1:
-                out[f"{label}:{c}.{slot}"] = values[0]
-            else:
-                for i, v in enumerate(values, start=1):
-                    out[f"{label}:{c}.{slot}#{i}"] = v
-    for j in (1, 2):
-        out[f"max_abs_e_after_1s:{c}.e[{j}]"] = math.nan if short else s["max_abs_e_after_1s"][j - 1]
-    for j in (1, 2):
-        out[f"max_abs_e:{c}.e[{j}]"] = s["max_abs_e"][j - 1]
-    for j in (1, 2):
-        out[f"max_abs_de:{c}.de[{j}]"] = s["max_abs_de"][j - 1]
-    for j in (1, 2):
-        out[f"peak_abs_tau:{c}.tau[{j}]"] = s["peak_abs_tau"][j - 1]
-    for k in ("max_tip_error_m", "max_path_deviation_m", "max_tip_deviation_m"):
-        if k in s:
-            out[k] = s[k]
-    if "resets" in s:
-        out["resets"] = s["resets"]
+    meta = system.scenario.metadata or {}
+    for ref in meta.get("summary", ()) if isinstance(meta, Mapping) else ():
+        for col in [c for c in data.dtype.names if c == ref or c.startswith(ref + "[")]:
+            out[f"final:{col}"] = float(data[col][-1]) if len(data) else math.nan
     return out
 
 
@@ -515,113 +212,6 @@ def _die_with_parent() -> None:
             os._exit(1)
     except (OSError, AttributeError):
         pass
-
-
-# --------------------------------------------------------------------------- the table
-
-
-@dataclass
-class SweepResult:
-    """The results table of a sweep (``DIR/sweep.csv``), one row per run, sorted by run.
-
-    Attributes
-    ----------
-    rows : list of dict
-        Column name -> value (floats for numbers, ``nan`` where a run has no value).
-    columns : list of str
-    path : pathlib.Path or None
-        The CSV file (None without ``out``).
-    ran, skipped, failed : int
-        Runs executed now, runs skipped because ``sweep.csv`` had them, failed rows in the table.
-    wall_s : float
-        Wall time of this call (s).
-    """
-
-    rows: list[dict[str, Any]]
-    columns: list[str]
-    path: Path | None = None
-    ran: int = 0
-    skipped: int = 0
-    failed: int = 0
-    wall_s: float = 0.0
-    design_size: int = 0
-    notes: list[str] = field(default_factory=list)
-
-    def __len__(self) -> int:
-        return len(self.rows)
-
-    def column(self, name: str):
-        """One column as a numpy array (float, or object for the text columns)."""
-        import numpy as np
-
-        if name not in self.columns:
-            raise KeyError(f"no column {name!r} in the sweep table; columns: {', '.join(self.columns)}")
-        vals = [r.get(name, math.nan) for r in self.rows]
-        if name in _TEXT_COLUMNS:
-            return np.array(vals, dtype=object)
-        return np.array([math.nan if v is None or v == "" else v for v in vals], dtype=float)
-
-
-def _columns(rows: Sequence[Mapping[str, Any]], varied: Sequence[str]) -> list[str]:
-    cols = list(BASE_COLUMNS) + [v for v in varied if v not in BASE_COLUMNS]
-    seen = set(cols)
-    for r in rows:
-        for k in r:
-            if k not in seen:
-                seen.add(k)
-                cols.append(k)
-    return cols
-
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return repr(v)
-    return str(v)
-
-
-def _parse_cell(col: str, text: str) -> Any:
-    if col in _TEXT_COLUMNS:
-        return text
-    if text == "":
-        return math.nan
-    if text in ("true", "false"):
-        return text == "true"
-    if col == "run" or _INT.match(text):
-        try:
-            return int(text)
-        except ValueError:
-            pass
-    try:
-        return float(text)
-    except ValueError:
-        return text
-
-
-def _read_table(path: Path) -> list[dict[str, Any]]:
-    if not path.is_file():
-        return []
-    with path.open(newline="") as f:
-        return [{k: _parse_cell(k, v if v is not None else "") for k, v in r.items() if k is not None}
-                for r in csv.DictReader(f)]
-
-
-def _write_table(path: Path, rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> None:
-    import io
-
-    f = io.StringIO(newline="")
-    w = csv.writer(f)
-    w.writerow(columns)
-    for r in rows:
-        w.writerow([_fmt(r.get(c)) for c in columns])
-    atomic_write(path, f.getvalue())
-
-
-def _sort(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    return sorted(rows, key=lambda r: (r.get("run") if isinstance(r.get("run"), int) else 1 << 62, str(r.get("key"))))
 
 
 # --------------------------------------------------------------------------- the sweep
@@ -757,7 +347,7 @@ def _open_folder(out_dir: Path, table_path: Path, overwrite: bool):
                                                 "write through it (remove it)")
         journal = Journal(out_dir / JOURNAL_NAME).open()
         if not journal.rows and table_path.is_file():   # a table written before the journal existed
-            for r in _read_table(table_path):
+            for r in read_table(table_path):
                 if r.get("key"):
                     journal.append(r["key"], r)
     except BaseException:
@@ -814,8 +404,8 @@ def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, se
             last_write[0] = now
 
     def _flush():
-        ordered = _sort(list(rows.values()))
-        _write_table(table_path, ordered, _columns(ordered, varied))
+        ordered = sort_rows(list(rows.values()))
+        write_table(table_path, ordered, table_columns(ordered, varied))
 
     bar = _bar(len(tasks), progress, scenario_path.stem)
     interrupted = False
@@ -838,8 +428,8 @@ def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, se
         where = f"; the {len(rows)} finished runs are in {journal.path}: rerun the same command to resume" \
             if journal is not None else ""
         raise Interrupted(flag[0], f"sweep interrupted after {ran[0]} runs of {len(tasks)}{where}")
-    ordered = _sort(list(rows.values()))
-    return SweepResult(rows=ordered, columns=_columns(ordered, varied), path=table_path, ran=ran[0],
+    ordered = sort_rows(list(rows.values()))
+    return SweepResult(rows=ordered, columns=table_columns(ordered, varied), path=table_path, ran=ran[0],
                        skipped=skipped, failed=sum(1 for r in ordered if r.get("status") != "ok"),
                        wall_s=time.perf_counter() - w0, design_size=len(points), notes=notes)
 
@@ -999,90 +589,3 @@ def _run_dask(tasks, dask, record, bar, flag) -> None:
             cluster.close()
         for lg, level in zip(quiet, levels):
             lg.setLevel(level)
-
-
-# --------------------------------------------------------------------------- CLI
-
-
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``sweep`` on the ``armcosim`` subparsers."""
-    from ..cli.options import add_override_arguments
-
-    p = subparsers.add_parser(
-        "sweep", help="run a scenario over a grid / random design, on a process pool or dask",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Run SCENARIO once per design point; one row per run in DIR/sweep.csv.\n\n"
-                    "Design: every --vary NAME=SPEC is a grid (a:b:step inclusive, [v1,v2,...], or one value)\n"
-                    "or a random draw (normal(mu,sigma)xN, uniform(a,b)xN; seeded by --seed and the name).\n"
-                    "Runs = full factorial of the grids (first --vary slowest) x the N random samples:\n"
-                    "all random variables need the same N, draw i of each forms sample i, and every grid\n"
-                    "point uses the same N samples. E.g. --vary controller.gamma0[2]=150:200:10\n"
-                    "--vary plant.m_b=normal(2,0.1)x64 gives 6 x 64 = 384 runs.\n\n"
-                    "Resume: a run whose key (hash of the scenario file, the varied values and the fixed\n"
-                    "overrides) is in DIR/sweep.csv is skipped. A failing run is recorded with its message;\n"
-                    "the others go on. Exit code 0 if every run in the table is ok, 1 if any failed,\n"
-                    "2 for an invalid specification.")
-    p.add_argument("scenario", help="scenario .toml file")
-    p.add_argument("--vary", action="append", required=True, metavar="NAME=SPEC",
-                   help="variable to vary: a:b:step | [v1,v2,...] | normal(mu,sigma)xN | uniform(a,b)xN (repeatable)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random draws (default 0)")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="process-pool size (default: number of CPUs; 0: in this process, serially)")
-    g.add_argument("--dask-local", type=int, default=None, metavar="N",
-                   help="run on a dask LocalCluster of N single-threaded worker processes")
-    g.add_argument("--scheduler", default=None, metavar="ADDR",
-                   help="run on an existing dask cluster (tcp://HOST:PORT); workers need armcosim, "
-                        "--nthreads 1 and the scenario/FMU paths")
-    p.add_argument("--out", required=True, metavar="DIR", help="folder of sweep.csv (resumable)")
-    p.add_argument("--per-run-csv", action="store_true", help="also write DIR/runs/<run>-<key>/results.csv")
-    p.add_argument("--retry-failed", action="store_true", help="rerun the runs sweep.csv records as failed")
-    p.add_argument("--overwrite", action="store_true",
-                   help="start a new table in DIR (default: keep its rows; runs already there are skipped)")
-    p.add_argument("--dry-run", action="store_true", help="print the design and exit")
-    p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
-    add_override_arguments(p)
-    p.set_defaults(func=run)
-    return p
-
-
-def run(args: argparse.Namespace) -> int:
-    """``armcosim sweep``: returns 0 (all ok), 1 (some run failed), 2 (invalid specification)."""
-    from ..cli.options import overrides
-
-    vary: dict[str, str] = {}
-    problems = []
-    for text in args.vary:
-        try:
-            name, spec = parse_vary(text)
-        except SweepSpecError as e:
-            problems += e.problems
-            continue
-        if name in vary:
-            problems.append(f"--vary {name}: given twice")
-        vary[name] = spec
-    if problems:
-        raise SweepSpecError(problems)
-    kw = overrides(args)
-    if args.dry_run:
-        points = design(vary, seed=args.seed)
-        print(f"{len(points)} runs; first {min(len(points), 5)}:")
-        for p in points[:5]:
-            print("  " + ", ".join(f"{k} = {v!r}" for k, v in p.items()))
-        return 0
-    dask = args.dask_local if args.dask_local is not None else args.scheduler
-    res = sweep(args.scenario, vary, out=args.out, seed=args.seed, workers=args.workers, dask=dask,
-                per_run_csv=args.per_run_csv, retry_failed=args.retry_failed, overwrite=args.overwrite,
-                progress=False if args.no_progress else None, **kw)
-    for note in res.notes:
-        print(f"armcosim sweep: note: {note}", file=sys.stderr)
-    ok = len(res) - res.failed
-    print(f"{Path(args.scenario).stem}: {res.design_size} runs in the design, {res.ran} run now, "
-          f"{res.skipped} already in {res.path}; {ok} ok, {res.failed} failed; {res.wall_s:.3g} s")
-    if res.failed:
-        for r in res.rows:
-            if r.get("status") != "ok":
-                print(f"  run {r['run']} ({r['key']}): {r['message'][:300]}", file=sys.stderr)
-                break
-        return 1
-    return 0

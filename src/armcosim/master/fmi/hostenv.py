@@ -1,4 +1,4 @@
-"""``armcosim host-env``: the environment a non-Python host needs to load pythonfmu FMUs.
+"""The environment a non-Python host needs to load pythonfmu FMUs (``armcosim host-env``).
 
 A pythonfmu FMU is a small C++ library that embeds the Python interpreter but does not
 link ``libpython`` (its ``Py*`` symbols are left undefined), then imports the slave and
@@ -17,7 +17,7 @@ numpy. Loaded by a host that is not Python itself (the ``ecos`` command line, li
 
 This module prints those three variables for the *running* interpreter::
 
-    eval "$(python3 -m armcosim.master.fmi.hostenv)"       # or: eval "$(armcosim host-env)"
+    eval "$(armcosim host-env)"          # or: eval "$(python3 -m armcosim.cli host-env)"
     eval "$(armcosim host-env --ecos)"          # the same, plus what the ecos binary needs
     ecos simulate --path system.ssp --stopTime 12.566 --stepSize 0.001
 
@@ -36,7 +36,6 @@ C++ runtimes and needs neither.
 """
 from __future__ import annotations
 
-import argparse
 import ctypes
 import importlib.metadata
 import importlib.util
@@ -265,44 +264,3 @@ def format_environment(env: dict[str, str], *, fmt: str = "sh") -> str:
     if fmt == "json":
         return json.dumps(env, indent=2) + "\n"
     raise ValueError(f"format: expected 'sh' or 'json', got {fmt!r}")
-
-
-def _configure(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    p.add_argument("--format", choices=("sh", "json"), default="sh",
-                   help="sh: export lines for eval (default); json: an object")
-    p.add_argument("--ecos", action="store_true",
-                   help="also LD_LIBRARY_PATH (libtbb.so.12 of the tbb wheel) and PATH (an executable copy "
-                        "of ecospy's ecos binary), for the ecos command line; needs the 'hosts' extra")
-    p.set_defaults(func=run)
-    return p
-
-
-def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``host-env`` on an ``argparse`` subparsers object."""
-    return _configure(subparsers.add_parser(
-        "host-env", help="print the environment a non-Python host needs for pythonfmu FMUs",
-        description=__doc__.split("\n\n")[0]))
-
-
-def run(args: argparse.Namespace) -> int:
-    """Print the environment; 1 (with the reason on stderr) if there is none."""
-    try:
-        env = host_environment()
-        if getattr(args, "ecos", False):
-            full = ecos_environment()
-            env.update({k: full[k] for k in ("LD_LIBRARY_PATH", "PATH")})
-    except HostEnvError as exc:
-        print(f"armcosim host-env: {exc}", file=sys.stderr)
-        return 1
-    sys.stdout.write(format_environment(env, fmt=args.format))
-    return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = _configure(argparse.ArgumentParser(prog="python3 -m armcosim.master.fmi.hostenv",
-                                            description=__doc__.split("\n\n")[0]))
-    return run(ap.parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,25 +1,25 @@
-"""Figures 7-12 of Ge, Huang & Lee (2000) for a run of the RBF neural-network controller.
+"""Figures 4-12 of Ge, Huang & Lee (2000): the model-based controller (4-6) and the RBF one (7-12).
 
+A run of the model-based controller (the plant's ``lambda``, ``x_d``, ``tip_xo``, ``f2``)
+gets object and tip tracking (fig. 4), contact force (fig. 5), actuator commands (fig. 6)
+and the joint errors with the Lyapunov function V of eq. (43).
 A run whose controller reports the network and true norms (``M_hat_norm``, ``M_norm``, ...,
 i.e. CoopRBFController) gets: object and tip tracking (fig. 7), contact force (fig. 8),
 actuator commands (fig. 9), ``||M_hat^1||`` vs ``||M^1||`` (fig. 10), likewise C (fig. 11)
 and G (fig. 12), plus the estimation-error norms ``||X_hat - X||`` and the joint errors
 with the robust term (not in the paper).  The norms are Frobenius norms.
 
-Registration in :data:`armcosim.plotting.FIGURE_SETS`::
-
-    from ...plotting_ge import register as _register_ge_rbf; _register_ge_rbf(FIGURE_SETS)
-
-This module imports nothing from :mod:`armcosim.plotting` (no import cycle).
+The figure sets are :data:`FIGURES` (offered to :mod:`armcosim.plotting` by the paper).
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
-__all__ = ["is_ge_rbf", "ge_rbf_figures", "register", "NAME"]
+from ...figures import FigureSet, find_column, plot_lines, pyplot, save_figure
+
+__all__ = ["FIGURES", "NAME", "ge_figures", "ge_rbf_figures", "is_ge", "is_ge_rbf"]
 
 #: Name of the figure set in ``FIGURE_SETS``.
 NAME = "ge2000-rbf"
@@ -27,44 +27,49 @@ NAME = "ge2000-rbf"
 _NORMS = ("M_hat_norm", "C_hat_norm", "G_hat_norm", "M_norm", "C_norm", "G_norm")
 
 
-def _find(columns, suffix: str) -> str | None:
-    hits = [c for c in columns if c.endswith("." + suffix)]
-    return hits[0] if hits else None
+def is_ge(columns) -> bool:
+    """True for a Ge 2000 run (contact force, object path, tip on the object, prismatic force)."""
+    return all(find_column(columns, s) for s in ("lambda", "lambda_d", "x_d", "tip_xo", "f2"))
+
+
+def ge_figures(data, columns, out: Path, title: str, run_dir: Path | None = None) -> list[Path]:
+    """Ge, Huang & Lee 2000 figures 4-6 (object and tip tracking, force, commands)."""
+    plt = pyplot()
+    t = data["time"]
+    f = lambda s: find_column(columns, s)
+    made = []
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    plot_lines(axes[0], t, data, [f("x_d"), f("x")], ["x_d (object, desired)", "x (object)"], ["-", "--"])
+    axes[0].set(ylabel="m", title=f"{title}: object and tip tracking (fig. 4)")
+    plot_lines(axes[1], t, data, [f("xco_d"), f("tip_xo")], ["x_co desired (tip on object)", "x_co"], ["-", "--"])
+    axes[1].set(xlabel="time (s)", ylabel="m")
+    made.append(save_figure(fig, out, "ge_fig4_tracking.png"))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    plot_lines(ax, t, data, [f("lambda_d"), f("lambda")], ["lambda_d", "lambda"], ["-", "-"])
+    ax.set(xlabel="time (s)", ylabel="contact force (N)", title=f"{title}: contact force (fig. 5)")
+    made.append(save_figure(fig, out, "ge_fig5_force.png"))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    plot_lines(ax, t, data, [f("tau[1]"), f("tau[2]"), f("f2")], ["tau1 (N.m)", "tau2 (N.m)", "f2 (N)"])
+    ax.set(xlabel="time (s)", ylabel="command", title=f"{title}: actuator commands (fig. 6)")
+    made.append(save_figure(fig, out, "ge_fig6_commands.png"))
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    plot_lines(axes[0], t, data, [f("e[1]"), f("e[2]")], ["e1", "e2"])
+    axes[0].set(ylabel="joint error (rad)", title=f"{title}: joint errors and Lyapunov function")
+    if f("V") is not None:
+        axes[1].semilogy(t, np.maximum(data[f("V")], 1e-12))
+        axes[1].grid(True, which="both", alpha=0.3)
+    axes[1].set(xlabel="time (s)", ylabel="V, eq. (43)")
+    made.append(save_figure(fig, out, "ge_errors_lyapunov.png"))
+    return made
 
 
 def is_ge_rbf(columns) -> bool:
     """True for a Ge 2000 run with the RBF controller's norm outputs (and the plant's lambda)."""
-    return all(_find(columns, s) for s in _NORMS + ("lambda", "f2", "tau[1]"))
+    return all(find_column(columns, s) for s in _NORMS + ("lambda", "f2", "tau[1]"))
 
 
-from ...outputs import save_png  # noqa: E402
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _save(fig, out_dir: Path, name: str) -> Path:
-    from ...safeio import safe_filename
-    path = Path(out_dir) / safe_filename(name.removesuffix(".png"), suffix=".png")
-    fig.tight_layout()
-    save_png(fig, path)
-    _plt().close(fig)
-    return path
-
-
-def _plot(ax, t, data, cols, labels, styles=None) -> None:
-    for i, (c, lab) in enumerate(zip(cols, labels)):
-        if c is not None:
-            ax.plot(t, data[c], (styles or ["-"] * len(cols))[i], label=lab, lw=1.2)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-
-
-def ge_rbf_figures(data: np.ndarray, columns: list[str], out_dir: Path, title: str) -> list[Path]:
+def ge_rbf_figures(data: np.ndarray, columns: list[str], out_dir: Path, title: str,
+                   run_dir: Path | None = None) -> list[Path]:
     """Write figures 7-12 (and two diagnostics) of a run; returns the PNG paths.
 
     Parameters
@@ -78,37 +83,37 @@ def ge_rbf_figures(data: np.ndarray, columns: list[str], out_dir: Path, title: s
     title : str
         Prefix of every figure title (the run folder's name).
     """
-    plt = _plt()
+    plt = pyplot()
     t = data["time"]
-    f = lambda s: _find(columns, s)  # noqa: E731
+    f = lambda s: find_column(columns, s)  # noqa: E731
     made = []
 
     fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    _plot(axes[0], t, data, [f("x_d"), f("x")], ["x_d (object, desired)", "x (object)"], ["-", "--"])
+    plot_lines(axes[0], t, data, [f("x_d"), f("x")], ["x_d (object, desired)", "x (object)"], ["-", "--"])
     axes[0].set(ylabel="m", title=f"{title}: object and tip tracking, NN control (fig. 7)")
-    _plot(axes[1], t, data, [f("xco_d"), f("tip_xo")], ["x_co desired (tip on object)", "x_co"],
+    plot_lines(axes[1], t, data, [f("xco_d"), f("tip_xo")], ["x_co desired (tip on object)", "x_co"],
           ["-", "--"])
     axes[1].set(xlabel="time (s)", ylabel="m")
-    made.append(_save(fig, out_dir, "ge_rbf_fig07_tracking.png"))
+    made.append(save_figure(fig, out_dir, "ge_rbf_fig07_tracking.png"))
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    _plot(ax, t, data, [f("lambda_d"), f("lambda")], ["lambda_d", "lambda"], ["-", "--"])
+    plot_lines(ax, t, data, [f("lambda_d"), f("lambda")], ["lambda_d", "lambda"], ["-", "--"])
     ax.set(xlabel="time (s)", ylabel="contact force (N)", title=f"{title}: contact force, NN control (fig. 8)")
-    made.append(_save(fig, out_dir, "ge_rbf_fig08_force.png"))
+    made.append(save_figure(fig, out_dir, "ge_rbf_fig08_force.png"))
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    _plot(ax, t, data, [f("tau[1]"), f("tau[2]"), f("f2")], ["tau1 (N.m)", "tau2 (N.m)", "f2 (N)"],
+    plot_lines(ax, t, data, [f("tau[1]"), f("tau[2]"), f("f2")], ["tau1 (N.m)", "tau2 (N.m)", "f2 (N)"],
           ["-", "--", "-."])
     ax.set(xlabel="time (s)", ylabel="command", title=f"{title}: actuator commands, NN control (fig. 9)")
-    made.append(_save(fig, out_dir, "ge_rbf_fig09_commands.png"))
+    made.append(save_figure(fig, out_dir, "ge_rbf_fig09_commands.png"))
 
     for X, unit, no in (("M", "kg.m2", 10), ("C", "kg.m2/s", 11), ("G", "N.m", 12)):
         fig, ax = plt.subplots(figsize=(7, 4))
-        _plot(ax, t, data, [f(f"{X}_norm"), f(f"{X}_hat_norm")],
+        plot_lines(ax, t, data, [f(f"{X}_norm"), f(f"{X}_hat_norm")],
               [f"||{X}^1|| (true, from p_true)", f"||{X}_hat^1|| (networks)"], ["-", "--"])
         ax.set(xlabel="time (s)", ylabel=f"Frobenius norm ({unit})",
                title=f"{title}: approximation of {X}^1 (fig. {no})")
-        made.append(_save(fig, out_dir, f"ge_rbf_fig{no}_{X}_norm.png"))
+        made.append(save_figure(fig, out_dir, f"ge_rbf_fig{no}_{X}_norm.png"))
 
     errs = [f(f"{X}_err_norm") for X in "MCG"]
     if all(errs):
@@ -120,19 +125,16 @@ def ge_rbf_figures(data: np.ndarray, columns: list[str], out_dir: Path, title: s
         ax.legend(fontsize=8)
         ax.set(xlabel="time (s)", ylabel="relative error",
                title=f"{title}: network estimation errors (element-wise)")
-        made.append(_save(fig, out_dir, "ge_rbf_estimation_errors.png"))
+        made.append(save_figure(fig, out_dir, "ge_rbf_estimation_errors.png"))
 
     if f("e[1]") is not None:
         fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-        _plot(axes[0], t, data, [f("e[1]"), f("e[2]")], ["e1", "e2"])
+        plot_lines(axes[0], t, data, [f("e[1]"), f("e[2]")], ["e1", "e2"])
         axes[0].set(ylabel="joint error (rad)", title=f"{title}: joint errors and robust term")
-        _plot(axes[1], t, data, [f("robust[1]"), f("robust[2]")], ["K_s sat(r1/Delta)", "K_s sat(r2/Delta)"])
+        plot_lines(axes[1], t, data, [f("robust[1]"), f("robust[2]")], ["K_s sat(r1/Delta)", "K_s sat(r2/Delta)"])
         axes[1].set(xlabel="time (s)", ylabel="N.m")
-        made.append(_save(fig, out_dir, "ge_rbf_errors_robust.png"))
+        made.append(save_figure(fig, out_dir, "ge_rbf_errors_robust.png"))
     return made
 
 
-def register(figure_sets: list[tuple[str, Callable, Callable]]) -> None:
-    """Append this figure set to ``figure_sets`` (``armcosim.plotting.FIGURE_SETS``) once."""
-    if not any(name == NAME for name, _, _ in figure_sets):
-        figure_sets.append((NAME, is_ge_rbf, ge_rbf_figures))
+FIGURES = (FigureSet("ge2000", is_ge, ge_figures), FigureSet(NAME, is_ge_rbf, ge_rbf_figures))

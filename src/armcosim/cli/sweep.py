@@ -1,0 +1,91 @@
+"""``armcosim sweep SCENARIO --vary NAME=SPEC ... --out DIR``: run a scenario over a design."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..sweep import SweepSpecError, design, parse_vary, sweep
+from .options import add_override_arguments, overrides
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``sweep`` on the ``armcosim`` subparsers."""
+    p = subparsers.add_parser(
+        "sweep", help="run a scenario over a grid / random design, on a process pool or dask",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Run SCENARIO once per design point; one row per run in DIR/sweep.csv.\n\n"
+                    "Design: every --vary NAME=SPEC is a grid (a:b:step inclusive, [v1,v2,...], or one value)\n"
+                    "or a random draw (normal(mu,sigma)xN, uniform(a,b)xN; seeded by --seed and the name).\n"
+                    "Runs = full factorial of the grids (first --vary slowest) x the N random samples:\n"
+                    "all random variables need the same N, draw i of each forms sample i, and every grid\n"
+                    "point uses the same N samples. E.g. --vary controller.gamma0[2]=150:200:10\n"
+                    "--vary plant.m_b=normal(2,0.1)x64 gives 6 x 64 = 384 runs.\n\n"
+                    "Resume: a run whose key (hash of the scenario file, the varied values and the fixed\n"
+                    "overrides) is in DIR/sweep.csv is skipped. A failing run is recorded with its message;\n"
+                    "the others go on. Exit code 0 if every run in the table is ok, 1 if any failed,\n"
+                    "2 for an invalid specification.")
+    p.add_argument("scenario", help="scenario .toml file")
+    p.add_argument("--vary", action="append", required=True, metavar="NAME=SPEC",
+                   help="variable to vary: a:b:step | [v1,v2,...] | normal(mu,sigma)xN | uniform(a,b)xN (repeatable)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random draws (default 0)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="process-pool size (default: number of CPUs; 0: in this process, serially)")
+    g.add_argument("--dask-local", type=int, default=None, metavar="N",
+                   help="run on a dask LocalCluster of N single-threaded worker processes")
+    g.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="run on an existing dask cluster (tcp://HOST:PORT); workers need armcosim, "
+                        "--nthreads 1 and the scenario/FMU paths")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder of sweep.csv (resumable)")
+    p.add_argument("--per-run-csv", action="store_true", help="also write DIR/runs/<run>-<key>/results.csv")
+    p.add_argument("--retry-failed", action="store_true", help="rerun the runs sweep.csv records as failed")
+    p.add_argument("--overwrite", action="store_true",
+                   help="start a new table in DIR (default: keep its rows; runs already there are skipped)")
+    p.add_argument("--dry-run", action="store_true", help="print the design and exit")
+    p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
+    add_override_arguments(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """``armcosim sweep``: returns 0 (all ok), 1 (some run failed), 2 (invalid specification)."""
+    vary: dict[str, str] = {}
+    problems = []
+    for text in args.vary:
+        try:
+            name, spec = parse_vary(text)
+        except SweepSpecError as e:
+            problems += e.problems
+            continue
+        if name in vary:
+            problems.append(f"--vary {name}: given twice")
+        vary[name] = spec
+    if problems:
+        raise SweepSpecError(problems)
+    kw = overrides(args)
+    if args.dry_run:
+        points = design(vary, seed=args.seed)
+        print(f"{len(points)} runs; first {min(len(points), 5)}:")
+        for p in points[:5]:
+            print("  " + ", ".join(f"{k} = {v!r}" for k, v in p.items()))
+        return 0
+    dask = args.dask_local if args.dask_local is not None else args.scheduler
+    res = sweep(args.scenario, vary, out=args.out, seed=args.seed, workers=args.workers, dask=dask,
+                per_run_csv=args.per_run_csv, retry_failed=args.retry_failed, overwrite=args.overwrite,
+                progress=False if args.no_progress else None, **kw)
+    for note in res.notes:
+        print(f"armcosim sweep: note: {note}", file=sys.stderr)
+    ok = len(res) - res.failed
+    print(f"{Path(args.scenario).stem}: {res.design_size} runs in the design, {res.ran} run now, "
+          f"{res.skipped} already in {res.path}; {ok} ok, {res.failed} failed; {res.wall_s:.3g} s")
+    if res.failed:
+        for r in res.rows:
+            if r.get("status") != "ok":
+                print(f"  run {r['run']} ({r['key']}): {r['message'][:300]}", file=sys.stderr)
+                break
+        return 1
+    return 0

@@ -1,0 +1,120 @@
+"""Sweep metrics of a Fotouhi run: the columns ``armcosim sweep`` writes for this paper's systems.
+
+A system is recognised by its controller's model name (:data:`CONTROLLERS`). The metrics:
+``final:<c>.p_hat[k]`` (and e_x, e_Phi, resets), ``settle5:`` / ``settle2:`` (5 % / 2 %
+settling times of each estimated slot against the plant's true value, s, nan if not
+settled; one column per interval between payload events), ``max_abs_e_after_1s:`` (nan for
+runs shorter than 1 s), ``max_abs_e:``, ``max_abs_de:``, ``peak_abs_tau:``,
+``max_tip_error_m`` (tip to desired point), ``max_path_deviation_m`` (tip to the ellipse)
+and ``resets``, from :func:`~armcosim.papers.fotouhi1999.metrics.fotouhi_summary`.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+from .metrics import fotouhi_summary
+
+__all__ = ["CONTROLLERS", "PLANTS", "SLOT_TO_PLANT", "TRAJECTORIES", "recognizes", "sweep_metrics"]
+
+#: Estimated-parameter slots of the controller (tlrm.LINEAR_PARAMETERS) -> plant parameter.
+SLOT_TO_PLANT = ("m_a", "m_b", "m1", "m2", "I1", "I2", "fv[1]", "fv[2]", "fc[1]", "fc[2]")
+CONTROLLERS = ("AdaptiveComputedTorque", "AdaptiveComputedTorqueC")
+PLANTS = ("TwoLinkArm", "TwoLinkArmC")
+TRAJECTORIES = ("EllipseTrajectory", "EllipseTrajectoryC")
+
+
+def _start_value(info, name: str):
+    for var, value, _origin in info.start_values:
+        if var.name == name:
+            return value
+    v = info.variables.get(name)
+    if v is None or v.start is None:
+        return None
+    if v.type == "Boolean":
+        return str(v.start).lower() in ("true", "1")
+    try:
+        return float(v.start)
+    except ValueError:
+        return None
+
+
+def _role(system, models: Sequence[str]):
+    for info in system.components:
+        if info.model_name in models:
+            return info
+    return None
+
+
+def recognizes(system) -> bool:
+    """True if ``system`` has this paper's adaptive computed-torque controller."""
+    return _role(system, CONTROLLERS) is not None
+
+
+def sweep_metrics(result, system) -> dict[str, Any] | None:
+    """The metric columns of one run, or ``None`` if the system is not a Fotouhi loop.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        With at least one row.
+    system : System
+        The resolved system of the run (for the true parameter values and events).
+    """
+    data = result.data
+    names = set(data.dtype.names)
+    out: dict[str, Any] = {}
+    ctrl, plant, traj = _role(system, CONTROLLERS), _role(system, PLANTS), _role(system, TRAJECTORIES)
+    if ctrl is None:
+        return None
+    c = ctrl.name
+    est = [k for k in range(1, len(SLOT_TO_PLANT) + 1) if _start_value(ctrl, f"estimate[{k}]")]
+    truth = {}
+    if plant is not None:
+        t0 = float(data["time"][0])
+        for k in est:
+            pname = SLOT_TO_PLANT[k - 1]
+            v0 = _start_value(plant, pname)
+            if v0 is None:
+                continue
+            changes = [(float(ev.time), float(value)) for ev in system.events
+                       for comp, var, value in ev.settings if comp == plant.name and var.name == pname]
+            truth[f"p_hat[{k}]"] = sorted([(t0, float(v0))] + changes)
+    t = data["time"]
+    after = 1.0
+    short = float(t[-1]) < after - 1e-12
+    ellipse = None
+    if traj is not None and plant is not None:
+        geo = {k: _start_value(traj, k) for k in ("y0", "z0", "a", "b", "theta")}
+        if all(isinstance(v, float) for v in geo.values()):
+            ellipse = geo
+    s = fotouhi_summary(data, controller=c, plant=plant.name if plant else "plant",
+                        trajectory=traj.name if traj else "trajectory", truth=truth,
+                        after=float(t[0]) if short else after, ellipse=ellipse)
+    for k in est:
+        out[f"final:{c}.p_hat[{k}]"] = float(data[f"{c}.p_hat[{k}]"][-1])
+    for v in ("e_x", "e_Phi"):
+        if f"{c}.{v}" in names:
+            out[f"final:{c}.{v}"] = float(data[f"{c}.{v}"][-1])
+    for kind, label in (("settling_5pct", "settle5"), ("settling_2pct", "settle2")):
+        for slot, values in s[kind].items():
+            if len(values) == 1:
+                out[f"{label}:{c}.{slot}"] = values[0]
+            else:
+                for i, v in enumerate(values, start=1):
+                    out[f"{label}:{c}.{slot}#{i}"] = v
+    for j in (1, 2):
+        out[f"max_abs_e_after_1s:{c}.e[{j}]"] = math.nan if short else s["max_abs_e_after_1s"][j - 1]
+    for j in (1, 2):
+        out[f"max_abs_e:{c}.e[{j}]"] = s["max_abs_e"][j - 1]
+    for j in (1, 2):
+        out[f"max_abs_de:{c}.de[{j}]"] = s["max_abs_de"][j - 1]
+    for j in (1, 2):
+        out[f"peak_abs_tau:{c}.tau[{j}]"] = s["peak_abs_tau"][j - 1]
+    for k in ("max_tip_error_m", "max_path_deviation_m"):
+        if k in s:
+            out[k] = s[k]
+    if "resets" in s:
+        out["resets"] = s["resets"]
+    return out

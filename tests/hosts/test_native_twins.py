@@ -318,6 +318,7 @@ def test_fotouhi_case_all_native_bit_identical(case, fmu_dir, tmp_path):
 
 
 @pytest.mark.integration
+@pytest.mark.extra("hosts", "ecospy", "tbb")
 def test_native_case1_runs_in_the_ecos_binary_without_python(fmu_dir, tmp_path):
     """scenarios/fotouhi_case1_native.toml exported as SSP and run by the ``ecos`` binary with
     no Python in its environment (no LD_PRELOAD, PYTHONHOME, PYTHONPATH), against our master

@@ -110,7 +110,7 @@ def cosim_once(scenario: Path, stop: float | None, fmu_dir: Path) -> dict:
 
 def reference_once(stop: float | None, fmu_dir: Path, module: str = "reference") -> dict:
     import importlib
-    reference = importlib.import_module(f"armcosim.{module}")
+    reference = importlib.import_module(f"armcosim.papers.fotouhi1999.{module}")
 
     t0 = time.perf_counter()
     setup = reference.load_setup(CASE1, fmu_path=fmu_dir, stop=stop)

@@ -30,32 +30,28 @@ about 0.6 µs through fmpy's wrappers); every status code is checked in
 """
 from __future__ import annotations
 
-import collections
 import ctypes
 import functools
-import hashlib
-import itertools
-import json
 import logging
-import math
-import os
 import platform as _platform
 import sys
-import threading
 import time as _time
-import traceback
 from collections.abc import Sequence
-from ctypes import POINTER, byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
+from ctypes import POINTER, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..archive import extract_fmu, make_extraction_dir
-from ..errors import ArmCosimError, StepError
+from ..errors import StepError
 from ..outputs import OutputError
 from .algorithms import Op, get_algorithm
-from .observers import Observer, ProgressObserver
+from .fmi import log as fmu_log
+from .fmi.binding import TYPE_FUN, raw_function
+from .fmi.cache import extract
+from .fmi.log import STATUS_NAMES, FmuLog, make_callbacks
+from .fmi.pythonfmu import capture_exceptions, take_exception
+from .observers import Observer
 from .system import System
 
 __all__ = ["Execution", "MAX_INIT_PASSES"]
@@ -65,162 +61,6 @@ log = logging.getLogger("armcosim.master")
 #: Bound on the passes of the initial exchange (a fixed point is usually reached in
 #: ``longest feedthrough chain + 1`` passes).
 MAX_INIT_PASSES = 50
-
-_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
-_LEVEL = (logging.DEBUG, logging.WARNING, logging.WARNING, logging.ERROR, logging.CRITICAL, logging.INFO)
-
-# --------------------------------------------------------------------------- FMU logger
-
-
-class FmuLog:
-    """Messages of one FMU instance: routed to ``logging`` and the last ones kept."""
-
-    def __init__(self, name: str, *, keep: int = 20):
-        self.name = name
-        self.logger = logging.getLogger(f"armcosim.fmu.{name}")
-        self.messages: collections.deque[tuple[int, str, str]] = collections.deque(maxlen=keep)
-        self.python_exception: str | None = None
-
-    def add(self, status: int, category: str, text: str) -> None:
-        self.messages.append((status, category, text))
-        level = _LEVEL[status] if 0 <= status < len(_LEVEL) else logging.ERROR
-        if self.logger.isEnabledFor(level):
-            self.logger.log(level, "[%s] %s", _STATUS[status] if 0 <= status < 6 else status, text)
-
-    def last(self, n: int = 4) -> str:
-        """The last ``n`` messages (plus older warnings/errors, up to two), oldest first, as one line."""
-        msgs = list(self.messages)
-        chosen = msgs[-n:]
-        older = [m for m in msgs[:-n] if m[0] >= 1][-2:] if len(msgs) > n else []
-        parts = [f"[{_STATUS[s] if 0 <= s < 6 else s}] {t.strip()}" for s, _, t in older + chosen]
-        return " | ".join(p.replace("\n", " ") for p in parts)
-
-
-_REGISTRY: dict[int, FmuLog] = {}
-_REGISTRY_LOCK = threading.Lock()
-_ENV_IDS = itertools.count(1)
-_unrouted = logging.getLogger("armcosim.fmu")
-
-
-def _on_fmu_log(env, instance_name, status, category, message) -> None:
-    try:
-        target = _REGISTRY.get(env or 0)
-        text = message.decode("utf-8", "replace") if message else ""
-        cat = category.decode("utf-8", "replace") if category else ""
-        if target is not None:
-            target.add(int(status), cat, text)
-        else:
-            name = instance_name.decode("utf-8", "replace") if instance_name else "?"
-            _unrouted.log(_LEVEL[status] if 0 <= status < 6 else logging.ERROR, "[%s] %s", name, text)
-    except Exception:  # noqa: BLE001 - never raise through a C callback
-        pass
-
-
-def _make_callbacks(env: int):
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-    from fmpy.logging import addLoggerProxy
-
-    global _LOGGER_CB, _ALLOC_CB, _FREE_CB
-    if _LOGGER_CB is None:
-        _LOGGER_CB = fmi2CallbackLoggerTYPE(_on_fmu_log)
-        _ALLOC_CB = fmi2CallbackAllocateMemoryTYPE(calloc)
-        _FREE_CB = fmi2CallbackFreeMemoryTYPE(free)
-    cb = fmi2CallbackFunctions()
-    cb.logger = _LOGGER_CB
-    cb.allocateMemory = _ALLOC_CB
-    cb.freeMemory = _FREE_CB
-    cb.componentEnvironment = env
-    # fmpy's native proxy formats printf-style messages, then calls the (single,
-    # process-wide) Python logger: re-arming it here keeps it pointing at ours.
-    addLoggerProxy(byref(cb))
-    return cb
-
-
-_LOGGER_CB = _ALLOC_CB = _FREE_CB = None
-
-# --------------------------------------------------------------------------- pythonfmu exceptions
-
-_PY_EXC: dict[str, str] = {}
-_WRAPPED_METHODS = ("setup_experiment", "enter_initialization_mode", "exit_initialization_mode", "do_step",
-                    "terminate", "get_real", "set_real", "get_integer", "set_integer", "get_boolean",
-                    "set_boolean", "get_string", "set_string")
-
-
-def _describe_exception(e: BaseException) -> str:
-    tb = traceback.extract_tb(e.__traceback__)
-    where = ""
-    if tb:
-        fr = tb[-1]
-        where = f" (in {Path(fr.filename).name} line {fr.lineno}, {fr.name})"
-    return f"{type(e).__name__}: {e}{where}"
-
-
-def _capture_pythonfmu_exceptions(unzip: Path) -> bool:
-    """Wrap the slave class's FMI methods so an exception's text reaches the master.
-
-    pythonfmu 0.7 reports an exception raised in ``do_step`` (and the other FMI
-    methods) only as ``fmi2Fatal`` with "Fatal py exception encountered ...
-    unknown error": the exception text is lost.  The slave runs in this
-    interpreter, so after instantiation the master wraps the class's methods (once
-    per class; the wrapper records the text and re-raises, behaviour unchanged).
-    """
-    try:
-        modname = (unzip / "resources" / "slavemodule.txt").read_text().strip()
-    except OSError:
-        return False
-    mod = sys.modules.get(modname)
-    if mod is None:
-        return False
-    found = False
-    for obj in list(vars(mod).values()):
-        if not (isinstance(obj, type) and hasattr(obj, "do_step") and hasattr(obj, "_get_log_queue")):
-            continue
-        if obj.__module__ != modname:
-            continue
-        found = True
-        if obj.__dict__.get("__armcosim_wrapped__"):
-            continue
-        for meth in _WRAPPED_METHODS:
-            fn = getattr(obj, meth, None)
-            if fn is None:
-                continue
-            setattr(obj, meth, _wrap_method(fn))
-        obj.__armcosim_wrapped__ = True
-    return found
-
-
-def _wrap_method(fn):
-    @functools.wraps(fn)
-    def wrapper(self, *args, **kwargs):
-        try:
-            return fn(self, *args, **kwargs)
-        except BaseException as e:  # noqa: BLE001 - recorded then re-raised unchanged
-            _PY_EXC[str(getattr(self, "instance_name", "?"))] = _describe_exception(e)
-            raise
-    return wrapper
-
-
-# --------------------------------------------------------------------------- extraction cache
-
-_EXTRACT_ROOT: Path | None = None
-_EXTRACTED: dict[str, Path] = {}
-_EXTRACT_LOCK = threading.Lock()
-
-
-def _extract(fmu_path: Path, sha256: str) -> Path:
-    """Extract an FMU once per process (keyed by content hash); removed at exit."""
-    global _EXTRACT_ROOT
-    with _EXTRACT_LOCK:
-        if sha256 in _EXTRACTED and _EXTRACTED[sha256].is_dir():
-            return _EXTRACTED[sha256]
-        if _EXTRACT_ROOT is None:
-            _EXTRACT_ROOT = make_extraction_dir("armcosim-fmus-")    # removed at exit and on SIGTERM
-        dest = extract_fmu(fmu_path, _EXTRACT_ROOT / sha256[:16])   # untrusted archive: checked names, caps
-        _EXTRACTED[sha256] = dest
-        return dest
-
 
 # --------------------------------------------------------------------------- runtime component
 
@@ -254,16 +94,6 @@ def _armcosim_version() -> str:
         return version("armcosim")
     except Exception:  # noqa: BLE001 - metadata is informative only
         return "unknown"
-
-
-def _raw_function(fmu, name: str):
-    f = fmu.dll[name]  # a new function object, so fmpy's own (with argtypes) is untouched
-    f.restype = c_int
-    f.argtypes = None
-    return f
-
-
-_TYPE_FUN = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
 
 
 class Execution:
@@ -326,17 +156,15 @@ class Execution:
         from fmpy.fmi2 import FMU2Slave
 
         info = c.info
-        c.unzip = _extract(info.fmu_path, info.sha256)
-        c.env = next(_ENV_IDS)
-        with _REGISTRY_LOCK:
-            _REGISTRY[c.env] = c.log
+        c.unzip = extract(info.fmu_path, info.sha256)
+        c.env = fmu_log.register(c.log)
         try:
             c.fmu = FMU2Slave(guid=info.guid, unzipDirectory=str(c.unzip), modelIdentifier=info.model_identifier,
                               instanceName=info.name)
         except Exception as e:  # noqa: BLE001
             raise StepError(f"{info.name}: cannot load the FMU's shared library from {info.fmu_path}: {e}",
                             component=info.name, time=self.system.experiment.start, status="error") from None
-        cb = _make_callbacks(c.env)
+        cb = make_callbacks(c.env)
         sys_path_before = list(sys.path)
         try:
             c.fmu.instantiate(callbacks=cb, loggingOn=True)
@@ -352,9 +180,9 @@ class Execution:
         for name in ("fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger", "fmi2GetBoolean",
                      "fmi2SetBoolean", "fmi2SetString", "fmi2DoStep", "fmi2SetupExperiment",
                      "fmi2EnterInitializationMode", "fmi2ExitInitializationMode"):
-            c.fn[name] = _raw_function(c.fmu, name)
+            c.fn[name] = raw_function(c.fmu, name)
         if (info.generation_tool or "").startswith("PythonFMU"):
-            c.python = _capture_pythonfmu_exceptions(c.unzip)
+            c.python = capture_exceptions(c.unzip)
             # pythonfmu prepends its resources folder to sys.path on every instantiation
             added = [p for p in sys.path if p not in sys_path_before]
             for p in added:
@@ -370,7 +198,7 @@ class Execution:
                 try:
                     st = c.fmu.fmi2Terminate(c.fmu.component)
                     if st > 1:
-                        log.warning("%s: fmi2Terminate returned %s", c.name, _STATUS[st])
+                        log.warning("%s: fmi2Terminate returned %s", c.name, STATUS_NAMES[st])
                 except Exception as e:  # noqa: BLE001
                     log.warning("%s: fmi2Terminate failed: %s", c.name, e)
                 c.state = "terminated"
@@ -389,14 +217,13 @@ class Execution:
                 log.warning("%s: fmi2FreeInstance failed: %s", c.name, e)
             c.fmu = None
             c.state = "freed"
-        with _REGISTRY_LOCK:
-            for c in self._comps:
-                _REGISTRY.pop(c.env, None)
+        for c in self._comps:
+            fmu_log.unregister(c.env)
 
     # ------------------------------------------------------------------ errors
 
     def _message(self, c: _Comp, what: str, t: float, *, hint: str = "") -> str:
-        pyexc = _PY_EXC.pop(c.name, None) if c.python else None
+        pyexc = take_exception(c.name) if c.python else None
         parts = [f"{c.name}: {what} at t = {t:.9g} s."]
         if pyexc:
             parts.append(f"The Python slave raised {pyexc}.")
@@ -412,7 +239,7 @@ class Execution:
         if status == 1:
             c.log.logger.warning("%s returned warning at t = %g s: %s", call, t, c.log.last(2))
             return
-        name = _STATUS[status] if 0 <= status < 6 else f"illegal status {status}"
+        name = STATUS_NAMES[status] if 0 <= status < 6 else f"illegal status {status}"
         if status >= 2:
             c.state = "fatal" if status == 4 else "failed"
         var = None
@@ -432,7 +259,7 @@ class Execution:
     def _set_values(self, c: _Comp, items: Sequence[tuple[Any, Any]], t: float, what: str) -> None:
         by_type: dict[str, list] = {}
         for v, value in items:
-            by_type.setdefault(_TYPE_FUN[v.type], []).append((v, value))
+            by_type.setdefault(TYPE_FUN[v.type], []).append((v, value))
         for typ, lst in by_type.items():
             n = len(lst)
             vr = (c_uint * n)(*[v.vr for v, _ in lst])
@@ -455,7 +282,7 @@ class Execution:
             info = self.system.component(op.component)
             for typ in ("Real", "Integer"):
                 for v in op.variables:
-                    if _TYPE_FUN[info.variables[v].type] in ((typ,) if typ == "Real" else ("Integer", "Boolean")):
+                    if TYPE_FUN[info.variables[v].type] in ((typ,) if typ == "Real" else ("Integer", "Boolean")):
                         if (op.component, v) not in slots:
                             slots[(op.component, v)] = len(slots)
         self.slots = slots
@@ -476,7 +303,7 @@ class Execution:
                 continue
             groups: dict[str, list[str]] = {}
             for v in op.variables:
-                groups.setdefault(_TYPE_FUN[info.variables[v].type], []).append(v)
+                groups.setdefault(TYPE_FUN[info.variables[v].type], []).append(v)
             for typ, names in groups.items():
                 n = len(names)
                 vr = (c_uint * n)(*[info.variables[v].vr for v in names])
@@ -536,7 +363,7 @@ class Execution:
             c = self._by_name[cname]
             groups: dict[str, list[str]] = {}
             for v in names:
-                groups.setdefault(_TYPE_FUN[c.info.variables[v].type], []).append(v)
+                groups.setdefault(TYPE_FUN[c.info.variables[v].type], []).append(v)
             for typ, vs in groups.items():
                 n = len(vs)
                 vr = (c_uint * n)(*[c.info.variables[v].vr for v in vs])
@@ -570,7 +397,7 @@ class Execution:
         groups: dict[str, list[str]] = {}
         for o in c.info.outputs:
             if (c.name, o) in self.slots:       # the outputs the plan reads (connected or recorded)
-                groups.setdefault(_TYPE_FUN[c.info.variables[o].type], []).append(o)
+                groups.setdefault(TYPE_FUN[c.info.variables[o].type], []).append(o)
         for fun, names in groups.items():
             n = len(names)
             vr = (c_uint * n)(*[c.info.variables[v].vr for v in names])

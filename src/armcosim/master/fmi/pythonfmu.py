@@ -1,0 +1,102 @@
+"""Compatibility with pythonfmu slaves running in this interpreter (pythonfmu 0.7).
+
+pythonfmu 0.7 reports an exception raised in a slave's FMI method only as ``fmi2Fatal``
+with "unknown error"; :func:`capture_exceptions` wraps the slave class's methods so the
+exception's text reaches the master's error message (:func:`take_exception`).  The wrapping
+relies on pythonfmu internals (the slave class has ``_get_log_queue``; the module named in
+``resources/slavemodule.txt`` is in ``sys.modules``), so it is applied only for the pythonfmu
+versions in :data:`TESTED_VERSIONS`; with another version the slaves run unwrapped (their
+exceptions then reach the user only as the FMU's status) and one warning says so.
+"""
+from __future__ import annotations
+
+import functools
+import logging
+import sys
+import traceback
+from pathlib import Path
+
+__all__ = ["TESTED_VERSIONS", "capture_exceptions", "take_exception"]
+
+#: pythonfmu version prefixes whose slave classes the wrapping was checked against.
+TESTED_VERSIONS = ("0.7.",)
+
+_log = logging.getLogger("armcosim.master")
+_warned: set[str] = set()
+
+
+def _version_tested() -> bool:
+    """True if the pythonfmu running the slaves is one of :data:`TESTED_VERSIONS` (warns once if not)."""
+    version = str(getattr(sys.modules.get("pythonfmu"), "__version__", "unknown"))
+    if version.startswith(TESTED_VERSIONS):
+        return True
+    if version not in _warned:
+        _warned.add(version)
+        _log.warning("pythonfmu %s is not one of the tested versions %s: a slave's Python exception will "
+                     "reach the master only as the FMU's error status", version, ", ".join(TESTED_VERSIONS))
+    return False
+
+
+_PY_EXC: dict[str, str] = {}
+_WRAPPED_METHODS = ("setup_experiment", "enter_initialization_mode", "exit_initialization_mode", "do_step",
+                    "terminate", "get_real", "set_real", "get_integer", "set_integer", "get_boolean",
+                    "set_boolean", "get_string", "set_string")
+
+
+def _describe_exception(e: BaseException) -> str:
+    tb = traceback.extract_tb(e.__traceback__)
+    where = ""
+    if tb:
+        fr = tb[-1]
+        where = f" (in {Path(fr.filename).name} line {fr.lineno}, {fr.name})"
+    return f"{type(e).__name__}: {e}{where}"
+
+
+def capture_exceptions(unzip: Path) -> bool:
+    """Wrap the slave class's FMI methods so an exception's text reaches the master.
+
+    pythonfmu 0.7 reports an exception raised in ``do_step`` (and the other FMI
+    methods) only as ``fmi2Fatal`` with "Fatal py exception encountered ...
+    unknown error": the exception text is lost.  The slave runs in this
+    interpreter, so after instantiation the master wraps the class's methods (once
+    per class; the wrapper records the text and re-raises, behaviour unchanged).
+    """
+    try:
+        modname = (unzip / "resources" / "slavemodule.txt").read_text().strip()
+    except OSError:
+        return False
+    mod = sys.modules.get(modname)
+    if mod is None:
+        return False
+    found = False
+    for obj in list(vars(mod).values()):
+        if not (isinstance(obj, type) and hasattr(obj, "do_step") and hasattr(obj, "_get_log_queue")):
+            continue
+        if obj.__module__ != modname:
+            continue
+        found = True
+        if obj.__dict__.get("__armcosim_wrapped__") or not _version_tested():
+            continue
+        for meth in _WRAPPED_METHODS:
+            fn = getattr(obj, meth, None)
+            if fn is None:
+                continue
+            setattr(obj, meth, _wrap_method(fn))
+        obj.__armcosim_wrapped__ = True
+    return found
+
+
+def _wrap_method(fn):
+    @functools.wraps(fn)
+    def wrapper(self, *args, **kwargs):
+        try:
+            return fn(self, *args, **kwargs)
+        except BaseException as e:  # noqa: BLE001 - recorded then re-raised unchanged
+            _PY_EXC[str(getattr(self, "instance_name", "?"))] = _describe_exception(e)
+            raise
+    return wrapper
+
+
+def take_exception(instance_name: str) -> str | None:
+    """The text of the last exception a slave instance raised (once; ``None`` if none)."""
+    return _PY_EXC.pop(instance_name, None)

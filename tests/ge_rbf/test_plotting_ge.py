@@ -32,15 +32,16 @@ def test_writes_figures_7_to_12(tmp_path, monkeypatch):
     # every column of the table is drawn, against time, with its own values (each column
     # is a distinct sinusoid, so a curve drawn from the wrong column does not match)
     data = _table()
+    from matplotlib.figure import Figure
     drawn = []
-    save = plotting_ge.save_figure
+    savefig = Figure.savefig
 
-    def keep(fig, out_dir, name):
+    def keep(fig, fname, *args, **kwargs):          # the curves of every figure written
         for ax in fig.axes:
             for line in ax.get_lines():
-                drawn.append((name, np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)))
-        return save(fig, out_dir, name)
-    monkeypatch.setattr(plotting_ge, "save_figure", keep)
+                drawn.append((str(fname), np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)))
+        return savefig(fig, fname, *args, **kwargs)
+    monkeypatch.setattr(Figure, "savefig", keep)
     made = plotting_ge.ge_rbf_figures(data, list(data.dtype.names), tmp_path, "run")
     names = sorted(p.name for p in made)
     for no in ("07", "08", "09", "10", "11", "12"):

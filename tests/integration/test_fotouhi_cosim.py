@@ -248,18 +248,19 @@ def test_cli_run_and_plot_write_results_and_the_paper_figures(fmu_dir, scenarios
     assert all((out / "plots" / p).stat().st_size > 10_000 for p in pngs)
     # the figures draw the recorded columns (in-process, the figures captured before saving):
     # fig. 3 the two estimates, figs. 4-8 torques, errors, angles and rates, each against time
-    from armcosim import plotting
-    from armcosim.papers.fotouhi1999 import figures
+    from pathlib import Path
+    from matplotlib.figure import Figure
+    from armcosim.plotting import plot_run
     drawn = {}
-    save = figures.save_figure
+    savefig = Figure.savefig
 
-    def keep(fig, out_dir, name):
-        drawn[name] = [(np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
-                       for ax in fig.axes for ln in ax.get_lines()]
-        return save(fig, out_dir, name)
+    def keep(fig, fname, *args, **kwargs):
+        drawn[Path(fname).name if isinstance(fname, (str, Path)) else repr(fname)] = [(np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
+                                   for ax in fig.axes for ln in ax.get_lines()]
+        return savefig(fig, fname, *args, **kwargs)
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(figures, "save_figure", keep)
-        plotting.plot_run(out, out_dir=tmp_path / "again")
+        mp.setattr(Figure, "savefig", keep)
+        plot_run(out, out_dir=tmp_path / "again")
     for name, cols in (("fig03_estimates.png", ["controller.p_hat[1]", "controller.p_hat[2]"]),
                        ("fig04_torques.png", ["controller.tau[1]", "controller.tau[2]"]),
                        ("fig05_angle_errors.png", ["controller.e[1]", "controller.e[2]"]),

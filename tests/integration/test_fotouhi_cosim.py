@@ -248,26 +248,28 @@ def test_cli_run_and_plot_write_results_and_the_paper_figures(fmu_dir, scenarios
     assert all((out / "plots" / p).stat().st_size > 10_000 for p in pngs)
     # the figures draw the recorded columns (in-process, the figures captured before saving):
     # fig. 3 the two estimates, figs. 4-8 torques, errors, angles and rates, each against time
-    from pathlib import Path
     from matplotlib.figure import Figure
     from armcosim.plotting import plot_run
-    drawn = {}
+    drawn = []                       # (titles, curves) of every figure written
     savefig = Figure.savefig
 
     def keep(fig, fname, *args, **kwargs):
-        drawn[Path(fname).name if isinstance(fname, (str, Path)) else repr(fname)] = [(np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
-                                   for ax in fig.axes for ln in ax.get_lines()]
+        drawn.append((" ".join(ax.get_title() for ax in fig.axes),
+                      [(np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
+                       for ax in fig.axes for ln in ax.get_lines()]))
         return savefig(fig, fname, *args, **kwargs)
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(Figure, "savefig", keep)
         plot_run(out, out_dir=tmp_path / "again")
-    for name, cols in (("fig03_estimates.png", ["controller.p_hat[1]", "controller.p_hat[2]"]),
-                       ("fig04_torques.png", ["controller.tau[1]", "controller.tau[2]"]),
-                       ("fig05_angle_errors.png", ["controller.e[1]", "controller.e[2]"]),
-                       ("fig07_angles.png", ["plant.phi[1]", "trajectory.phi_d[2]"]),
-                       ("fig08_rates.png", ["plant.dphi[2]", "trajectory.dphi_d[1]"])):
+    for fig_no, cols in ((3, ["controller.p_hat[1]", "controller.p_hat[2]"]),
+                         (4, ["controller.tau[1]", "controller.tau[2]"]),
+                         (5, ["controller.e[1]", "controller.e[2]"]),
+                         (7, ["plant.phi[1]", "trajectory.phi_d[2]"]),
+                         (8, ["plant.dphi[2]", "trajectory.dphi_d[1]"])):
+        curves = [c for title, cs in drawn if f"(fig. {fig_no})" in title for c in cs]
+        assert curves, fig_no
         for c in cols:
-            assert any(np.array_equal(x, data["time"]) and np.array_equal(y, data[c]) for x, y in drawn[name]), (name, c)
+            assert any(np.array_equal(x, data["time"]) and np.array_equal(y, data[c]) for x, y in curves), (fig_no, c)
 
 
 def test_an_exported_ssp_runs_in_our_master_bit_identically(fmu_dir, scenarios_dir, tmp_path):

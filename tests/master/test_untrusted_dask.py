@@ -18,7 +18,7 @@ pytestmark = pytest.mark.integration
 distributed = pytest.importorskip("distributed")
 psutil = pytest.importorskip("psutil")
 
-from armcosim import sweep as sw  # noqa: E402
+from armcosim.sweep import runner as sw  # noqa: E402
 
 SCENARIO = """
 [experiment]

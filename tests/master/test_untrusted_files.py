@@ -147,7 +147,7 @@ def test_plot_refuses_a_device_named_in_run_json(scenario, tmp_path, capsys):
     nor reads it (a FIFO without a writer would block an ordinary open forever); a
     results.csv that is a link to /dev/zero is refused."""
     import json
-    from armcosim import plotting
+    from armcosim.papers.fotouhi1999 import figures
     out = tmp_path / "out"
     assert run_cli(["run", scenario, "--out", out, "--no-progress", "--quiet"], capsys)[0] == 0
     fifo = tmp_path / "fifo.toml"
@@ -157,10 +157,17 @@ def test_plot_refuses_a_device_named_in_run_json(scenario, tmp_path, capsys):
     meta["scenario"]["path"] = str(fifo)
     (out / "run.json").write_text(json.dumps(meta))
     done = {}
-    t = threading.Thread(target=lambda: done.setdefault("r", plotting._true_value_curves(out, [])), daemon=True)
+
+    def read():
+        try:
+            done["r"] = figures._true_value_curves(out, [])
+        except BaseException as e:  # noqa: BLE001 - reported below
+            done["r"] = e
+    t = threading.Thread(target=read, daemon=True)
     t.start()
     t.join(30)
-    assert done.get("r") == {}, "reading the scenario named in run.json hung on a FIFO"
+    assert "r" in done, "reading the scenario named in run.json hung on a FIFO"
+    assert done["r"] == {}, done["r"]
     (out / "results.csv").unlink()
     (out / "results.csv").symlink_to("/dev/zero")
     code, _, err = run_cli(["plot", out], capsys)

@@ -46,13 +46,19 @@ class SimulationResult:
 
     @classmethod
     def from_recording(cls, rec: np.ndarray, names: Sequence[str], index: Sequence[int], *, partial: bool,
-                       metadata: dict, error: str | None) -> "SimulationResult":
-        """Build from the master's float recording (column 0 = time, ``index`` picks the others)."""
-        dtype = np.dtype([("time", np.float64)] + [(n, np.float64) for n in names])
+                       metadata: dict, error: str | None,
+                       strings: tuple[Sequence[str], Sequence[Sequence[str]]] = ((), ())) -> "SimulationResult":
+        """Build from the master's float recording (column 0 = time, ``index`` picks the others);
+        ``strings``: names of String columns and their rows (recorded as Python ``str`` objects)."""
+        snames, srows = strings
+        dtype = np.dtype([("time", np.float64)] + [(n, np.float64) for n in names] + [(n, object) for n in snames])
         data = np.empty(len(rec), dtype=dtype)
         data["time"] = rec[:, 0]
         for n, j in zip(names, index):
             data[n] = rec[:, j]
+        for j, n in enumerate(snames):
+            col = [r[j] for r in srows[:len(rec)]]
+            data[n] = col + [""] * (len(rec) - len(col))
         return cls(data=data, metadata=metadata, partial=partial, error=error)
 
     @property
@@ -193,7 +199,11 @@ class ResultsWriter:
             raise RuntimeError("ResultsWriter.finish before start()")
         data = result.data
         rest = data[self.rows_written:]
-        if len(rest):
+        if len(rest) and any(data.dtype[n] == object for n in data.dtype.names):
+            from .outputs import append_bytes
+            append_bytes(self.fd, _csv_lines_with_strings(rest), self.csv_path)
+            self.rows_written += len(rest)
+        elif len(rest):
             block = np.column_stack([rest[n] for n in data.dtype.names]) if data.dtype.names else rest
             self.append(block)
         try:
@@ -213,6 +223,29 @@ class ResultsWriter:
         if self.fd is not None:
             os.close(self.fd)
             self.fd = None
+
+
+def _csv_lines_with_strings(rows: np.ndarray) -> bytes:
+    """Rows with String (object) fields: numbers as :func:`_csv_lines` writes them, strings
+    quoted (an embedded double quote doubled, as RFC 4180 writes it)."""
+    names = rows.dtype.names
+    is_str = [rows.dtype[n] == object for n in names]
+    out = []
+    for row in rows:
+        out.append(",".join('"' + str(row[n]).replace('"', '""') + '"' if st else str(float(row[n]))
+                            for n, st in zip(names, is_str)))
+    return ("\n".join(out) + "\n").encode("utf-8")
+
+
+def _read_rows_with_strings(names: Sequence[str], body: Sequence[bytes]) -> np.ndarray:
+    """Rows of a results.csv with quoted String columns (unquoted fields are numbers)."""
+    import csv
+    rows = list(csv.reader([b.decode("utf-8") for b in body], quoting=csv.QUOTE_NONNUMERIC))
+    is_str = [any(isinstance(r[j], str) for r in rows) for j in range(len(names))]
+    data = np.empty(len(rows), dtype=[(n, object if st else np.float64) for n, st in zip(names, is_str)])
+    for j, n in enumerate(names):
+        data[n] = [r[j] for r in rows]
+    return data
 
 
 def describe_run_folder(directory: str | os.PathLike) -> str:
@@ -253,8 +286,14 @@ def read_results_csv(path: str | os.PathLike, *, columns: Sequence[str] | None =
             raise OutputError(p, "is empty (no header line): the run was killed before it wrote anything")
         names = list(columns)
     else:
-        names = [n.strip().strip('"') for n in lines[0].decode("utf-8", "replace").split(",")]
+        import csv  # a name may hold a comma (an FMI 3.0 matrix element "a.m[1,2]"): quoted in the header
+        names = [n.strip() for n in next(csv.reader([lines[0].decode("utf-8", "replace")]))]
     body = lines[1:]
+    if any(b'"' in line for line in body):
+        try:
+            return _read_rows_with_strings(names, body), cut
+        except (ValueError, IndexError) as e:
+            raise OutputError(p, f"cannot read its String columns ({e}); the file is damaged") from None
     dtype = np.dtype([(n, np.float64) for n in names])
     commas = len(names) - 1
     bad = [i for i, line in enumerate(body) if line.count(b",") != commas]

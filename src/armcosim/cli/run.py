@@ -71,7 +71,10 @@ def run(args) -> int:
         exp = md["experiment"]
         wall = md["wall_time_s"]
         n = exp["n_steps"]
-        print(f"{Path(args.scenario).stem}: ok, {n} steps of {exp['step']:g} s ({exp['algorithm']}) in {wall:.3g} s "
+        stopped = md.get("terminated")
+        state = (f"ended at t = {stopped['time']:.9g} s: {stopped['component']} asked to terminate"
+                 if stopped else "ok")
+        print(f"{Path(args.scenario).stem}: {state}, {n} steps of {exp['step']:g} s ({exp['algorithm']}) in {wall:.3g} s "
               f"wall ({1e6 * wall / max(n, 1):.1f} µs/step; components {md['component_time_s']:.3g} s, "
               f"master {md['master_time_s']:.3g} s)")
         names = _summary_names(result, md.get("metadata", {}))
@@ -79,6 +82,7 @@ def run(args) -> int:
             print(f"final values at t = {result.time[-1]:.9g} s:")
             w = max(len(n) for n in names)
             for name in names:
-                print(f"  {name:<{w}} = {result.final(name):.6g}")
+                x = result.data[name][-1]
+                print(f"  {name:<{w}} = {x!r}" if isinstance(x, str) else f"  {name:<{w}} = {float(x):.6g}")
         print(f"results: {out}/results.csv, {out}/run.json")
     return 0

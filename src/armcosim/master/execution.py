@@ -67,7 +67,7 @@ MAX_INIT_PASSES = 50
 
 class _Comp:
     __slots__ = ("info", "index", "name", "fmu", "cc", "env", "log", "state", "unzip", "time", "mult",
-                 "fn", "h", "python")
+                 "fn", "h", "python", "adapter")
 
     def __init__(self, info, index: int):
         self.info = info
@@ -84,6 +84,7 @@ class _Comp:
         self.fn: dict[str, Any] = {}
         self.h = None
         self.python = False
+        self.adapter = None  # FMI 3.0 or model exchange: armcosim.master.kinds adapter
 
 
 @functools.lru_cache(maxsize=1)
@@ -94,6 +95,25 @@ def _armcosim_version() -> str:
         return version("armcosim")
     except Exception:  # noqa: BLE001 - metadata is informative only
         return "unknown"
+
+
+def _chan(info, v: str) -> str:
+    """The master's call channel for variable ``v``: FMI 2.0 CS by type; adapters take every
+    numeric value as a double through "Real" (they convert to the FMU's own type)."""
+    t = info.variables[v].type
+    if info.native or t == "String":
+        return TYPE_FUN[t]
+    return "Real"
+
+
+class _Stop(Exception):
+    """A component asked to terminate the simulation (not an error)."""
+
+    def __init__(self, component: str, time: float, step_from: float):
+        super().__init__(f"{component} asked to terminate at t = {time:.9g} s")
+        self.component = component
+        self.time = time
+        self.step_from = step_from
 
 
 class Execution:
@@ -158,6 +178,9 @@ class Execution:
         info = c.info
         c.unzip = extract(info.fmu_path, info.sha256)
         c.env = fmu_log.register(c.log)
+        if not info.native:
+            self._instantiate_adapter(c)
+            return
         try:
             c.fmu = FMU2Slave(guid=info.guid, unzipDirectory=str(c.unzip), modelIdentifier=info.model_identifier,
                               instanceName=info.name)
@@ -189,10 +212,69 @@ class Execution:
                 while sys.path.count(p) > 1:
                     sys.path.remove(p)
 
+    def _instantiate_adapter(self, c: _Comp) -> None:
+        """FMI 3.0 (CS or ME) or FMI 2.0 ME: an fmpy FMU object behind a :mod:`.kinds` adapter."""
+        from fmpy.fmi2 import FMU2Model
+        from fmpy.fmi3 import FMU3Model, FMU3Slave
+
+        from .kinds import make_adapter
+
+        info = c.info
+        t0 = self.system.experiment.start
+        v3 = info.fmi_version.startswith("3")
+        cls = (FMU3Model if info.interface == "me" else FMU3Slave) if v3 else FMU2Model
+        try:
+            fmu = cls(guid=info.guid, unzipDirectory=str(c.unzip), modelIdentifier=info.model_identifier,
+                      instanceName=info.name)
+        except Exception as e:  # noqa: BLE001
+            raise StepError(f"{info.name}: cannot load the FMU's shared library from {info.fmu_path}: {e}",
+                            component=info.name, time=t0, status="error") from None
+        log3 = c.log
+
+        def on_log3(env, status, category, message):
+            try:
+                log3.add(int(status), category.decode("utf-8", "replace") if category else "",
+                         message.decode("utf-8", "replace") if message else "")
+            except Exception:  # noqa: BLE001 - never raise through a C callback
+                pass
+        try:
+            if v3 and info.interface == "me":
+                fmu.instantiate(loggingOn=True, logMessage=on_log3)
+            elif v3:
+                fmu.instantiate(loggingOn=True, eventModeUsed=False, earlyReturnAllowed=False, logMessage=on_log3)
+            else:
+                fmu.instantiate(callbacks=make_callbacks(c.env), loggingOn=True)
+        except Exception:  # noqa: BLE001 - fmpy raises a bare Exception on NULL
+            c.state = "failed"
+            fmu.freeLibrary()
+            what = "fmi3Instantiate" + ("ModelExchange" if info.interface == "me" else "CoSimulation") if v3 \
+                else "fmi2Instantiate (model exchange)"
+            raise StepError(self._message(c, f"{what} failed ({info.fmu_path.name}, GUID {info.guid})", t0),
+                            component=info.name, time=t0, status="error") from None
+        c.fmu = fmu
+        c.state = "instantiated"
+        c.adapter = make_adapter(info, fmu)
+        c.fn = dict(c.adapter.fn)
+        c.cc = None
+
     def close(self) -> None:
         """Terminate and free every instance (idempotent; errors are logged, not raised)."""
         for c in reversed(self._comps):
             if c.fmu is None:
+                continue
+            if c.adapter is not None:
+                if c.state in ("initializing", "initialized"):
+                    try:
+                        c.adapter.terminate()
+                    except Exception as e:  # noqa: BLE001
+                        log.warning("%s: terminate failed: %s", c.name, e)
+                    c.state = "terminated"
+                try:
+                    c.adapter.free()
+                except Exception as e:  # noqa: BLE001
+                    log.warning("%s: freeInstance failed: %s", c.name, e)
+                c.fmu = None
+                c.state = "freed"
                 continue
             if c.state in ("initializing", "initialized"):  # not after error/fatal: FMI allows only freeing
                 try:
@@ -229,6 +311,9 @@ class Execution:
             parts.append(f"The Python slave raised {pyexc}.")
         fmu_log = c.log.last()
         parts.append(f"FMU log: {fmu_log}" if fmu_log else "The FMU logged nothing.")
+        if c.adapter is not None and c.adapter.last_error:
+            parts.append(f"({c.adapter.last_error})")
+            c.adapter.last_error = None
         if hint:
             parts.append(hint)
         return " ".join(parts)
@@ -240,6 +325,14 @@ class Execution:
             c.log.logger.warning("%s returned warning at t = %g s: %s", call, t, c.log.last(2))
             return
         name = STATUS_NAMES[status] if 0 <= status < 6 else f"illegal status {status}"
+        hint = ""
+        if status == 2 and call.startswith("fmi2DoStep"):
+            t_stop = self._terminated_at(c, t)
+            if t_stop is not None:
+                raise _Stop(c.name, t_stop, t)
+            call = call.replace("fmi2DoStep", "fmi3DoStep" if c.info.fmi_version.startswith("3") else "fmi2DoStep")
+            hint = ("The FMU discarded the step without asking to terminate (fmi2Terminated is false); the master "
+                    "cannot repeat or shorten a step, so this is an error.")
         if status >= 2:
             c.state = "fatal" if status == 4 else "failed"
         var = None
@@ -247,8 +340,23 @@ class Execution:
         if variables:
             var = variables[0] if len(variables) == 1 else ", ".join(variables)
             vtext = f" ({var})" if len(variables) <= 6 else f" ({', '.join(variables[:6])}, ...)"
-        raise StepError(self._message(c, f"{call}{vtext} returned {name}", t), component=c.name, time=t,
+        raise StepError(self._message(c, f"{call}{vtext} returned {name}", t, hint=hint), component=c.name, time=t,
                         status=name, variable=var)
+
+    def _terminated_at(self, c: _Comp, t: float) -> float | None:
+        """The last successful time if ``c`` asked to terminate (fmi2Terminated / terminateSimulation), else None."""
+        if c.adapter is not None:
+            return c.adapter.terminated_at
+        from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
+        try:
+            if not c.fmu.getBooleanStatus(fmi2Terminated):
+                return None
+        except Exception:  # noqa: BLE001 - fmi2GetBooleanStatus may itself return discard/error
+            return None
+        try:
+            return float(c.fmu.getRealStatus(fmi2LastSuccessfulTime))
+        except Exception:  # noqa: BLE001
+            return t
 
     def _check(self, status: int, ci: int, call: str, t: float, variables: Sequence[str] = ()) -> None:
         if status:
@@ -257,6 +365,15 @@ class Execution:
     # ------------------------------------------------------------------ typed helpers (not hot)
 
     def _set_values(self, c: _Comp, items: Sequence[tuple[Any, Any]], t: float, what: str) -> None:
+        if c.adapter is not None:
+            try:
+                c.adapter.write_inputs([v.vr for v, _ in items], [x for _, x in items])
+            except Exception as e:  # noqa: BLE001 - fmpy raises FMICallException; conversions ValueError
+                c.adapter.last_error = str(e)
+                st = getattr(e, "status", 3)
+                self._fail(st if isinstance(st, int) and st >= 2 else 3, c.index, f"setting {what}",
+                           [v.name for v, _ in items], t)
+            return
         by_type: dict[str, list] = {}
         for v, value in items:
             by_type.setdefault(TYPE_FUN[v.type], []).append((v, value))
@@ -282,7 +399,7 @@ class Execution:
             info = self.system.component(op.component)
             for typ in ("Real", "Integer"):
                 for v in op.variables:
-                    if TYPE_FUN[info.variables[v].type] in ((typ,) if typ == "Real" else ("Integer", "Boolean")):
+                    if _chan(info, v) in ((typ,) if typ == "Real" else ("Integer", "Boolean")):
                         if (op.component, v) not in slots:
                             slots[(op.component, v)] = len(slots)
         self.slots = slots
@@ -303,7 +420,7 @@ class Execution:
                 continue
             groups: dict[str, list[str]] = {}
             for v in op.variables:
-                groups.setdefault(TYPE_FUN[info.variables[v].type], []).append(v)
+                groups.setdefault(_chan(info, v), []).append(v)
             for typ, names in groups.items():
                 n = len(names)
                 vr = (c_uint * n)(*[info.variables[v].vr for v in names])
@@ -363,7 +480,7 @@ class Execution:
             c = self._by_name[cname]
             groups: dict[str, list[str]] = {}
             for v in names:
-                groups.setdefault(TYPE_FUN[c.info.variables[v].type], []).append(v)
+                groups.setdefault(_chan(c.info, v), []).append(v)
             for typ, vs in groups.items():
                 n = len(vs)
                 vr = (c_uint * n)(*[c.info.variables[v].vr for v in vs])
@@ -397,7 +514,7 @@ class Execution:
         groups: dict[str, list[str]] = {}
         for o in c.info.outputs:
             if (c.name, o) in self.slots:       # the outputs the plan reads (connected or recorded)
-                groups.setdefault(TYPE_FUN[c.info.variables[o].type], []).append(o)
+                groups.setdefault(_chan(c.info, o), []).append(o)
         for fun, names in groups.items():
             n = len(names)
             vr = (c_uint * n)(*[c.info.variables[v].vr for v in names])
@@ -405,6 +522,38 @@ class Execution:
             self._check(c.fn[f"fmi2Get{fun}"](c.cc, vr, c_size_t(n), buf), c.index, f"fmi2Get{fun}", t, names)
             for v, x in zip(names, buf):
                 self.S[self.slots[(c.name, v)]] = float(x)
+
+    # ------------------------------------------------------------------ strings (outside the float store)
+
+    def _get_strings(self, c: _Comp, names: Sequence[str], t: float) -> list[str]:
+        vrs = [c.info.variables[n].vr for n in names]
+        try:
+            if c.adapter is not None:
+                return [str(x) for x in c.adapter.read(vrs)]
+            return [x.decode("utf-8", "replace") if isinstance(x, bytes) else str(x) for x in c.fmu.getString(vrs)]
+        except Exception as e:  # noqa: BLE001 - fmpy raises FMICallException
+            if c.adapter is not None:
+                c.adapter.last_error = str(e)
+            st = getattr(e, "status", 3)
+            self._fail(st if isinstance(st, int) and st >= 2 else 3, c.index, "fmi2GetString", list(names), t)
+            raise  # not reached
+
+    def _string_pass(self, t: float) -> None:
+        """Copy every String connection's value from its source to its target."""
+        for lk in self.system.string_links:
+            src, tgt = self._by_name[lk.source[0]], self._by_name[lk.target[0]]
+            value = self._get_strings(src, [lk.source[1]], t)[0]
+            self._set_values(tgt, [(tgt.info.variables[lk.target[1]], value)], t, "a connected String input")
+
+    def _string_row(self, t: float) -> tuple[str, ...]:
+        by_comp: dict[str, list[str]] = {}
+        for cname, v in self.system.string_columns:
+            by_comp.setdefault(cname, []).append(v)
+        got = {}
+        for cname, names in by_comp.items():
+            for n, x in zip(names, self._get_strings(self._by_name[cname], names, t)):
+                got[(cname, n)] = x
+        return tuple(got[cv] for cv in self.system.string_columns)
 
     def _initialize(self) -> None:
         exp = self.system.experiment
@@ -434,6 +583,7 @@ class Execution:
         for p in range(1, MAX_INIT_PASSES + 1):
             before = self.S.copy()
             self._full_pass(order, t0)
+            self._string_pass(t0)
             self._init_passes += 1
             if p > 1 and np.array_equal(before, self.S, equal_nan=True):
                 return
@@ -471,6 +621,10 @@ class Execution:
         rec = np.zeros((rows, 1 + nS + nE))
         self._rec = rec
         self._nrec = 0
+        self._srec: list[tuple[str, ...]] = []
+        str_links = bool(self.system.string_links)
+        str_cols = bool(self.system.string_columns)
+        stopped: _Stop | None = None
         self._spent = [0.0] * len(self._comps)
         for c in self._comps:
             c.h = c_double(c.mult * h)
@@ -506,7 +660,8 @@ class Execution:
         written = 0
         try:
             if sink is not None:
-                sink.start(["time"] + self._column_names(), self._metadata(0.0, "running", None))
+                sink.start(["time"] + self._column_names() + self._string_column_names(),
+                           self._metadata(0.0, "running", None))
             self._initialize()
             spent = self._spent
             pc = _time.perf_counter
@@ -573,6 +728,8 @@ class Execution:
                         t1 = pc()
                         spent[ci] += t1 - t0
                         t0 = t1
+                    if str_links:
+                        self._string_pass(t_now)
                     if S.dot(Z) != 0.0:
                         self._nonfinite(k, t_now, every)
                     if k % every == 0 or k == N:
@@ -590,17 +747,27 @@ class Execution:
                             row[1 + nS:] = E
                             if E.dot(ZE) != 0.0:
                                 self._nonfinite(k, t_now, every, extra=True)
+                        if str_cols:
+                            self._srec.append(self._string_row(t_now))
                         self._nrec = r + 1
                     if observers:
                         for o in observers:
                             o.stepped(k, t_now, S)
                     if stop[0]:
                         raise KeyboardInterrupt
-                if sink is not None and sink.due(self._nrec - written):
+                # (with String columns the rows are written at the end, by the writer's finish)
+                if sink is not None and not str_cols and sink.due(self._nrec - written):
                     sink.append(rec[written:self._nrec][:, cols])
                     written = self._nrec
                 if show_bar:
                     bar = self._progress(bar, k, N, wall0)
+        except _Stop as e:
+            stopped = e
+            t_now = e.time
+            try:
+                self._final_row(e.time)
+            except StepError as e2:
+                error = e2
         except (StepError, OutputError) as e:
             error = e
         except KeyboardInterrupt:
@@ -610,6 +777,12 @@ class Execution:
                 bar.close()
         wall = _time.perf_counter() - wall0
         status = "ok" if error is None and not interrupted else ("interrupted" if interrupted else "failed")
+        if stopped is not None and status == "ok":
+            status = "terminated"
+            self._terminated = {"component": stopped.component, "time": stopped.time,
+                                "step_from": stopped.step_from}
+            log.info("%s asked to terminate at t = %.9g s (step from %.9g s): the run ends there",
+                     stopped.component, stopped.time, stopped.step_from)
         for o in self.observers:
             o.finished(status)
         if interrupted:
@@ -618,8 +791,9 @@ class Execution:
         else:
             msg = None if error is None else str(error)
         result = SimulationResult.from_recording(
-            rec[:self._nrec], self._column_names(), self._column_index(), partial=status != "ok",
-            metadata=self._metadata(wall, status, msg), error=msg)
+            rec[:self._nrec], self._column_names(), self._column_index(), partial=status not in ("ok", "terminated"),
+            metadata=self._metadata(wall, status, msg), error=msg,
+            strings=(self._string_column_names(), self._srec[:self._nrec]))
         self.result = result
         if error is not None:
             error.result = result
@@ -627,6 +801,29 @@ class Execution:
         if interrupted:
             raise KeyboardInterrupt(msg)
         return result
+
+    def _final_row(self, t: float) -> None:
+        """After a request to terminate: read every component's outputs and record the row at ``t``."""
+        for c in self._comps:
+            if c.state in ("initialized",):
+                self._read_outputs(c, t)
+        for ci, call, post, label, names, *_ in self.record_ops:
+            st = call()
+            if st:
+                self._fail(st, ci, label, names, t)
+            if post is not None:
+                post()
+        if self._nrec < len(self._rec):
+            row = self._rec[self._nrec]
+            row[0] = t
+            row[1:1 + len(self.S)] = self.S
+            row[1 + len(self.S):] = self.E
+            if self.system.string_columns:
+                self._srec.append(self._string_row(t))
+            self._nrec += 1
+
+    def _string_column_names(self) -> list[str]:
+        return [f"{c}.{v}" for c, v in self.system.string_columns]
 
     def _run_ops(self, ops, t: float) -> None:
         pc = _time.perf_counter
@@ -659,6 +856,8 @@ class Execution:
             row[0] = t
             row[1:1 + len(self.S)] = self.S
             row[1 + len(self.S):] = self.E
+            if self.system.string_columns:
+                self._srec.append(self._string_row(t))
             self._nrec += 1
             if not np.all(np.isfinite(self.E)):
                 self._nonfinite(k, t, every, extra=True)
@@ -747,6 +946,8 @@ class Execution:
             "components": {
                 c.name: {"fmu": str(c.info.fmu_path), "sha256": c.info.sha256, "guid": c.info.guid,
                          "modelName": c.info.model_name, "generationTool": c.info.generation_tool,
+                         "fmiVersion": c.info.fmi_version,
+                         "interface": "model-exchange" if c.info.interface == "me" else "co-simulation",
                          "step_multiple": c.mult, "time_s": self._spent[c.index]}
                 for c in self._comps},
             "versions": {"armcosim": arm_version, "fmpy": getattr(fmpy, "__version__", "unknown"),
@@ -761,10 +962,14 @@ class Execution:
             "component_time_s": spent,
             "master_time_s": max(0.0, wall - spent),
             "events_applied": self._events_applied,
-            "partial": status != "ok",
+            "terminated": getattr(self, "_terminated", None),
+            "model_exchange": {c.name: {"method": c.adapter.method, "rtol": c.adapter.rtol, "atol": c.adapter.atol,
+                                        "max_step": c.adapter.max_step, **c.adapter.stats}
+                               for c in self._comps if c.adapter is not None and c.info.interface == "me"},
+            "partial": status not in ("ok", "terminated"),
             "status": status,
             "error": message,
-            "columns": ["time"] + self._column_names(),
+            "columns": ["time"] + self._column_names() + self._string_column_names(),
         }
 
 

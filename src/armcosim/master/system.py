@@ -19,6 +19,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+import numpy as np
+
 from ..archive import ArchiveError, check_fmu
 from ..errors import ScenarioError
 from ..scenario import Scenario, Setting, Value
@@ -27,8 +29,21 @@ from ..scenario.toml import suggest
 __all__ = ["ComponentInfo", "Link", "ResolvedEvent", "System", "VariableInfo", "expand", "resolve",
            "read_component_info"]
 
-#: FMI 2.0 types the master can exchange and record (String can only be set).
+#: Types the master exchanges through its float64 store (FMI 3.0 types are mapped onto these:
+#: Float64/Float32 -> Real, Int8..UInt64 -> Integer; see ``VariableInfo.fmi_type``).
 NUMERIC_TYPES = ("Real", "Integer", "Enumeration", "Boolean")
+#: Every type that can be connected, set and recorded (String outside the float store).
+EXCHANGED_TYPES = NUMERIC_TYPES + ("String",)
+
+#: FMI 3.0 variable types -> the master's type names (None: not supported by the master).
+FMI3_TYPES = {"Float64": "Real", "Float32": "Real", "Int8": "Integer", "UInt8": "Integer", "Int16": "Integer",
+              "UInt16": "Integer", "Int32": "Integer", "UInt32": "Integer", "Int64": "Integer",
+              "UInt64": "Integer", "Boolean": "Boolean", "String": "String", "Enumeration": "Enumeration",
+              "Binary": None, "Clock": None}
+#: Value ranges of the integer types (FMI 2.0 Integer is a C int).
+INT_RANGE = {"Integer": (-2**31, 2**31 - 1), "Int8": (-2**7, 2**7 - 1), "UInt8": (0, 2**8 - 1),
+             "Int16": (-2**15, 2**15 - 1), "UInt16": (0, 2**16 - 1), "Int32": (-2**31, 2**31 - 1),
+             "UInt32": (0, 2**32 - 1), "Int64": (-2**63, 2**63 - 1), "UInt64": (0, 2**64 - 1)}
 
 _TYPE_WORD = {"Real": "a float", "Integer": "an integer", "Enumeration": "an integer (enumeration)",
               "Boolean": "a boolean (true/false)", "String": "a string"}
@@ -49,6 +64,8 @@ class VariableInfo:
     min: float | None
     max: float | None
     description: str | None
+    #: The FMU's own type name (FMI 3.0: "Float32", "Int8", ...; FMI 2.0: same as ``type``).
+    fmi_type: str | None = None
 
 
 @dataclass(frozen=True)
@@ -89,6 +106,28 @@ class ComponentInfo:
     declared: Mapping[str, bool]
     start_values: tuple[tuple[VariableInfo, Value, str], ...] = ()
     step_multiple: int = 1
+    #: "2.0" or "3.0"
+    fmi_version: str = "2.0"
+    #: "cs" (co-simulation) or "me" (model exchange, integrated by the master)
+    interface: str = "cs"
+    #: For FMI 3.0 and model-exchange components: ``VariableInfo.vr`` -> (FMI type, value
+    #: reference, offset in the array, array size) (see :mod:`armcosim.master.kinds`).
+    elements: Mapping[int, tuple[str, int, int, int]] = field(default_factory=dict)
+    n_states: int = 0
+    n_event_indicators: int = 0
+    needs_completed_integrator_step: bool = True
+    can_get_set_state: bool = False
+    #: Model exchange: solver settings (method, rtol, atol, max_step) from the scenario.
+    solver: Mapping[str, Any] = field(default_factory=dict)
+    #: Outputs of type String (connected and recorded outside the float store).
+    string_outputs: tuple[str, ...] = ()
+    #: The interfaces the FMU offers ("co-simulation", "model-exchange").
+    offers: tuple[str, ...] = ("co-simulation",)
+
+    @property
+    def native(self) -> bool:
+        """True for an FMI 2.0 co-simulation FMU (called through its C functions directly)."""
+        return self.fmi_version == "2.0" and self.interface == "cs"
 
 
 @dataclass(frozen=True)
@@ -136,6 +175,10 @@ class System:
     order: tuple[str, ...]
     events: tuple[ResolvedEvent, ...]
     columns: tuple[tuple[str, str], ...]
+    #: String connections (exchanged at every communication point outside the float store).
+    string_links: tuple[Link, ...] = ()
+    #: Recorded String variables ``(component, variable)``.
+    string_columns: tuple[tuple[str, str], ...] = ()
     _by_name: Mapping[str, ComponentInfo] = field(default_factory=dict, repr=False, compare=False)
 
     def component(self, name: str) -> ComponentInfo:
@@ -186,13 +229,15 @@ def _explain_md_failure(fmu_path: Path, e: Exception) -> str:
 
 
 def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None = None,
-                        where: str = "") -> ComponentInfo | None:
+                        where: str = "", interface: str | None = None) -> ComponentInfo | None:
     """Read one FMU's modelDescription into a :class:`ComponentInfo` (no instantiation).
 
-    Problems (not FMI 2.0, no co-simulation, no binary for this platform) are
-    appended to ``problems`` (or raised as ScenarioError if ``problems`` is None).
+    ``interface`` is "co-simulation", "model-exchange" or None (co-simulation when the FMU
+    offers it, else model exchange).  Problems (not FMI 2.0 or 3.0, the interface not
+    offered, clocks, no binary for this platform) are appended to ``problems`` (or raised
+    as ScenarioError if ``problems`` is None).
     """
-    from fmpy import platform, read_model_description, sharedLibraryExtension
+    from fmpy import read_model_description, sharedLibraryExtension
 
     own: list[str] = [] if problems is None else problems
     before = len(own)
@@ -210,37 +255,105 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
     except Exception as e:  # noqa: BLE001 - any reader failure is a user-facing problem
         own.append(f"{where}: cannot read modelDescription.xml of {fmu_path}: {_explain_md_failure(fmu_path, e)}")
         return None
-    if md.fmiVersion != "2.0":
-        own.append(f"{where}: {fmu_path.name} is FMI {md.fmiVersion}; expected an FMI 2.0 FMU")
-    if md.coSimulation is None:
-        own.append(f"{where}: {fmu_path.name} does not support co-simulation (model exchange only); "
-                   "expected an FMI 2.0 co-simulation FMU")
+
+    def stop():
+        if problems is None and len(own) > before:
+            raise ScenarioError(str(fmu_path), own)
         return None
-    ident = md.coSimulation.modelIdentifier
+
+    version = md.fmiVersion
+    if version not in ("2.0",) and not version.startswith("3."):
+        own.append(f"{where}: {fmu_path.name} is FMI {version}; expected an FMI 2.0 or 3.0 FMU")
+        return stop()
+    v3 = version.startswith("3.")
+    offered = [k for k, x in (("co-simulation", md.coSimulation), ("model-exchange", md.modelExchange)) if x]
+    if interface is None:
+        interface = offered[0] if offered else "co-simulation"
+    if interface not in offered:
+        other = (f"; it offers {offered[0]} (interface = \"{offered[0]}\")" if offered
+                 else "; it offers neither co-simulation nor model exchange")
+        own.append(f"{where}: {fmu_path.name} does not offer {interface}{other}")
+        return stop()
+    kind = md.coSimulation if interface == "co-simulation" else md.modelExchange
+    ident = kind.modelIdentifier
+    if v3:
+        clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
+        if clocks:
+            own.append(f"{where}: {fmu_path.name} declares clocks ({', '.join(clocks[:4])}); the master runs basic "
+                       "FMI 3.0 co-simulation only (no clocks, no event mode, no scheduled execution)")
+    platform = "x86_64-linux" if v3 else "linux64"
     lib = f"binaries/{platform}/{ident}{sharedLibraryExtension}"
     if lib not in names:
         have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
         own.append(f"{where}: {fmu_path.name} has no binary for this platform ({lib}); "
                    f"it has: {', '.join(have) or 'none'}")
-    if problems is None and len(own) > before:
-        raise ScenarioError(str(fmu_path), own)
 
     variables: dict[str, VariableInfo] = {}
+    elements: dict[int, tuple[str, int, int, int]] = {}
+    by_vr: dict[int, list[str]] = {}  # FMI 3.0: value reference -> element names
+    by_md_var: dict[int, list[str]] = {}
+    structural = {v.valueReference: v for v in md.modelVariables}
     for v in md.modelVariables:
         dt = v.declaredType
         unit = v.unit or (getattr(dt, "unit", None) if dt is not None else None)
         vmin = v.min if v.min is not None else (getattr(dt, "min", None) if dt is not None else None)
         vmax = v.max if v.max is not None else (getattr(dt, "max", None) if dt is not None else None)
-        variables[v.name] = VariableInfo(
-            name=v.name, vr=int(v.valueReference), type=v.type, causality=v.causality or "local",
-            variability=v.variability or ("continuous" if v.type == "Real" else "discrete"),
-            initial=v.initial, unit=unit, start=None if v.start is None else str(v.start),
-            min=_float_or_none(vmin), max=_float_or_none(vmax), description=v.description)
+        if v3:
+            typ = FMI3_TYPES.get(v.type)
+            if typ is None or v.causality == "independent":
+                continue
+            shape = []
+            for d in v.dimensions:
+                if d.start is not None:
+                    shape.append(int(d.start))
+                else:
+                    sv = structural.get(d.valueReference)
+                    shape.append(int(float(sv.start)) if sv is not None and sv.start is not None else 0)
+            size = int(np.prod(shape)) if shape else 1
+            starts = None if v.start is None else (str(v.start).split() if shape and typ != "String" else
+                                                   [str(v.start)])
+            names = []
+            for off in range(size):
+                if shape:
+                    idx = np.unravel_index(off, shape)
+                    ename = f"{v.name}[{','.join(str(i + 1) for i in idx)}]"
+                else:
+                    ename = v.name
+                k = len(elements)
+                elements[k] = (v.type, int(v.valueReference), off, size)
+                start = None
+                if starts:
+                    start = starts[off] if off < len(starts) else starts[-1]
+                variables[ename] = VariableInfo(
+                    name=ename, vr=k, type=typ, causality=v.causality or "local",
+                    variability=v.variability or ("continuous" if typ == "Real" else "discrete"),
+                    initial=v.initial, unit=unit, start=start, min=_float_or_none(vmin), max=_float_or_none(vmax),
+                    description=v.description, fmi_type=v.type)
+                names.append(ename)
+            by_vr[int(v.valueReference)] = names
+            by_md_var[id(v)] = names
+        else:
+            if v.type not in EXCHANGED_TYPES:
+                continue
+            vr = int(v.valueReference)
+            variables[v.name] = VariableInfo(
+                name=v.name, vr=vr, type=v.type, causality=v.causality or "local",
+                variability=v.variability or ("continuous" if v.type == "Real" else "discrete"),
+                initial=v.initial, unit=unit, start=None if v.start is None else str(v.start),
+                min=_float_or_none(vmin), max=_float_or_none(vmax), description=v.description, fmi_type=v.type)
+            elements[vr] = (v.type, vr, 0, 1)
+            by_md_var[id(v)] = [v.name]
     inputs = [n for n, v in variables.items() if v.causality == "input"]
-    outputs, deps, declared = [], {}, {}
-    listed = {u.variable.name: u for u in md.outputs}
+    outputs, deps, declared, strings = [], {}, {}, []
+    listed = {}
+    for u in md.outputs:
+        for n in by_md_var.get(id(u.variable), []):
+            listed[n] = u
     for n, v in variables.items():
-        if v.causality != "output" or v.type not in NUMERIC_TYPES:
+        if v.causality != "output":
+            continue
+        if v.type == "String":
+            strings.append(n)
             continue
         outputs.append(n)
         u = listed.get(n)
@@ -248,13 +361,23 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
             deps[n] = tuple(inputs)
             declared[n] = False
         else:
-            deps[n] = tuple(d.name for d in u.dependencies if d.causality == "input")
+            deps[n] = tuple(e for d in u.dependencies if d.causality == "input"
+                            for e in by_md_var.get(id(d), [d.name]))
             declared[n] = True
+    me = interface == "model-exchange"
+    stop()
     return ComponentInfo(
         name=name, fmu_path=fmu_path.resolve(), sha256=hashlib.sha256(data).hexdigest(), guid=md.guid,
         model_identifier=ident, model_name=md.modelName, generation_tool=md.generationTool,
         variables=MappingProxyType(variables), outputs=tuple(outputs),
-        dependencies=MappingProxyType(deps), declared=MappingProxyType(declared))
+        dependencies=MappingProxyType(deps), declared=MappingProxyType(declared),
+        fmi_version="3.0" if v3 else "2.0", interface="me" if me else "cs",
+        elements=MappingProxyType(elements),
+        n_states=md.numberOfContinuousStates if me else 0,
+        n_event_indicators=(md.numberOfEventIndicators or 0) if me else 0,
+        needs_completed_integrator_step=bool(getattr(kind, "needsCompletedIntegratorStep", True)) if me else False,
+        can_get_set_state=bool(getattr(kind, "canGetAndSetFMUstate", False)),
+        string_outputs=tuple(strings), offers=tuple(offered))
 
 
 # --------------------------------------------------------------------------- helpers
@@ -302,6 +425,10 @@ def _short(value: Any) -> str:
     return text if len(text) <= 40 else f"{text[:12]}...{text[-6:]} (an integer of {len(text)} digits)"
 
 
+def _type_text(v: VariableInfo) -> str:
+    return v.type if (v.fmi_type or v.type) == v.type else f"{v.type} ({v.fmi_type})"
+
+
 def check_value(v: VariableInfo, value: Any) -> str | None:
     """``None`` if ``value`` fits variable ``v`` (type and min/max), else what was expected vs got."""
     t = v.type
@@ -316,7 +443,7 @@ def check_value(v: VariableInfo, value: Any) -> str | None:
     if not ok:
         return f"{expected}, got {value!r}"
     if t in ("Real", "Integer", "Enumeration"):
-        if isinstance(value, int) and t in _INT_RANGE:
+        if isinstance(value, int) and t in _INT_RANGE and (v.fmi_type or t) in _INT_RANGE:  # FMI 3.0 ints below
             lo, hi = _INT_RANGE[t]
             if not lo <= value <= hi:
                 return (f"{expected}, got {_short(value)}: outside the range of the FMI {t} type "
@@ -329,6 +456,11 @@ def check_value(v: VariableInfo, value: Any) -> str | None:
             return f"{expected}, got {value!r}"
         if (v.min is not None and x < v.min) or (v.max is not None and x > v.max):
             return f"{expected}, got {value!r}"
+        lo_hi = INT_RANGE.get(v.fmi_type or t) if t == "Integer" else None
+        if lo_hi and not lo_hi[0] <= value <= lo_hi[1]:
+            return f"expected {_TYPE_WORD[t]} of type {v.fmi_type or t} in [{lo_hi[0]}, {lo_hi[1]}], got {value!r}"
+        if v.fmi_type == "Float32" and abs(x) > 3.4028234663852886e38:
+            return f"expected a float of type Float32 (|x| <= 3.4e38), got {value!r}"
     return None
 
 
@@ -438,9 +570,16 @@ def resolve(scenario: Scenario) -> System:
     infos: dict[str, ComponentInfo] = {}
     for comp in scenario.components:
         info = read_component_info(comp.name, comp.fmu_path, problems=problems,
-                                   where=f"{fname}: [components.{comp.name}].fmu")
+                                   where=f"{fname}: [components.{comp.name}].fmu",
+                                   interface=getattr(comp, "interface", None))
         if info is None:
             continue
+        solver = dict(getattr(comp, "solver", None) or {})
+        if solver and info.interface != "me":
+            add(f"[components.{comp.name}].solver", f"{info.fmu_path.name} runs as co-simulation (it steps itself); "
+                                                   "a solver is only used for a model-exchange component")
+        if info.interface == "me":
+            info = replace(info, solver=MappingProxyType(solver))
         starts = []
         for s in apply_vector_rule(info, comp.parameters, add):
             v = info.variables.get(s.variable)
@@ -497,9 +636,9 @@ def resolve(scenario: Scenario) -> System:
                 ok = False
             if not ok:
                 break
-            if vs.type not in NUMERIC_TYPES or vs.type != vt.type:
-                add(conn.origin, f"type mismatch: {sc}.{s} is {vs.type}, {tc}.{t} is {vt.type}; expected the same "
-                                 f"numeric type (Real, Integer, Enumeration or Boolean) on both sides")
+            if vs.type not in EXCHANGED_TYPES or vs.type != vt.type:
+                add(conn.origin, f"type mismatch: {sc}.{s} is {_type_text(vs)}, {tc}.{t} is {_type_text(vt)}; expected "
+                                 f"the same type (Real, Integer, Enumeration, Boolean or String) on both sides")
                 continue
             if vs.unit and vt.unit and vs.unit != vt.unit:
                 add(conn.origin, f"unit mismatch: {sc}.{s} is in '{vs.unit}', {tc}.{t} expects '{vt.unit}'")
@@ -559,10 +698,12 @@ def resolve(scenario: Scenario) -> System:
 
     # ---- recorded columns
     columns: list[tuple[str, str]] = []
+    string_columns: list[tuple[str, str]] = []
     if scenario.output.variables is None:
         for comp in scenario.components:
             if comp.name in infos:
                 columns += [(comp.name, o) for o in infos[comp.name].outputs]
+                string_columns += [(comp.name, o) for o in infos[comp.name].string_outputs]
     else:
         for j, ref in enumerate(scenario.output.variables, start=1):
             c, var = ref.split(".", 1)
@@ -575,9 +716,12 @@ def resolve(scenario: Scenario) -> System:
                                                 f"{suggest(var, _candidates(info))}")
                 continue
             for n in names:
-                if info.variables[n].type not in NUMERIC_TYPES:
-                    add(f"[output].variables[{j}]", f"{c}.{n} is a {info.variables[n].type}; expected a numeric "
-                                                    "variable (Real, Integer, Enumeration, Boolean) to record")
+                if info.variables[n].type == "String":
+                    if (c, n) not in string_columns:
+                        string_columns.append((c, n))
+                elif info.variables[n].type not in NUMERIC_TYPES:
+                    add(f"[output].variables[{j}]", f"{c}.{n} is a {info.variables[n].type}; expected a "
+                                                    "variable of type Real, Integer, Enumeration, Boolean or String")
                 elif (c, n) not in columns:
                     columns.append((c, n))
     summary = scenario.metadata.get("summary")
@@ -594,13 +738,15 @@ def resolve(scenario: Scenario) -> System:
     algorithm = get_algorithm(scenario.experiment.algorithm)
     comps = tuple(infos[c.name] for c in scenario.components)
     base_order = scenario.experiment.order or tuple(c.name for c in scenario.components)
+    string_links = tuple(lk for lk in links if lk.type == "String")
+    links = [lk for lk in links if lk.type != "String"]
     system = System(scenario=scenario, components=comps, links=tuple(links),
                     algorithm=scenario.experiment.algorithm, order=tuple(base_order),
                     events=tuple(ResolvedEvent(*e) for e in events), columns=tuple(columns),
+                    string_links=string_links, string_columns=tuple(string_columns),
                     _by_name=MappingProxyType({c.name: c for c in comps}))
     loop_problems = algorithm.check(system)
     if loop_problems:
         raise ScenarioError(str(scenario.path), [f"{fname}: {p}" for p in loop_problems])
     order = algorithm.component_order(system)
-    return System(scenario=system.scenario, components=comps, links=system.links, algorithm=system.algorithm,
-                  order=tuple(order), events=system.events, columns=system.columns, _by_name=system._by_name)
+    return replace(system, order=tuple(order))

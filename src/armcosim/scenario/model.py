@@ -71,6 +71,10 @@ class Component:
         Start values set during initialisation, in file order (overrides last).
     step_multiple : int
         The component steps every ``step_multiple`` base steps.
+    interface : str or None
+        "co-simulation", "model-exchange" or None (co-simulation when the FMU offers it).
+    solver : Mapping
+        Model exchange: ``method`` (cvode, scipy-RK45, ...), ``rtol``, ``atol``, ``max_step``.
     """
 
     name: str
@@ -78,6 +82,8 @@ class Component:
     fmu_path: Path | None
     parameters: tuple[Setting, ...] = ()
     step_multiple: int = 1
+    interface: str | None = None
+    solver: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

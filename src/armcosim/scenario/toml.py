@@ -23,6 +23,7 @@ import re
 import threading
 import tomllib
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -38,7 +39,11 @@ __all__ = ["integer_ratio", "load_scenario", "parse_override_value", "suggest"]
 
 _TOP_KEYS = ("description", "metadata", "experiment", "components", "connections", "events", "output")
 _EXPERIMENT_KEYS = ("start", "stop", "step", "algorithm", "order")
-_COMPONENT_KEYS = ("fmu", "parameters", "step_multiple")
+_COMPONENT_KEYS = ("fmu", "parameters", "step_multiple", "interface", "solver")
+_INTERFACES = ("co-simulation", "model-exchange")
+_SOLVER_KEYS = ("method", "rtol", "atol", "max_step")
+#: Integrators for model-exchange components (see armcosim.master.kinds).
+SOLVER_METHODS = ("cvode", "scipy-RK45", "scipy-DOP853", "scipy-Radau", "scipy-BDF", "scipy-LSODA")
 _CONNECTION_KEYS = ("from", "to")
 _EVENT_KEYS = ("time", "set")
 _OUTPUT_KEYS = ("variables", "output_interval")
@@ -393,6 +398,30 @@ def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algori
             chk.add(f"{where}.step_multiple",
                     f"step_multiple {mult} does not divide the number of steps {n_steps}; expected a divisor of "
                     f"{n_steps} so the component's last step ends at stop")
+        interface = craw.get("interface")
+        if interface is not None and interface not in _INTERFACES:
+            chk.add(f"{where}.interface", f"expected one of {', '.join(map(repr, _INTERFACES))}, got {_show(interface)}")
+            interface = None
+        solver: dict[str, Any] = {}
+        sraw = craw.get("solver")
+        if sraw is not None:
+            sraw = chk.table(sraw, f"{where}.solver")
+            if sraw is not None:
+                chk.unknown_keys(sraw, _SOLVER_KEYS, f"{where}.solver")
+                method = sraw.get("method", "cvode")
+                if method not in SOLVER_METHODS:
+                    chk.add(f"{where}.solver.method", f"expected one of {', '.join(SOLVER_METHODS)}, got {_show(method)}")
+                solver["method"] = method
+                for key in ("rtol", "atol", "max_step"):
+                    if key in sraw:
+                        x = sraw[key]
+                        if isinstance(x, bool) or not isinstance(x, (int, float)) or not x > 0 or x == float("inf"):
+                            chk.add(f"{where}.solver.{key}", f"expected a float > 0, got {_show(x)}")
+                        else:
+                            solver[key] = float(x)
+                if interface == "co-simulation":
+                    chk.add(f"{where}.solver", "a solver is used only with interface = \"model-exchange\" "
+                                               "(a co-simulation FMU steps itself)")
         params_raw = craw.get("parameters", {})
         settings: list[Setting] = []
         if not isinstance(params_raw, dict):
@@ -401,7 +430,7 @@ def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algori
             for pname, pval in params_raw.items():
                 settings += _expand_value(name, pname, pval, f"{where}.parameters.{pname}", chk)
         components.append(Component(name=name, fmu=fmu, fmu_path=fmu_found, parameters=tuple(settings),
-                                    step_multiple=mult))
+                                    step_multiple=mult, interface=interface, solver=MappingProxyType(solver)))
 
     # ---- overrides of parameters
     if set_:
@@ -416,7 +445,7 @@ def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algori
                 if c.name == comp:
                     replaced = {s.variable for s in new}
                     kept = tuple(s for s in c.parameters if s.variable not in replaced)
-                    components[i] = Component(c.name, c.fmu, c.fmu_path, kept + tuple(new), c.step_multiple)
+                    components[i] = replace(c, parameters=kept + tuple(new))
 
     # ---- connections
     conns_raw = doc.get("connections", [])

@@ -1,0 +1,551 @@
+"""Components that are not FMI 2.0 co-simulation FMUs, behind the calls the master makes.
+
+The master's hot loop calls, for every component, ``fn["fmi2GetReal"](cc, vr, n, values)``,
+``fn["fmi2SetReal"](...)`` and ``fn["fmi2DoStep"](cc, t, h, flag)`` with ctypes arguments and
+checks the returned status.  For an FMI 2.0 co-simulation FMU these are the FMU's own C
+functions.  For the other kinds an adapter here provides Python callables with the same
+signatures:
+
+``Fmi3CoSimulation``
+    an FMI 3.0 co-simulation FMU (basic co-simulation: no event mode, no clocks).  Every
+    numeric element goes through the master's float64 channel; the adapter converts to
+    and from the FMI 3.0 type (Float32, Int8..UInt64, Boolean, Enumeration) and gathers
+    array elements (``u[2]`` is element 2 of the array variable ``u``).
+``ModelExchange``
+    an FMI 2.0 or 3.0 model-exchange FMU, integrated by the master over each
+    communication step with the component's own solver (CVode from fmpy's SUNDIALS, or a
+    scipy ``solve_ivp`` method), inputs held over the step, handling time events (the
+    FMU's next event time), state events (sign changes of the event indicators) and step
+    events (``completedIntegratorStep``), as :func:`fmpy.simulation.simulateME` does.
+
+Both report a request to terminate (FMI 3.0 ``terminateSimulation``, ME
+``terminateSimulation`` in an event update or completed step) as status 2 (discard) from
+``fmi2DoStep`` with :attr:`Adapter.terminated_at` set; the master then ends the run cleanly.
+
+Value references seen by the master (``VariableInfo.vr``) are indices into the adapter's
+element table ``info.elements``: ``k -> (type, value reference, offset, size)``, where
+``type`` is the FMI type name of the FMU's own standard ("Real" or "Float64", ...).
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+from collections.abc import Callable, Sequence
+from ctypes import POINTER, byref, c_double
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Adapter", "Fmi3CoSimulation", "ModelExchange", "SOLVERS", "make_adapter"]
+
+#: Solver names accepted in ``[components.X.solver] method``.
+SOLVERS = ("cvode", "scipy-RK45", "scipy-DOP853", "scipy-Radau", "scipy-BDF", "scipy-LSODA")
+
+_F3_GET = {"Float64": "getFloat64", "Float32": "getFloat32", "Int8": "getInt8", "UInt8": "getUInt8",
+           "Int16": "getInt16", "UInt16": "getUInt16", "Int32": "getInt32", "UInt32": "getUInt32",
+           "Int64": "getInt64", "UInt64": "getUInt64", "Boolean": "getBoolean", "String": "getString",
+           "Enumeration": "getInt64"}
+_F3_SET = {k: "s" + v[1:] for k, v in _F3_GET.items()}
+_F2_GET = {"Real": "getReal", "Integer": "getInteger", "Enumeration": "getInteger", "Boolean": "getBoolean",
+           "String": "getString"}
+_F2_SET = {k: "s" + v[1:] for k, v in _F2_GET.items()}
+_FLOATS = ("Real", "Float64", "Float32")
+
+
+def _status_of(exc: BaseException) -> int:
+    st = getattr(exc, "status", None)
+    return int(st) if isinstance(st, int) and st >= 2 else 3
+
+
+class _Terminated(Exception):
+    """Raised inside an adapter when the FMU asks to terminate."""
+
+
+class Adapter:
+    """Common part: typed access through fmpy's wrappers, element gathering, the ``fn`` table.
+
+    Parameters
+    ----------
+    info : ComponentInfo
+        With ``elements`` (see module docstring) and ``fmi_version``.
+    fmu : fmpy FMU object (instantiated)
+    """
+
+    #: FMI 3.0 needs ``nValues`` in the getters; FMI 2.0 does not.
+    def __init__(self, info, fmu):
+        self.info = info
+        self.fmu = fmu
+        self.v3 = info.fmi_version.startswith("3")
+        self.terminated_at: float | None = None
+        self.t0 = 0.0
+        self.stop = math.inf
+        self.tolerance: float | None = None
+        self._plans: dict[int, tuple] = {}
+        self.fn: dict[str, Callable[..., int]] = {
+            "fmi2GetReal": self._get_numeric, "fmi2SetReal": self._set_numeric,
+            "fmi2GetInteger": self._get_numeric, "fmi2SetInteger": self._set_numeric,
+            "fmi2GetBoolean": self._get_numeric, "fmi2SetBoolean": self._set_numeric,
+            "fmi2SetString": self._set_string_raw,
+            "fmi2SetupExperiment": self._setup, "fmi2EnterInitializationMode": self._enter_init,
+            "fmi2ExitInitializationMode": self._exit_init, "fmi2DoStep": self._do_step,
+        }
+        self.last_error: str | None = None
+
+    # ---------------------------------------------------------------- typed access
+    def get(self, typ: str, vrs: Sequence[int], n: int) -> list:
+        if self.v3:
+            return getattr(self.fmu, _F3_GET[typ])(list(vrs), n)
+        return getattr(self.fmu, _F2_GET[typ])(list(vrs))
+
+    def set(self, typ: str, vrs: Sequence[int], values: Sequence) -> None:
+        if self.v3:
+            getattr(self.fmu, _F3_SET[typ])(list(vrs), list(values))
+        else:
+            getattr(self.fmu, _F2_SET[typ])(list(vrs), list(values))
+
+    def _groups(self, ks: Sequence[int]):
+        """Group element indices by (type, value reference): [(type, [vr...], nvalues, positions)]."""
+        by_type: dict[str, list] = {}
+        for pos, k in enumerate(ks):
+            typ, vr, off, size = self.info.elements[k]
+            by_type.setdefault(typ, []).append((pos, vr, off, size))
+        out = []
+        for typ, items in by_type.items():
+            vrs, starts, total = [], {}, 0
+            for _, vr, _, size in items:
+                if vr not in starts:
+                    starts[vr] = total
+                    vrs.append(vr)
+                    total += size
+            picks = np.array([starts[vr] + off for _, vr, off, _ in items], dtype=np.intp)
+            positions = np.array([p for p, *_ in items], dtype=np.intp)
+            whole = all(size == 1 for *_, size in items)
+            out.append((typ, vrs, total, picks, positions, whole))
+        return out
+
+    def read(self, ks: Sequence[int]) -> list:
+        """Values of elements ``ks`` (Python objects: float, int, bool, str)."""
+        out: list[Any] = [None] * len(ks)
+        for typ, vrs, total, picks, positions, _ in self._groups(ks):
+            vals = self.get(typ, vrs, total)
+            for p, i in zip(positions, picks):
+                out[p] = vals[i]
+        return out
+
+    def write(self, ks: Sequence[int], values: Sequence) -> None:
+        """Set elements ``ks``; an array variable is written whole (its other elements read first)."""
+        for typ, vrs, total, picks, positions, whole in self._groups(ks):
+            if whole:
+                cur: list = [None] * total
+            else:
+                cur = list(self.get(typ, vrs, total))
+            for p, i in zip(positions, picks):
+                cur[i] = _convert(typ, values[p])
+            self.set(typ, vrs, cur)
+
+    # ---------------------------------------------------------------- master-facing calls
+    def _plan(self, vr_array) -> tuple:
+        key = ctypes.addressof(vr_array)
+        plan = self._plans.get(key)
+        if plan is None:
+            ks = list(vr_array)
+            plan = self._plans[key] = (vr_array, ks)
+        return plan
+
+    def _get_numeric(self, cc, vr_array, nn, ptr) -> int:
+        _, ks = self._plan(vr_array)
+        try:
+            vals = self.read(ks)
+        except Exception as e:  # noqa: BLE001 - fmpy raises FMICallException
+            return self._error(e)
+        out = ctypes.cast(ptr, POINTER(c_double))
+        for i, x in enumerate(vals):
+            out[i] = float(x)
+        return 0
+
+    def _set_numeric(self, cc, vr_array, nn, ptr) -> int:
+        _, ks = self._plan(vr_array)
+        src = ctypes.cast(ptr, POINTER(c_double))
+        try:
+            self.write_inputs(ks, [src[i] for i in range(len(ks))])
+        except Exception as e:  # noqa: BLE001
+            return self._error(e)
+        return 0
+
+    def _set_string_raw(self, cc, vr_array, nn, ptr) -> int:
+        ks = list(vr_array)
+        vals = [ptr[i].decode("utf-8") for i in range(len(ks))]
+        try:
+            self.write_inputs(ks, vals)
+        except Exception as e:  # noqa: BLE001
+            return self._error(e)
+        return 0
+
+    def write_inputs(self, ks: Sequence[int], values: Sequence) -> None:
+        self.write(ks, values)
+
+    def _error(self, e: BaseException) -> int:
+        self.last_error = str(e)
+        return _status_of(e)
+
+    def _setup(self, cc, tol_defined, tol, t0, stop_defined, stop) -> int:
+        self.t0 = float(t0.value)
+        self.stop = float(stop.value) if stop_defined.value else math.inf
+        return 0
+
+    def _enter_init(self, cc) -> int:
+        try:
+            if self.v3:
+                self.fmu.enterInitializationMode(tolerance=self.tolerance, startTime=self.t0,
+                                                 stopTime=None if math.isinf(self.stop) else self.stop)
+            else:
+                self.fmu.setupExperiment(tolerance=self.tolerance, startTime=self.t0,
+                                         stopTime=None if math.isinf(self.stop) else self.stop)
+                self.fmu.enterInitializationMode()
+        except Exception as e:  # noqa: BLE001
+            return self._error(e)
+        return 0
+
+    def _exit_init(self, cc) -> int:
+        try:
+            self.fmu.exitInitializationMode()
+        except Exception as e:  # noqa: BLE001
+            return self._error(e)
+        return 0
+
+    def _do_step(self, cc, t, h, flag) -> int:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    # ---------------------------------------------------------------- state
+    def get_state(self):
+        return self.fmu.getFMUState() if self.v3 else self.fmu.getFMUstate()
+
+    def set_state(self, state) -> None:
+        if self.v3:
+            self.fmu.setFMUState(state)
+        else:
+            self.fmu.setFMUstate(state)
+
+    def terminate(self) -> None:
+        self.fmu.terminate()
+
+    def free(self) -> None:
+        self.fmu.freeInstance()
+
+
+def _convert(typ: str, x):
+    if typ in _FLOATS:
+        return float(x)
+    if typ == "Boolean":
+        return bool(x)
+    if typ == "String":
+        return str(x)
+    return int(round(x)) if isinstance(x, float) else int(x)
+
+
+class Fmi3CoSimulation(Adapter):
+    """An FMI 3.0 co-simulation FMU: ``fmi3DoStep`` with ``terminateSimulation`` honoured."""
+
+    def __init__(self, info, fmu):
+        super().__init__(info, fmu)
+        f = fmu.dll.fmi3DoStep
+        self._dostep = f
+        self._ev = ctypes.c_bool()
+        self._term = ctypes.c_bool()
+        self._early = ctypes.c_bool()
+        self._last = c_double()
+        f.argtypes = [ctypes.c_void_p, c_double, c_double, ctypes.c_bool, POINTER(ctypes.c_bool),
+                      POINTER(ctypes.c_bool), POINTER(ctypes.c_bool), POINTER(c_double)]
+        f.restype = ctypes.c_int
+
+    def _exit_init(self, cc) -> int:
+        st = super()._exit_init(cc)
+        return st
+
+    def _do_step(self, cc, t, h, flag) -> int:
+        tt, hh = float(t.value), float(h.value)
+        st = self._dostep(self.fmu.component, tt, hh, True, byref(self._ev), byref(self._term),
+                          byref(self._early), byref(self._last))
+        if self._term.value and st <= 2:
+            self.terminated_at = self._last.value if (self._early.value or st == 2) else tt + hh
+            return 2
+        return st
+
+
+class _NoInput:
+    def apply(self, *args, **kwargs):
+        return None
+
+
+class ModelExchange(Adapter):
+    """A model-exchange FMU (FMI 2.0 or 3.0) integrated by the master.
+
+    Parameters
+    ----------
+    info : ComponentInfo
+        ``info.solver`` holds ``method`` (one of :data:`SOLVERS`), ``rtol``, ``atol``
+        (absolute tolerance, scaled by the states' nominal values), ``max_step`` (s).
+    fmu : fmpy FMU2Model or FMU3Model (instantiated)
+    """
+
+    def __init__(self, info, fmu):
+        super().__init__(info, fmu)
+        s = dict(info.solver)
+        self.method = s.get("method", "cvode")
+        self.rtol = float(s.get("rtol", 1e-6))
+        self.atol = s.get("atol")
+        self.max_step = float(s.get("max_step", math.inf))
+        self.tolerance = self.rtol
+        self.nx = info.n_states
+        self.nz = info.n_event_indicators
+        self.needs_completed = info.needs_completed_integrator_step
+        self.time = 0.0
+        self.next_event: float | None = None
+        self.solver = None
+        self._discrete_pending: list[tuple[int, Any]] = []
+        self._inputs_changed = False
+        self.stats = {"events": 0, "state_events": 0, "time_events": 0, "step_events": 0, "resets": 0}
+        self.event_times: list[tuple[float, str]] = []
+        self._initialized = False
+
+    # -------------------------------------------------------------- lifecycle
+    def _exit_init(self, cc) -> int:
+        try:
+            self.fmu.exitInitializationMode()
+            self.time = self.t0
+            self._event_iteration(initial=True)
+            self._make_solver()
+            self._initialized = True
+        except _Terminated:
+            self.terminated_at = self.time
+        except Exception as e:  # noqa: BLE001
+            return self._error(e)
+        return 0
+
+    def _event_iteration(self, *, initial: bool = False) -> None:
+        """Discrete-state update loop (FMI 2.0 newDiscreteStates, FMI 3.0 updateDiscreteStates)."""
+        fmu = self.fmu
+        if not initial:
+            fmu.enterEventMode()
+        if self._discrete_pending:
+            ks, vals = zip(*self._discrete_pending)
+            self._discrete_pending = []
+            self.write(list(ks), list(vals))
+        again, terminate = True, False
+        while again and not terminate:
+            if self.v3:
+                again, terminate, _, _, defined, t_next = fmu.updateDiscreteStates()
+            else:
+                again, terminate, _, _, defined, t_next = fmu.newDiscreteStates()
+            self.next_event = t_next if defined else None
+        if terminate:
+            raise _Terminated()
+        fmu.enterContinuousTimeMode()
+
+    def _make_solver(self) -> None:
+        fmu = self.fmu
+        get_dx = fmu.getContinuousStateDerivatives if self.v3 else fmu.getDerivatives
+        if self.method == "cvode":
+            from fmpy.sundials import CVodeSolver
+            self.solver = CVodeSolver(nx=self.nx, nz=self.nz, get_x=fmu.getContinuousStates,
+                                      set_x=fmu.setContinuousStates, get_dx=get_dx, get_z=fmu.getEventIndicators,
+                                      get_nominals=fmu.getNominalsOfContinuousStates, set_time=fmu.setTime,
+                                      input=_NoInput(), startTime=self.time, maxStep=self.max_step,
+                                      relativeTolerance=self.rtol, maxNumSteps=100000)
+            if self.atol is not None and self.nx:
+                from fmpy.sundials import CVodeSVtolerances
+                self.solver.npabstol[:] = self.solver.npabstol / self.rtol * float(self.atol)
+                CVodeSVtolerances(self.solver.cvode_mem, self.rtol, self.solver.abstol)
+        else:
+            self.solver = _ScipySolver(self, self.method.split("-", 1)[1])
+
+    # -------------------------------------------------------------- inputs
+    def write_inputs(self, ks: Sequence[int], values: Sequence) -> None:
+        if not self._initialized:
+            self.write(ks, values)
+            return
+        cont, disc = [], []
+        for k, x in zip(ks, values):
+            typ = self.info.elements[k][0]
+            (cont if typ in _FLOATS else disc).append((k, x))
+        if cont:
+            # a continuous input may change at a communication point: the solver restarts there
+            old = self.read([k for k, _ in cont])
+            new = [float(x) for _, x in cont]
+            if old != new:
+                self.write([k for k, _ in cont], new)
+                self._inputs_changed = True
+        if disc:
+            old = self.read([k for k, _ in disc])
+            changed = [(k, x) for (k, x), o in zip(disc, old) if _convert(self.info.elements[k][0], x) != o]
+            self._discrete_pending.extend(changed)
+
+    # -------------------------------------------------------------- step
+    def _do_step(self, cc, t, h, flag) -> int:
+        if self.terminated_at is not None:
+            return 2
+        t_end = float(t.value) + float(h.value)
+        try:
+            if self._discrete_pending:
+                self._event_iteration()
+                self._note_event("input")
+                self._reset()
+            elif self._inputs_changed:
+                self._reset()
+            self._inputs_changed = False
+            self._integrate_to(t_end)
+        except _Terminated:
+            self.terminated_at = self.time
+            return 2
+        except Exception as e:  # noqa: BLE001
+            return self._error(e)
+        return 0
+
+    def _reset(self) -> None:
+        self.solver.reset(self.time)
+        self.stats["resets"] += 1
+
+    def _note_event(self, kind: str) -> None:
+        self.stats["events"] += 1
+        self.event_times.append((self.time, kind))
+        if len(self.event_times) > 10000:
+            del self.event_times[:5000]
+
+    def _integrate_to(self, t_end: float) -> None:
+        fmu = self.fmu
+        stuck = 0
+        while self.time < t_end and not _close(self.time, t_end):
+            t_before = self.time
+            t_next = t_end
+            time_event = False
+            if self.next_event is not None and self.next_event <= t_end + 1e-12 * max(1.0, abs(t_end)):
+                if self.next_event <= self.time or _close(self.next_event, self.time):
+                    t_next = self.time
+                else:
+                    t_next = min(self.next_event, t_end)
+                time_event = True
+            if t_next > self.time:
+                state_event, _, t_reached = self.solver.step(self.time, t_next)
+            else:
+                state_event, t_reached = False, self.time
+            if time_event and not state_event:
+                t_reached = self.next_event if _close(t_reached, self.next_event) else t_reached
+            self.time = t_reached
+            fmu.setTime(self.time)
+            step_event = False
+            if self.needs_completed:
+                step_event, terminate = fmu.completedIntegratorStep()
+                if terminate:
+                    raise _Terminated()
+            time_event = time_event and not state_event and (self.next_event is not None
+                                                             and _close(self.time, self.next_event))
+            if state_event or time_event or step_event:
+                kind = "state" if state_event else ("time" if time_event else "step")
+                self.stats[f"{kind}_events"] += 1
+                self._event_iteration()
+                self._note_event(kind)
+                self._reset()
+            stuck = stuck + 1 if self.time <= t_before else 0
+            if stuck > 100:
+                raise RuntimeError(f"model exchange: more than 100 events at t = {self.time:.9g} s without time "
+                                   "advancing (chattering or a Zeno point)")
+
+
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-12 * max(1.0, abs(a), abs(b))
+
+
+class _ScipySolver:
+    """``scipy.integrate.solve_ivp`` over one interval, stopping at the first event-indicator sign change."""
+
+    def __init__(self, me: ModelExchange, method: str):
+        self.me = me
+        self.method = method
+        self.nx, self.nz = me.nx, me.nz
+        self.x = np.zeros(self.nx)
+        self.dx = np.zeros(self.nx)
+        self.z = np.zeros(self.nz)
+        self.nominal = np.ones(self.nx)
+        if self.nx:
+            me.fmu.getNominalsOfContinuousStates(self.nominal.ctypes.data_as(POINTER(c_double)), self.nx)
+
+    def _set(self, t: float, y: np.ndarray) -> None:
+        fmu = self.me.fmu
+        fmu.setTime(t)
+        if self.nx:
+            yy = np.ascontiguousarray(y, dtype=float)
+            fmu.setContinuousStates(yy.ctypes.data_as(POINTER(c_double)), self.nx)
+
+    def _rhs(self, t, y):
+        self._set(t, y)
+        if self.nx:
+            get = self.me.fmu.getContinuousStateDerivatives if self.me.v3 else self.me.fmu.getDerivatives
+            get(self.dx.ctypes.data_as(POINTER(c_double)), self.nx)
+        return self.dx.copy()
+
+    def _indicator(self, i: int):
+        def g(t, y):
+            self._set(t, y)
+            self.me.fmu.getEventIndicators(self.z.ctypes.data_as(POINTER(c_double)), self.nz)
+            return float(self.z[i])
+        g.terminal = True
+        return g
+
+    def step(self, t: float, t_next: float):
+        from scipy.integrate import solve_ivp
+        fmu = self.me.fmu
+        if self.nx:
+            fmu.getContinuousStates(self.x.ctypes.data_as(POINTER(c_double)), self.nx)
+        y0 = self.x.copy()
+        atol = (self.me.atol if self.me.atol is not None else self.me.rtol) * self.nominal
+        # an indicator that is (numerically) zero at the start of the interval has just been
+        # handled by an event; scipy would report it again at once, so it is left out of this
+        # interval (a crossing of it within the rest of this communication step is then missed)
+        z0 = np.zeros(self.nz)
+        if self.nz:
+            self._set(t, y0)
+            fmu.getEventIndicators(z0.ctypes.data_as(POINTER(c_double)), self.nz)
+        events = [self._indicator(i) for i in range(self.nz) if abs(z0[i]) > 1e-12]
+        if self.nx == 0:
+            y0 = np.zeros(1)
+            rhs = lambda t, y: np.zeros(1)  # noqa: E731
+            atol = np.ones(1)
+        else:
+            rhs = self._rhs
+        sol = solve_ivp(rhs, (t, t_next), y0, method=self.method, rtol=self.me.rtol, atol=atol,
+                        max_step=self.me.max_step, events=events or None, dense_output=bool(events))
+        if sol.status < 0:
+            raise RuntimeError(f"scipy solve_ivp ({self.method}) failed at t = {sol.t[-1]:.9g} s: {sol.message}")
+        t_end = float(sol.t[-1])
+        y_end = sol.y[:, -1]
+        state_event = sol.status == 1
+        if state_event:
+            # scipy's root may lie on either side of the crossing; the FMU's event update needs
+            # the indicator's new sign (as CVode returns it), so step just past the root
+            te = min(float(x[0]) for x in sol.t_events if len(x))
+            signs = np.sign(z0)
+            dt = 1e-15 * max(1.0, abs(te))
+            while True:  # (the dense output extrapolates the last step over these few ulps)
+                tc = min(te + dt, t_next)
+                yc = sol.sol(tc)
+                self._set(tc, yc)
+                fmu.getEventIndicators(self.z.ctypes.data_as(POINTER(c_double)), self.nz)
+                if np.any((np.sign(self.z) != signs) & (signs != 0)) or tc >= t_next or dt > 1e-6:
+                    break
+                dt *= 2.0
+            t_end, y_end = tc, yc
+        if self.nx:
+            self._set(t_end, y_end)
+        else:
+            fmu.setTime(t_end)
+        return state_event, None, t_end
+
+    def reset(self, time: float) -> None:
+        return None
+
+
+def make_adapter(info, fmu):
+    """The adapter for ``info``'s kind (``info.interface`` "cs" or "me", ``info.fmi_version``)."""
+    if info.interface == "me":
+        return ModelExchange(info, fmu)
+    return Fmi3CoSimulation(info, fmu)

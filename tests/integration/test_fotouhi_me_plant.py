@@ -35,6 +35,6 @@ def test_case1_with_the_model_exchange_plant_is_at_least_as_close_to_the_referen
         assert d_me <= d_cs, (slot, d_me, d_cs)
         assert d_me < 5e-3 * abs(ref[col][-1])          # the co-simulation cases' 0.5 % bound
     # the two plants integrate the same equations: trajectories agree to the RK4 error
-    # (measured max |dphi| 3e-9 rad over the run)
+    # (measured max |dphi| 1.3e-7 rad over the run)
     for k in (1, 2):
         np.testing.assert_allclose(me[f"plant.phi[{k}]"], cs[f"plant.phi[{k}]"], atol=1e-6)

@@ -266,3 +266,47 @@ def test_validate_and_run_every_kind_from_the_cli(kinds_dir, write_scenario, tmp
         v = _cli("validate", str(sc))
         r = _cli("run", str(sc), "--out", str(tmp_path / fmu), "--quiet")
         assert v.returncode == 0 and r.returncode == 0, (v.stderr, r.stderr)
+
+
+def test_ssp_with_fmi3_components_runs_as_the_scenario(kinds_dir, fmu_dir, write_scenario, tmp_path):
+    sc = write_scenario(MIX)
+    done = _cli("export-ssp", str(sc), "-o", str(tmp_path / "mix.ssp"))
+    assert done.returncode == 0, done.stderr
+    direct = armcosim.run_scenario(sc).data
+    via_ssp = armcosim.run_scenario(tmp_path / "mix.ssp").data
+    assert direct.dtype.names == via_ssp.dtype.names
+    for n in direct.dtype.names:
+        assert list(direct[n]) == list(via_ssp[n]), n
+
+
+@pytest.mark.parametrize("fmu", ["Ball.fmu", "Ball3.fmu"])
+def test_model_exchange_fmu_state_round_trip(kinds_dir, write_scenario, fmu):
+    """Oracle: the FMU itself. Take the state at 0.4 s, run to 1.5 s (an impact and the kick),
+    restore, run again: the same outputs bit for bit."""
+    from ctypes import c_double, c_int
+    from armcosim.master import Execution, resolve
+    from armcosim.scenario import load_scenario
+    system = resolve(load_scenario(write_scenario(BALL.format(fmu=fmu, method="cvode", extra=""))))
+    with Execution(system) as ex:
+        c = ex._comps[0]
+        ad = c.adapter
+        assert c.info.can_get_set_state
+        fn = ad.fn
+        assert fn["fmi2SetupExperiment"](None, c_int(0), c_double(0), c_double(0.0), c_int(1), c_double(3.0)) == 0
+        assert fn["fmi2EnterInitializationMode"](None) == 0 and fn["fmi2ExitInitializationMode"](None) == 0
+        c.state = "initialized"
+        ks = [c.info.variables[n].vr for n in ("h", "v", "bounces", "kicked")]
+
+        def run(k0, k1):
+            out = []
+            for k in range(k0, k1):
+                assert fn["fmi2DoStep"](None, c_double(0.01 * k), c_double(0.01), c_int(1)) == 0
+                out.append(ad.read(ks))
+            return out
+        run(0, 40)
+        st = ad.get_state()
+        first = run(40, 150)
+        ad.set_state(st)
+        again = run(40, 150)
+        assert first == again
+        assert first[-1][2] == 2 and first[-1][3]  # two impacts and the kick on the way

@@ -401,6 +401,24 @@ class ModelExchange(Adapter):
             return self._error(e)
         return 0
 
+    def get_state(self):
+        """The FMU state plus what the master holds (time, next time event, pending inputs).
+
+        The solver restarts here (as it does after :meth:`set_state`), so a run resumed from
+        the state repeats the run after this call bit for bit.
+        """
+        if self.solver is not None:
+            self._reset()
+        return (super().get_state(), self.time, self.next_event, list(self._discrete_pending), self.terminated_at)
+
+    def set_state(self, state) -> None:
+        """Restore a :meth:`get_state` result; the solver restarts from the restored states."""
+        fmu_state, self.time, self.next_event, pending, self.terminated_at = state
+        super().set_state(fmu_state)
+        self._discrete_pending = list(pending)
+        if self.solver is not None:
+            self._reset()
+
     def _reset(self) -> None:
         self.solver.reset(self.time)
         self.stats["resets"] += 1

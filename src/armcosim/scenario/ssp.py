@@ -113,7 +113,8 @@ def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
     sysel = ET.SubElement(root, _q("ssd", "System"), {"name": name, **({"description": desc} if desc else {})})
     elements = ET.SubElement(sysel, _q("ssd", "Elements"))
     used_units = set()
-    connected = {lk.source for lk in system.links} | {lk.target for lk in system.links}
+    links = tuple(system.links) + tuple(getattr(system, "string_links", ()))
+    connected = {lk.source for lk in links} | {lk.target for lk in links}
     for info in system.components:
         comp = ET.SubElement(elements, _q("ssd", "Component"), {
             "name": info.name, "type": FMU_MIME, "source": f"resources/{fmu_names[info.name]}"})
@@ -147,7 +148,7 @@ def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
                 b = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
                 ET.SubElement(b, _q("ssd", "ParameterValues")).append(pset)
     connections = ET.SubElement(sysel, _q("ssd", "Connections"))
-    for lk in system.links:
+    for lk in links:
         ET.SubElement(connections, _q("ssd", "Connection"), {
             "startElement": lk.source[0], "startConnector": lk.source[1],
             "endElement": lk.target[0], "endConnector": lk.target[1]})

@@ -66,7 +66,7 @@ def _load(name: str, module: str):
 def build_parser(commands: Sequence[tuple[str, str]] | None = None) -> tuple[argparse.ArgumentParser, dict]:
     """The top-level parser and ``{subcommand: module}``."""
     parser = argparse.ArgumentParser(
-        prog="armcosim", description="FMI 2.0 co-simulation of adaptive robot-arm control.",
+        prog="armcosim", description="FMI 2.0 and 3.0 co-simulation (and master-integrated model exchange) of adaptive robot-arm control.",
         epilog="--debug anywhere on the command line shows tracebacks and debug logging.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

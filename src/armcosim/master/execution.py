@@ -347,6 +347,11 @@ class Execution:
         """The last successful time if ``c`` asked to terminate (fmi2Terminated / terminateSimulation), else None."""
         if c.adapter is not None:
             return c.adapter.terminated_at
+        if (c.info.generation_tool or "").startswith("PythonFMU"):
+            # pythonfmu answers fmi2Terminated = true after *every* unsuccessful do_step (its
+            # slaves return False on failure), so it cannot ask to terminate distinctly: a
+            # discarded step of a pythonfmu FMU stays a failure, with the message it logged
+            return None
         from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
         try:
             if not c.fmu.getBooleanStatus(fmi2Terminated):

@@ -303,6 +303,8 @@ class ModelExchange(Adapter):
         self.next_event: float | None = None
         self.solver = None
         self._discrete_pending: list[tuple[int, Any]] = []
+        self._continuous_inputs = {v.vr for v in info.variables.values()
+                                   if v.causality == "input" and v.variability == "continuous"}
         self._inputs_changed = False
         self.stats = {"events": 0, "state_events": 0, "time_events": 0, "step_events": 0, "resets": 0}
         self.event_times: list[tuple[float, str]] = []
@@ -364,10 +366,11 @@ class ModelExchange(Adapter):
         if not self._initialized:
             self.write(ks, values)
             return
+        # continuous inputs may be set in continuous-time mode; everything else (discrete
+        # inputs, tunable parameters) only in event mode
         cont, disc = [], []
         for k, x in zip(ks, values):
-            typ = self.info.elements[k][0]
-            (cont if typ in _FLOATS else disc).append((k, x))
+            (cont if k in self._continuous_inputs else disc).append((k, x))
         if cont:
             # a continuous input may change at a communication point: the solver restarts there
             old = self.read([k for k, _ in cont])

@@ -73,8 +73,9 @@ def test_inspect_bad_files_one_problem_each(fmu_dir, tmp_path, capsys):
         _one_error(capsys, str(f), "not a readable zip archive")
     assert main(["inspect", str(v3)]) == 2
     _one_error(capsys, 'it declares fmiVersion="3.0" but its variables are FMI 2.0 <ScalarVariable> elements')
-    assert main(["inspect", str(me)]) == 2
-    _one_error(capsys, "does not support co-simulation (model exchange only)")
+    # a model-exchange-only FMU is inspected (issue 14: the master integrates such FMUs)
+    assert main(["inspect", str(me)]) == 0
+    assert "FMI 2.0, offers model-exchange" in capsys.readouterr().out
 
 
 def test_export_ssp_output_paths(fmu_dir, write_scenario, tmp_path, capsys):

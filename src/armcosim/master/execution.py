@@ -84,7 +84,7 @@ class _Comp:
         self.fn: dict[str, Any] = {}
         self.h = None
         self.python = False
-        self.adapter = None  # FMI 3.0 or model exchange: armcosim.master.kinds adapter
+        self.adapter = None  # FMI 3.0 or model exchange: armcosim.master.fmi.kinds adapter
 
 
 @functools.lru_cache(maxsize=1)
@@ -217,7 +217,7 @@ class Execution:
         from fmpy.fmi2 import FMU2Model
         from fmpy.fmi3 import FMU3Model, FMU3Slave
 
-        from .kinds import make_adapter
+        from .fmi.kinds import make_adapter
 
         info = c.info
         t0 = self.system.experiment.start

@@ -111,7 +111,7 @@ class ComponentInfo:
     #: "cs" (co-simulation) or "me" (model exchange, integrated by the master)
     interface: str = "cs"
     #: For FMI 3.0 and model-exchange components: ``VariableInfo.vr`` -> (FMI type, value
-    #: reference, offset in the array, array size) (see :mod:`armcosim.master.kinds`).
+    #: reference, offset in the array, array size) (see :mod:`armcosim.master.fmi.kinds`).
     elements: Mapping[int, tuple[str, int, int, int]] = field(default_factory=dict)
     n_states: int = 0
     n_event_indicators: int = 0

@@ -42,7 +42,7 @@ _EXPERIMENT_KEYS = ("start", "stop", "step", "algorithm", "order")
 _COMPONENT_KEYS = ("fmu", "parameters", "step_multiple", "interface", "solver")
 _INTERFACES = ("co-simulation", "model-exchange")
 _SOLVER_KEYS = ("method", "rtol", "atol", "max_step")
-#: Integrators for model-exchange components (see armcosim.master.kinds).
+#: Integrators for model-exchange components (see armcosim.master.fmi.kinds).
 SOLVER_METHODS = ("cvode", "scipy-RK45", "scipy-DOP853", "scipy-Radau", "scipy-BDF", "scipy-LSODA")
 _CONNECTION_KEYS = ("from", "to")
 _EVENT_KEYS = ("time", "set")

@@ -2,7 +2,7 @@
 
 The master integrates TwoLinkArmC's derivatives with CVode (rtol = atol = 1e-10) over each
 1 ms communication step, torque held: the honest test of "swap in a Modelica plant" (a plant
-with no step method of its own).  Oracle: the monolithic reference (``armcosim.reference``, one
+with no step method of its own).  Oracle: the monolithic reference (``armcosim.papers.fotouhi1999.reference``, one
 continuous ODE of plant + controller, event-located resets).  The co-simulation plant's RK4
 (one sub-step of 1 ms) adds its own truncation error, the ME plant's CVode does not, so the ME
 run's final estimates must be at least as close to the reference as the co-simulation run's
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import armcosim
-from armcosim import reference
+from armcosim.papers.fotouhi1999 import reference
 
 pytestmark = pytest.mark.integration
 

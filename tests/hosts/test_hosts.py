@@ -28,7 +28,7 @@ import pytest
 
 import hostlib
 from armcosim.master.fmi.hostenv import environ_for_host
-from armcosim.scenario.ssp import export_ssp
+from armcosim.master.ssp_export import export_ssp
 
 pytestmark = pytest.mark.integration
 

@@ -325,7 +325,7 @@ def test_native_case1_runs_in_the_ecos_binary_without_python(fmu_dir, tmp_path):
     stepping the same system the hosts' way (sampled Jacobi); tolerance 1e-6 absolute, the
     6 decimals the ecos CSV prints."""
     import hostlib
-    from armcosim.scenario.ssp import export_ssp
+    from armcosim.master.ssp_export import export_ssp
 
     ssp = export_ssp(NATIVE, tmp_path / "case1_native.ssp", fmu_path=[fmu_dir])
     env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}

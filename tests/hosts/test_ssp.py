@@ -18,7 +18,8 @@ from fmpy.ssp.ssd import read_ssd
 import armcosim
 import hostlib
 from armcosim.errors import ScenarioError
-from armcosim.scenario.ssp import document_to_toml, export_ssp, load_ssp, scenario_document_from_ssp
+from armcosim.master.ssp_export import export_ssp
+from armcosim.scenario.ssp import document_to_toml, load_ssp, scenario_document_from_ssp
 
 ROOT = Path(__file__).resolve().parents[2]
 LAG = ROOT / "scenarios" / "fotouhi_case1_lag.toml"

@@ -273,7 +273,7 @@ def test_cli_run_and_plot_write_results_and_the_paper_figures(fmu_dir, scenarios
 
 
 def test_an_exported_ssp_runs_in_our_master_bit_identically(fmu_dir, scenarios_dir, tmp_path):
-    from armcosim.scenario.ssp import export_ssp
+    from armcosim.master.ssp_export import export_ssp
     ssp = tmp_path / "case1.ssp"
     export_ssp(scenarios_dir / "fotouhi_case1.toml", ssp)
     a = armcosim.run_scenario(scenarios_dir / "fotouhi_case1.toml", stop=0.5).data

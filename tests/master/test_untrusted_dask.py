@@ -98,7 +98,7 @@ def test_dask_sweep_leaves_no_port_and_no_extraction(tmp_path, fmu_dir, monkeypa
     for n in ("CSource.fmu", "CGain.fmu"):
         (tmp_path / n).write_bytes((fmu_dir / n).read_bytes())
     (tmp_path / "s.toml").write_text(SCENARIO)
-    from armcosim.scenario.ssp import export_ssp
+    from armcosim.master.ssp_export import export_ssp
     ssp = export_ssp(tmp_path / "s.toml", tmp_path / "s.ssp")
     tmp = tmp_path / "tmp"
     tmp.mkdir()

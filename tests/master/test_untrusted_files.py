@@ -177,7 +177,7 @@ def test_plot_refuses_a_device_named_in_run_json(scenario, tmp_path, capsys):
 @pytest.mark.integration
 def test_resources_beside_the_ssp_do_not_replace_the_archive_fmu(scenario, tmp_path, fmu_dir, capsys):
     """An SSP's FMUs come from the archive only, whatever lies beside it."""
-    from armcosim.scenario.ssp import export_ssp
+    from armcosim.master.ssp_export import export_ssp
     ssp = export_ssp(scenario, tmp_path / "work" / "s.ssp")
     res = tmp_path / "work" / "resources"
     res.mkdir()
@@ -197,7 +197,7 @@ def test_resources_beside_the_ssp_do_not_replace_the_archive_fmu(scenario, tmp_p
 @pytest.mark.integration
 def test_a_sweep_over_an_ssp_extracts_it_once(scenario, tmp_path, monkeypatch, capsys):
     import tempfile
-    from armcosim.scenario.ssp import export_ssp
+    from armcosim.master.ssp_export import export_ssp
     ssp = export_ssp(scenario, tmp_path / "work" / "s.ssp")
     tmp = tmp_path / "tmp"
     tmp.mkdir()

@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ScenarioError
-from ..scenario.ssp import export_ssp
+from ..master.ssp_export import export_ssp
 
 __all__ = ["add_parser", "run"]
 

@@ -1,8 +1,8 @@
-"""SSP 1.0 archives: export a scenario as ``system.ssp``, import any SSP as scenario data.
+"""SSP 1.0 archives: import any SSP as scenario data (the writer is :mod:`armcosim.master.ssp_export`).
 
 An SSP (System Structure and Parameterization, Modelica Association, version 1.0) archive
 is a zip file with ``SystemStructure.ssd`` at its root and, here, the FMUs under
-``resources/``. :func:`export_ssp` writes
+``resources/``. :func:`armcosim.master.ssp_export.export_ssp` writes
 
 - one ``ssd:Component`` per scenario component (``source="resources/<fmu>"``) with a
   ``ssd:Connector`` for each of its inputs, outputs and bound parameters (units from the
@@ -29,10 +29,7 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import zipfile
-from collections.abc import Sequence
 from pathlib import Path
-from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 from ..archive import SafeArchive, check_fmu, make_extraction_dir, open_archive, remove_extraction_dir, safe_name
@@ -48,193 +45,23 @@ NS = {
 #: Annotation type of the experiment settings SSP 1.0 has no attributes for.
 ANNOTATION_TYPE = "org.armcosim.experiment"
 FMU_MIME = "application/x-fmu-sharedlibrary"
-_FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 
 
-def _q(prefix: str, tag: str) -> str:
+def qname(prefix: str, tag: str) -> str:
+    """The ElementTree name ``{uri}tag`` of ``prefix:tag`` (prefixes of :data:`NS`)."""
     return f"{{{NS[prefix]}}}{tag}"
 
 
-def _fmt(value) -> str:
+def format_value(value) -> str:
+    """A parameter value as SSP writes it (``true``/``false``, floats by ``repr``)."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
         return repr(value)
     return str(value)
-
-
-# ---------------------------------------------------------------------------------- export
-
-
-def _unit_definitions(fmu_paths: Sequence[Path]) -> dict[str, dict[str, str]]:
-    """name -> BaseUnit attributes, from the FMUs' UnitDefinitions."""
-    units: dict[str, dict[str, str]] = {}
-    for path in fmu_paths:
-        with open_archive(path, what="FMU") as z:
-            root = ET.fromstring(z.read_text("modelDescription.xml"))
-        for u in root.iterfind("UnitDefinitions/Unit"):
-            base = u.find("BaseUnit")
-            attrs = {} if base is None else {k: v for k, v in base.attrib.items()
-                                            if k not in ("factor", "offset")}
-            units.setdefault(u.get("name"), attrs)
-    return units
-
-
-def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
-              parameter_set: str = "initialValues") -> tuple[bytes, dict[str, bytes]]:
-    """The ``SystemStructure.ssd`` of a resolved :class:`~armcosim.master.System`.
-
-    Parameters
-    ----------
-    system : armcosim.master.System
-    fmu_names : dict
-        Component name -> file name of its FMU inside ``resources/``.
-    ssv : bool
-        Write the parameters to ``resources/<component>.ssv`` instead of inline.
-    parameter_set : str
-        Name of every component's ``ssv:ParameterSet``. Ecos applies only the sets named by
-        ``ecos simulate --parameterSet NAME`` (``EcosSimulation.init(parameter_set=NAME)``), so
-        all components use one name.
-
-    Returns
-    -------
-    (bytes, dict)
-        The SSD and the extra archive entries (the SSV files).
-    """
-    sc = system.scenario
-    exp = system.experiment
-    name = Path(getattr(sc, "path", None) or "system").stem
-    extra: dict[str, bytes] = {}
-    root = ET.Element(_q("ssd", "SystemStructureDescription"), {"version": "1.0", "name": name})
-    desc = getattr(sc, "description", None)
-    sysel = ET.SubElement(root, _q("ssd", "System"), {"name": name, **({"description": desc} if desc else {})})
-    elements = ET.SubElement(sysel, _q("ssd", "Elements"))
-    used_units = set()
-    links = tuple(system.links) + tuple(getattr(system, "string_links", ()))
-    connected = {lk.source for lk in links} | {lk.target for lk in links}
-    for info in system.components:
-        comp = ET.SubElement(elements, _q("ssd", "Component"), {
-            "name": info.name, "type": FMU_MIME, "source": f"resources/{fmu_names[info.name]}"})
-        conns = ET.SubElement(comp, _q("ssd", "Connectors"))
-        bound = {v.name: (v, value) for v, value, _ in info.start_values}
-        for v in info.variables.values():
-            if v.causality in ("input", "output") or v.name in bound or (info.name, v.name) in connected:
-                kind = v.causality if v.causality in ("input", "output", "parameter",
-                                                      "calculatedParameter") else "unspecified"
-                c = ET.SubElement(conns, _q("ssd", "Connector"), {"name": v.name, "kind": kind})
-                t = ET.SubElement(c, _q("ssc", v.type if v.type != "Enumeration" else "Integer"))
-                if v.type == "Real" and v.unit:
-                    t.set("unit", v.unit)
-                    used_units.add(v.unit)
-        if bound:
-            pset = ET.Element(_q("ssv", "ParameterSet"), {"version": "1.0", "name": parameter_set})
-            params = ET.SubElement(pset, _q("ssv", "Parameters"))
-            for vname, (v, value) in bound.items():
-                p = ET.SubElement(params, _q("ssv", "Parameter"), {"name": vname})
-                attrs = {"value": _fmt(float(value) if v.type == "Real" else value)}
-                if v.type == "Real" and v.unit:
-                    attrs["unit"] = v.unit
-                ET.SubElement(p, _q("ssv", v.type if v.type != "Enumeration" else "Integer"), attrs)
-            bindings = ET.SubElement(comp, _q("ssd", "ParameterBindings"))
-            if ssv:
-                entry = f"resources/{info.name}.ssv"
-                extra[entry] = _pretty(pset)
-                ET.SubElement(bindings, _q("ssd", "ParameterBinding"),
-                              {"type": "application/x-ssp-parameter-set", "source": entry})
-            else:
-                b = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
-                ET.SubElement(b, _q("ssd", "ParameterValues")).append(pset)
-    connections = ET.SubElement(sysel, _q("ssd", "Connections"))
-    for lk in links:
-        ET.SubElement(connections, _q("ssd", "Connection"), {
-            "startElement": lk.source[0], "startConnector": lk.source[1],
-            "endElement": lk.target[0], "endConnector": lk.target[1]})
-    defs = _unit_definitions([c.fmu_path for c in system.components])
-    units = ET.SubElement(root, _q("ssd", "Units"))
-    for u in sorted(used_units):
-        ue = ET.SubElement(units, _q("ssc", "Unit"), {"name": u})
-        ET.SubElement(ue, _q("ssc", "BaseUnit"), defs.get(u, {}))
-    ET.SubElement(root, _q("ssd", "DefaultExperiment"),
-                  {"startTime": repr(float(exp.start)), "stopTime": repr(float(exp.stop))})
-    ann = ET.SubElement(ET.SubElement(root, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
-                        {"type": ANNOTATION_TYPE})
-    ET.SubElement(ann, _q("armcosim", "Experiment"),
-                  {"stepSize": repr(float(exp.step)), "algorithm": str(system.algorithm)})
-    return _pretty(root), extra
-
-
-def _pretty(element: ET.Element) -> bytes:
-    return minidom.parseString(ET.tostring(element)).toprettyxml(indent="  ", encoding="UTF-8")
-
-
-def export_ssp(scenario_path: str | os.PathLike, out_path: str | os.PathLike, *,
-               fmu_path: Sequence[str | os.PathLike] | None = None, ssv: bool = False,
-               parameter_set: str = "initialValues") -> Path:
-    """Write the scenario as an SSP 1.0 archive with its FMUs inside.
-
-    Parameters
-    ----------
-    scenario_path : path-like
-        A scenario TOML (validated and resolved by the master first).
-    out_path : path-like
-        The ``.ssp`` file to write (its folder must exist).
-    fmu_path : sequence of path-like, optional
-        Extra folders to look for the FMUs in (as for :func:`armcosim.run_scenario`).
-    ssv : bool
-        Put each component's parameters in ``resources/<component>.ssv`` instead of inline.
-    parameter_set : str
-        Name of the parameter sets (see :func:`build_ssd`): run it in Ecos with
-        ``ecos simulate --path system.ssp --parameterSet initialValues --stepSize 0.001``.
-
-    Returns
-    -------
-    pathlib.Path
-        ``out_path``.
-
-    Raises
-    ------
-    ScenarioError
-        If the scenario is invalid, or has timed events (SSP 1.0 cannot hold them).
-    """
-    from ..master import check_scenario
-
-    system = check_scenario(scenario_path, fmu_path=fmu_path)
-    if system.events:
-        raise ScenarioError(str(scenario_path), [
-            f"[[events]] at t = {ev.time} s ({ev.origin}): SSP 1.0 has no timed events; "
-            "export a scenario without events" for ev in system.events])
-    fmu_names: dict[str, str] = {}
-    files: dict[str, Path] = {}
-    for info in system.components:
-        fname = info.fmu_path.name
-        if fname in files and files[fname].resolve() != info.fmu_path.resolve():
-            fname = f"{info.name}_{fname}"
-        files[fname] = info.fmu_path
-        fmu_names[info.name] = fname
-    ssd, extra = build_ssd(system, fmu_names=fmu_names, ssv=ssv, parameter_set=parameter_set)
-    entries = {"SystemStructure.ssd": ssd, **extra}
-    for fname, path in files.items():
-        entries[f"resources/{fname}"] = Path(path).read_bytes()
-    import io
-
-    from ..outputs import OutputError, atomic_write
-
-    out = Path(out_path)
-    if out.is_dir():
-        raise OutputError(out, "is a folder; -o expects the .ssp file to write")
-    if not out.parent.is_dir():
-        raise OutputError(out, f"cannot write the file: no such folder {out.parent}")
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
-        for entry in sorted(entries):
-            info = zipfile.ZipInfo(entry, _FIXED_ZIP_TIME)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            z.writestr(info, entries[entry])
-    atomic_write(out, buf.getvalue())      # one line for a read-only folder or a full disk
-    return out
 
 
 # ---------------------------------------------------------------------------------- import
@@ -319,7 +146,7 @@ def load_ssp(path: str | os.PathLike) -> dict:
             raise ScenarioError(str(path), ["no SystemStructure.ssd at the root of the archive"]) from None
         except ET.ParseError as exc:
             raise ScenarioError(str(path), [f"SystemStructure.ssd: {exc}"]) from None
-        if root.tag != _q("ssd", "SystemStructureDescription"):
+        if root.tag != qname("ssd", "SystemStructureDescription"):
             raise ScenarioError(str(path), [f"SystemStructure.ssd: root element {root.tag}, expected "
                                             f"ssd:SystemStructureDescription of SSP 1.0"])
         system = root.find("ssd:System", NS)

@@ -380,7 +380,7 @@ def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algori
         fmu = craw.get("fmu")
         fmu_found: Path | None = None
         if fmu is None:
-            chk.add(f"{where}.fmu", "missing (required): expected the FMU file name, e.g. fmu = \"TwoLinkArm.fmu\"")
+            chk.add(f"{where}.fmu", "missing (required): expected the FMU file name, e.g. fmu = \"plant.fmu\"")
             fmu = ""
         elif not isinstance(fmu, str):
             chk.add(f"{where}.fmu", f"expected a string (file name), got {_type_name(fmu)} {_show(fmu)}")

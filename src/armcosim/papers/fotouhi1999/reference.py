@@ -109,7 +109,7 @@ def load_setup(scenario: str | Path, *, fmu_path: str | Path | None = None,
                         float(step if step is not None else exp["step"]), events, roles)
 
 
-class _Loop:
+class ClosedLoop:
     """Right-hand side of the closed loop, built from a setup."""
 
     def __init__(self, s: FotouhiSetup):
@@ -179,7 +179,7 @@ def simulate(setup: FotouhiSetup, *, rtol: float = 1e-10, atol: float = 1e-12,
     """
     setup = FotouhiSetup(dict(setup.plant), dict(setup.trajectory), dict(setup.controller),
                          setup.start, setup.stop, setup.step, list(setup.events), dict(setup.names))
-    loop = _Loop(setup)
+    loop = ClosedLoop(setup)
     n = int(round((setup.stop - setup.start) / setup.step))
     grid = setup.start + setup.step * np.arange(n + 1)
     C = setup.controller
@@ -256,7 +256,7 @@ def _sample(grid, segments, setup, resets):
         t0, t1, dense, snap = segments[seg_i]
         if loop is None:
             tmp = FotouhiSetup(*snap, setup.start, setup.stop, setup.step)
-            loop = _Loop(tmp)
+            loop = ClosedLoop(tmp)
         y = dense(min(max(t, t0), t1))
         q, th, e, tau, m, dd, ef = loop.signals(t, y)
         gm = loop.gammas(t)
@@ -285,7 +285,7 @@ def columns(res: dict, setup: FotouhiSetup) -> dict:
         out[f"{c}.tau[{j}]"] = res["tau"][:, j - 1]
         out[f"{c}.e[{j}]"] = res["e"][:, j - 1]
         out[f"{c}.de[{j}]"] = res["de"][:, j - 1]
-    loop = _Loop(setup)
+    loop = ClosedLoop(setup)
     for k, i in enumerate(loop.est):
         out[f"{c}.p_hat[{i + 1}]"] = res["p_hat"][:, k]
     out[f"{c}.e_x"] = res["e_x"]

@@ -37,7 +37,7 @@ class _Loop:
     """Constants of the closed loop for one segment (between timed events)."""
 
     def __init__(self, s: FotouhiSetup):
-        base = reference._Loop(s)          # the parameter bookkeeping, shared with the project reference
+        base = reference.ClosedLoop(s)          # the parameter bookkeeping, shared with the project reference
         self.base = base
         self.p, self.fr, self.g = base.p, base.fr, base.arm.g
         self.traj = base.traj

@@ -83,10 +83,10 @@ def initial_state(scenario: str | Path, *, fmu_path: str | Path | None = None) -
     Parameter defaults come from the FMUs' modelDescriptions (via
     :func:`armcosim.papers.fotouhi1999.reference.load_setup`), so the FMUs must be findable.
     """
-    from ..reference import _Loop, load_setup
+    from ..reference import ClosedLoop, load_setup
 
     setup = load_setup(scenario, fmu_path=fmu_path)
-    loop = _Loop(setup)
+    loop = ClosedLoop(setup)
     P = setup.plant
     y = [P["phi0[1]"], P["phi0[2]"], P["dphi0[1]"], P["dphi0[2]"]] + [loop.known[i] for i in loop.est]
     _, th, _, _, m, dd, _ = loop.signals(setup.start, y)

@@ -1,0 +1,162 @@
+"""The package's layering, checked statically from the source (every import, also inside functions).
+
+- no import cycle between the modules of ``armcosim`` (module granularity, Tarjan's SCC);
+- no module imports another module's private (``_name``) attribute;
+- the generic core names no paper and no model: it imports paper code only through the
+  registry ``armcosim.papers`` and has no paper or model name in its code (strings included,
+  docstrings and comments excluded).
+"""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.unit
+
+SRC = Path(__file__).resolve().parents[2] / "src"
+PKG = SRC / "armcosim"
+#: The generic core: these subpackages / modules must not know about any paper.
+CORE = ("armcosim.scenario", "armcosim.master", "armcosim.sweep", "armcosim.cli", "armcosim.results",
+        "armcosim.plotting", "armcosim.figures", "armcosim.errors", "armcosim.outputs", "armcosim.signals",
+        "armcosim.archive", "armcosim.safeio")
+#: Names of the papers' models and of the papers themselves.
+PAPER_WORDS = ("TwoLinkArm", "AdaptiveComputedTorque", "EllipseTrajectory", "CoopArms", "CoopAdaptive", "CoopRBF",
+               "CoopTrajectory", "fotouhi", "Fotouhi", "ge2000", "Ge, Huang")
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for p in sorted(PKG.rglob("*.py")):
+        rel = p.relative_to(SRC).with_suffix("")
+        parts = list(rel.parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = p
+    return out
+
+
+MODULES = _modules()
+
+
+def _is_package(name: str) -> bool:
+    return MODULES[name].name == "__init__.py"
+
+
+def _imports(name: str) -> list[tuple[str, str | None, int]]:
+    """``(module, attribute or None, line)`` for every import of an armcosim module in ``name``."""
+    tree = ast.parse(MODULES[name].read_text())
+    base = name if _is_package(name) else name.rpartition(".")[0]
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(a.name, None, node.lineno) for a in node.names if a.name.split(".")[0] == "armcosim"]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                parts = base.split(".")
+                parts = parts[:len(parts) - (node.level - 1)]
+                mod = ".".join(parts + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            if mod.split(".")[0] != "armcosim":
+                continue
+            for a in node.names:
+                sub = f"{mod}.{a.name}"
+                out.append((sub, None, node.lineno) if sub in MODULES else (mod, a.name, node.lineno))
+    return out
+
+
+def _graph() -> dict[str, set[str]]:
+    g: dict[str, set[str]] = {m: set() for m in MODULES}
+    for m in MODULES:
+        for target, _, _ in _imports(m):
+            while target not in MODULES and "." in target:
+                target = target.rpartition(".")[0]
+            if target in MODULES and target != m:
+                g[m].add(target)
+    return g
+
+
+def _cycles(g: dict[str, set[str]]) -> list[list[str]]:
+    index, low, stack, on, out, counter = {}, {}, [], set(), [], [0]
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in sorted(g[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+    for v in sorted(g):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_checker_sees_the_package():
+    g = _graph()
+    assert "armcosim.master.execution" in g and "armcosim.master.fmi.binding" in g["armcosim.master.execution"]
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_no_import_cycles():
+    assert _cycles(_graph()) == []
+
+
+def test_no_private_names_imported_across_modules():
+    bad = []
+    for m in MODULES:
+        for target, attr, line in _imports(m):
+            if attr and attr.startswith("_") and not attr.startswith("__") and target != m:
+                bad.append(f"{MODULES[m].relative_to(SRC)}:{line}: from {target} import {attr}")
+    assert bad == []
+
+
+def _code_strings_and_names(path: Path) -> list[tuple[int, str]]:
+    """Identifiers and string constants of the code, without docstrings."""
+    tree = ast.parse(path.read_text())
+    docs = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
+            first = node.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
+                docs.add(id(first.value))
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docs:
+            out.append((node.lineno, node.value))
+        elif isinstance(node, ast.Name):
+            out.append((node.lineno, node.id))
+        elif isinstance(node, ast.Attribute):
+            out.append((node.lineno, node.attr))
+    return out
+
+
+def test_the_core_names_no_paper_and_no_model():
+    bad = []
+    for m, path in MODULES.items():
+        if not m.startswith(CORE):
+            continue
+        for target, _, line in _imports(m):
+            if target.startswith(("armcosim.papers.", "armcosim.models")):
+                bad.append(f"{path.relative_to(SRC)}:{line}: imports {target}")
+        for line, text in _code_strings_and_names(path):
+            hit = next((w for w in PAPER_WORDS if w in text), None)
+            if hit:
+                bad.append(f"{path.relative_to(SRC)}:{line}: names {hit!r}: {text[:60]!r}")
+    assert bad == []

@@ -123,18 +123,18 @@ class Adapter:
             out.append((typ, vrs, total, picks, positions, whole))
         return out
 
-    def read(self, ks: Sequence[int]) -> list:
+    def read(self, ks: Sequence[int], groups=None) -> list:
         """Values of elements ``ks`` (Python objects: float, int, bool, str)."""
         out: list[Any] = [None] * len(ks)
-        for typ, vrs, total, picks, positions, _ in self._groups(ks):
+        for typ, vrs, total, picks, positions, _ in (groups or self._groups(ks)):
             vals = self.get(typ, vrs, total)
             for p, i in zip(positions, picks):
                 out[p] = vals[i]
         return out
 
-    def write(self, ks: Sequence[int], values: Sequence) -> None:
+    def write(self, ks: Sequence[int], values: Sequence, groups=None) -> None:
         """Set elements ``ks``; an array variable is written whole (its other elements read first)."""
-        for typ, vrs, total, picks, positions, whole in self._groups(ks):
+        for typ, vrs, total, picks, positions, whole in (groups or self._groups(ks)):
             if whole:
                 cur: list = [None] * total
             else:
@@ -149,13 +149,13 @@ class Adapter:
         plan = self._plans.get(key)
         if plan is None:
             ks = list(vr_array)
-            plan = self._plans[key] = (vr_array, ks)
+            plan = self._plans[key] = (vr_array, ks, self._groups(ks))
         return plan
 
     def _get_numeric(self, cc, vr_array, nn, ptr) -> int:
-        _, ks = self._plan(vr_array)
+        _, ks, groups = self._plan(vr_array)
         try:
-            vals = self.read(ks)
+            vals = self.read(ks, groups)
         except Exception as e:  # noqa: BLE001 - fmpy raises FMICallException
             return self._error(e)
         out = ctypes.cast(ptr, POINTER(c_double))
@@ -164,7 +164,7 @@ class Adapter:
         return 0
 
     def _set_numeric(self, cc, vr_array, nn, ptr) -> int:
-        _, ks = self._plan(vr_array)
+        _, ks, _ = self._plan(vr_array)
         src = ctypes.cast(ptr, POINTER(c_double))
         try:
             self.write_inputs(ks, [src[i] for i in range(len(ks))])

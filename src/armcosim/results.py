@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SimulationResult", "load"]
+__all__ = ["SimulationResult", "compare", "load", "vector_columns"]
 
 
 @dataclass
@@ -70,13 +70,101 @@ class SimulationResult:
     def time(self) -> np.ndarray:
         return self.data["time"]
 
-    def __getitem__(self, name: str) -> np.ndarray:
-        """``result["plant.phi[1]"]``: one column."""
-        return self.data[name]
-
     def final(self, name: str) -> float:
         """The last recorded value of a column."""
         return float(self.data[name][-1])
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """``result["plant.phi[1]"]``: one column; ``result["plant.phi"]``: the vector's
+        columns ``phi[1] .. phi[k]`` as an ``(n, k)`` array (see :meth:`vector`)."""
+        names = self.data.dtype.names or ()
+        if name in names:
+            return self.data[name]
+        cols = vector_columns(names, name)
+        if cols:
+            return self.vector(name)
+        raise KeyError(f"{name!r} is not a recorded column or vector{_suggest_column(name, names)}")
+
+    def __contains__(self, name: object) -> bool:
+        names = self.data.dtype.names or ()
+        return isinstance(name, str) and (name in names or bool(vector_columns(names, name)))
+
+    def vector(self, name: str) -> np.ndarray:
+        """The columns ``name[1] .. name[k]`` as an ``(n, k)`` float array (element order)."""
+        cols = vector_columns(self.data.dtype.names or (), name)
+        if not cols:
+            raise KeyError(f"{name!r} has no recorded elements {name}[1], {name}[2], ..."
+                           f"{_suggest_column(name, self.data.dtype.names or ())}")
+        return np.column_stack([self.data[c] for c in cols])
+
+    def expand(self, names: Sequence[str]) -> list[str]:
+        """Column names for ``names``, a vector's base name standing for its elements (in
+        order); ``KeyError`` naming the first unknown one."""
+        out: list[str] = []
+        cols = self.data.dtype.names or ()
+        for n in names:
+            if n in cols:
+                out.append(n)
+            elif vector_columns(cols, n):
+                out += vector_columns(cols, n)
+            else:
+                raise KeyError(f"{n!r} is not a recorded column or vector{_suggest_column(n, cols)}")
+        return out
+
+    @property
+    def units(self) -> dict[str, str]:
+        """Unit of each column (``""`` where the FMU declares none; ``time``: ``"s"``),
+        from the modelDescriptions (recorded in ``run.json`` as ``units``)."""
+        recorded = self.metadata.get("units") or {}
+        return {c: ("s" if c == "time" else str(recorded.get(c) or "")) for c in self.columns}
+
+    def unit(self, name: str) -> str:
+        """Unit of a column or of a vector's elements (``""`` if none is declared)."""
+        units = self.units
+        if name in units:
+            return units[name]
+        cols = vector_columns(self.columns, name)
+        if not cols:
+            raise KeyError(f"{name!r} is not a recorded column or vector{_suggest_column(name, self.columns)}")
+        return units[cols[0]]
+
+    @property
+    def overrides(self) -> dict[str, Any]:
+        """The overrides of the run (``set``, ``stop`` ...), as recorded."""
+        return dict(self.metadata.get("overrides") or {})
+
+    @property
+    def label(self) -> str:
+        """A short name for legends: the scenario's stem and its parameter overrides."""
+        stem = Path(str((self.metadata.get("scenario") or {}).get("path") or "run")).stem
+        sets = self.overrides.get("set") or {}
+        extra = [f"{k}={_short_value(v)}" for k, v in sets.items()]
+        for key in ("stop", "step", "algorithm"):
+            if key in self.overrides:
+                extra.append(f"{key}={_short_value(self.overrides[key])}")
+        return stem + (f" ({', '.join(extra)})" if extra else "")
+
+    def __repr__(self) -> str:
+        n = len(self.data)
+        span = f"t = {self.time[0]:.6g} .. {self.time[-1]:.6g} s" if n else "no rows"
+        more = f", error={self.error!r}" if self.error else ""
+        return (f"<SimulationResult {self.label!r}: {self.status}, {n} rows, {len(self.columns) - 1} columns, "
+                f"{span}{more}>")
+
+    def to_pandas(self, columns: Sequence[str] | None = None):
+        """A :class:`pandas.DataFrame` indexed by ``time`` (s), one column per recorded
+        variable (``columns``: a subset, vector base names expand); the units are in
+        ``df.attrs["units"]``.  Needs the optional extra ``pandas``."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("SimulationResult.to_pandas needs pandas: pip install 'armcosim[pandas]'") from None
+        cols = [c for c in self.columns[1:]] if columns is None else self.expand(columns)
+        df = pd.DataFrame({c: self.data[c] for c in cols}, index=pd.Index(self.time, name="time"))
+        units = self.units
+        df.attrs["units"] = {c: units[c] for c in ["time", *cols]}
+        df.attrs["label"] = self.label
+        return df
 
     @property
     def status(self) -> str:
@@ -109,6 +197,57 @@ class SimulationResult:
         finally:
             lock.release()
         return d
+
+
+def vector_columns(columns: Sequence[str], name: str) -> list[str]:
+    """The columns ``name[1]``, ``name[2]`` ... present in ``columns``, in element order."""
+    prefix = name + "["
+    found = []
+    for c in columns:
+        if c.startswith(prefix) and c.endswith("]"):
+            idx = c[len(prefix):-1]
+            if idx.isdigit():
+                found.append((int(idx), c))
+    return [c for _, c in sorted(found)]
+
+
+def _suggest_column(name: str, columns: Sequence[str]) -> str:
+    import difflib
+
+    bases = sorted({c.split("[", 1)[0] for c in columns})
+    match = difflib.get_close_matches(name, bases + list(columns), n=1, cutoff=0.6)
+    return f" (did you mean {match[0]!r}?)" if match else ""
+
+
+def _short_value(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ",".join(_short_value(x) for x in v) + "]"
+    return str(v)
+
+
+def compare(a: "SimulationResult", b: "SimulationResult", names: Sequence[str] | None = None) -> dict[str, dict]:
+    """Per column: the largest absolute difference and where, for the columns both results
+    share (``names``: a subset, vector base names expand).  The time grids must be equal
+    (``ValueError`` otherwise: interpolating would hide a grid difference).
+
+    Returns ``{column: {"max_abs": float, "t": float, "rms": float}}``; ``max_abs == 0`` for
+    every column means the runs are bit-identical on those columns.
+    """
+    if len(a.data) != len(b.data) or not np.array_equal(a.time, b.time):
+        raise ValueError(f"the runs have different time grids ({len(a.data)} and {len(b.data)} rows, "
+                         f"t_end {a.time[-1] if len(a.data) else None} and {b.time[-1] if len(b.data) else None}); "
+                         "compare needs equal grids")
+    common = [c for c in a.columns[1:] if c in (b.data.dtype.names or ())]
+    cols = common if names is None else [c for c in a.expand(names) if c in common]
+    out = {}
+    for c in cols:
+        d = np.abs(a.data[c] - b.data[c])
+        k = int(np.nanargmax(d)) if len(d) and not np.all(np.isnan(d)) else 0
+        out[c] = {"max_abs": float(d[k]) if len(d) else 0.0, "t": float(a.time[k]) if len(d) else 0.0,
+                  "rms": float(np.sqrt(np.nanmean(d ** 2))) if len(d) else 0.0}
+    return out
 
 
 #: What a run folder holds, in the order ``--overwrite`` removes them (``run.json``

@@ -14,7 +14,9 @@ def add_parser(subparsers) -> None:
                                           "1 (the run failed; partial results are kept), 2 (invalid scenario or "
                                           "output folder), 130/143 (stopped by SIGINT/SIGTERM at a communication "
                                           "point; partial results kept).")
-    p.add_argument("scenario", help="scenario .toml file")
+    p.add_argument("scenario", help="scenario .toml (or .ssp) file, or a run's run.json (or its folder) to rerun "
+                                    "that run: its recorded scenario text, overrides and FMU files (checked by "
+                                    "hash); options given here are applied on top")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: runs/<scenario name>); "
                    "a folder that holds a run is refused unless --overwrite")
     p.add_argument("--overwrite", action="store_true", help="replace the run the output folder holds")
@@ -41,10 +43,16 @@ def run(args) -> int:
     from ..errors import StepError
     from ..master import run_scenario
 
-    out = Path(args.out) if args.out else Path("runs") / Path(args.scenario).stem
     kw = overrides(args)
+    target: object = args.scenario
+    name = Path(args.scenario).stem
+    rerun = _run_json(args.scenario)
+    if rerun is not None:
+        target, name = _rerun_target(rerun, kw), f"{_recorded_stem(rerun)}-rerun"
+        kw = {}
+    out = Path(args.out) if args.out else Path("runs") / name
     try:
-        result = run_scenario(args.scenario, out=out, overwrite=args.overwrite,
+        result = run_scenario(target, out=out, overwrite=args.overwrite,
                               progress=False if args.no_progress else None, **kw)
     except KeyboardInterrupt as e:
         from ..signals import exit_code_for
@@ -74,7 +82,7 @@ def run(args) -> int:
         stopped = md.get("terminated")
         state = (f"ended at t = {stopped['time']:.9g} s: {stopped['component']} asked to terminate"
                  if stopped else "ok")
-        print(f"{Path(args.scenario).stem}: {state}, {n} steps of {exp['step']:g} s ({exp['algorithm']}) in {wall:.3g} s "
+        print(f"{name}: {state}, {n} steps of {exp['step']:g} s ({exp['algorithm']}) in {wall:.3g} s "
               f"wall ({1e6 * wall / max(n, 1):.1f} µs/step; components {md['component_time_s']:.3g} s, "
               f"master {md['master_time_s']:.3g} s)")
         names = _summary_names(result, md.get("metadata", {}))
@@ -86,3 +94,38 @@ def run(args) -> int:
                 print(f"  {name:<{w}} = {x!r}" if isinstance(x, str) else f"  {name:<{w}} = {float(x):.6g}")
         print(f"results: {out}/results.csv, {out}/run.json")
     return 0
+
+
+def _run_json(arg: str) -> Path | None:
+    """The run.json ``arg`` names (the file or a run folder holding one), else ``None``."""
+    p = Path(arg)
+    if p.is_dir() and (p / "run.json").is_file():
+        return p / "run.json"
+    if p.suffix.lower() == ".json":
+        return p
+    return None
+
+
+def _recorded_stem(run_json: Path) -> str:
+    import json
+    try:
+        return Path(str(json.loads(run_json.read_text())["scenario"]["path"])).stem
+    except (OSError, ValueError, KeyError, TypeError):
+        return run_json.parent.name or "run"
+
+
+def _rerun_target(run_json: Path, kw: dict):
+    """The recorded scenario, with this command line's overrides applied on top."""
+    from ...api import with_experiment, with_parameters
+    from ...provenance import rerun_scenario
+
+    sc = rerun_scenario(run_json)
+    if kw.get("fmu_path"):
+        from ...errors import ScenarioError
+        raise ScenarioError(str(run_json), ["--fmu-path does not apply to a rerun: it uses the FMU files that ran"])
+    if kw.get("set"):
+        sc = with_parameters(sc, kw["set"], check=False)
+    if any(kw.get(k) is not None for k in ("stop", "step", "algorithm")):
+        sc = with_experiment(sc, stop=kw.get("stop"), step=kw.get("step"), algorithm=kw.get("algorithm"),
+                             check=False)
+    return sc

@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import provenance as _provenance
 from ..errors import StepError
 from ..outputs import OutputError
 from .algorithms import Op, get_algorithm
@@ -955,8 +956,9 @@ class Execution:
                          "interface": "model-exchange" if c.info.interface == "me" else "co-simulation",
                          "step_multiple": c.mult, "time_s": self._spent[c.index]}
                 for c in self._comps},
-            "versions": {"armcosim": arm_version, "fmpy": getattr(fmpy, "__version__", "unknown"),
-                         "numpy": np.__version__, "python": _platform.python_version()},
+            "versions": {**_provenance.library_versions(), "armcosim": arm_version,
+                         "fmpy": getattr(fmpy, "__version__", "unknown"), "numpy": np.__version__,
+                         "python": _platform.python_version()},
             "experiment": {"algorithm": sysm.algorithm, "start": exp.start, "stop": exp.stop, "step": exp.step,
                            "n_steps": exp.n_steps, "output_interval_steps": sc.output.interval,
                            "order": list(self.algorithm.component_order(sysm))},
@@ -975,6 +977,7 @@ class Execution:
             "status": status,
             "error": message,
             "columns": ["time"] + self._column_names() + self._string_column_names(),
+            **_provenance.run_record(sysm),
         }
 
 

@@ -23,7 +23,6 @@ _LAZY = {
     "with_experiment": ("armcosim.api", "with_experiment"),
     "with_connections": ("armcosim.api", "with_connections"),
     "overlay": ("armcosim.api", "overlay"),
-    "sweep": ("armcosim.sweep", "sweep"),
     "ArmCosimError": ("armcosim.errors", "ArmCosimError"),
     "ScenarioError": ("armcosim.errors", "ScenarioError"),
     "StepError": ("armcosim.errors", "StepError"),

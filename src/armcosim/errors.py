@@ -57,3 +57,10 @@ class StepError(ArmCosimError, RuntimeError):
         self.status = status
         self.variable = variable
         super().__init__(message)
+
+
+class ScenarioWarning(UserWarning):
+    """Allowed but suspicious wiring (a connection from an output without a unit to an input
+    with one, a connected output without declared dependencies): issued by
+    :func:`armcosim.master.check_scenario` with :func:`warnings.warn`; the command line
+    prints it as ``armcosim COMMAND: warning: ...`` on stderr."""

@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 
 from armcosim.cli import main
-from armcosim.errors import ScenarioError
+from armcosim.errors import ScenarioError, ScenarioWarning
 from armcosim.master import check_scenario
 
 pytestmark = [pytest.mark.fmu]
@@ -194,3 +194,27 @@ def test_override_problems_are_named(fmu_dir, write_scenario, capsys):
     assert main(["validate", str(path), "--set", "g.kk=3"]) == 2
     assert "override g.kk: CGain.fmu has no variable 'kk' (did you mean 'k'?)" in capsys.readouterr().err
 
+
+
+def test_warnings_unitless_to_unit_and_undeclared_dependencies(fmu_dir, write_scenario, capsys, caplog):
+    # CGain declares no units; CIntegratorMetre's input is in m/s: allowed, but worth a word.
+    # CGainUndeclared's output has no ModelStructure dependencies: FMI says "every input".
+    path = write_scenario(BASE.replace('fmu = "CIntegrator.fmu"', 'fmu = "CIntegratorMetre.fmu"'))
+    with pytest.warns(ScenarioWarning, match="declares no unit"):
+        system = check_scenario(path)
+    unit = [w for w in system.warnings if "declares no unit" in w]
+    assert unit == ["s.toml: [[connections]] #2 (g.y -> int.u): g.y declares no unit, int.u is in 'm/s'; the value "
+                    "is passed unchanged: check that it is in 'm/s'"]
+    assert main(["validate", str(path)]) == 0
+    captured = capsys.readouterr()
+    assert "armcosim validate: warning: s.toml: [[connections]] #2 (g.y -> int.u): g.y declares no unit" \
+        in captured.err and "1 warning (on stderr)" in captured.out
+    # a connected output without declared dependencies
+    path2 = write_scenario(BASE.replace('from = "g.y"', 'from = "g2.y"')
+                           + '[components.g2]\nfmu = "CGainUndeclared.fmu"\n[[connections]]\nfrom = "src.y"\n'
+                             'to = "g2.u"\n', name="undeclared.toml")
+    with pytest.warns(ScenarioWarning):
+        w2 = check_scenario(path2).warnings
+    assert any("[components.g2] (CGainUndeclared.fmu): connected output y declares no dependencies" in w
+               for w in w2), w2
+    assert not [w for w in check_scenario(write_scenario(BASE, name="base.toml")).warnings]

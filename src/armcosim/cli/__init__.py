@@ -101,6 +101,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser, modules = build_parser()
     args = parser.parse_args(argv)
     args.debug = debug
+    _show_warnings_as_lines(args.command)
     mod = modules[args.command]
     try:
         return int(mod.run(args) or 0)
@@ -121,6 +122,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+
+
+def _show_warnings_as_lines(command: str) -> None:
+    """Our ScenarioWarnings as ``armcosim COMMAND: warning: ...`` on stderr (no file:line)."""
+    import warnings
+
+    original = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if category.__name__ == "ScenarioWarning":
+            print(f"armcosim {command}: warning: {message}", file=sys.stderr)
+        else:
+            original(message, category, filename, lineno, file, line)
+    warnings.showwarning = show
 
 
 if __name__ == "__main__":  # pragma: no cover

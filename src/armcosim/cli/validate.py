@@ -27,4 +27,6 @@ def run(args) -> int:
     if mult:
         parts.append("step multiples " + ", ".join(f"{k}={v}" for k, v in mult.items()))
     print(f"OK: {sc.path.name}: " + "; ".join(parts))
+    if system.warnings:
+        print(f"{len(system.warnings)} warning{'s' if len(system.warnings) > 1 else ''} (on stderr)")
     return 0

@@ -61,6 +61,12 @@ def check_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None
             raise ScenarioError(err.path, err.problems) from None
     system = resolve(sc)
     check_limits(system)
+    if system.warnings:
+        import warnings
+
+        from ..errors import ScenarioWarning
+        for w in system.warnings:
+            warnings.warn(w, ScenarioWarning, stacklevel=2)
     return system
 
 

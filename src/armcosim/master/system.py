@@ -166,6 +166,10 @@ class System:
     events : tuple of ResolvedEvent
     columns : tuple of (str, str)
         Recorded ``(component, variable)`` in column order.
+    warnings : tuple of str
+        What is allowed but suspicious (a connection from an output without a unit to an
+        input with one, a connected output that declares no dependencies); logged by
+        :func:`armcosim.master.check_scenario`, printed by ``armcosim validate``.
     """
 
     scenario: Scenario
@@ -180,6 +184,7 @@ class System:
     #: Recorded String variables ``(component, variable)``.
     string_columns: tuple[tuple[str, str], ...] = ()
     _by_name: Mapping[str, ComponentInfo] = field(default_factory=dict, repr=False, compare=False)
+    warnings: tuple[str, ...] = ()
 
     def component(self, name: str) -> ComponentInfo:
         """The component called ``name``."""
@@ -602,6 +607,8 @@ def resolve(scenario: Scenario) -> System:
     # ---- connections
     links: list[Link] = []
     fed: dict[tuple[str, str], str] = {}
+    warnings: list[str] = []
+    undeclared: dict[str, list[str]] = {}
     for conn in scenario.connections:
         sc, sv, tc, tv = conn.source_component, conn.source_variable, conn.target_component, conn.target_variable
         si, ti = infos.get(sc), infos.get(tc)
@@ -624,6 +631,7 @@ def resolve(scenario: Scenario) -> System:
             add(conn.origin, f"'{conn.source}' has {len(srcs)} element(s) ({', '.join(srcs)}) but '{conn.target}' "
                              f"has {len(tgts)} ({', '.join(tgts)}); expected the same number")
             continue
+        unit_warned = False
         for s, t in zip(srcs, tgts):
             vs, vt = si.variables[s], ti.variables[t]
             if vs.causality != "output":
@@ -643,6 +651,16 @@ def resolve(scenario: Scenario) -> System:
             if vs.unit and vt.unit and vs.unit != vt.unit:
                 add(conn.origin, f"unit mismatch: {sc}.{s} is in '{vs.unit}', {tc}.{t} expects '{vt.unit}'")
                 continue
+            if bool(vs.unit) != bool(vt.unit) and not unit_warned and vs.type == "Real":
+                unit_warned = True
+                has, lacks = ((f"{tc}.{t}", vt.unit), f"{sc}.{s}") if vt.unit else ((f"{sc}.{s}", vs.unit), f"{tc}.{t}")
+                warnings.append(f"{fname}: {conn.origin} ({conn.source} -> {conn.target}): {lacks} declares no "
+                                f"unit, {has[0]} is in '{has[1]}'; the value is passed unchanged: check that it "
+                                f"is in '{has[1]}'")
+            if vs.causality == "output" and not si.declared.get(s, True):
+                lst = undeclared.setdefault(sc, [])
+                if s not in lst:
+                    lst.append(s)
             key = (tc, t)
             if key in fed:
                 add(conn.origin, f"input {tc}.{t} is already fed by {fed[key]}; an input takes exactly one "
@@ -734,6 +752,12 @@ def resolve(scenario: Scenario) -> System:
 
     if problems:
         raise ScenarioError(str(scenario.path), problems)
+    for c, outs in undeclared.items():
+        warnings.append(f"{fname}: [components.{c}] ({infos[c].fmu_path.name}): connected output"
+                        f"{'s' if len(outs) > 1 else ''} {', '.join(outs)} declare{'' if len(outs) > 1 else 's'} no "
+                        "dependencies in ModelStructure, so FMI says it may depend on every input: the master "
+                        "assumes direct feedthrough (ordering, algebraic-loop checks); declare the dependencies "
+                        "in the modelDescription if that is not so")
 
     algorithm = get_algorithm(scenario.experiment.algorithm)
     comps = tuple(infos[c.name] for c in scenario.components)
@@ -749,4 +773,4 @@ def resolve(scenario: Scenario) -> System:
     if loop_problems:
         raise ScenarioError(str(scenario.path), [f"{fname}: {p}" for p in loop_problems])
     order = algorithm.component_order(system)
-    return replace(system, order=tuple(order))
+    return replace(system, order=tuple(order), warnings=tuple(warnings))

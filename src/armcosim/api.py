@@ -70,25 +70,10 @@ def overlay(results, names=(), *, out=None, title=None, events=True, overwrite=F
 # --------------------------------------------------------------------------- scenario document
 
 
-_DOCS: dict[int, tuple[Any, dict, str | None]] = {}
-
-
-def _remember(sc, doc: dict, text: str | None) -> None:
-    """Keep the (pre-override) document and text of a scenario built here (keyed by
-    identity: the Scenario is frozen; the entry holds the object so the id stays valid)."""
-    _DOCS[id(sc)] = (sc, doc, text)
-
-
-def remembered_text(scenario) -> str | None:
-    """The TOML text a scenario built here was made from (``None``: made from a document)."""
-    hit = _DOCS.get(id(scenario))
-    return hit[2] if hit is not None and hit[0] is scenario else None
-
-
 def toml_dumps(doc: Mapping[str, Any]) -> str:
     """A scenario document as TOML text (tables, arrays of tables, scalars, arrays): what
     :func:`tomllib.loads` reads back into the same document."""
-    from .ssp import _toml_key, _toml_value
+    from .scenario.ssp import _toml_key, _toml_value
 
     lines: list[str] = []
 
@@ -117,12 +102,10 @@ def scenario_document(scenario) -> dict:
     """The scenario's document (its TOML tables as dicts and lists), before overrides; a
     deep copy, safe to change and pass to :func:`load_scenario_text` via ``document=``."""
     doc = getattr(scenario, "document", None)
-    if doc is None and id(scenario) in _DOCS and _DOCS[id(scenario)][0] is scenario:
-        doc = _DOCS[id(scenario)][1]
     if doc is None:
         p = Path(scenario.path)
         if p.suffix.lower() == ".ssp":
-            from .scenario import _ssp_document
+            from .scenario.toml import _ssp_document
             doc = _ssp_document(p, scenario.sha256)[0]
         else:
             raw = p.read_bytes()
@@ -148,7 +131,7 @@ def load_scenario_text(text: str | None = None, *, path: str | os.PathLike, docu
     would be (FMUs are looked up from ``path``'s folder); ``fmus``: ``{component: file}``
     replaces the FMU files named in the text; ``check``: also check against the FMUs.
     """
-    from .scenario import _build, _Checker
+    from .scenario.toml import _build, _Checker
 
     path = Path(path)
     if document is None:
@@ -172,13 +155,16 @@ def load_scenario_text(text: str | None = None, *, path: str | os.PathLike, docu
     if fmu_path:
         overrides["fmu_path"] = [str(p) for p in fmu_path]
     chk = _Checker(path)
+    for p in fmu_path or ():
+        if not Path(p).is_dir():
+            chk.add("fmu_path", f"{p}: {'is not a folder' if Path(p).exists() else 'no such folder'}; "
+                                "expected a folder to search for FMUs")
     sc = _build(doc, path=path, sha=sha, chk=chk, stop=stop, step=step, algorithm=algorithm, set_=set,
-                fmu_path=list(fmu_path or []), overrides=overrides)
+                fmu_path=list(fmu_path or []), overrides=overrides, text=text)
     if chk.problems:
         raise ScenarioError(origin or str(path), chk.problems,
                             note="(variables, causalities, units and values are checked against the FMUs' "
                                  "modelDescriptions once these are fixed)")
-    _remember(sc, document, text)
     if check:
         from .master import check_scenario
         check_scenario(sc)
@@ -187,7 +173,8 @@ def load_scenario_text(text: str | None = None, *, path: str | os.PathLike, docu
 
 def _rebuild(sc, *, document: dict | None = None, overrides: Mapping[str, Any] | None = None, check: bool = True):
     ov = dict(sc.overrides if overrides is None else overrides)
-    return load_scenario_text(None, path=sc.path, document=scenario_document(sc) if document is None else document,
+    text = getattr(sc, "text", None) if document is None else None     # the same document: keep its text
+    return load_scenario_text(text, path=sc.path, document=scenario_document(sc) if document is None else document,
                               stop=ov.get("stop"), step=ov.get("step"), algorithm=ov.get("algorithm"),
                               set=ov.get("set"), fmu_path=ov.get("fmu_path"), check=check)
 

@@ -69,24 +69,14 @@ def platform_info() -> dict[str, str]:
 
 
 def scenario_text(scenario) -> str:
-    """The TOML text of the scenario as it ran, before overrides: the file's text when the
-    file still has the hash it was loaded with, else the document written out (a scenario
-    edited in Python, an SSP)."""
-    doc = getattr(scenario, "document", None)
-    path = Path(scenario.path)
-    if path.suffix.lower() != ".ssp":
-        try:
-            raw = path.read_bytes()
-            if hashlib.sha256(raw).hexdigest() == scenario.sha256:
-                return raw.decode("utf-8")
-        except (OSError, UnicodeDecodeError):
-            pass
-    from .api import remembered_text, scenario_document, toml_dumps
-    text = remembered_text(scenario)
-    if text is not None:
+    """The TOML text of the scenario as it ran, before overrides: the text it was read from,
+    else the document written out (a scenario whose connections were changed in Python, an SSP)."""
+    text = getattr(scenario, "text", None)
+    if text:
         return text
+    from .api import scenario_document, toml_dumps
     try:
-        return toml_dumps(_plain(doc if doc is not None else scenario_document(scenario)))
+        return toml_dumps(_plain(scenario_document(scenario)))
     except Exception:  # noqa: BLE001 - the record is informative; a rerun then says it has no text
         return ""
 

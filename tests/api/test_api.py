@@ -14,10 +14,7 @@ import pytest
 import armcosim
 from armcosim import api
 from armcosim.errors import ScenarioError
-try:
-    from armcosim.papers.fotouhi1999 import reference
-except ImportError:  # before the package layout of issue 12
-    from armcosim import reference
+from armcosim.papers.fotouhi1999 import reference
 
 ROOT = Path(__file__).resolve().parents[2]
 CASE1 = ROOT / "scenarios" / "fotouhi_case1.toml"

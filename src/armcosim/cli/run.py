@@ -116,12 +116,12 @@ def _recorded_stem(run_json: Path) -> str:
 
 def _rerun_target(run_json: Path, kw: dict):
     """The recorded scenario, with this command line's overrides applied on top."""
-    from ...api import with_experiment, with_parameters
-    from ...provenance import rerun_scenario
+    from ..api import with_experiment, with_parameters
+    from ..provenance import rerun_scenario
 
     sc = rerun_scenario(run_json)
     if kw.get("fmu_path"):
-        from ...errors import ScenarioError
+        from ..errors import ScenarioError
         raise ScenarioError(str(run_json), ["--fmu-path does not apply to a rerun: it uses the FMU files that ran"])
     if kw.get("set"):
         sc = with_parameters(sc, kw["set"], check=False)

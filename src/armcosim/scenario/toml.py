@@ -255,7 +255,7 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
     scenario = _build(doc, path=path, sha=hashlib.sha256(raw_bytes).hexdigest(), chk=chk,
                       stop=stop, step=step, algorithm=algorithm, set_=set,
                       fmu_path=list(fmu_path or []), ssp_dir=ssp_dir,
-                      overrides=overrides)
+                      overrides=overrides, text=None if ssp_dir is not None else raw_bytes.decode("utf-8-sig"))
     if chk.problems:
         err = ScenarioError(str(path), chk.problems,
                             note="(variables, causalities, units and values are checked against the FMUs' "
@@ -282,7 +282,8 @@ def _ssp_document(path: Path, sha: str) -> tuple[dict, Path]:
 
 
 def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algorithm, set_, fmu_path,
-           overrides: dict, ssp_dir: Path | None = None) -> Scenario | None:
+           overrides: dict, ssp_dir: Path | None = None, text: str | None = None) -> Scenario | None:
+    document = MappingProxyType(_freeze(copy.deepcopy(doc)))   # as read, before overrides (Scenario.document)
     chk.unknown_keys(doc, _TOP_KEYS, "")
 
     description = doc.get("description", "")
@@ -567,7 +568,8 @@ def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algori
     return Scenario(path=path.resolve(), sha256=sha, description=description, components=tuple(components),
                     connections=tuple(connections), experiment=experiment, events=tuple(events),
                     output=Output(variables=variables, interval=interval),
-                    metadata=MappingProxyType(_freeze(metadata)), overrides=MappingProxyType(overrides))
+                    metadata=MappingProxyType(_freeze(metadata)), overrides=MappingProxyType(overrides),
+                    document=document, text=text)
 
 
 def _flatten_refs(table: dict, prefix: str = "") -> list[tuple[str, Any]]:

@@ -10,7 +10,6 @@ One title style for every figure armcosim draws: :func:`figure_title`.
 from __future__ import annotations
 
 import os
-import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -28,17 +27,10 @@ def axis_label(quantity: str, unit: str | None) -> str:
 
 
 def file_stem(name: str) -> str:
-    """A safe file name for a variable name: ``controller.p_hat[1]`` -> ``controller.p_hat_1``."""
-    stem = re.sub(r"[^A-Za-z0-9_.\-]+", "_", name).strip("._") or "figure"
-    return stem[:120]
-
-
-def pyplot():
-    """matplotlib's pyplot on the Agg backend (imported only when a figure is drawn)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+    """A plain file name for a variable name: ``controller.p_hat[1]`` stays as it is, ``a/b`` -> ``a_b``
+    (:func:`armcosim.safeio.safe_filename`: never a path, no leading dot)."""
+    from .safeio import safe_filename
+    return safe_filename(name)
 
 
 def _as_result(r):
@@ -87,6 +79,7 @@ def plot_variables(results: Sequence, names: Sequence[str], *, out: str | os.Pat
     unless ``overwrite``).  A name no run recorded is a ``KeyError`` naming it (with a
     close match); a run lacking a name others have is left off that figure (a note).
     """
+    from .figures import pyplot
     from .results import vector_columns
 
     pairs = [_as_result(r) for r in results]

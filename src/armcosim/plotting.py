@@ -34,7 +34,7 @@ def plot_run(run_dir: str | Path, *, out_dir: str | Path | None = None, overwrit
     columns = list(data.dtype.names)
     if len(data) == 0:
         raise OutputError(run_dir, f"the run recorded no rows (status {res.status}); nothing to plot")
-    title = run_dir.name
+    title = res.label                     # the scenario that ran and its overrides
     if res.partial:
         why = "never finished" if res.never_finished else res.status
         title = f"{title} (partial: {why}, to t = {data['time'][-1]:.6g} s)"

@@ -36,7 +36,7 @@ def test_example_script_runs_and_reruns_bit_identically(tour):
     out, text = tour
     assert "rerun bit-identical: True" in text
     assert "rejected:" in text and "plant.m_b" in text and "min from modelDescription" in text
-    assert (out / "plots" / "controller.p_hat_2.png").stat().st_size > 10_000
+    assert (out / "plots" / "controller.p_hat[2].png").stat().st_size > 10_000
     a = armcosim.load_result(out / "heavy")
     b = armcosim.load_result(out / "rerun")
     assert np.array_equal(a.data, b.data)

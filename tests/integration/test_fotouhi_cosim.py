@@ -242,9 +242,8 @@ def test_cli_run_and_plot_write_results_and_the_paper_figures(fmu_dir, scenarios
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     pngs = sorted(p.name for p in (out / "plots").glob("*.png"))
-    assert pngs[:8] == ["fig03_estimates.png", "fig04_torques.png", "fig05_angle_errors.png",
-                        "fig06_rate_errors.png", "fig07_angles.png", "fig08_rates.png",
-                        "fig09_tip_path.png", "fig10_error_norms.png"]
+    assert pngs == ["angle_errors.png", "angles.png", "error_norms.png", "estimates.png", "rate_errors.png",
+                    "rates.png", "tip_path.png", "torques.png"]
     assert all((out / "plots" / p).stat().st_size > 10_000 for p in pngs)
     # the figures draw the recorded columns (in-process, the figures captured before saving):
     # fig. 3 the two estimates, figs. 4-8 torques, errors, angles and rates, each against time
@@ -266,7 +265,7 @@ def test_cli_run_and_plot_write_results_and_the_paper_figures(fmu_dir, scenarios
                          (5, ["controller.e[1]", "controller.e[2]"]),
                          (7, ["plant.phi[1]", "trajectory.phi_d[2]"]),
                          (8, ["plant.dphi[2]", "trajectory.dphi_d[1]"])):
-        curves = [c for title, cs in drawn if f"(fig. {fig_no})" in title for c in cs]
+        curves = [c for title, cs in drawn if f" fig. {fig_no})" in title for c in cs]
         assert curves, fig_no
         for c in cols:
             assert any(np.array_equal(x, data["time"]) and np.array_equal(y, data[c]) for x, y in curves), (fig_no, c)

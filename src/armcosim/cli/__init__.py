@@ -63,11 +63,33 @@ def _load(name: str, module: str):
     return mod
 
 
-def build_parser(commands: Sequence[tuple[str, str]] | None = None) -> tuple[argparse.ArgumentParser, dict]:
-    """The top-level parser and ``{subcommand: module}``."""
+#: One line of help per subcommand, so that ``armcosim --help`` imports none of their modules
+#: (a command's own module is imported only when it runs, or for ``armcosim CMD --help``).
+HELP: dict[str, str] = {
+    "run": "run a scenario (or rerun a run from its run.json)",
+    "validate": "check a scenario against its FMUs without running it",
+    "inspect": "list an FMU's variables and output dependencies",
+    "plot": "write PNG figures of runs: the paper's, or chosen variables of several runs overlaid",
+    "sweep": "run a scenario over a grid / random design, on a process pool or dask",
+    "host-env": "print the environment a non-Python host needs for pythonfmu FMUs",
+    "export-ssp": "write a scenario as an SSP 1.0 archive with its FMUs",
+    "analyze": "linear analysis: gains, SPR/KYP, Appendix-1 Gamma, SPR map",
+}
+
+_ALL = object()
+
+
+def build_parser(commands: Sequence[tuple[str, str]] | None = None, *,
+                 load: Sequence[str] | object = _ALL) -> tuple[argparse.ArgumentParser, dict]:
+    """The top-level parser and ``{subcommand: module}``.
+
+    ``load``: the subcommands whose modules are imported and whose parsers are built (default:
+    all); every other subcommand gets a stub (its line of :data:`HELP`) and no module.
+    """
     parser = argparse.ArgumentParser(
         prog="armcosim", description="FMI 2.0 and 3.0 co-simulation (and master-integrated model exchange) of adaptive robot-arm control.",
-        epilog="--debug anywhere on the command line shows tracebacks and debug logging.")
+        epilog="--debug anywhere on the command line shows tracebacks and debug logging. "
+               "'armcosim COMMAND --help' describes a command.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
@@ -75,6 +97,11 @@ def build_parser(commands: Sequence[tuple[str, str]] | None = None) -> tuple[arg
     if commands is None:
         commands = COMMANDS + paper_commands()
     for name, module in commands:
+        if load is not _ALL and name not in load:
+            p = sub.add_parser(name, help=HELP.get(name, f"see 'armcosim {name} --help'"), add_help=False)
+            p.add_argument("rest", nargs=argparse.REMAINDER)
+            modules[name] = None
+            continue
         mod = _load(name, module)
         before = set(sub.choices)
         mod.add_parser(sub)
@@ -82,6 +109,11 @@ def build_parser(commands: Sequence[tuple[str, str]] | None = None) -> tuple[arg
         for n in added or {name}:
             modules[n] = mod
     return parser, modules
+
+
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The subcommand named on a command line (the first word that is not an option)."""
+    return next((a for a in argv if not a.startswith("-")), None)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -98,7 +130,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # with; printing them as they arrive too would say everything twice
         for handler in logging.getLogger().handlers:
             handler.addFilter(lambda r: not (r.name.startswith("armcosim.fmu") and r.levelno >= logging.ERROR))
-    parser, modules = build_parser()
+    parser, modules = build_parser(load=[c for c in [_command_of(argv)] if c])
     args = parser.parse_args(argv)
     args.debug = debug
     _show_warnings_as_lines(args.command)
@@ -124,18 +156,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_OK
 
 
+_WARNING_COMMAND: list[str] = []
+
+
 def _show_warnings_as_lines(command: str) -> None:
     """Our ScenarioWarnings as ``armcosim COMMAND: warning: ...`` on stderr (no file:line)."""
     import warnings
 
-    original = warnings.showwarning
+    if not _WARNING_COMMAND:
+        original = warnings.showwarning
 
-    def show(message, category, filename, lineno, file=None, line=None):
-        if category.__name__ == "ScenarioWarning":
-            print(f"armcosim {command}: warning: {message}", file=sys.stderr)
-        else:
-            original(message, category, filename, lineno, file, line)
-    warnings.showwarning = show
+        def show(message, category, filename, lineno, file=None, line=None):
+            if category.__name__ == "ScenarioWarning":
+                print(f"armcosim {_WARNING_COMMAND[0]}: warning: {message}", file=sys.stderr)
+            else:
+                original(message, category, filename, lineno, file, line)
+        warnings.showwarning = show
+        _WARNING_COMMAND.append(command)
+    _WARNING_COMMAND[0] = command
 
 
 if __name__ == "__main__":  # pragma: no cover

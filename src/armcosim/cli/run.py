@@ -8,7 +8,7 @@ from .options import add_override_arguments, overrides
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("run", help="run a scenario",
+    p = subparsers.add_parser("run", help="run a scenario (or rerun a run from its run.json)",
                               description="Run a scenario and write DIR/results.csv and DIR/run.json "
                                           "(default DIR: runs/<scenario name>), streamed while the run steps. Exit code 0, "
                                           "1 (the run failed; partial results are kept), 2 (invalid scenario or "

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
+from ..._lazy import np  # numpy on first use (the CLI start-up imports this module)
 
 
 def settling_time(t: np.ndarray, y: np.ndarray, target: float, *, fraction: float,

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
+from ..._lazy import np  # numpy on first use (the CLI start-up imports this module)
 
 from ...figures import FigureSet, find_column, plot_lines, pyplot, save_figure
 

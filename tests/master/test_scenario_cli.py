@@ -123,7 +123,7 @@ owner = { anything = [1, 2] }
     assert meta["overrides"] == {"set": {"src.slope": 2.0}}
     assert meta["metadata"]["owner"] == {"anything": [1, 2]}
     assert set(meta["components"]["src"]) >= {"fmu", "sha256", "guid", "modelName", "generationTool", "time_s"}
-    assert set(meta["versions"]) == {"armcosim", "fmpy", "numpy", "python"}
+    assert set(meta["versions"]) == {"armcosim", "fmpy", "numpy", "python", "scipy", "pythonfmu", "control", "matplotlib"}
     assert meta["columns"] == res.columns and meta["partial"] is False
     assert cli.main(["run", str(path), "--out", str(out), "--quiet", "--overwrite"]) == 0
     assert capsys.readouterr().out == ""

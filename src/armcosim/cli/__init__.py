@@ -15,6 +15,7 @@ import argparse
 import importlib
 import logging
 import sys
+import warnings
 from collections.abc import Sequence
 
 from ..papers import commands as paper_commands
@@ -133,10 +134,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser, modules = build_parser(load=[c for c in [_command_of(argv)] if c])
     args = parser.parse_args(argv)
     args.debug = debug
-    _show_warnings_as_lines(args.command)
     mod = modules[args.command]
     try:
-        return int(mod.run(args) or 0)
+        with warnings.catch_warnings():
+            _show_warnings_as_lines(args.command)
+            return int(mod.run(args) or 0)
     except ArmCosimError as e:
         if debug:
             raise
@@ -156,24 +158,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_OK
 
 
-_WARNING_COMMAND: list[str] = []
-
-
 def _show_warnings_as_lines(command: str) -> None:
-    """Our ScenarioWarnings as ``armcosim COMMAND: warning: ...`` on stderr (no file:line)."""
+    """Inside a ``warnings.catch_warnings()`` block: every ScenarioWarning (also a repeated
+    one) printed as ``armcosim COMMAND: warning: ...`` on stderr, without file and line."""
     import warnings
 
-    if not _WARNING_COMMAND:
-        original = warnings.showwarning
+    from ..errors import ScenarioWarning
 
-        def show(message, category, filename, lineno, file=None, line=None):
-            if category.__name__ == "ScenarioWarning":
-                print(f"armcosim {_WARNING_COMMAND[0]}: warning: {message}", file=sys.stderr)
-            else:
-                original(message, category, filename, lineno, file, line)
-        warnings.showwarning = show
-        _WARNING_COMMAND.append(command)
-    _WARNING_COMMAND[0] = command
+    original = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, ScenarioWarning):
+            print(f"armcosim {command}: warning: {message}", file=sys.stderr)
+        else:
+            original(message, category, filename, lineno, file, line)
+    warnings.simplefilter("always", ScenarioWarning)
+    warnings.showwarning = show
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -319,6 +319,34 @@ parameters = {{ signal_at = 0.3, signum = {int(signum)} }}
         assert res.status == "interrupted" and res["time"][-1] == pytest.approx(0.31)
 
 
+def test_an_fmu_that_aborts_the_process_leaves_the_rows_before(fmu_dir, signal_fmu, write_scenario, tmp_path,
+                                                                monkeypatch):
+    """Issue 15 item 1: an FMU calling abort() left nothing on disk."""
+    path = write_scenario("""
+[experiment]
+stop = 2.0
+step = 0.001
+[components.py]
+fmu = "AmSignalTestSlave.fmu"
+parameters = { abort_at = 1.5 }
+""")
+    out = tmp_path / "abort"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    done = subprocess.run([sys.executable, "-c", _CHILD_FAST_FLUSH, str(path), str(out)], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == -signal.SIGABRT, done.stderr
+    res = load(out)
+    assert res.never_finished and "never finished" in res.error
+    # rows are appended every 256 steps here: all complete points up to the last chunk before t = 1.5 s
+    assert 1.0 < res["time"][-1] < 1.5 and len(res.data) == round(res["time"][-1] / 0.001) + 1
+    np.testing.assert_allclose(res["py.y"], res["time"], rtol=1e-12)
+
+
+_CHILD_FAST_FLUSH = ("import sys; import armcosim.results as r; r.FLUSH_SECONDS = 0.0; "
+                     "from armcosim.master import run_scenario; "
+                     "run_scenario(sys.argv[1], out=sys.argv[2], progress=False)")
+
+
 # --------------------------------------------------------------------------- SIGKILL at random moments
 
 

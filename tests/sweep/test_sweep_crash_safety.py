@@ -201,3 +201,40 @@ def test_a_legacy_table_without_journal_is_imported(c_scenario, reference, tmp_p
     res = sw.sweep(c_scenario, VARY, out=out, workers=0, progress=False)
     assert (res.ran, res.skipped) == (6, 4)
     assert _comparable(res.rows) == _comparable(ref.rows)
+
+
+def test_an_fmu_that_aborts_a_serial_sweep_loses_no_finished_run(tmp_path):
+    """Issue 15 item 4: an FMU calling abort() in a serial sweep lost the finished runs."""
+    if not gcc_available():
+        pytest.skip("gcc is needed")
+    d = tmp_path / "fmus"
+    d.mkdir()
+    slave = Path(__file__).resolve().parents[1] / "master" / "py_slaves" / "am_signal_test_slave.py"
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(slave), "-d", str(d)], check=True,
+                   capture_output=True)
+    scenario = d / "abort.toml"
+    scenario.write_text("""
+[experiment]
+stop = 0.1
+step = 0.001
+[components.py]
+fmu = "AmSignalTestSlave.fmu"
+[metadata]
+summary = ["py.y"]
+""")
+    out = tmp_path / "out"
+    child = ("import sys; from armcosim.sweep import sweep; "
+             "sweep(sys.argv[1], {'py.abort_at': '[1e300, 2e300, 0.05, 3e300]'}, out=sys.argv[2], workers=0, "
+             "progress=False)")
+    done = subprocess.run([sys.executable, "-c", child, str(scenario), str(out)], env=_env(), capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == -signal.SIGABRT, done.stderr
+    j = sw.Journal(out / sw.JOURNAL_NAME).open()
+    assert sorted(r["run"] for r in j.rows.values()) == [0, 1] and all(r["status"] == "ok" for r in j.rows.values())
+    j.close()
+    # resumed on a pool: the aborting run kills its worker (recorded as failed), the others are kept or run
+    res = sw.sweep(scenario, {"py.abort_at": "[1e300, 2e300, 0.05, 3e300]"}, out=out, workers=1, progress=False)
+    assert (res.ran, res.skipped) == (2, 2)
+    status = {r["run"]: r["status"] for r in res.rows}
+    assert status == {0: "ok", 1: "ok", 2: "failed", 3: "ok"}
+    assert "worker process died" in next(r["message"] for r in res.rows if r["run"] == 2)

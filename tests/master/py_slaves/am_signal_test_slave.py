@@ -11,7 +11,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 
 
 class AmSignalTestSlave(Fmi2Slave):
-    """y = t; at t >= signal_at, os.kill(getpid(), signum) once from inside do_step."""
+    """y = t; at t >= signal_at, os.kill(getpid(), signum) once from inside do_step; at t >= abort_at, abort()."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -19,6 +19,7 @@ class AmSignalTestSlave(Fmi2Slave):
         self.signal_at = 1e300
         self.signum = 2
         self.busy_s = 0.05
+        self.abort_at = 1e300
         self.sent = False
         self.register_variable(Real("y", causality=Fmi2Causality.output))
         self.register_variable(Real("signal_at", causality=Fmi2Causality.parameter,
@@ -27,8 +28,12 @@ class AmSignalTestSlave(Fmi2Slave):
                                        variability=Fmi2Variability.tunable))
         self.register_variable(Real("busy_s", causality=Fmi2Causality.parameter,
                                     variability=Fmi2Variability.tunable))
+        self.register_variable(Real("abort_at", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.tunable))
 
     def do_step(self, current_time, step_size):
+        if current_time >= self.abort_at:
+            os.abort()                        # an FMU that crashes the process (SIGABRT)
         if current_time >= self.signal_at and not self.sent:
             self.sent = True
             os.kill(os.getpid(), int(self.signum))

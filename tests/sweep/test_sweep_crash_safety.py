@@ -194,12 +194,15 @@ def test_a_different_sweep_merges_and_overwrite_starts_afresh(c_scenario, tmp_pa
 
 
 def test_a_legacy_table_without_journal_is_imported(c_scenario, reference, tmp_path):
+    """A sweep.csv of an older armcosim resumes; its false failures (Ctrl-C inside a slave) are run again."""
     out = tmp_path / "legacy"
     out.mkdir()
     ref = reference[0]
-    write_table(out / "sweep.csv", ref.rows[:4], ref.columns)
+    rows = [dict(r) for r in ref.rows[:4]]
+    rows[3].update(status="failed", message="src: fmi2DoStep returned fatal ... KeyboardInterrupt")
+    write_table(out / "sweep.csv", rows, ref.columns)
     res = sw.sweep(c_scenario, VARY, out=out, workers=0, progress=False)
-    assert (res.ran, res.skipped) == (6, 4)
+    assert (res.ran, res.skipped) == (7, 3)
     assert _comparable(res.rows) == _comparable(ref.rows)
 
 

@@ -373,6 +373,8 @@ def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, se
             continue
         seen[key] = i
         prev = done.get(key)
+        if prev is not None and _false_failure(prev):
+            prev = None                 # recorded by an older armcosim: an interrupt, not a failure of the run
         if prev is not None and not (retry_failed and prev.get("status") != "ok"):
             skipped += 1
             continue
@@ -432,6 +434,12 @@ def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, se
     return SweepResult(rows=ordered, columns=table_columns(ordered, varied), path=table_path, ran=ran[0],
                        skipped=skipped, failed=sum(1 for r in ordered if r.get("status") != "ok"),
                        wall_s=time.perf_counter() - w0, design_size=len(points), notes=notes)
+
+
+def _false_failure(row: Mapping[str, Any]) -> bool:
+    """A row that says 'failed' because Ctrl-C landed inside a pythonfmu slave (before the
+    signal handling of :mod:`armcosim.signals`): the run was interrupted, not failed."""
+    return row.get("status") != "ok" and "KeyboardInterrupt" in str(row.get("message", ""))
 
 
 def _backend_name(workers, dask) -> str:

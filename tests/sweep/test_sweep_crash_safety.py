@@ -114,14 +114,16 @@ def test_kill_or_interrupt_then_resume_equals_an_uninterrupted_sweep(c_scenario,
         time.sleep(delay)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
-        if sig == signal.SIGINT and proc.returncode != 0:
+        before = Journal(out / JOURNAL_NAME).open()
+        finished = dict(before.rows)
+        before.close()
+        if sig == signal.SIGINT and proc.returncode == -signal.SIGINT:
+            assert len(finished) == 10, err     # landed after sweep() returned, as the interpreter exits
+        elif sig == signal.SIGINT and proc.returncode != 0:
             assert proc.returncode == 130, err
             assert "sweep interrupted after" in err and "rerun the same command to resume" in err, err
         elif sig == signal.SIGKILL:
             assert proc.returncode in (-9, 0), err
-        before = Journal(out / JOURNAL_NAME).open()
-        finished = dict(before.rows)
-        before.close()
         assert all(r["status"] == "ok" for r in finished.values()), "a signal became a failed run"
         if 0 < len(finished) < 10:
             interrupted_mid_sweep += 1

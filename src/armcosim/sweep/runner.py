@@ -27,9 +27,11 @@ Runs, resume, failures
 ----------------------
 Every run is identified by a key: the first 16 hex digits of the SHA-256 of the scenario
 file's SHA-256, the varied values and the fixed overrides (``--set``, ``--stop``,
-``--step``, ``--algorithm``). A run whose key already has a row in ``DIR/sweep.csv`` is
-skipped, so rerunning the same command only runs what is missing (``--retry-failed`` also
-reruns the failed ones). A run that fails (invalid value, FMU error, non-finite value,
+``--step``, ``--algorithm``). Every finished run is appended (one line, fsync) to
+``DIR/sweep.journal``, from which ``DIR/sweep.csv`` is derived; a run whose key the journal
+holds is skipped, so rerunning the same command (after a crash, a kill or Ctrl-C too) only runs
+what is missing (``--retry-failed`` also reruns the failed ones). A second sweep into a folder
+in use is refused; a later one merges its rows by key; ``--overwrite`` starts a new table. A run that fails (invalid value, FMU error, non-finite value,
 even a crashed worker process) gets a row with ``status = failed`` and the message; the
 other runs go on. The FMUs are not part of the key: after rebuilding them with different
 behaviour, use a new ``--out``.
@@ -480,22 +482,25 @@ def _run_serial(tasks, record, bar, flag) -> None:
 
 
 def _run_pool(tasks, n_workers: int, record, bar, flag) -> None:
-    """Process pool (spawn). A worker that dies (e.g. a crash inside an FMU) breaks the pool:
-    the runs in flight are resubmitted to a new pool, and a run that was in flight in two
-    broken pools is recorded as failed."""
+    """Process pool (spawn). A worker that dies (e.g. a crash inside an FMU) breaks the pool
+    and every run in it: those runs are suspects, each run again alone in a one-worker pool,
+    so only the run that kills its worker when alone is recorded as failed (a run that merely
+    shared a broken pool is never blamed)."""
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
     ctx = multiprocessing.get_context("spawn")
     pending = list(tasks)
-    broken_in = {t["key"]: 0 for t in tasks}
+    suspect: set[str] = set()
     while pending:
-        pool = ProcessPoolExecutor(max_workers=min(n_workers, len(pending)), mp_context=ctx,
+        alone = next((t for t in pending if t["key"] in suspect), None)
+        batch = [alone] if alone is not None else pending
+        pending = [t for t in pending if t is not alone] if alone is not None else []
+        pool = ProcessPoolExecutor(max_workers=min(n_workers, len(batch)), mp_context=ctx,
                                    initializer=_pool_worker_init)
         try:
-            futs = {pool.submit(run_one, _task_for_worker(t)): t for t in pending}
-            pending = []
+            futs = {pool.submit(run_one, _task_for_worker(t)): t for t in batch}
             remaining = set(futs)
             while remaining:
                 finished, remaining = wait(remaining, timeout=0.2, return_when=FIRST_COMPLETED)
@@ -506,13 +511,12 @@ def _run_pool(tasks, n_workers: int, record, bar, flag) -> None:
                     try:
                         row = f.result()
                     except BrokenProcessPool:
-                        broken_in[task["key"]] += 1
-                        if broken_in[task["key"]] >= 2:
-                            row = _failed_row(task, "the worker process died while running this run "
-                                                    "(twice; a crash inside an FMU?)")
-                        else:
+                        if alone is None:
+                            suspect.add(task["key"])
                             pending.append(task)
                             continue
+                        row = _failed_row(task, "the worker process died while running this run alone "
+                                                "(a crash inside an FMU?)")
                     except Exception as e:  # noqa: BLE001 - e.g. an unpicklable result
                         row = _failed_row(task, f"{type(e).__name__}: {e}")
                     record(task, row)

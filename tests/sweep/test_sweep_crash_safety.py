@@ -234,7 +234,7 @@ summary = ["py.y"]
     done = subprocess.run([sys.executable, "-c", child, str(scenario), str(out)], env=_env(), capture_output=True,
                           text=True, timeout=120)
     assert done.returncode == -signal.SIGABRT, done.stderr
-    j = sw.Journal(out / sw.JOURNAL_NAME).open()
+    j = Journal(out / JOURNAL_NAME).open()
     assert sorted(r["run"] for r in j.rows.values()) == [0, 1] and all(r["status"] == "ok" for r in j.rows.values())
     j.close()
     # resumed on a pool: the aborting run kills its worker (recorded as failed), the others are kept or run

@@ -6,6 +6,7 @@ the builtin that best describes it, so callers can catch either.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 
 class ArmCosimError(Exception):
@@ -21,12 +22,18 @@ class ScenarioError(ArmCosimError, ValueError):
         The scenario file the problems were found in.
     problems : sequence of str
         One line per problem, each naming the key path and what was expected.
+    note : str, optional
+        A line after the problems (what is checked once they are fixed).
+    partial : Scenario, optional
+        What could be read despite the problems (the components whose FMUs were found),
+        so the caller can check it against the FMUs too and report everything at once.
     """
 
-    def __init__(self, path: str, problems: Sequence[str], *, note: str | None = None):
+    def __init__(self, path: str, problems: Sequence[str], *, note: str | None = None, partial: Any = None):
         self.path = str(path)
         self.problems = list(problems)
         self.note = note
+        self.partial = partial
         n = len(self.problems)
         head = f"{self.path}: {n} problem{'s' if n != 1 else ''} found"
         text = head + ":\n" + "\n".join(f"  - {p}" for p in self.problems)
@@ -48,14 +55,18 @@ class StepError(ArmCosimError, RuntimeError):
         FMI status name (``"error"``, ``"discard"``, ``"fatal"``) or ``"non-finite"``.
     variable : str or None
         The variable involved, if any.
+    result : SimulationResult or None
+        The partial result up to the last complete communication point (set by the
+        :class:`~armcosim.master.Execution` that raises it).
     """
 
     def __init__(self, message: str, *, component: str, time: float, status: str,
-                 variable: str | None = None):
+                 variable: str | None = None, result: Any = None):
         self.component = component
         self.time = time
         self.status = status
         self.variable = variable
+        self.result = result
         super().__init__(message)
 
 

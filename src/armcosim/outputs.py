@@ -65,6 +65,8 @@ class OutputError(ArmCosimError, ValueError):
         self.path = str(path)
         self.reason = reason
         self.during_run = during_run
+        #: The partial result of a run that failed writing (set by the master), else None.
+        self.result = None
         super().__init__(f"{self.path}: {reason}")
 
 

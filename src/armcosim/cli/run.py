@@ -65,7 +65,7 @@ def run(args) -> int:
                   file=sys.stderr)
         return exit_code_for(e)
     except StepError as e:
-        res = getattr(e, "result", None)
+        res = e.result
         if args.debug:
             raise
         print(f"armcosim run: error: {e}", file=sys.stderr)

@@ -48,7 +48,7 @@ def check_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None
         try:
             sc = load_scenario(scenario, stop=stop, step=step, algorithm=algorithm, set=set, fmu_path=fmu_path)
         except ScenarioError as err:
-            partial = getattr(err, "partial", None)
+            partial = err.partial
             if partial is None:
                 raise
             # the file has problems of its own; check what can be checked against the FMUs
@@ -141,7 +141,7 @@ def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None =
                 with ex:
                     result = ex.run()
             except (StepError, OutputError) as e:
-                _finish(writer, getattr(e, "result", None), e)
+                _finish(writer, e.result, e)
                 raise
             except KeyboardInterrupt:
                 res = ex.result

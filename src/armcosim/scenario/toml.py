@@ -257,11 +257,9 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
                       fmu_path=list(fmu_path or []), ssp_dir=ssp_dir,
                       overrides=overrides, text=None if ssp_dir is not None else raw_bytes.decode("utf-8-sig"))
     if chk.problems:
-        err = ScenarioError(str(path), chk.problems,
+        raise ScenarioError(str(path), chk.problems, partial=chk.partial,
                             note="(variables, causalities, units and values are checked against the FMUs' "
                                  "modelDescriptions once these are fixed)")
-        err.partial = chk.partial
-        raise err
     assert scenario is not None
     return scenario
 

@@ -163,7 +163,7 @@ def run_one(task: Mapping[str, Any], *, stop: list | None = None) -> dict[str, A
             result = ex.run()
     except StepError as e:
         row["status"], row["message"] = "failed", _one_line(e)
-        result = getattr(e, "result", None)
+        result = e.result
     except ArmCosimError as e:
         row["status"], row["message"] = "failed", _one_line(e)
     except Exception as e:  # noqa: BLE001 - recorded in the row; one run must not stop the sweep

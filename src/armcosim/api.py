@@ -73,7 +73,7 @@ def overlay(results, names=(), *, out=None, title=None, events=True, overwrite=F
 def toml_dumps(doc: Mapping[str, Any]) -> str:
     """A scenario document as TOML text (tables, arrays of tables, scalars, arrays): what
     :func:`tomllib.loads` reads back into the same document."""
-    from .scenario.ssp import _toml_key, _toml_value
+    from .scenario.ssp import toml_key, toml_value
 
     lines: list[str] = []
 
@@ -83,9 +83,9 @@ def toml_dumps(doc: Mapping[str, Any]) -> str:
     def emit(table: Mapping[str, Any], prefix: str) -> None:
         for k, v in table.items():
             if not isinstance(v, Mapping) and not is_tables(v):
-                lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
+                lines.append(f"{toml_key(k)} = {toml_value(v)}")
         for k, v in table.items():
-            name = f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k)
+            name = f"{prefix}.{toml_key(k)}" if prefix else toml_key(k)
             if isinstance(v, Mapping):
                 lines.extend(["", f"[{name}]"])
                 emit(v, name)
@@ -105,8 +105,8 @@ def scenario_document(scenario) -> dict:
     if doc is None:
         p = Path(scenario.path)
         if p.suffix.lower() == ".ssp":
-            from .scenario.toml import _ssp_document
-            doc = _ssp_document(p, scenario.sha256)[0]
+            from .scenario.toml import ssp_document
+            doc = ssp_document(p, scenario.sha256)[0]
         else:
             raw = p.read_bytes()
             if hashlib.sha256(raw).hexdigest() != scenario.sha256:
@@ -131,7 +131,7 @@ def load_scenario_text(text: str | None = None, *, path: str | os.PathLike, docu
     would be (FMUs are looked up from ``path``'s folder); ``fmus``: ``{component: file}``
     replaces the FMU files named in the text; ``check``: also check against the FMUs.
     """
-    from .scenario.toml import _build, _Checker
+    from .scenario.toml import build_scenario, Checker
 
     path = Path(path)
     if document is None:
@@ -154,12 +154,12 @@ def load_scenario_text(text: str | None = None, *, path: str | os.PathLike, docu
         overrides["set"] = dict(set)
     if fmu_path:
         overrides["fmu_path"] = [str(p) for p in fmu_path]
-    chk = _Checker(path)
+    chk = Checker(path)
     for p in fmu_path or ():
         if not Path(p).is_dir():
             chk.add("fmu_path", f"{p}: {'is not a folder' if Path(p).exists() else 'no such folder'}; "
                                 "expected a folder to search for FMUs")
-    sc = _build(doc, path=path, sha=sha, chk=chk, stop=stop, step=step, algorithm=algorithm, set_=set,
+    sc = build_scenario(doc, path=path, sha=sha, chk=chk, stop=stop, step=step, algorithm=algorithm, set_=set,
                 fmu_path=list(fmu_path or []), overrides=overrides, text=text)
     if chk.problems:
         raise ScenarioError(origin or str(path), chk.problems,

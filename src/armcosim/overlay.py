@@ -94,9 +94,9 @@ def plot_variables(results: Sequence, names: Sequence[str], *, out: str | os.Pat
     names = list(names) or default_names(res)
     missing = [n for n in names if not any(n in r for r in res)]
     if missing:
-        from .results import _suggest_column
+        from .results import suggest_column
         cols = res[0].columns
-        raise KeyError("; ".join(f"{n!r} is not recorded in any of the runs{_suggest_column(n, cols)}"
+        raise KeyError("; ".join(f"{n!r} is not recorded in any of the runs{suggest_column(n, cols)}"
                                  for n in missing))
     seen: dict[str, int] = {}
     labels = [_label(r, folder, seen) for r, folder in pairs]

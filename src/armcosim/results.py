@@ -83,7 +83,7 @@ class SimulationResult:
         cols = vector_columns(names, name)
         if cols:
             return self.vector(name)
-        raise KeyError(f"{name!r} is not a recorded column or vector{_suggest_column(name, names)}")
+        raise KeyError(f"{name!r} is not a recorded column or vector{suggest_column(name, names)}")
 
     def __contains__(self, name: object) -> bool:
         names = self.data.dtype.names or ()
@@ -94,7 +94,7 @@ class SimulationResult:
         cols = vector_columns(self.data.dtype.names or (), name)
         if not cols:
             raise KeyError(f"{name!r} has no recorded elements {name}[1], {name}[2], ..."
-                           f"{_suggest_column(name, self.data.dtype.names or ())}")
+                           f"{suggest_column(name, self.data.dtype.names or ())}")
         return np.column_stack([self.data[c] for c in cols])
 
     def expand(self, names: Sequence[str]) -> list[str]:
@@ -108,7 +108,7 @@ class SimulationResult:
             elif vector_columns(cols, n):
                 out += vector_columns(cols, n)
             else:
-                raise KeyError(f"{n!r} is not a recorded column or vector{_suggest_column(n, cols)}")
+                raise KeyError(f"{n!r} is not a recorded column or vector{suggest_column(n, cols)}")
         return out
 
     @property
@@ -125,7 +125,7 @@ class SimulationResult:
             return units[name]
         cols = vector_columns(self.columns, name)
         if not cols:
-            raise KeyError(f"{name!r} is not a recorded column or vector{_suggest_column(name, self.columns)}")
+            raise KeyError(f"{name!r} is not a recorded column or vector{suggest_column(name, self.columns)}")
         return units[cols[0]]
 
     @property
@@ -211,7 +211,7 @@ def vector_columns(columns: Sequence[str], name: str) -> list[str]:
     return [c for _, c in sorted(found)]
 
 
-def _suggest_column(name: str, columns: Sequence[str]) -> str:
+def suggest_column(name: str, columns: Sequence[str]) -> str:
     import difflib
 
     bases = sorted({c.split("[", 1)[0] for c in columns})

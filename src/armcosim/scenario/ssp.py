@@ -314,11 +314,11 @@ def _document(data: dict, fmu_dir: Path, path: Path) -> dict:
     return doc
 
 
-def _toml_key(key: str) -> str:
+def toml_key(key: str) -> str:
     return key if key.replace("_", "").replace("-", "").isalnum() else '"' + key.replace('"', '\\"') + '"'
 
 
-def _toml_value(value) -> str:
+def toml_value(value) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
@@ -332,7 +332,7 @@ def _toml_value(value) -> str:
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
     raise TypeError(f"cannot write {type(value).__name__} {value!r} to TOML")
 
 
@@ -341,15 +341,15 @@ def document_to_toml(doc: dict, *, header: str = "") -> str:
     lines = [f"# {line}" for line in header.splitlines()]
     for key, value in doc.items():
         if not isinstance(value, (dict, list)):
-            lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
+            lines.append(f"{toml_key(key)} = {toml_value(value)}")
     for name, comp in doc.get("components", {}).items():
-        lines += ["", f"[components.{_toml_key(name)}]"]
-        lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in comp.items() if k != "parameters"]
+        lines += ["", f"[components.{toml_key(name)}]"]
+        lines += [f"{toml_key(k)} = {toml_value(v)}" for k, v in comp.items() if k != "parameters"]
         if comp.get("parameters"):
-            lines.append(f"[components.{_toml_key(name)}.parameters]")
-            lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in comp["parameters"].items()]
+            lines.append(f"[components.{toml_key(name)}.parameters]")
+            lines += [f"{toml_key(k)} = {toml_value(v)}" for k, v in comp["parameters"].items()]
     for c in doc.get("connections", []):
-        lines += ["", "[[connections]]"] + [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in c.items()]
+        lines += ["", "[[connections]]"] + [f"{toml_key(k)} = {toml_value(v)}" for k, v in c.items()]
     if doc.get("experiment"):
-        lines += ["", "[experiment]"] + [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in doc["experiment"].items()]
+        lines += ["", "[experiment]"] + [f"{toml_key(k)} = {toml_value(v)}" for k, v in doc["experiment"].items()]
     return "\n".join(lines) + "\n"

@@ -110,7 +110,7 @@ def parse_override_value(text: str) -> Value | list[Value]:
 # --------------------------------------------------------------------------- loader
 
 
-class _Checker:
+class Checker:
     """Collects problems, each prefixed with the file name."""
 
     def __init__(self, path: Path):
@@ -146,7 +146,7 @@ class _Checker:
         return float(v)
 
 
-def _split_ref(ref: Any, where: str, chk: _Checker, components: Sequence[str]) -> tuple[str, str] | None:
+def _split_ref(ref: Any, where: str, chk: Checker, components: Sequence[str]) -> tuple[str, str] | None:
     """Check an ``"instance.variable"`` string and split it."""
     if not isinstance(ref, str):
         chk.add(where, f"expected a string \"instance.variable\", got {_type_name(ref)} {_show(ref)}")
@@ -162,7 +162,7 @@ def _split_ref(ref: Any, where: str, chk: _Checker, components: Sequence[str]) -
     return comp, var
 
 
-def _expand_value(component: str, variable: str, value: Any, origin: str, chk: _Checker) -> list[Setting]:
+def _expand_value(component: str, variable: str, value: Any, origin: str, chk: Checker) -> list[Setting]:
     """Expand ``kp = [1, 2]`` into ``kp[1] = 1, kp[2] = 2``; check scalar types."""
     if isinstance(value, list):
         if not value:
@@ -220,7 +220,7 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
         expected.
     """
     path = Path(path)
-    chk = _Checker(path)
+    chk = Checker(path)
     from ..safeio import FileRefused, read_regular
     try:      # a regular file only (no device, FIFO, folder); a TOML file at most ARMCOSIM_MAX_TEXT_BYTES
         raw_bytes = read_regular(path, "scenario file", max_bytes=0 if path.suffix.lower() == ".ssp" else None)
@@ -231,7 +231,7 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
         # an SSP 1.0 archive: its SSD becomes the same document a TOML file parses to, and
         # its FMUs are taken from the folder they were extracted to, only (a file beside the
         # .ssp never replaces one inside it); extracted once per process and content
-        doc, ssp_dir = _ssp_document(path, hashlib.sha256(raw_bytes).hexdigest())
+        doc, ssp_dir = ssp_document(path, hashlib.sha256(raw_bytes).hexdigest())
     else:
         try:
             # utf-8-sig: a byte-order mark (Windows editors write one) is not a TOML statement
@@ -252,7 +252,7 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
             if not Path(p).is_dir():
                 chk.add("--fmu-path", f"{p}: {'is not a folder' if Path(p).exists() else 'no such folder'}; "
                                       "expected a folder to search for FMUs")
-    scenario = _build(doc, path=path, sha=hashlib.sha256(raw_bytes).hexdigest(), chk=chk,
+    scenario = build_scenario(doc, path=path, sha=hashlib.sha256(raw_bytes).hexdigest(), chk=chk,
                       stop=stop, step=step, algorithm=algorithm, set_=set,
                       fmu_path=list(fmu_path or []), ssp_dir=ssp_dir,
                       overrides=overrides, text=None if ssp_dir is not None else raw_bytes.decode("utf-8-sig"))
@@ -268,7 +268,7 @@ _SSP_CACHE: dict[tuple[str, str], tuple[dict, Path]] = {}
 _SSP_LOCK = threading.Lock()
 
 
-def _ssp_document(path: Path, sha: str) -> tuple[dict, Path]:
+def ssp_document(path: Path, sha: str) -> tuple[dict, Path]:
     """The scenario document of an SSP and its extraction folder, once per process and content."""
     from .ssp import scenario_document_from_ssp
     key = (str(path.resolve()), sha)
@@ -279,7 +279,7 @@ def _ssp_document(path: Path, sha: str) -> tuple[dict, Path]:
     return copy.deepcopy(hit[0]), hit[1]
 
 
-def _build(doc: dict, *, path: Path, sha: str, chk: _Checker, stop, step, algorithm, set_, fmu_path,
+def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step, algorithm, set_, fmu_path,
            overrides: dict, ssp_dir: Path | None = None, text: str | None = None) -> Scenario | None:
     document = MappingProxyType(_freeze(copy.deepcopy(doc)))   # as read, before overrides (Scenario.document)
     chk.unknown_keys(doc, _TOP_KEYS, "")

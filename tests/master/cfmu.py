@@ -27,6 +27,7 @@ _VARS = {
         ("u", 0, "Real", "input", "continuous", {}, "0"),
         ("y", 1, "Real", "output", "continuous", {"initial": "calculated"}, None),
         ("x0", 2, "Real", "parameter", "fixed", {"initial": "exact"}, "0"),
+        ("warn_time", 3, "Real", "parameter", "fixed", {"initial": "exact"}, "1e300"),
     ],
     "source": [
         ("y", 0, "Real", "output", "continuous", {"initial": "calculated"}, None),

@@ -115,7 +115,8 @@ def test_two_cli_runs_into_one_folder_at_once(fmu_dir, write_scenario, tmp_path)
     """Issue 15 item 1: two runs into the same --out at once gave one CSV with lines of both."""
     path = _chain(write_scenario, stop=20.0, step=1e-4)
     out = tmp_path / "both"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    # the Python stepping loop: the compiled one (master/fastloop.py) ends the first run before the second starts
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "ARMCOSIM_FASTLOOP": "0"}
     cmd = [sys.executable, "-m", "armcosim.cli", "run", str(path), "--out", str(out), "--quiet", "--no-progress"]
     a = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_for(out / "run.json")

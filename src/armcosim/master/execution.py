@@ -47,6 +47,7 @@ from .. import provenance as _provenance
 from ..errors import StepError
 from ..outputs import OutputError
 from .algorithms import Op, get_algorithm
+from .fastloop import FastLoop
 from .fmi import log as fmu_log
 from .fmi.binding import TYPE_FUN, raw_function
 from .fmi.cache import extract
@@ -154,6 +155,7 @@ class Execution:
         self._events_applied: list[dict] = []
         self._init_passes = 0
         self._init_converged = True
+        self.stepping_loop = "python"   # "compiled" once master/fastloop.py made steps
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -692,9 +694,18 @@ class Execution:
             self._after_point(0, t_start, every)
             if stop[0]:
                 raise KeyboardInterrupt
+            # native FMUs only: event-free stretches run in C (fastloop.py; None -> this loop)
+            fast = None if multirate else FastLoop.create(self, prop, adv, events, rec, every)
             while k < N:
                 k_end = min(N, k + chunk)
                 while k < k_end:
+                    if fast is not None:
+                        k = fast.run(k, k_end)
+                        t_now = t_start + k * h
+                        if stop[0]:
+                            raise KeyboardInterrupt
+                        if k == k_end:
+                            break
                     prop, adv = plan_for(k) if multirate else (prop, adv)
                     t_now = t_start + k * h
                     tk.value = t_now
@@ -965,6 +976,7 @@ class Execution:
             "plan": {"propagate": [f"{o.kind} {o.component}" for o in self.plan.propagate],
                      "advance": [f"{o.kind} {o.component}" for o in self.plan.advance]},
             "initialization": {"passes": self._init_passes, "converged": self._init_converged},
+            "stepping_loop": self.stepping_loop,
             "wall_time_s": wall,
             "component_time_s": spent,
             "master_time_s": max(0.0, wall - spent),

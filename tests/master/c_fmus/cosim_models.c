@@ -6,7 +6,8 @@
  *
  *   Gain        y = bypass ? u : k*u            0 u (in)  1 y (out, deps u,bypass)  2 k (tunable)  3 bypass (Boolean in)
  *   Integrator  x' = u, y = x (explicit Euler,   0 u (in)  1 y (out, no deps)      2 x0 (fixed)
- *               exact for inputs held over a step)
+ *               exact for inputs held over a step) 3 warn_time (fixed): the step that ends after it
+ *                                                  returns fmi2Warning (once, with a log line)
  *   Source      y = offset + slope*t             0 y (out) 1 offset 2 slope 3 fail_time 4 nan_time
  *               fails (fmi2Error + log) on a     5 steps (Integer out) 6 odd (Boolean out) 7 enabled (Boolean param)
  *               step that ends after fail_time   8 mode (Integer param, y += mode)
@@ -24,6 +25,7 @@ typedef struct {
     double r[16];
     int i[16];
     int failed;
+    int warned;
 } Inst;
 
 #define LOG(inst, status, cat, ...) \
@@ -32,7 +34,7 @@ typedef struct {
 #if defined(MODEL_GAIN)
 enum { NR = 3, NI = 4 };           /* reals 0..2, booleans at 3 */
 #elif defined(MODEL_INTEGRATOR)
-enum { NR = 3, NI = 0 };
+enum { NR = 4, NI = 0 };
 #elif defined(MODEL_SOURCE)
 enum { NR = 5, NI = 9 };           /* reals 0..4, ints/bools 5..8 */
 #else
@@ -62,6 +64,8 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     strncpy(s->name, name ? name : "?", sizeof(s->name) - 1);
 #if defined(MODEL_GAIN)
     s->r[2] = 1.0;
+#elif defined(MODEL_INTEGRATOR)
+    s->r[3] = 1e300;
 #elif defined(MODEL_SOURCE)
     s->r[2] = 1.0; s->r[3] = 1e300; s->r[4] = 1e300; s->i[7] = 1;
 #endif
@@ -158,6 +162,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noPri
     if (s->failed) return fmi2Error;
 #if defined(MODEL_INTEGRATOR)
     s->r[1] += h * s->r[0];
+    if (!s->warned && t + h > s->r[3] * (1.0 + 1e-12)) {
+        s->warned = 1;
+        s->time = t + h;
+        LOG(s, fmi2Warning, "logStatusWarning", "simulated warning in step from t=%g to t=%g (warn_time=%g)", t, t + h, s->r[3]);
+        return fmi2Warning;
+    }
 #elif defined(MODEL_SOURCE)
     if (t + h > s->r[3] * (1.0 + 1e-12)) {
         s->failed = 1;

@@ -1,0 +1,321 @@
+"""The compiled stepping loop for systems of native FMI 2.0 co-simulation FMUs.
+
+On native FMUs the master's Python loop costs an order of magnitude more than the FMUs' own
+work (ctypes dispatch and bookkeeping, about 2 µs per FMI call).  :class:`FastLoop` hands
+the plan the master compiled (``Execution._compile``: the same ``fmi2GetReal`` /
+``fmi2SetReal`` / ``fmi2DoStep`` calls on the same instances, value references and store
+slots, in the same order) to a small C loop (``fastloop.c``, shipped with the package) for
+each stretch of communication steps with no event.  The results are bit-identical to the
+Python loop's: the same calls, the same copies, the same time arithmetic.
+
+Python still does everything around it: initialisation, events (the C loop stops before
+each event's point and the Python loop makes that step), observers, the progress bar, the
+stop flag and streaming (every chunk), and the error messages: each non-OK FMI status is
+handed back with the call and the step and goes through ``Execution._fail`` (a warning is
+logged there and the C loop resumes at the next call), a non-finite value through
+``Execution._nonfinite`` -- the same :class:`~armcosim.errors.StepError` as the Python loop.
+
+When it is used
+---------------
+Every component an FMI 2.0 co-simulation FMU that is not a pythonfmu one (no
+``resources/slavemodule.txt``, generationTool not PythonFMU), one rate (no
+``step_multiple``), no Integer/Boolean input set along a connection, no observer, the
+environment variable ``ARMCOSIM_FASTLOOP`` not ``0``, and a C compiler (``$CC``, ``cc`` or
+``gcc``) that builds ``fastloop.c``.  Otherwise the Python loop runs, and one debug line on
+the ``armcosim.master`` logger says why.
+
+The library is built once per source version into ``$XDG_CACHE_HOME/armcosim/fastloop``
+(default ``~/.cache/armcosim/fastloop``; ``ARMCOSIM_FASTLOOP_CACHE`` overrides), named by
+the source's SHA-256 and written atomically, so concurrent first uses are safe.
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import logging
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+from ctypes import POINTER, Structure, c_double, c_int, c_long, c_size_t, c_uint, c_void_p
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["FastLoop", "library", "SOURCE", "ENV"]
+
+log = logging.getLogger("armcosim.master")
+
+SOURCE = Path(__file__).with_name("fastloop.c")
+ENV = "ARMCOSIM_FASTLOOP"
+_CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-D_POSIX_C_SOURCE=199309L")
+
+OP_GET, OP_SET, OP_STEP, OP_GET_INT = 0, 1, 2, 3
+PH_ADVANCE, PH_PROPAGATE, PH_RECORD = 0, 1, 2
+
+
+class FastOp(Structure):
+    _fields_ = [("kind", c_int), ("comp_index", c_int), ("fn", c_void_p), ("comp", c_void_p),
+                ("vr", POINTER(c_uint)), ("n", c_size_t), ("values", POINTER(c_double)),
+                ("index", POINTER(c_long)), ("target", POINTER(c_double)), ("h", c_double),
+                ("ivalues", POINTER(c_int))]
+
+
+class FastRun(Structure):
+    _fields_ = [("adv", POINTER(FastOp)), ("nadv", c_int), ("prop", POINTER(FastOp)), ("nprop", c_int),
+                ("rec_ops", POINTER(FastOp)), ("nrec_ops", c_int),
+                ("t_start", c_double), ("h", c_double), ("n_total", c_long), ("every", c_long),
+                ("S", POINTER(c_double)), ("nS", c_long), ("E", POINTER(c_double)), ("nE", c_long),
+                ("rec", POINTER(c_double)), ("rec_rows", c_long), ("timing", c_int),
+                ("nrec", c_long), ("spent", POINTER(c_double)),
+                ("status", c_int), ("phase", c_int), ("op", c_int), ("k", c_long)]
+
+
+def _cache_dir() -> Path:
+    if os.environ.get("ARMCOSIM_FASTLOOP_CACHE"):
+        return Path(os.environ["ARMCOSIM_FASTLOOP_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "armcosim" / "fastloop"
+
+
+def _compiler() -> str | None:
+    for cc in (os.environ.get("CC"), "cc", "gcc"):
+        if cc and shutil.which(cc):
+            return cc
+    return None
+
+
+@functools.lru_cache(maxsize=None)
+def _load(cache: str) -> tuple[ctypes.CDLL | None, str]:
+    """Build (if not cached) and load the loop library: ``(dll, "")`` or ``(None, why not)``."""
+    try:
+        src = SOURCE.read_bytes()
+    except OSError as e:
+        return None, f"cannot read {SOURCE}: {e}"
+    key = hashlib.sha256(src + " ".join(_CFLAGS).encode()).hexdigest()[:20]
+    lib = Path(cache) / f"fastloop-{key}-{platform.machine()}.so"
+    if not lib.is_file():
+        cc = _compiler()
+        if cc is None:
+            return None, "no C compiler found ($CC, cc, gcc)"
+        try:
+            lib.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=".fastloop-", suffix=".so", dir=lib.parent)
+            os.close(fd)
+        except OSError as e:
+            return None, f"cannot write the cache {lib.parent}: {e}"
+        try:
+            done = subprocess.run([cc, *_CFLAGS, str(SOURCE), "-o", tmp, "-lm"], capture_output=True,
+                                  text=True, timeout=120)
+            if done.returncode != 0:
+                return None, f"{cc} failed on {SOURCE.name}: {(done.stderr or done.stdout).strip()[:400]}"
+            os.replace(tmp, lib)
+        except (OSError, subprocess.SubprocessError) as e:
+            return None, f"{cc} failed on {SOURCE.name}: {e}"
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    try:
+        dll = ctypes.CDLL(str(lib))
+        fun = dll.fastloop_run
+    except (OSError, AttributeError) as e:
+        return None, f"cannot load {lib}: {e}"
+    fun.restype = c_int
+    fun.argtypes = [POINTER(FastRun), c_long, c_int, c_int]
+    return dll, ""
+
+
+def library() -> tuple[ctypes.CDLL | None, str]:
+    """The compiled loop library for the current cache directory: ``(dll, "")`` or ``(None, reason)``."""
+    return _load(str(_cache_dir()))
+
+
+def _is_pythonfmu(c) -> bool:
+    if (c.info.generation_tool or "").startswith("PythonFMU") or c.python:
+        return True
+    return c.unzip is not None and (Path(c.unzip) / "resources" / "slavemodule.txt").exists()
+
+
+def _addr(f) -> int:
+    return ctypes.cast(f, c_void_p).value
+
+
+def why_not(ex) -> str | None:
+    """Why the system of Execution ``ex`` cannot use the compiled loop (None: it can)."""
+    if os.environ.get(ENV, "1").strip() == "0":
+        return f"{ENV}=0"
+    if ex.observers:
+        return "an observer is notified at every step"
+    for c in ex._comps:
+        if getattr(c.info, "fmi_version", "2.0") not in ("2.0", None) or \
+                getattr(c.info, "kind", "cs") not in ("cs", "CoSimulation", None):
+            return f"{c.name} is not an FMI 2.0 co-simulation FMU"
+        if "fmi2DoStep" not in c.fn or c.fn.get("fmi2DoStep") is None:
+            return f"{c.name} has no fmi2DoStep"
+        if _is_pythonfmu(c):
+            return f"{c.name} is a pythonfmu FMU"
+        if c.mult != 1:
+            return f"{c.name} steps every {c.mult} communication steps (multirate)"
+    return None
+
+
+class FastLoop:
+    """The compiled plan of one :class:`~armcosim.master.Execution` run.
+
+    Use :meth:`create` (returns None, with a debug log line, when the system does not
+    qualify), then :meth:`run` for each stretch of steps.
+    """
+
+    def __init__(self, ex, dll, prop, adv, events, rec, every: int):
+        self.ex = ex
+        self._fun = dll.fastloop_run
+        self._keep: list = []
+        self._phase_ops = {PH_ADVANCE: adv, PH_PROPAGATE: prop, PH_RECORD: ex.record_ops}
+        self._adv = self._ops(adv, step_ok=True)
+        self._prop = self._ops(prop)
+        self._rec_ops = self._ops([(r[0], None, r[1], r[2], r[3], r[4], False, None) for r in ex.record_ops],
+                                  record=True)
+        self._events = sorted(events)
+        sysm = ex.system
+        exp = sysm.experiment
+        S, E = ex.S, ex.E
+        self._spent = np.zeros(len(ex._comps))
+        self._rec = rec
+        r = self.r = FastRun()
+        r.adv, r.nadv = self._adv, len(adv)
+        r.prop, r.nprop = self._prop, len(prop)
+        r.rec_ops, r.nrec_ops = self._rec_ops, len(ex.record_ops)
+        r.t_start, r.h, r.n_total, r.every = exp.start, exp.step, exp.n_steps, every
+        r.S, r.nS = S.ctypes.data_as(POINTER(c_double)), len(S)
+        r.E, r.nE = E.ctypes.data_as(POINTER(c_double)), len(E)
+        assert rec.flags.c_contiguous and rec.dtype == np.float64 and rec.shape[1] == 1 + len(S) + len(E)
+        r.rec, r.rec_rows = rec.ctypes.data_as(POINTER(c_double)), rec.shape[0]
+        r.timing = 1
+        r.spent = self._spent.ctypes.data_as(POINTER(c_double))
+
+    # ------------------------------------------------------------------ building
+
+    @classmethod
+    def create(cls, ex, prop, adv, events, rec, every: int) -> "FastLoop | None":
+        """A FastLoop for ``ex``'s compiled plan, or None (logged at debug level) if it does not qualify."""
+        why = why_not(ex)
+        if why is None:
+            dll, why = library()
+            if dll is not None:
+                try:
+                    return cls(ex, dll, prop, adv, events, rec, every)
+                except _NotHandled as e:
+                    why = str(e)
+        log.debug("compiled stepping loop not used (Python loop instead): %s", why)
+        return None
+
+    def _ops(self, compiled, *, step_ok: bool = False, record: bool = False):
+        ex = self.ex
+        arr = (FastOp * max(1, len(compiled)))()
+        for o, (ci, pre, call, post, label, names, is_step, _buf) in zip(arr, compiled):
+            c = ex._comps[ci]
+            o.comp_index = ci
+            if is_step:
+                if not step_ok:
+                    raise _NotHandled("a step outside the advance")
+                o.kind, o.fn, o.comp, o.h = OP_STEP, _addr(c.fn["fmi2DoStep"]), c.cc.value, c.h.value
+                continue
+            if label not in ("fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2GetBoolean"):
+                raise _NotHandled(f"{c.name}: {label} (the compiled loop sets Real variables only)")
+            f, cc, vr, nn, ptr = call.func, *call.args
+            if _addr(f) != _addr(c.fn[label]) or cc.value != c.cc.value:
+                raise _NotHandled(f"{c.name}: {label} is not a direct FMI call")
+            if label != "fmi2GetReal" and label != "fmi2SetReal":
+                # functools.partial(S.put or E.put, idx, ibuf) after a get into the int32 buffer ibuf
+                target = ex.E if record else ex.S
+                if not (isinstance(post, functools.partial) and post.func == target.put and pre is None
+                        and isinstance(post.args[1], np.ndarray) and post.args[1].dtype == np.int32
+                        and post.args[1].ctypes.data == ctypes.cast(ptr, c_void_p).value):
+                    raise _NotHandled(f"{c.name}: {label} with an unknown conversion")
+                idx = np.ascontiguousarray(post.args[0], dtype=np.int64)
+                self._keep.append((vr, ptr, idx))
+                o.kind, o.fn, o.comp, o.vr, o.n = OP_GET_INT, _addr(f), cc.value, vr, nn.value
+                o.ivalues = ctypes.cast(ptr, POINTER(c_int))
+                o.index = idx.ctypes.data_as(POINTER(c_long))
+                o.target = target.ctypes.data_as(POINTER(c_double))
+                continue
+            o.kind = OP_GET if label == "fmi2GetReal" else OP_SET
+            o.fn, o.comp, o.vr, o.n = _addr(f), cc.value, vr, nn.value
+            o.values = ctypes.cast(ptr, POINTER(c_double))
+            self._keep.append((vr, ptr))
+            if o.kind == OP_SET and pre is not None:       # functools.partial(S.take, src, None, buf)
+                if not (isinstance(pre, functools.partial) and pre.func == ex.S.take):
+                    raise _NotHandled(f"{c.name}: {label} with an unknown gather")
+                src = np.ascontiguousarray(pre.args[0], dtype=np.int64)
+                self._keep.append(src)
+                o.index = src.ctypes.data_as(POINTER(c_long))
+            elif o.kind == OP_GET and post is not None:    # functools.partial(E.put, idx, buf)
+                if not (record and isinstance(post, functools.partial) and post.func == ex.E.put):
+                    raise _NotHandled(f"{c.name}: {label} with an unknown scatter")
+                idx = np.ascontiguousarray(post.args[0], dtype=np.int64)
+                self._keep.append(idx)
+                o.index = idx.ctypes.data_as(POINTER(c_long))
+                o.target = ex.E.ctypes.data_as(POINTER(c_double))
+            elif pre is not None or post is not None:
+                raise _NotHandled(f"{c.name}: {label} with a conversion step")
+        if ctypes.sizeof(c_long) != 8:
+            raise _NotHandled("C long is not 64 bits")
+        return arr
+
+    # ------------------------------------------------------------------ running
+
+    def run(self, k: int, k_end: int) -> int:
+        """Make the steps from point ``k`` up to ``k_end`` or the step before the next event's point.
+
+        Returns the point reached.  An FMI error or a non-finite value raises the Python
+        loop's StepError (the recording holds the same rows as the Python loop's would).
+        """
+        for e in self._events:             # the step onto an event's point is the Python loop's
+            if e > k:
+                k_end = min(k_end, e - 1)
+                break
+        if k_end <= k:
+            return k
+        ex = self.ex
+        ex.stepping_loop = "compiled"
+        r = self.r
+        r.k = k
+        r.nrec = ex._nrec
+        phase = op = 0
+        spent = self._spent
+        try:
+            while True:
+                st = self._fun(r, k_end, phase, op)
+                ex._nrec = r.nrec
+                if st == 0:
+                    return r.k
+                kk = r.k
+                t_step = ex.system.experiment.start + kk * ex.system.experiment.step
+                t_point = ex.system.experiment.start + (kk + 1) * ex.system.experiment.step
+                if st == -1:
+                    ex._nonfinite(kk, t_step, int(r.every))
+                if st == -2:
+                    ex._nonfinite(kk, t_step, int(r.every), extra=True)
+                ci, _pre, _call, _post, label, names, is_step, *_ = self._entry(r.phase, r.op)
+                if is_step:
+                    hh = ex._comps[ci].h.value
+                    ex._fail(st, ci, f"fmi2DoStep(t={t_step:.9g}, h={hh:.9g})", (), t_step)
+                else:
+                    ex._fail(st, ci, label, names, t_point)
+                phase, op = r.phase, r.op + 1          # a warning: resume at the next call
+        finally:
+            for i, x in enumerate(spent):
+                ex._spent[i] += float(x)
+            spent[:] = 0.0
+
+    def _entry(self, phase: int, op: int) -> tuple:
+        if phase == PH_RECORD:
+            ci, call, post, label, names, *_ = self.ex.record_ops[op]
+            return (ci, None, call, post, label, names, False)
+        return self._phase_ops[phase][op]
+
+
+class _NotHandled(Exception):
+    """The compiled plan has an op the C loop does not make."""

@@ -1,0 +1,198 @@
+"""The compiled stepping loop (``armcosim.master.fastloop``) against the master's Python loop.
+
+Oracle: the Python loop of ``Execution.run`` on the same scenario (``ARMCOSIM_FASTLOOP=0``),
+which the rest of tests/master checks against analytic results.  Tolerance: none -- the C loop
+makes the same FMI calls with the same arguments in the same order and copies the same
+doubles, so every recorded column must be bit-identical (``np.array_equal``), and an error
+must give the same StepError (message, component, time, status, variable) and the same
+partial rows.  Each case also asserts which loop ran (``metadata["stepping_loop"]``), so a
+silent fallback cannot make these comparisons vacuous.
+
+The FMUs are the tiny C test FMUs of ``c_fmus/cosim_models.c`` (built by conftest.py).
+"""
+from __future__ import annotations
+
+import logging
+import os
+
+import numpy as np
+import pytest
+
+from armcosim.errors import StepError
+from armcosim.master import Execution, check_scenario, run_scenario
+from armcosim.master import fastloop
+from armcosim.master.observers import ValueObserver
+
+pytestmark = pytest.mark.integration
+
+# 3000 steps (more than one 256-step chunk of the master's loop), a feedthrough gain between
+# a source with Integer/Boolean outputs and an integrator
+CHAIN = """
+[experiment]
+stop = 3.0
+step = 0.001
+algorithm = "{algo}"
+[components.src]
+fmu = "CSource.fmu"
+parameters = {{ offset = 0.25, slope = -1.5, mode = 2 {src} }}
+[components.g]
+fmu = "CGain.fmu"
+parameters = {{ k = 3.0 }}
+[components.int]
+fmu = "CIntegrator.fmu"
+parameters = {{ x0 = 1.0 {int} }}
+[[connections]]
+from = "src.y"
+to = "g.u"
+[[connections]]
+from = "g.y"
+to = "int.u"
+"""
+
+EVENTS = """
+[[events]]
+time = 0.001
+set = { "g.k" = -2.0 }
+[[events]]
+time = 0.5
+set = { "g.k" = 7.5, "src.slope" = 0.5 }
+[[events]]
+time = 0.501
+set = { "g.k" = 1.0 }
+[[events]]
+time = 3.0
+set = { "g.k" = 4.0 }
+"""
+
+# recorded: exchanged outputs (Real, Integer, Boolean) and record-only variables (Real, Integer)
+OUTPUT = """
+[output]
+variables = ["src.y", "src.steps", "src.odd", "int.y", "g.k", "src.mode", "src.offset"]
+output_interval = {interval}
+"""
+
+
+def _run(path, fast: bool, monkeypatch, **kw):
+    monkeypatch.setenv(fastloop.ENV, "1" if fast else "0")
+    try:
+        r = run_scenario(path, progress=False, **kw)
+        return r, None
+    except StepError as e:
+        return e.result, e
+
+
+def _same(a, b) -> bool:
+    names = a.data.dtype.names
+    return names == b.data.dtype.names and len(a.data) == len(b.data) and \
+        all(np.array_equal(a.data[n], b.data[n], equal_nan=True) for n in names)
+
+
+def _compare(path, monkeypatch, **kw):
+    fast, ef = _run(path, True, monkeypatch, **kw)
+    slow, es = _run(path, False, monkeypatch, **kw)
+    assert fast.metadata["stepping_loop"] == "compiled"
+    assert slow.metadata["stepping_loop"] == "python"
+    assert _same(fast, slow)
+    assert (ef is None) == (es is None)
+    if ef is not None:
+        assert str(ef) == str(es)
+        assert (ef.component, ef.time, ef.status, ef.variable) == (es.component, es.time, es.status, es.variable)
+    assert fast.metadata["events_applied"] == slow.metadata["events_applied"]
+    return fast, ef
+
+
+@pytest.mark.parametrize("algo", ["jacobi", "gauss-seidel"])
+@pytest.mark.parametrize("extra", ["", "events", "output1", "output7", "events+output7"])
+def test_bit_identical_to_the_python_loop(fmu_dir, write_scenario, monkeypatch, algo, extra):
+    text = CHAIN.format(algo=algo, src="", int="")
+    if "events" in extra:
+        text += EVENTS
+    if "output" in extra:
+        text += OUTPUT.format(interval=0.001 * int(extra[-1]))  # 7 ms does not divide 3 s: stop row extra
+    r, e = _compare(write_scenario(text), monkeypatch)
+    assert e is None and r.metadata["status"] == "ok"
+    assert r["time"][-1] == 3.0
+    if "events" in extra:
+        assert len(r.metadata["events_applied"]) == 4
+
+
+def test_fmu_error_same_step_error_and_partial_rows(fmu_dir, write_scenario, monkeypatch):
+    path = write_scenario(CHAIN.format(algo="jacobi", src=", fail_time = 1.2345", int=""))
+    r, e = _compare(path, monkeypatch)
+    assert e is not None and e.component == "src" and e.status == "error"
+    assert str(e).startswith("src: fmi2DoStep(t=1.234, h=0.001) returned error at t = 1.234 s.")
+    assert r.partial and r["time"][-1] == pytest.approx(1.234)
+
+
+@pytest.mark.parametrize("interval", [1, 7])
+def test_non_finite_value_same_step_error_and_partial_rows(fmu_dir, write_scenario, monkeypatch, interval):
+    text = CHAIN.format(algo="jacobi", src=", nan_time = 2.0005", int="") + OUTPUT.format(interval=0.001 * interval)
+    r, e = _compare(write_scenario(text), monkeypatch)
+    assert e is not None and (e.component, e.variable, e.status) == ("src", "y", "non-finite")
+    assert str(e).startswith("src: output y is nan (non-finite) at t = 2.001 s.")
+    assert np.isnan(r["src.y"][-1]) and r["time"][-1] == pytest.approx(2.001)
+
+
+def test_warning_is_logged_and_the_run_goes_on(fmu_dir, write_scenario, monkeypatch, caplog):
+    path = write_scenario(CHAIN.format(algo="jacobi", src="", int=", warn_time = 0.7005") + EVENTS)
+    with caplog.at_level(logging.WARNING, logger="armcosim.fmu"):
+        r, e = _compare(path, monkeypatch)
+    assert e is None and r.metadata["status"] == "ok"
+    warned = [m.getMessage() for m in caplog.records if "fmi2DoStep returned warning" in m.getMessage()
+              or "returned warning" in m.getMessage()]
+    assert len(warned) == 2, warned          # once per run, the same text from both loops
+    assert warned[0] == warned[1] and "at t = 0.7 s" in warned[0]
+
+
+def _reason(caplog) -> list[str]:
+    return [m.getMessage() for m in caplog.records if "compiled stepping loop not used" in m.getMessage()]
+
+
+def test_fallback_env_var_observer_pythonfmu(fmu_dir, write_scenario, monkeypatch, caplog):
+    path = write_scenario(CHAIN.format(algo="jacobi", src="", int="") + EVENTS)
+    fast, _ = _run(path, True, monkeypatch)
+    caplog.set_level(logging.DEBUG, logger="armcosim.master")
+    slow, _ = _run(path, False, monkeypatch)
+    assert slow.metadata["stepping_loop"] == "python" and _same(fast, slow)
+    assert _reason(caplog) == ["compiled stepping loop not used (Python loop instead): ARMCOSIM_FASTLOOP=0"]
+
+    caplog.clear()
+    monkeypatch.delenv(fastloop.ENV)
+    obs = ValueObserver(["int.y"])
+    with Execution(check_scenario(path), observers=[obs], progress=False) as ex:
+        r = ex.run()
+    assert r.metadata["stepping_loop"] == "python" and _same(r, fast) and len(obs.times) == 3001
+    assert _reason(caplog) == ["compiled stepping loop not used (Python loop instead): an observer is "
+                               "notified at every step"]
+
+    caplog.clear()
+    mixed = write_scenario(CHAIN.format(algo="jacobi", src="", int="").replace('"CGain.fmu"',
+                                                                              '"AmMasterTestSlave.fmu"')
+                           .replace("k = 3.0", "fail_at = 100.0").replace("g.u", "g.u").replace(
+                               "stop = 3.0", "stop = 0.2"), name="mixed.toml")
+    r, e = _run(mixed, True, monkeypatch)
+    assert e is None and r.metadata["stepping_loop"] == "python"
+    assert _reason(caplog) == ["compiled stepping loop not used (Python loop instead): g is a pythonfmu FMU"]
+
+
+def test_no_compiler_falls_back_and_the_cache_is_keyed_by_the_source(fmu_dir, write_scenario, monkeypatch,
+                                                                       caplog, tmp_path):
+    path = write_scenario(CHAIN.format(algo="jacobi", src="", int=""))
+    # a fresh cache and no compiler on PATH
+    path_env = os.environ["PATH"]
+    monkeypatch.setenv("ARMCOSIM_FASTLOOP_CACHE", str(tmp_path / "nocc"))
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    monkeypatch.delenv("CC", raising=False)
+    caplog.set_level(logging.DEBUG, logger="armcosim.master")
+    r, _ = _run(path, True, monkeypatch)
+    assert r.metadata["stepping_loop"] == "python"
+    assert _reason(caplog) == ["compiled stepping loop not used (Python loop instead): no C compiler found "
+                               "($CC, cc, gcc)"]
+    monkeypatch.setenv("PATH", path_env)
+    # a fresh cache with a compiler: one library, named by the source hash, no temporary left
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("ARMCOSIM_FASTLOOP_CACHE", str(cache))
+    f, _ = _run(path, True, monkeypatch)
+    assert f.metadata["stepping_loop"] == "compiled" and _same(f, r)
+    libs = sorted(os.listdir(cache))
+    assert len(libs) == 1 and libs[0].startswith("fastloop-") and libs[0].endswith(".so"), libs

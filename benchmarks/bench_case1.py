@@ -10,7 +10,9 @@ Fotouhi case 1 (``scenarios/fotouhi_case1.toml``, 12 566 communication steps of 
 * through our master with the three pythonfmu FMUs;
 * with the C plant ``TwoLinkArmC`` (``scenarios/fotouhi_case1_cplant.toml``);
 * with all three blocks native (``scenarios/fotouhi_case1_native.toml``: TwoLinkArmC,
-  EllipseTrajectoryC, AdaptiveComputedTorqueC);
+  EllipseTrajectoryC, AdaptiveComputedTorqueC), stepped by the master's compiled loop
+  (``armcosim.master.fastloop``), and the same with the Python loop (``ARMCOSIM_FASTLOOP=0``),
+  whose rows must be bit-identical;
 * and, when ecospy can be loaded (in a subprocess with the tbb wheel's libtbb on
   LD_LIBRARY_PATH), Ecos' C++ master on the three native FMUs with the wiring Ecos can
   execute (``fotouhi_case1_lag.toml``: no feedthrough resolved at communication points),
@@ -45,6 +47,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
@@ -91,17 +95,27 @@ def build_fmus(out: Path) -> bool:
     return all((out / f"{m}.fmu").is_file() for m in NATIVE.values())
 
 
-def cosim_once(scenario: Path, stop: float | None, fmu_dir: Path) -> dict:
+def cosim_once(scenario: Path, stop: float | None, fmu_dir: Path, fastloop: bool = True) -> dict:
+    """One run through our master; ``fastloop=False``: the Python stepping loop (ARMCOSIM_FASTLOOP=0)."""
     from armcosim.master import Execution, check_scenario
 
-    t0 = time.perf_counter()
-    system = check_scenario(scenario, stop=stop, fmu_path=[fmu_dir])
-    with Execution(system, progress=False) as ex:
-        t1 = time.perf_counter()
-        result = ex.run()
-    total = time.perf_counter() - t0
+    old = os.environ.get("ARMCOSIM_FASTLOOP")
+    os.environ["ARMCOSIM_FASTLOOP"] = "1" if fastloop else "0"
+    try:
+        t0 = time.perf_counter()
+        system = check_scenario(scenario, stop=stop, fmu_path=[fmu_dir])
+        with Execution(system, progress=False) as ex:
+            t1 = time.perf_counter()
+            result = ex.run()
+        total = time.perf_counter() - t0
+    finally:
+        if old is None:
+            os.environ.pop("ARMCOSIM_FASTLOOP", None)
+        else:
+            os.environ["ARMCOSIM_FASTLOOP"] = old
     md = result.metadata
     out = {"total": total, "setup": t1 - t0, "run": md["wall_time_s"], "master": md["master_time_s"],
+           "loop": md.get("stepping_loop", "python"), "data": result.data,
            "n": md["experiment"]["n_steps"], "p_hat": [float(result.data[f"controller.p_hat[{k}]"][-1]) for k in (1, 2)]}
     for name, c in md["components"].items():
         out[name] = c["time_s"]
@@ -220,22 +234,22 @@ def main(argv=None) -> int:
         fmu_dir = args.fmu_dir or Path(tmp)
         has_c = (all((fmu_dir / f"{m}.fmu").is_file() for m in NATIVE.values()) if args.fmu_dir
                  else build_fmus(fmu_dir))
-        runs = {"fast": [], "ref": [], "python": [], "cplant": [], "native": []}
-        scen = {"python": CASE1, "cplant": CASE1_C, "native": CASE1_NATIVE}
+        runs = {"fast": [], "ref": [], "python": [], "cplant": [], "native": [], "native_py": []}
+        scen = {"python": CASE1, "cplant": CASE1_C, "native": CASE1_NATIVE, "native_py": CASE1_NATIVE}
         if not has_c:
-            del runs["cplant"], runs["native"]
+            del runs["cplant"], runs["native"], runs["native_py"]
         # warm-up: imports, FMU extraction, first instantiation (not measured)
         for key in scen:
             if key in runs:
-                cosim_once(scen[key], 0.01, fmu_dir)
+                cosim_once(scen[key], 0.01, fmu_dir, key != "native_py")
         reference_once(0.01, fmu_dir)
         reference_once(0.01, fmu_dir, "reference_fast")
         for _ in range(args.repeats):
             runs["fast"].append(reference_once(args.stop, fmu_dir, "reference_fast"))
             runs["ref"].append(reference_once(args.stop, fmu_dir))
-            for key in ("python", "cplant", "native"):
+            for key in ("python", "cplant", "native", "native_py"):
                 if key in runs:
-                    runs[key].append(cosim_once(scen[key], args.stop, fmu_dir))
+                    runs[key].append(cosim_once(scen[key], args.stop, fmu_dir, key != "native_py"))
         ecos = None if (args.no_ecos or not has_c) else ecos_native(fmu_dir, args.repeats, args.stop)
         mem = peak_memory(fmu_dir)
     n = runs["python"][0]["n"]
@@ -251,12 +265,15 @@ def main(argv=None) -> int:
         print(f"{label:36s}{med(rows, 'run'):9.3f}{1e6 * med(rows, 'run') / n:10.1f}{med(rows, 'total'):10.3f}"
               f"{med(rows, 'run') / r_fast:12.2f}")
     for label, key in (("co-simulation, Python FMUs", "python"), ("co-simulation, C plant", "cplant"),
-                       ("co-simulation, all native", "native")):
+                       ("co-simulation, all native", "native"),
+                       ("  all native, Python loop", "native_py")):
         rows = runs.get(key)
         if not rows:
             print(f"{label}: skipped (the C FMUs could not be built)")
             continue
         run = med(rows, "run")
+        if key == "native":
+            label += f" ({rows[0]['loop']} loop)"
         print(f"{label:36s}{run:9.3f}{1e6 * run / n:10.1f}{med(rows, 'total'):10.3f}{run / r_fast:12.2f}")
         parts = {name: med(rows, name) for name in ("plant", "trajectory", "controller", "master")}
         print("    per step: " + ", ".join(f"{k} {1e6 * v / n:.1f} µs" for k, v in parts.items())
@@ -281,6 +298,11 @@ def main(argv=None) -> int:
     if "native" in runs:
         same = runs["native"][0]["p_hat"] == runs["python"][0]["p_hat"]
         print(f"all-native final estimates identical to the Python FMUs': {same}")
+        a, b = runs["native"][0]["data"], runs["native_py"][0]["data"]
+        rows_same = a.dtype.names == b.dtype.names and all(np.array_equal(a[c], b[c]) for c in a.dtype.names)
+        print(f"all native: compiled loop rows bit-identical to the Python loop's: {rows_same}; "
+              f"Python loop / compiled loop: {med(runs['native_py'], 'run') / med(runs['native'], 'run'):.1f}x")
+        figures["native_loops_bit_identical"] = rows_same
     print(f"peak memory of case 1 in a fresh process: {mem['maxrss_mb']:.0f} MB (ru_maxrss; target < 300 MB), "
           f"{mem['rows']} rows x {mem['columns']} columns recorded")
     goals = [("Python FMUs", "python", 1.0), ("C plant", "cplant", 0.7), ("all native", "native", 0.15)]

@@ -149,11 +149,12 @@ def why_not(ex) -> str | None:
     if ex.observers:
         return "an observer is notified at every step"
     for c in ex._comps:
-        if getattr(c.info, "fmi_version", "2.0") not in ("2.0", None) or \
-                getattr(c.info, "kind", "cs") not in ("cs", "CoSimulation", None):
-            return f"{c.name} is not an FMI 2.0 co-simulation FMU"
-        if "fmi2DoStep" not in c.fn or c.fn.get("fmi2DoStep") is None:
-            return f"{c.name} has no fmi2DoStep"
+        version, interface = getattr(c.info, "fmi_version", "2.0"), getattr(c.info, "interface", "cs")
+        if version != "2.0" or interface != "cs" or getattr(c, "adapter", None) is not None:
+            return f"{c.name} is not an FMI 2.0 co-simulation FMU (FMI {version}, {interface})"
+        if not all(isinstance(c.fn.get(f), ctypes._CFuncPtr)
+                   for f in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2GetBoolean")):
+            return f"{c.name}: its FMI functions are not the FMU's own C functions"
         if _is_pythonfmu(c):
             return f"{c.name} is a pythonfmu FMU"
         if c.mult != 1:

@@ -138,8 +138,7 @@ def test_warning_is_logged_and_the_run_goes_on(fmu_dir, write_scenario, monkeypa
     with caplog.at_level(logging.WARNING, logger="armcosim.fmu"):
         r, e = _compare(path, monkeypatch)
     assert e is None and r.metadata["status"] == "ok"
-    warned = [m.getMessage() for m in caplog.records if "fmi2DoStep returned warning" in m.getMessage()
-              or "returned warning" in m.getMessage()]
+    warned = [m.getMessage() for m in caplog.records if "returned warning" in m.getMessage()]
     assert len(warned) == 2, warned          # once per run, the same text from both loops
     assert warned[0] == warned[1] and "at t = 0.7 s" in warned[0]
 
@@ -168,7 +167,7 @@ def test_fallback_env_var_observer_pythonfmu(fmu_dir, write_scenario, monkeypatc
     caplog.clear()
     mixed = write_scenario(CHAIN.format(algo="jacobi", src="", int="").replace('"CGain.fmu"',
                                                                               '"AmMasterTestSlave.fmu"')
-                           .replace("k = 3.0", "fail_at = 100.0").replace("g.u", "g.u").replace(
+                           .replace("k = 3.0", "fail_at = 100.0").replace(
                                "stop = 3.0", "stop = 0.2"), name="mixed.toml")
     r, e = _run(mixed, True, monkeypatch)
     assert e is None and r.metadata["stepping_loop"] == "python"

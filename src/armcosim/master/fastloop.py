@@ -303,8 +303,8 @@ class FastLoop:
                 if is_step:
                     hh = ex._comps[ci].h.value
                     ex._fail(st, ci, f"fmi2DoStep(t={t_step:.9g}, h={hh:.9g})", (), t_step)
-                else:
-                    ex._fail(st, ci, label, names, t_point)
+                else:   # a get/set of the advance (Gauss-Seidel) at t_k, of the propagation or record at t_k+1
+                    ex._fail(st, ci, label, names, t_step if r.phase == PH_ADVANCE else t_point)
                 phase, op = r.phase, r.op + 1          # a warning: resume at the next call
         finally:
             for i, x in enumerate(spent):

@@ -195,3 +195,20 @@ def test_no_compiler_falls_back_and_the_cache_is_keyed_by_the_source(fmu_dir, wr
     assert f.metadata["stepping_loop"] == "compiled" and _same(f, r)
     libs = sorted(os.listdir(cache))
     assert len(libs) == 1 and libs[0].startswith("fastloop-") and libs[0].endswith(".so"), libs
+
+
+@pytest.mark.parametrize("fmu, why", [("Ball.fmu", "FMI 2.0, me"), ("Ball3.fmu", "FMI 3.0, me")])
+def test_model_exchange_and_fmi3_take_the_python_loop(kinds_dir, write_scenario, monkeypatch, caplog, fmu, why):
+    path = write_scenario(f"""
+[experiment]
+stop = 0.5
+step = 0.01
+[components.ball]
+fmu = "{fmu}"
+""")
+    monkeypatch.delenv(fastloop.ENV, raising=False)
+    caplog.set_level(logging.DEBUG, logger="armcosim.master")
+    r = run_scenario(path, progress=False)
+    assert r.metadata["stepping_loop"] == "python"
+    assert _reason(caplog) == [f"compiled stepping loop not used (Python loop instead): ball is not an FMI 2.0 "
+                               f"co-simulation FMU ({why})"]

@@ -1,6 +1,7 @@
 """The package's layering, checked statically from the source (every import, also inside functions).
 
-- no import cycle between the modules of ``armcosim`` (module granularity, Tarjan's SCC);
+- no import cycle between the modules of ``armcosim`` (module granularity, strongly connected
+  components by :func:`armcosim.master.algorithms.strongly_connected`, itself checked below);
 - no module imports another module's private (``_name``) attribute;
 - the generic core names no paper and no model: it imports paper code only through the
   registry ``armcosim.papers`` and has no paper or model name in its code (strings included,
@@ -86,33 +87,10 @@ def _graph(*, allow=KNOWN_UPWARD) -> dict[str, set[str]]:
 
 
 def _cycles(g: dict[str, set[str]]) -> list[list[str]]:
-    index, low, stack, on, out, counter = {}, {}, [], set(), [], [0]
-
-    def visit(v):
-        index[v] = low[v] = counter[0]
-        counter[0] += 1
-        stack.append(v)
-        on.add(v)
-        for w in sorted(g[v]):
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in on:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp = []
-            while True:
-                w = stack.pop()
-                on.discard(w)
-                comp.append(w)
-                if w == v:
-                    break
-            if len(comp) > 1:
-                out.append(sorted(comp))
-    for v in sorted(g):
-        if v not in index:
-            visit(v)
-    return out
+    """The strongly connected components with more than one module (the master's own Tarjan)."""
+    from armcosim.master.algorithms import strongly_connected
+    return sorted(sorted(c) for c in strongly_connected(sorted(g), {v: sorted(w) for v, w in g.items()})
+                  if len(c) > 1)
 
 
 def test_the_checker_sees_the_package():

@@ -252,12 +252,38 @@ def compare(a: "SimulationResult", b: "SimulationResult", names: Sequence[str] |
 
 #: What a run folder holds, in the order ``--overwrite`` removes them (``run.json``
 #: first: without it the folder reads as "not a finished run", never as a mix).
-RUN_FILES = ("run.json", "results.csv", "plots")
+RUN_FILES = ("run.json", "results.csv", "results.mat", "plots")
 
 #: Rows are appended to ``results.csv`` at least this often while a run steps (s) ...
 FLUSH_SECONDS = 1.0
 #: ... or when this many rows are waiting.
 FLUSH_ROWS = 20000
+
+
+def write_mat(result: "SimulationResult", path: str | os.PathLike) -> Path:
+    """Write ``results.mat`` (MATLAB 5 format, :func:`scipy.io.savemat`), atomically.
+
+    Variables: ``data`` (n x m doubles, ``time`` first, the numeric columns in ``names``
+    order), ``names`` and ``units`` (1 x m cell arrays of char: a column name such as
+    ``plant.phi[1]`` is not a MATLAB identifier, so names are data, not variable names),
+    ``status`` and ``scenario`` (char). String columns are left out (``results.csv`` has them).
+    """
+    import io
+
+    from scipy.io import savemat
+
+    from .outputs import atomic_write
+
+    names = [n for n in result.columns if result.data.dtype[n].kind == "f"]
+    units = result.units
+    data = np.column_stack([result.data[n] for n in names]) if len(result.data) else np.zeros((0, len(names)))
+    cell = lambda xs: np.array([str(x) for x in xs], dtype=object).reshape(1, -1)
+    buf = io.BytesIO()
+    savemat(buf, {"data": data, "names": cell(names), "units": cell(units.get(n, "") for n in names),
+                  "status": result.status,
+                  "scenario": str((result.metadata.get("scenario") or {}).get("path", ""))},
+            do_compression=True, oned_as="column")
+    return atomic_write(Path(path), buf.getvalue())
 
 
 def write_run_json(directory: str | os.PathLike, meta: dict) -> Path:

@@ -99,3 +99,20 @@ def test_rerun_of_a_run_json_without_the_record_says_so(tmp_path, capsys):
     (tmp_path / "run.json").write_text(json.dumps({"scenario": {"path": "x.toml"}, "status": "ok"}))
     assert cli.main(["run", str(tmp_path / "run.json"), "--out", str(tmp_path / "b")]) == 2
     assert "has no scenario text" in capsys.readouterr().err
+
+
+def test_mat_output_holds_the_columns_and_units(first_run, tmp_path):
+    from scipy.io import loadmat
+
+    from armcosim.results import load
+    out = tmp_path / "m"
+    assert cli.main(["run", str(first_run / "run.json"), "--mat", "--out", str(out), "--quiet"]) == 0
+    m = loadmat(str(out / "results.mat"))
+    names = [str(x[0]) for x in m["names"].ravel()]
+    units = [str(x[0]) if x.size else "" for x in m["units"].ravel()]
+    r = load(out)
+    assert names == r.columns and m["data"].shape == (len(r.data), len(names))
+    for j, n in enumerate(names):
+        assert (m["data"][:, j] == r.data[n]).all(), n         # the same doubles as results.csv
+    assert units[names.index("plant.phi[1]")] == "rad" and units[0] == "s"
+    assert str(m["status"][0]) == "ok"

@@ -21,6 +21,7 @@ def add_parser(subparsers) -> None:
                    "a folder that holds a run is refused unless --overwrite")
     p.add_argument("--overwrite", action="store_true", help="replace the run the output folder holds")
     add_override_arguments(p)
+    p.add_argument("--mat", action="store_true", help="also write DIR/results.mat (MATLAB: data, names, units)")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
 
@@ -70,10 +71,14 @@ def run(args) -> int:
             raise
         print(f"armcosim run: error: {e}", file=sys.stderr)
         if res is not None:
+            if args.mat:
+                _write_mat(res, out)
             t_last = f"{res.time[-1]:.9g} s" if len(res.data) else "(no rows)"
             print(f"armcosim run: partial results ({len(res.data)} rows, last t = {t_last}) written to {out}/",
                   file=sys.stderr)
         return 1
+    if args.mat:
+        _write_mat(result, out)
     if not args.quiet:
         md = result.metadata
         exp = md["experiment"]
@@ -92,7 +97,7 @@ def run(args) -> int:
             for name in names:
                 x = result.data[name][-1]
                 print(f"  {name:<{w}} = {x!r}" if isinstance(x, str) else f"  {name:<{w}} = {float(x):.6g}")
-        print(f"results: {out}/results.csv, {out}/run.json")
+        print(f"results: {out}/results.csv, {out}/run.json" + (f", {out}/results.mat" if args.mat else ""))
     return 0
 
 
@@ -129,3 +134,10 @@ def _rerun_target(run_json: Path, kw: dict):
         sc = with_experiment(sc, stop=kw.get("stop"), step=kw.get("step"), algorithm=kw.get("algorithm"),
                              check=False)
     return sc
+
+
+def _write_mat(result, out: Path) -> None:
+    from ..outputs import DirLock
+    from ..results import write_mat
+    with DirLock(out, what="run folder"):
+        write_mat(result, out / "results.mat")

@@ -154,7 +154,8 @@ def load_scenario_text(text: str | None = None, *, path: str | os.PathLike, docu
         overrides["set"] = dict(set)
     if fmu_path:
         overrides["fmu_path"] = [str(p) for p in fmu_path]
-    chk = Checker(path)
+    from .scenario.lines import key_lines
+    chk = Checker(path, key_lines(text) if text else None)
     for p in fmu_path or ():
         if not Path(p).is_dir():
             chk.add("fmu_path", f"{p}: {'is not a folder' if Path(p).exists() else 'no such folder'}; "

@@ -58,9 +58,9 @@ CASES = [
     ("missing-fmu-file", edit('fmu = "CGain.fmu"', 'fmu = "NoSuchGain.fmu"'),
      ["[components.g].fmu: file 'NoSuchGain.fmu' not found; looked in:"]),
     ("unknown-component", edit('to = "int.u"', 'to = "integ.u"'),
-     ["[[connections]] #2.to: no component named 'integ' in 'integ.u' (did you mean 'int'?)"]),
+     ["line 19: [[connections]] #2 (g.y -> integ.u).to: no component named 'integ' in 'integ.u' (did you mean 'int'?)"]),
     ("unknown-variable", edit('from = "g.y"', 'from = "g.yy"'),
-     ["[[connections]] #2.from: CGain.fmu (g) has no variable 'yy' (did you mean 'y'?)"]),
+     ["line 18: [[connections]] #2 (g.yy -> int.u).from: CGain.fmu (g) has no variable 'yy' (did you mean 'y'?)"]),
     ("unknown-parameter", edit("k = 2.0", "kk = 2.0"),
      ["[components.g].parameters.kk: CGain.fmu has no variable 'kk' (did you mean 'k'?)"]),
     ("output-as-target", edit('to = "int.u"', 'to = "int.y"'),
@@ -75,7 +75,7 @@ CASES = [
      .replace('fmu = "CGain.fmu"', 'fmu = "CGainRad.fmu"'),
      ["unit mismatch: g.y is in 'rad', int.u expects 'm/s'"]),
     ("input-fed-twice", append('[[connections]]\nfrom = "src.y"\nto = "int.u"\n'),
-     ["[[connections]] #3: input int.u is already fed by [[connections]] #2 (from g.y)"]),
+     ["[[connections]] #3 (src.y -> int.u): input int.u is already fed by [[connections]] #2 (g.y -> int.u) (from g.y)"]),
     ("parameter-wrong-type", edit("k = 2.0", 'k = "four"'),
      ["[components.g].parameters.k: expected a float in [-100, 100] (min/max from modelDescription), got 'four'"]),
     ("parameter-above-max", edit("k = 2.0", "k = 1000.0"),
@@ -94,7 +94,7 @@ CASES = [
      ["cannot change src.fail_time during the run: it has causality 'parameter' and variability 'fixed'; "
       "expected a tunable parameter or an input that no connection feeds"]),
     ("event-on-connected-input", append('[[events]]\ntime = 0.5\nset = { "int.u" = 1.0 }\n'),
-     ["cannot change int.u during the run: it is fed by [[connections]] #2 (from g.y)"]),
+     ["cannot change int.u during the run: it is fed by [[connections]] #2 (g.y -> int.u) (from g.y)"]),
     ("event-value-out-of-range", append('[[events]]\ntime = 0.5\nset = { "g.k" = -500.0 }\n'),
      ["[[events]] #1.set.\"g.k\": expected a float in [-100, 100]"]),
     ("step-zero", edit("step = 0.1", "step = 0.0"), ["[experiment].step: expected a step > 0 s, got 0.0"]),
@@ -203,11 +203,11 @@ def test_warnings_unitless_to_unit_and_undeclared_dependencies(fmu_dir, write_sc
     with pytest.warns(ScenarioWarning, match="declares no unit"):
         system = check_scenario(path)
     unit = [w for w in system.warnings if "declares no unit" in w]
-    assert unit == ["s.toml: [[connections]] #2 (g.y -> int.u): g.y declares no unit, int.u is in 'm/s'; the value "
+    assert unit == ["s.toml: line 17: [[connections]] #2 (g.y -> int.u): g.y declares no unit, int.u is in 'm/s'; the value "
                     "is passed unchanged: check that it is in 'm/s'"]
     assert main(["validate", str(path)]) == 0
     captured = capsys.readouterr()
-    assert "armcosim validate: warning: s.toml: [[connections]] #2 (g.y -> int.u): g.y declares no unit" \
+    assert "armcosim validate: warning: s.toml: line 17: [[connections]] #2 (g.y -> int.u): g.y declares no unit" \
         in captured.err and "1 warning (on stderr)" in captured.out
     # a connected output without declared dependencies
     path2 = write_scenario(BASE.replace('from = "g.y"', 'from = "g2.y"')
@@ -218,3 +218,23 @@ def test_warnings_unitless_to_unit_and_undeclared_dependencies(fmu_dir, write_sc
     assert any("[components.g2] (CGainUndeclared.fmu): connected output y declares no dependencies" in w
                for w in w2), w2
     assert not [w for w in check_scenario(write_scenario(BASE, name="base.toml")).warnings]
+
+
+def test_line_numbers_connection_names_port_lists_and_missing_key_suggestions(fmu_dir, write_scenario):
+    # line numbers counted by hand in BASE (1: description, 2: [experiment], 5: step, 11: g's
+    # parameters, 17-19: the second [[connections]])
+    text = (BASE.replace("step = 0.1", "stpe = 0.1")                  # 'stpe': the missing 'step', not 'stop'
+            .replace('to = "int.u"', 'to = "int.zzz"').replace("k = 2.0", "k = 500.0"))
+    path = write_scenario(text)
+    with pytest.raises(ScenarioError) as err:
+        check_scenario(path)
+    assert "s.toml: line 5: [experiment].stpe: unknown key (did you mean 'step'?)" in str(err.value)
+    ok = write_scenario(BASE.replace('to = "int.u"', 'to = "int.zzz"').replace("k = 2.0", "k = 500.0"),
+                        name="t.toml")
+    with pytest.raises(ScenarioError) as err:
+        check_scenario(ok)
+    text = str(err.value)
+    assert "t.toml: line 11: [components.g].parameters.k: expected a float in [-100, 100]" in text
+    # nothing close to 'zzz': the valid inputs are listed
+    assert ("t.toml: line 19: [[connections]] #2 (g.y -> int.zzz).to: CIntegrator.fmu (int) has no variable "
+            "'zzz'; its inputs: u") in text

@@ -411,6 +411,18 @@ def _candidates(info: ComponentInfo, pred=None) -> list[str]:
     return names + sorted(bases)
 
 
+def _suggest_or_list(name: str, info: ComponentInfo, causality: str) -> str:
+    """The nearest port of that causality, or, when none is close, the list of them."""
+    cands = _candidates(info, lambda v: v.causality == causality)
+    hint = suggest(name, cands)
+    if hint:
+        return hint
+    bases = {m.group(1) for n in cands if (m := _INDEX_RE.match(n))}
+    ports = sorted(b for b in bases) + [n for n in cands if not _INDEX_RE.match(n) and n not in bases]
+    shown = ", ".join(ports[:25]) + (f", ... ({len(ports)} in all)" if len(ports) > 25 else "")
+    return f"; its {causality}s: {shown or '(none)'}"
+
+
 def _range_text(v: VariableInfo) -> str:
     if v.min is not None and v.max is not None:
         return f" in [{v.min:g}, {v.max:g}] (min/max from modelDescription)"
@@ -569,8 +581,11 @@ def resolve(scenario: Scenario) -> System:
     fname = scenario.path.name
     problems: list[str] = []
 
+    from ..scenario.lines import line_of as _line_of
+
     def add(where: str, what: str) -> None:
-        problems.append(f"{fname}: {where}: {what}")
+        line = _line_of(getattr(scenario, "lines", None), where)
+        problems.append(f"{fname}: line {line}: {where}: {what}" if line else f"{fname}: {where}: {what}")
 
     infos: dict[str, ComponentInfo] = {}
     for comp in scenario.components:
@@ -619,11 +634,11 @@ def resolve(scenario: Scenario) -> System:
         ok = True
         if srcs is None:
             add(f"{conn.origin}.from", f"{si.fmu_path.name} ({sc}) has no variable '{sv}'"
-                                       f"{suggest(sv, _candidates(si, lambda v: v.causality == 'output'))}")
+                                       f"{_suggest_or_list(sv, si, 'output')}")
             ok = False
         if tgts is None:
             add(f"{conn.origin}.to", f"{ti.fmu_path.name} ({tc}) has no variable '{tv}'"
-                                     f"{suggest(tv, _candidates(ti, lambda v: v.causality == 'input'))}")
+                                     f"{_suggest_or_list(tv, ti, 'input')}")
             ok = False
         if not ok:
             continue
@@ -654,7 +669,9 @@ def resolve(scenario: Scenario) -> System:
             if bool(vs.unit) != bool(vt.unit) and not unit_warned and vs.type == "Real":
                 unit_warned = True
                 has, lacks = ((f"{tc}.{t}", vt.unit), f"{sc}.{s}") if vt.unit else ((f"{sc}.{s}", vs.unit), f"{tc}.{t}")
-                warnings.append(f"{fname}: {conn.origin} ({conn.source} -> {conn.target}): {lacks} declares no "
+                line = getattr(scenario, "lines", None) and _line_of(scenario.lines, conn.origin)
+                at = f"{fname}: line {line}" if line else fname
+                warnings.append(f"{at}: {conn.origin}: {lacks} declares no "
                                 f"unit, {has[0]} is in '{has[1]}'; the value is passed unchanged: check that it "
                                 f"is in '{has[1]}'")
             if vs.causality == "output" and not si.declared.get(s, True):

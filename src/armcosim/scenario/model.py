@@ -214,6 +214,8 @@ class Scenario:
         :meth:`with_connections` and the run record start from).
     text : str or None
         The TOML text it was read from (``None`` for an SSP or a changed document).
+    lines : Mapping or None
+        Line of each key in ``text`` (:func:`armcosim.scenario.lines.key_lines`), for messages.
 
     A scenario is changed with :meth:`with_parameters`, :meth:`with_experiment` and
     :meth:`with_connections` (see :mod:`armcosim.api`): each returns a new one, checked
@@ -232,6 +234,7 @@ class Scenario:
     overrides: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     document: Mapping[str, Any] | None = field(default=None, repr=False, compare=False)
     text: str | None = field(default=None, repr=False, compare=False)
+    lines: Mapping[str, int] | None = field(default=None, repr=False, compare=False)
 
     def with_parameters(self, values: Mapping[str, Any], *, check: bool = True) -> "Scenario":
         """:func:`armcosim.api.with_parameters`: a copy with parameter values changed (overrides)."""

@@ -53,9 +53,9 @@ _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 # --------------------------------------------------------------------------- helpers
 
 
-def suggest(name: str, candidates: Sequence[str]) -> str:
+def suggest(name: str, candidates: Sequence[str], *, cutoff: float = 0.6) -> str:
     """``" (did you mean 'x'?)"`` for the nearest candidate, or ``""``."""
-    match = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
+    match = difflib.get_close_matches(name, list(candidates), n=1, cutoff=cutoff)
     return f" (did you mean '{match[0]}'?)" if match else ""
 
 
@@ -113,19 +113,28 @@ def parse_override_value(text: str) -> Value | list[Value]:
 class Checker:
     """Collects problems, each prefixed with the file name."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, lines: Mapping[str, int] | None = None):
         self.path = path
+        self.lines = lines or {}                   # key -> line (scenario.lines.key_lines)
         self.problems: list[str] = []
         self.partial: "Scenario | None" = None     # what could be built despite the problems
 
     def add(self, where: str, what: str) -> None:
-        self.problems.append(f"{self.path.name}: {where}: {what}" if where else f"{self.path.name}: {what}")
+        from .lines import line_of
+        line = line_of(self.lines, where)
+        at = f"{self.path.name}: line {line}" if line else self.path.name
+        self.problems.append(f"{at}: {where}: {what}" if where else f"{at}: {what}")
 
-    def unknown_keys(self, table: Mapping[str, Any], allowed: Sequence[str], where: str) -> None:
+    def unknown_keys(self, table: Mapping[str, Any], allowed: Sequence[str], where: str,
+                     required: Sequence[str] = ()) -> None:
+        """Each key of ``table`` not in ``allowed`` is a problem; the suggestion prefers a
+        ``required`` key that is missing (``stpe`` -> ``step`` when ``step`` is absent)."""
+        missing = [k for k in required if k not in table]
         for key in table:
             if key not in allowed:
+                hint = suggest(key, missing, cutoff=0.5) or suggest(key, allowed)
                 self.add(f"{where}.{key}" if where else key,
-                         f"unknown key{suggest(key, allowed)}; allowed keys: {', '.join(allowed)}")
+                         f"unknown key{hint}; allowed keys: {', '.join(allowed)}")
 
     def table(self, value: Any, where: str) -> dict | None:
         if not isinstance(value, dict):
@@ -236,6 +245,8 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
         try:
             # utf-8-sig: a byte-order mark (Windows editors write one) is not a TOML statement
             doc = tomllib.loads(raw_bytes.decode("utf-8-sig"))
+            from .lines import key_lines
+            chk.lines = key_lines(raw_bytes.decode("utf-8-sig"))
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
             raise ScenarioError(str(path), [f"{path.name}: not valid TOML: {e}"]) from None
     overrides: dict[str, Any] = {}
@@ -310,7 +321,7 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
         chk.add("[experiment]", "missing: expected a table with stop and step (and optional start, algorithm)")
         exp_raw = {}
     exp_raw = chk.table(exp_raw, "[experiment]") or {}
-    chk.unknown_keys(exp_raw, _EXPERIMENT_KEYS, "[experiment]")
+    chk.unknown_keys(exp_raw, _EXPERIMENT_KEYS, "[experiment]", required=("stop", "step"))
     exp_raw = dict(exp_raw)
     origin_of = {"stop": "[experiment].stop", "step": "[experiment].step", "algorithm": "[experiment].algorithm"}
     for key, val in (("stop", stop), ("step", step), ("algorithm", algorithm)):
@@ -375,7 +386,7 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
         craw = chk.table(craw, where)
         if craw is None:
             continue
-        chk.unknown_keys(craw, _COMPONENT_KEYS, where)
+        chk.unknown_keys(craw, _COMPONENT_KEYS, where, required=("fmu",))
         fmu = craw.get("fmu")
         fmu_found: Path | None = None
         if fmu is None:
@@ -454,10 +465,12 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
         conns_raw = []
     for i, craw in enumerate(conns_raw, start=1):
         where = f"[[connections]] #{i}"
+        if isinstance(craw, dict) and isinstance(craw.get("from"), str) and isinstance(craw.get("to"), str):
+            where = f"[[connections]] #{i} ({craw['from']} -> {craw['to']})"     # named, not only numbered
         craw = chk.table(craw, where)
         if craw is None:
             continue
-        chk.unknown_keys(craw, _CONNECTION_KEYS, where)
+        chk.unknown_keys(craw, _CONNECTION_KEYS, where, required=("from", "to"))
         ok = True
         for key in ("from", "to"):
             if key not in craw:
@@ -479,7 +492,7 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
         eraw = chk.table(eraw, where)
         if eraw is None:
             continue
-        chk.unknown_keys(eraw, _EVENT_KEYS, where)
+        chk.unknown_keys(eraw, _EVENT_KEYS, where, required=("time", "set"))
         te = chk.number(eraw, "time", where, required=True)
         index = None
         if te is not None and None not in (t0, t1, h):
@@ -567,7 +580,7 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
                     connections=tuple(connections), experiment=experiment, events=tuple(events),
                     output=Output(variables=variables, interval=interval),
                     metadata=MappingProxyType(_freeze(metadata)), overrides=MappingProxyType(overrides),
-                    document=document, text=text)
+                    document=document, text=text, lines=MappingProxyType(dict(chk.lines)))
 
 
 def _flatten_refs(table: dict, prefix: str = "") -> list[tuple[str, Any]]:

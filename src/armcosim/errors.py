@@ -8,6 +8,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+__all__ = ["ArmCosimError", "ScenarioError", "ScenarioWarning", "StepError"]
+
 
 class ArmCosimError(Exception):
     """Base class of every error raised on purpose by armcosim."""

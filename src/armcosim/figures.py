@@ -38,7 +38,15 @@ class FigureSet:
 
 
 def find_column(columns, suffix: str) -> str | None:
-    """The first column ``instance.<suffix>`` (``None`` if there is none)."""
+    """The first column ``instance.<suffix>`` (``None`` if there is none).
+
+    Parameters
+    ----------
+    columns : sequence of str
+        Column names (``instance.variable``).
+    suffix : str
+        The variable name, e.g. ``"p_hat[1]"``.
+    """
     hits = [c for c in columns if c.endswith("." + suffix)]
     return hits[0] if hits else None
 
@@ -52,7 +60,16 @@ def pyplot():
 
 
 def save_figure(fig, out_dir: Path, name: str) -> Path:
-    """Write ``fig`` as ``out_dir/name`` (:func:`armcosim.outputs.save_png`), close it, return the path."""
+    """Write ``fig`` as ``out_dir/name`` (:func:`armcosim.outputs.save_png`), close it, return the path.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    out_dir : path-like
+        Existing folder.
+    name : str
+        File name (made a plain, safe name ending in ``.png``).
+    """
     # the name may come from a column name (``_generic``): one plain file name, in out_dir
     path = Path(out_dir) / safe_filename(name.removesuffix(".png"), suffix=".png")
     fig.tight_layout()
@@ -62,7 +79,22 @@ def save_figure(fig, out_dir: Path, name: str) -> Path:
 
 
 def plot_lines(ax, t, data, cols, labels, styles=None):
-    """Plot the columns ``cols`` (``None`` entries skipped) against ``t`` with a grid and legend."""
+    """Plot the columns ``cols`` (``None`` entries skipped) against ``t`` with a grid and legend.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    t : numpy.ndarray
+        Time (s).
+    data : numpy.ndarray
+        Structured array with the columns.
+    cols : sequence of str or None
+        Column names; ``None`` entries are skipped.
+    labels : sequence of str
+        One legend label per column.
+    styles : sequence of str, optional
+        Matplotlib line styles, one per column (default solid).
+    """
     for i, (c, lab) in enumerate(zip(cols, labels)):
         if c is not None:
             ax.plot(t, data[c], (styles or ["-"] * len(cols))[i], label=lab, lw=1.2)
@@ -71,7 +103,23 @@ def plot_lines(ax, t, data, cols, labels, styles=None):
 
 
 def generic_figures(data, columns, out: Path, title: str) -> list[Path]:
-    """One figure per component with its recorded variables (at most 12 each)."""
+    """One figure per component with its recorded variables (at most 12 each).
+
+    Parameters
+    ----------
+    data : numpy.ndarray
+        Structured array of ``results.csv``.
+    columns : list of str
+        ``data.dtype.names``.
+    out : pathlib.Path
+        Existing folder for the PNGs.
+    title : str
+        Prefix of every title.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
     plt = pyplot()
     t = data["time"]
     made = []

@@ -64,7 +64,15 @@ def figure_sets() -> list[FigureSet]:
 
 
 def sweep_metrics(result, system) -> dict | None:
-    """The sweep metrics of the first paper that recognises ``system``; ``None`` if none does."""
+    """The sweep metrics of the first paper that recognises ``system``; ``None`` if none does.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run (at least one row).
+    system : System
+        Its resolved system.
+    """
     for paper in papers():
         if paper.sweep_metrics is not None and paper.recognizes is not None and paper.recognizes(system):
             return paper.sweep_metrics(result, system)

@@ -15,6 +15,18 @@ def fmu_search_path(scenario_dir: Path, *, extra: Sequence[str | os.PathLike] | 
     3. each folder of ``$ARMCOSIM_FMU_PATH`` (``os.pathsep``-separated),
     4. ``build/fmus`` under the current directory, 5. ``build/fmus`` under the
     scenario folder's parent.
+
+    Parameters
+    ----------
+    scenario_dir : pathlib.Path
+        The scenario file's folder.
+    extra : sequence of path-like, optional
+        Folders given by the caller (``--fmu-path``), searched after ``scenario_dir``.
+
+    Returns
+    -------
+    list of pathlib.Path
+        Resolved folders, without repeats.
     """
     dirs: list[Path] = [scenario_dir]
     dirs += [Path(p) for p in (extra or ())]
@@ -30,7 +42,20 @@ def fmu_search_path(scenario_dir: Path, *, extra: Sequence[str | os.PathLike] | 
 
 
 def find_fmu(name: str | os.PathLike, search: Sequence[Path]) -> Path | None:
-    """First existing ``folder/name`` in ``search`` (or ``name`` itself if absolute)."""
+    """First existing ``folder/name`` in ``search`` (or ``name`` itself if absolute).
+
+    Parameters
+    ----------
+    name : str or path-like
+        The FMU file as written in the scenario.
+    search : sequence of pathlib.Path
+        Folders, from :func:`fmu_search_path`.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The resolved file, ``None`` if it is in none of the folders.
+    """
     p = Path(name).expanduser()
     if p.is_absolute():
         return p if p.is_file() else None

@@ -226,7 +226,17 @@ def design(vary: Mapping[str, Any], *, seed: int = 0) -> list[dict[str, Any]]:
 
 def run_key(scenario_sha256: str, values: Mapping[str, Any], fixed: Mapping[str, Any]) -> str:
     """Identity of a run: 16 hex digits of SHA-256 over the scenario hash, varied values and
-    fixed overrides (JSON, sorted keys; floats by their shortest exact repr)."""
+    fixed overrides (JSON, sorted keys; floats by their shortest exact repr).
+
+    Parameters
+    ----------
+    scenario_sha256 : str
+        Hash of the scenario file.
+    values : mapping
+        The varied variables' values of this run.
+    fixed : mapping
+        The fixed overrides (``set``, ``stop``, ``step``, ``algorithm``).
+    """
     doc = {"scenario": scenario_sha256, "vary": {k: values[k] for k in sorted(values)},
            "fixed": {k: fixed[k] for k in sorted(fixed)}}
     text = json.dumps(doc, sort_keys=True, allow_nan=True, default=str)

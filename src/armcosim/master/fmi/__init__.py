@@ -6,3 +6,5 @@
 - :mod:`.pythonfmu`: compatibility with pythonfmu slaves (exception text), version-guarded;
 - :mod:`.hostenv`: the environment a non-Python host needs for pythonfmu FMUs.
 """
+
+__all__: list[str] = []   # a package of modules; import them by name

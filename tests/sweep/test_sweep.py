@@ -183,33 +183,33 @@ def test_resume_runs_only_the_missing_rows(fmu_dir, scenarios_dir, tmp_path):
 @pytest.mark.integration
 def test_a_failing_run_is_recorded_and_the_others_complete(fmu_dir, scenarios_dir, tmp_path):
     # p_hat0[2] = -4 kg: with p_low[2] = -5 the estimate is never reset and the estimated
-    # inertia matrix is indefinite at t = 8 ms (the controller's step fails); m_b = -1 is
-    # outside the plant's declared range (the scenario check fails before any FMU runs)
-    vary = {"controller.p_low[2]": "[1.0, -5.0]", "plant.m_b": "[2.0, -1.0]"}
+    # inertia matrix is indefinite at t = 8 ms (the controller's step fails), whatever m_b is.
+    # (A value outside an FMU's declared range, m_b = -1, is refused before any run:
+    # test_every_design_point_is_checked_before_the_first_run_also_in_dry_run.)
+    vary = {"controller.p_low[2]": "[1.0, -5.0]", "plant.m_b": "[2.0, 2.5]"}
     res = sw.sweep(scenarios_dir / CASE1, vary, out=tmp_path, stop=0.1, workers=2, progress=False,
                    set={"controller.p_hat0[2]": -4.0}, per_run_csv=True)
     status = {(r["controller.p_low[2]"], r["plant.m_b"]): r for r in res.rows}
-    assert status[(1.0, 2.0)]["status"] == "ok"
-    bad = status[(-5.0, 2.0)]
-    assert bad["status"] == "failed" and "not positive definite" in bad["message"] and bad["t_end"] < 0.01
-    for key in ((1.0, -1.0), (-5.0, -1.0)):
-        assert status[key]["status"] == "failed" and "plant.m_b" in status[key]["message"]
-    assert res.failed == 3 and len(res) == 4
+    assert status[(1.0, 2.0)]["status"] == "ok" and status[(1.0, 2.5)]["status"] == "ok"
+    for key in ((-5.0, 2.0), (-5.0, 2.5)):
+        bad = status[key]
+        assert bad["status"] == "failed" and "not positive definite" in bad["message"] and bad["t_end"] < 0.01
+    assert res.failed == 2 and len(res) == 4
     runs = sorted(p.name for p in (tmp_path / "runs").iterdir())
-    assert len(runs) == 2          # the ok run and the partial result of the failed step
+    assert len(runs) == 4          # the ok runs and the partial results of the failed steps
     assert all((tmp_path / "runs" / r / "results.csv").is_file() for r in runs)
-    # --retry-failed (through the CLI) reruns exactly the three failed rows: the ok row is
-    # skipped and keeps its recorded wall time; the failed ones are run again (new wall
+    # --retry-failed (through the CLI) reruns exactly the failed rows: the ok rows are
+    # skipped and keep their recorded wall time; the failed ones are run again (new wall
     # times) and fail again the same way (the failures are deterministic)
     before = {r["run"]: r for r in res.rows}
     cmd = [sys.executable, "-m", "armcosim.cli", "sweep", str(scenarios_dir / CASE1),
-           "--vary", "controller.p_low[2]=[1.0, -5.0]", "--vary", "plant.m_b=[2.0, -1.0]",
+           "--vary", "controller.p_low[2]=[1.0, -5.0]", "--vary", "plant.m_b=[2.0, 2.5]",
            "--set", "controller.p_hat0[2]=-4.0", "--stop", "0.1", "--workers", "1",
            "--out", str(tmp_path), "--no-progress", "--per-run-csv"]
     plain = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert plain.returncode == 1 and "0 run now, 4 already" in plain.stdout, plain.stdout + plain.stderr
     p = subprocess.run(cmd + ["--retry-failed"], capture_output=True, text=True, timeout=120)
-    assert p.returncode == 1 and "3 run now, 1 already" in p.stdout, p.stdout + p.stderr
+    assert p.returncode == 1 and "2 run now, 2 already" in p.stdout, p.stdout + p.stderr
     after = {r["run"]: r for r in read_table(tmp_path / "sweep.csv")}
     assert after.keys() == before.keys()
     for run, row in before.items():
@@ -242,3 +242,29 @@ def test_cli(fmu_dir, scenarios_dir, tmp_path):
     p = subprocess.run(cmd[:5] + ["--vary", "plant.m_b=normal(2,-1)x2", "--out", str(tmp_path)],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "sigma >= 0" in p.stderr, p.stderr
+
+
+def test_every_design_point_is_checked_before_the_first_run_also_in_dry_run(fmu_dir, scenarios_dir, tmp_path,
+                                                                             capsys):
+    from armcosim import cli
+    case1 = str(scenarios_dir / "fotouhi_case1.toml")
+    args = ["sweep", case1, "--vary", "plant.m_b=[2,-1]", "--vary", "controller.kp=[200,300]",
+            "--out", str(tmp_path / "sw")]
+    for extra in (["--dry-run"], []):
+        assert cli.main(args + extra) == 2
+        err = capsys.readouterr().err
+        assert "--vary plant.m_b: run 3 (plant.m_b = -1): expected a float >= 0 (min from modelDescription)" in err
+        assert "--vary controller.kp: kp is a vector of 2 elements (kp[1], kp[2]); vary its elements by name" in err
+        assert not (tmp_path / "sw" / "sweep.csv").exists()             # nothing ran
+    with pytest.raises(sw.SweepSpecError, match="run 1"):
+        sw.sweep(case1, {"plant.m_b": [-1.0]}, workers=0)
+
+
+def test_sweep_help_lists_the_metrics(capsys):
+    from armcosim import cli
+    with pytest.raises(SystemExit):
+        cli.main(["sweep", "--help"])
+    out = capsys.readouterr().out
+    for metric in ("final:", "settle5:", "max_abs_e_after_1s:", "peak_abs_tau:", "max_tip_error_m",
+                   "max_path_deviation_m", "resets"):
+        assert metric in out, metric

@@ -78,7 +78,7 @@ from .table import BASE_COLUMNS, SweepResult, read_table, sort_rows, table_colum
 from .journal import Journal
 from ..outputs import atomic_write, prepare_output_dir
 
-__all__ = ["JOURNAL_NAME", "SWEEP_FILES", "run_one", "summarize", "sweep"]
+__all__ = ["JOURNAL_NAME", "SWEEP_FILES", "check_design", "plan", "run_one", "summarize", "sweep"]
 
 log = logging.getLogger("armcosim.sweep")
 
@@ -244,6 +244,60 @@ def _check_names(system, names: Sequence[str]) -> list[str]:
     return problems
 
 
+def check_design(system, points: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Every value of every design point checked against the FMU's variable (type, min/max,
+    a vector's base name given a list of one value per element), before anything runs."""
+    from ..master.system import check_value, expand
+
+    comps = {c.name: c for c in system.components}
+    problems: list[str] = []
+    seen: set[tuple[str, str]] = set()
+    for i, point in enumerate(points, start=1):
+        for name, value in point.items():
+            if (name, repr(value)) in seen:
+                continue
+            seen.add((name, repr(value)))
+            inst, var = name.split(".", 1)
+            info = comps.get(inst)
+            elems = expand(info, var) if info is not None else None
+            if not elems:
+                continue                     # unknown names are reported by _check_names
+            many = isinstance(value, (list, tuple))
+            if len(elems) > 1 and not many:
+                if (name, "vector") not in seen:
+                    seen.add((name, "vector"))
+                    problems.append(f"--vary {name}: {var} is a vector of {len(elems)} elements "
+                                    f"({', '.join(elems)}); vary its elements by name (--vary {inst}.{elems[0]}=...)")
+                continue
+            values = list(value) if many else [value]
+            if len(values) != len(elems):
+                problems.append(f"--vary {name}: run {i} gives {len(values)} values {value!r}, {var} has "
+                                f"{len(elems)} elements ({', '.join(elems)})")
+                continue
+            for e, v in zip(elems, values):
+                bad = check_value(info.variables[e], v)
+                if bad:
+                    problems.append(f"--vary {name}: run {i} ({inst}.{e} = {v!r}): {bad}")
+    return problems
+
+
+def plan(scenario: str | os.PathLike, vary: Mapping[str, Any], *, seed: int = 0, stop: float | None = None,
+         step: float | None = None, algorithm: str | None = None, set: Mapping[str, Any] | None = None,
+         fmu_path: Sequence[str | os.PathLike] | None = None):
+    """The design points and the resolved base system, every point checked (what
+    ``armcosim sweep --dry-run`` shows and :func:`sweep` runs); ``SweepSpecError`` lists
+    every bad name or value before anything runs."""
+    from ..master import check_scenario
+
+    points = design(vary, seed=seed)
+    base = check_scenario(Path(scenario).resolve(), stop=stop, step=step, algorithm=algorithm,
+                          set=dict(set or {}) or None, fmu_path=_fmu_search_path(fmu_path))
+    problems = _check_names(base, list(vary)) or check_design(base, points)
+    if problems:
+        raise SweepSpecError(problems)
+    return points, base
+
+
 def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os.PathLike | None = None,
           seed: int = 0, workers: int | None = None, dask: Any = None, stop: float | None = None,
           step: float | None = None, algorithm: str | None = None, set: Mapping[str, Any] | None = None,
@@ -313,9 +367,9 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
     search = _fmu_search_path(fmu_path)
     base = check_scenario(scenario_path, stop=stop, step=step, algorithm=algorithm, set=fixed_set or None,
                           fmu_path=search)
-    name_problems = _check_names(base, list(vary))
+    name_problems = _check_names(base, list(vary)) or check_design(base, points)
     if name_problems:
-        raise SweepSpecError(name_problems)
+        raise SweepSpecError(name_problems)         # every design point checked before the first run
     fixed = {"set": fixed_set, "stop": stop, "step": step, "algorithm": algorithm}
     sha = base.scenario.sha256
     out_dir = Path(out) if out is not None else None

@@ -10,22 +10,15 @@ from .options import add_override_arguments, overrides
 
 __all__ = ["add_parser", "run"]
 
-METRICS_HELP = """\
-Columns of sweep.csv: run, key, status (ok/failed), message, wall_s (s), t_end (s, the last
-recorded time), the varied variables, then the metrics of each run.
-Metrics of a Fotouhi loop (plant TwoLinkArm, trajectory EllipseTrajectory, controller
-AdaptiveComputedTorque or their C twins):
-  final:C.p_hat[k], final:C.e_x, final:C.e_Phi   last value of each estimated slot and norm
-  settle5:C.p_hat[k], settle2:C.p_hat[k]          settling time (s) to within 5 % / 2 % of the
-                                                  true value, from the last change of the truth
-  max_abs_e_after_1s:C.e[j]                       max |e_j| (rad) after t = 1 s
-  max_abs_e:C.e[j], max_abs_de:C.de[j]            max |e_j| (rad), max |de_j| (rad/s)
-  peak_abs_tau:C.tau[j]                           max |tau_j| (N.m)
-  max_tip_error_m                                 max distance tip - desired point (m)
-  max_path_deviation_m                            max distance of the tip to the ellipse (m)
-  resets                                          number of estimate resets (eqs. 32-33)
-Any other system: final:<column> of the scenario's [metadata].summary variables.
-See docs/performance.md."""
+def _metrics_help() -> str:
+    """The sweep.csv columns: the base ones, each paper's metrics, the fallback."""
+    from ..papers import papers
+    parts = ["Columns of sweep.csv: run, key, status (ok/failed), message, wall_s (s), t_end (s, the last\n"
+             "recorded time), the varied variables, then the metrics of each run."]
+    parts += [p.sweep_metrics_help for p in papers() if p.sweep_metrics_help]
+    parts.append("Any other system: final:<column> of the scenario's [metadata].summary variables.\n"
+                 "See docs/performance.md.")
+    return "\n".join(parts)
 
 
 
@@ -46,7 +39,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "the others go on. Exit code 0 if every run in the table is ok, 1 if any failed,\n"
                     "2 for an invalid specification (every design point is checked against the FMUs first,\n"
                     "also with --dry-run).",
-        epilog=METRICS_HELP)
+        epilog=_metrics_help())
     p.add_argument("scenario", help="scenario .toml file")
     p.add_argument("--vary", action="append", required=True, metavar="NAME=SPEC",
                    help="variable to vary: a:b:step | [v1,v2,...] | normal(mu,sigma)xN | uniform(a,b)xN (repeatable)")

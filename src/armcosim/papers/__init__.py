@@ -43,6 +43,8 @@ class Paper:
     commands : tuple of (str, str)
         Extra ``armcosim`` subcommands: ``(name, module)``, the module having
         ``add_parser(subparsers)`` and ``run(args)``.
+    sweep_metrics_help : str
+        What the metric columns of ``sweep_metrics`` mean (``armcosim sweep --help``).
     """
 
     name: str
@@ -51,6 +53,7 @@ class Paper:
     recognizes: Callable[[Any], bool] | None = None
     sweep_metrics: Callable[[Any, Any], dict] | None = None
     commands: tuple[tuple[str, str], ...] = ()
+    sweep_metrics_help: str = ""
 
 
 def papers() -> tuple[Paper, ...]:

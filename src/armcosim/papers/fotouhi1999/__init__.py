@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from .. import Paper
 from .figures import FIGURES
-from .sweep_metrics import recognizes, sweep_metrics
+from .sweep_metrics import SWEEP_METRICS_HELP, recognizes, sweep_metrics
 
 __all__ = ["PAPER"]
 
@@ -19,4 +19,5 @@ PAPER = Paper(name="fotouhi1999",
               title="Fotouhi-C, Szyszkowski, Nikiforuk & Gupta 1999: parameter identification and trajectory "
                     "following of a two-link rigid manipulator",
               figures=FIGURES, recognizes=recognizes, sweep_metrics=sweep_metrics,
-              commands=(("analyze", "armcosim.papers.fotouhi1999.analysis.cli"),))
+              commands=(("analyze", "armcosim.papers.fotouhi1999.analysis.cli"),),
+              sweep_metrics_help=SWEEP_METRICS_HELP)

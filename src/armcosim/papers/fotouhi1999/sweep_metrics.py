@@ -16,13 +16,27 @@ from typing import Any
 
 from .metrics import fotouhi_summary
 
-__all__ = ["CONTROLLERS", "PLANTS", "SLOT_TO_PLANT", "TRAJECTORIES", "recognizes", "sweep_metrics"]
+__all__ = ["CONTROLLERS", "PLANTS", "SLOT_TO_PLANT", "SWEEP_METRICS_HELP", "TRAJECTORIES", "recognizes", "sweep_metrics"]
 
 #: Estimated-parameter slots of the controller (tlrm.LINEAR_PARAMETERS) -> plant parameter.
 SLOT_TO_PLANT = ("m_a", "m_b", "m1", "m2", "I1", "I2", "fv[1]", "fv[2]", "fc[1]", "fc[2]")
 CONTROLLERS = ("AdaptiveComputedTorque", "AdaptiveComputedTorqueC")
 PLANTS = ("TwoLinkArm", "TwoLinkArmC")
 TRAJECTORIES = ("EllipseTrajectory", "EllipseTrajectoryC")
+
+
+SWEEP_METRICS_HELP = """\
+Metrics of a Fotouhi loop (plant TwoLinkArm, trajectory EllipseTrajectory, controller
+AdaptiveComputedTorque or their C twins):
+  final:C.p_hat[k], final:C.e_x, final:C.e_Phi   last value of each estimated slot and norm
+  settle5:C.p_hat[k], settle2:C.p_hat[k]          settling time (s) to within 5 % / 2 % of the
+                                                  true value, from the last change of the truth
+  max_abs_e_after_1s:C.e[j]                       max |e_j| (rad) after t = 1 s
+  max_abs_e:C.e[j], max_abs_de:C.de[j]            max |e_j| (rad), max |de_j| (rad/s)
+  peak_abs_tau:C.tau[j]                           max |tau_j| (N.m)
+  max_tip_error_m                                 max distance tip - desired point (m)
+  max_path_deviation_m                            max distance of the tip to the ellipse (m)
+  resets                                          number of estimate resets (eqs. 32-33)"""
 
 
 def _start_value(info, name: str):

@@ -49,7 +49,7 @@ from ..outputs import OutputError
 from .algorithms import Op, get_algorithm
 from .fastloop import FastLoop
 from .fmi import log as fmu_log
-from .fmi.binding import TYPE_FUN, raw_function
+from .fmi.binding import TYPE_FUN, CompiledOp, RecordOp, raw_function
 from .fmi.cache import extract
 from .fmi.log import STATUS_NAMES, FmuLog, make_callbacks
 from .fmi.pythonfmu import capture_exceptions, take_exception
@@ -415,8 +415,8 @@ class Execution:
         self._Z = np.zeros(len(slots))
         self._source = self.system.source_of()
 
-    def _compile(self, ops: Sequence[Op]) -> list[tuple]:
-        """Ops → (ci, pre, call, post, label, variables, is_step) tuples for the hot loop."""
+    def _compile(self, ops: Sequence[Op]) -> list[CompiledOp]:
+        """Ops → :class:`~armcosim.master.fmi.binding.CompiledOp` (one per FMI call) for the hot loop."""
         S = self.S
         base = S.ctypes.data
         out = []
@@ -424,7 +424,7 @@ class Execution:
             c = self._by_name[op.component]
             info = c.info
             if op.kind == "step":
-                out.append((c.index, None, None, None, "fmi2DoStep", (), True))
+                out.append(CompiledOp(c.index, None, None, None, "fmi2DoStep", (), True))
                 continue
             groups: dict[str, list[str]] = {}
             for v in op.variables:
@@ -440,14 +440,14 @@ class Execution:
                     if typ == "Real":
                         assert idx == list(range(idx[0], idx[0] + n)), "store layout must be contiguous"
                         ptr = ctypes.cast(base + 8 * idx[0], POINTER(c_double))
-                        out.append((c.index, None, functools.partial(f, c.cc, vr, nn, ptr), None, label,
+                        out.append(CompiledOp(c.index, None, functools.partial(f, c.cc, vr, nn, ptr), None, label,
                                     tuple(names), False))
                     else:
                         ibuf = np.zeros(n, dtype=np.int32)
                         ptr = ibuf.ctypes.data_as(POINTER(c_int))
                         ia = np.array(idx)
                         post = functools.partial(S.put, ia, ibuf)
-                        out.append((c.index, None, functools.partial(f, c.cc, vr, nn, ptr), post, label,
+                        out.append(CompiledOp(c.index, None, functools.partial(f, c.cc, vr, nn, ptr), post, label,
                                     tuple(names), False, ibuf))
                 else:
                     src = np.array([self.slots[self._source[(c.name, v)]] for v in names], dtype=np.intp)
@@ -459,10 +459,10 @@ class Execution:
                             buf = np.zeros(n)
                             ptr = buf.ctypes.data_as(POINTER(c_double))
                             pre = functools.partial(S.take, src, None, buf)
-                            out.append((c.index, pre, functools.partial(f, c.cc, vr, nn, ptr), None, label,
+                            out.append(CompiledOp(c.index, pre, functools.partial(f, c.cc, vr, nn, ptr), None, label,
                                         tuple(names), False, buf))
                             continue
-                        out.append((c.index, pre, functools.partial(f, c.cc, vr, nn, ptr), None, label,
+                        out.append(CompiledOp(c.index, pre, functools.partial(f, c.cc, vr, nn, ptr), None, label,
                                     tuple(names), False))
                     else:
                         ibuf = np.zeros(n, dtype=np.int32)
@@ -470,9 +470,9 @@ class Execution:
 
                         def pre(src=src, ibuf=ibuf):
                             ibuf[:] = S[src]
-                        out.append((c.index, pre, functools.partial(f, c.cc, vr, nn, ptr), None, label,
+                        out.append(CompiledOp(c.index, pre, functools.partial(f, c.cc, vr, nn, ptr), None, label,
                                     tuple(names), False, ibuf))
-        return [t[:7] + ((t[7],) if len(t) > 7 else (None,)) for t in out]  # uniform 8-tuples
+        return out
 
     def _extra_columns(self) -> None:
         """Recorded variables that are not exchanged outputs: read at record time into ``E``."""
@@ -496,12 +496,12 @@ class Execution:
                 label = f"fmi2Get{typ}"
                 if typ == "Real" and idx == list(range(idx[0], idx[0] + n)):
                     ptr = ctypes.cast(base + 8 * idx[0], POINTER(c_double))
-                    ops.append((c.index, functools.partial(c.fn[label], c.cc, vr, c_size_t(n), ptr), None,
+                    ops.append(RecordOp(c.index, functools.partial(c.fn[label], c.cc, vr, c_size_t(n), ptr), None,
                                 label, tuple(vs)))
                 else:
                     buf = np.zeros(n, dtype=np.float64 if typ == "Real" else np.int32)
                     ptr = buf.ctypes.data_as(POINTER(c_double if typ == "Real" else c_int))
-                    ops.append((c.index, functools.partial(c.fn[label], c.cc, vr, c_size_t(n), ptr),
+                    ops.append(RecordOp(c.index, functools.partial(c.fn[label], c.cc, vr, c_size_t(n), ptr),
                                 functools.partial(self.E.put, np.array(idx), buf), label, tuple(vs), buf))
         self.record_ops = ops
 
@@ -842,20 +842,19 @@ class Execution:
     def _string_column_names(self) -> list[str]:
         return [f"{c}.{v}" for c, v in self.system.string_columns]
 
-    def _run_ops(self, ops, t: float) -> None:
+    def _run_ops(self, ops: Sequence[CompiledOp], t: float) -> None:
         pc = _time.perf_counter
         t0 = pc()
         for op in ops:
-            ci = op[0]
-            if op[1] is not None:
-                op[1]()
-            st = op[2]()
+            if op.pre is not None:
+                op.pre()
+            st = op.call()
             if st:
-                self._fail(st, ci, op[4], op[5], t)
-            if op[3] is not None:
-                op[3]()
+                self._fail(st, op.ci, op.label, op.names, t)
+            if op.post is not None:
+                op.post()
             t1 = pc()
-            self._spent[ci] += t1 - t0
+            self._spent[op.ci] += t1 - t0
             t0 = t1
 
     def _after_point(self, k: int, t: float, every: int) -> None:

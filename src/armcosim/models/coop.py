@@ -47,6 +47,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._errors import ModelDomainError
+
 __all__ = [
     "CoopModelError", "CoopParameterError", "InconsistentStateError",
     "CoopGeometry", "CoopInertia", "PAPER_P", "PAPER_P_HAT0", "P_NAMES",
@@ -68,8 +70,8 @@ _INV_SQRT2 = 1.0 / _SQRT2
 
 
 # --------------------------------------------------------------------------- errors
-class CoopModelError(ValueError):
-    """Inputs to a cooperative-arms model equation are outside its domain."""
+class CoopModelError(ModelDomainError):
+    """Inputs to a cooperative-arms model equation are outside its domain (a ``ModelDomainError``)."""
 
 
 class CoopParameterError(CoopModelError):

@@ -184,6 +184,7 @@ def test_the_code_blocks_of_docs_api_md_run(fmu_dir, tmp_path):
                           text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "plant.m_b=2.5" in done.stdout and (tmp_path / "runs" / "heavier" / "run.json").is_file()
+    assert "final:controller.e_x" in done.stdout            # SweepResult.to_pandas (test extra has pandas)
 
 
 def test_the_python_block_of_the_readme_runs(fmu_dir, tmp_path):

@@ -50,6 +50,15 @@ class SweepResult:
     def __len__(self) -> int:
         return len(self.rows)
 
+    def to_pandas(self):
+        """The table as a :class:`pandas.DataFrame` (one row per run, ``self.columns`` in order).
+        Needs the optional extra ``pandas``."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("SweepResult.to_pandas needs pandas: pip install 'armcosim[pandas]'") from None
+        return pd.DataFrame({c: self.column(c) for c in self.columns})
+
     def column(self, name: str):
         """One column as a numpy array (float, or object for the text columns)."""
         import numpy as np

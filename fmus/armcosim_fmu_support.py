@@ -6,8 +6,15 @@ complete modelDescription (units, ModelStructure dependencies, InitialUnknowns).
 
 The FMU state (get/set/serialize) is the whole internal state named in
 ``self.state_fields``, not only the registered variables.
+
+Every method pythonfmu's C library calls is wrapped (:func:`_fmi_entry`) so that an
+exception escaping it leaves the instance safe to free: pythonfmu 0.7 releases the
+instance, its class and its log queue when an exception escapes (``handle_py_exception``
+calls ``cleanPyObject``) and releases them again in ``fmi2FreeInstance``; the wrapper
+takes one extra reference to each of the three first, so the two releases free them once.
 """
 import copy
+import functools
 import json
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
@@ -15,9 +22,54 @@ from pythonfmu.enums import Fmi2Status
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 
+#: The instance methods pythonfmu 0.7's C library calls (PySlaveInstance.cpp).
+FMI_METHODS = ("setup_experiment", "enter_initialization_mode", "exit_initialization_mode",
+               "do_step", "terminate", "get_real", "get_integer", "get_boolean", "get_string",
+               "set_real", "set_integer", "set_boolean", "set_string", "_get_fmu_state",
+               "_set_fmu_state")
+
+
+def _hold_references(slave):
+    """One more reference to what pythonfmu releases when an exception escapes a call."""
+    import ctypes
+    incref = ctypes.pythonapi.Py_IncRef
+    for obj in (slave, type(slave), slave._get_log_queue()):
+        incref(ctypes.py_object(obj))
+
+
+def _fmi_entry(fn):
+    """Wrap an FMI-facing method: an exception escaping the outermost such call first takes
+    the references pythonfmu will release twice (see the module docstring)."""
+    if getattr(fn, "__armcosim_fmi_entry__", False):
+        return fn
+
+    @functools.wraps(fn)
+    def method(self, *args, **kwargs):
+        depth = self.__dict__.get("_fmi_depth", 0)
+        self._fmi_depth = depth + 1
+        try:
+            return fn(self, *args, **kwargs)
+        except BaseException:
+            if depth == 0:
+                _hold_references(self)
+            raise
+        finally:
+            self._fmi_depth = depth
+    method.__armcosim_fmi_entry__ = True
+    return method
+
 
 class DeclaringSlave(Fmi2Slave):
     """Fmi2Slave with declarative variables and a whole-state FMU state."""
+
+    #: an exception escaping an FMI call leaves the instance safe to free (read by our master)
+    armcosim_exception_safe = True
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        for name in FMI_METHODS:
+            if name in cls.__dict__:
+                setattr(cls, name, _fmi_entry(cls.__dict__[name]))
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -150,6 +202,8 @@ class DeclaringSlave(Fmi2Slave):
         return {name: copy.deepcopy(getattr(self, name)) for name in self.state_fields}
 
     def _set_fmu_state(self, state):
+        if "__not_an_fmu_state__" in state:
+            raise ValueError(f"the serialized FMU state cannot be read: {state['__not_an_fmu_state__']}")
         for name, value in state.items():
             if name not in self.state_fields:
                 raise KeyError(f"unknown FMU state field {name!r}")
@@ -167,7 +221,17 @@ class DeclaringSlave(Fmi2Slave):
 
     @staticmethod
     def _fmu_state_from_bytes(data):
-        return json.loads(data.decode("utf-8"))
+        # called on the class, where no exception may escape (see the module docstring):
+        # bytes that are no state become a state that _set_fmu_state rejects with the reason
+        try:
+            return json.loads(data.decode("utf-8"))
+        except ValueError as exc:
+            return {"__not_an_fmu_state__": f"{type(exc).__name__}: {exc}"}
+
+
+for _name in FMI_METHODS:
+    setattr(DeclaringSlave, _name, _fmi_entry(getattr(DeclaringSlave, _name)))
+del _name
 
 
 def indexed(name, i):

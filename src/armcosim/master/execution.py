@@ -287,11 +287,13 @@ class Execution:
                 except Exception as e:  # noqa: BLE001
                     log.warning("%s: fmi2Terminate failed: %s", c.name, e)
                 c.state = "terminated"
-            if c.python and c.state == "fatal":
+            if c.python is True and c.state == "fatal":
                 # pythonfmu 0.7 releases the slave's Python objects when an exception escapes
                 # (handle_py_exception -> cleanPyObject) and again in the instance's destructor:
                 # fmi2FreeInstance would release them twice and crash the interpreter later, in
-                # garbage collection.  The instance is left allocated (a small leak) instead.
+                # garbage collection.  Our slaves take one more reference first
+                # (armcosim_fmu_support._fmi_entry, docs/pythonfmu-notes.md) and are freed; a
+                # foreign pythonfmu FMU's instance is left allocated (a small leak) instead.
                 log.debug("%s: not freeing the pythonfmu instance after a Python exception", c.name)
                 c.fmu = None
                 c.state = "abandoned"

@@ -52,8 +52,12 @@ def _describe_exception(e: BaseException) -> str:
     return f"{type(e).__name__}: {e}{where}"
 
 
-def capture_exceptions(unzip: Path) -> bool:
+def capture_exceptions(unzip: Path) -> bool | str:
     """Wrap the slave class's FMI methods so an exception's text reaches the master.
+
+    Returns False if the slave class was not found, ``"exception-safe"`` if it is one of
+    ours (``DeclaringSlave.armcosim_exception_safe``: an escaped exception leaves the
+    instance safe to free), True otherwise.
 
     pythonfmu 0.7 reports an exception raised in ``do_step`` (and the other FMI
     methods) only as ``fmi2Fatal`` with "Fatal py exception encountered ...
@@ -68,13 +72,15 @@ def capture_exceptions(unzip: Path) -> bool:
     mod = sys.modules.get(modname)
     if mod is None:
         return False
+    # our FMUs' entry module re-exports the slave class from the module named here
+    own = {modname, getattr(mod, "__armcosim_impl__", modname)}
     found = False
     for obj in list(vars(mod).values()):
         if not (isinstance(obj, type) and hasattr(obj, "do_step") and hasattr(obj, "_get_log_queue")):
             continue
-        if obj.__module__ != modname:
+        if obj.__module__ not in own:
             continue
-        found = True
+        found = "exception-safe" if getattr(obj, "armcosim_exception_safe", False) else True
         if obj.__dict__.get("__armcosim_wrapped__") or not _version_tested():
             continue
         for meth in _WRAPPED_METHODS:

@@ -1,0 +1,396 @@
+/*
+ * pythonfmu_loader.c: the binaries/linux64/<model>.so of armcosim's pythonfmu FMUs.
+ *
+ * pythonfmu's own library (kept beside this one as PYTHONFMU_LIBRARY) embeds CPython but does
+ * not link libpython: a host that is not itself Python has to preload one (armcosim host-env).
+ * This loader forwards every FMI 2.0 function to that library and, before the first
+ * instantiation, makes sure a Python interpreter is loaded and initialised:
+ *
+ *   0. one already in the process (a Python host, or LD_PRELOAD from `armcosim host-env`)
+ *      is used as it is;
+ *   1. else $ARMCOSIM_FMU_PYTHON (a python3 executable) is asked for its libpython,
+ *      prefix and site-packages;
+ *   2. else the Python recorded at build time (resources/armcosim_python.txt);
+ *   3. else `python3` on PATH, asked the same way.
+ * A candidate is used only if it has a shared libpython and imports numpy. Its libpython is
+ * loaded RTLD_GLOBAL (so pythonfmu's library resolves its Py* symbols) and initialised with
+ * PYTHONHOME and PYTHONPATH set for the duration of Py_InitializeEx(0) (no signal handlers:
+ * the host keeps its own), then restored. When no candidate works, fmi2Instantiate logs one
+ * line through the host's FMI logger naming what it looked for, and returns NULL.
+ *
+ * pythonfmu wraps every FMI call in PyGILState_Ensure/Release. On a host thread that has no
+ * Python thread state that creates and destroys one per call (about 7 us); the loader gives
+ * each such thread one thread state for its lifetime (PyGILState_Ensure once, then
+ * PyEval_SaveThread), released when the thread exits.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "fmi2Functions.h"
+
+#ifndef PYTHONFMU_LIBRARY
+#define PYTHONFMU_LIBRARY "pythonfmu-export.so"
+#endif
+#define PYTHON_RECORD "armcosim_python.txt"
+#define OVERRIDE_VAR "ARMCOSIM_FMU_PYTHON"
+
+/* ---- the few CPython functions the loader calls (looked up at run time: no headers) ---- */
+typedef int (*IntVoid)(void);
+typedef void (*VoidInt)(int);
+typedef void *(*PtrVoid)(void);
+typedef void (*VoidPtr)(void *);
+typedef int GILState; /* PyGILState_STATE is an enum */
+typedef GILState (*EnsureFn)(void);
+typedef void (*ReleaseFn)(GILState);
+
+static struct {
+    IntVoid Py_IsInitialized;
+    VoidInt Py_InitializeEx;
+    PtrVoid PyGILState_GetThisThreadState;
+    EnsureFn PyGILState_Ensure;
+    ReleaseFn PyGILState_Release;
+    PtrVoid PyEval_SaveThread;
+    VoidPtr PyEval_RestoreThread;
+} py;
+
+static int bind_python(void *handle) {
+#define BIND(name) if (!(*(void **)&py.name = dlsym(handle, #name))) return 0;
+    BIND(Py_IsInitialized) BIND(Py_InitializeEx) BIND(PyGILState_GetThisThreadState)
+    BIND(PyGILState_Ensure) BIND(PyGILState_Release) BIND(PyEval_SaveThread)
+    BIND(PyEval_RestoreThread)
+#undef BIND
+    return 1;
+}
+
+/* ---- pythonfmu's library and its FMI functions ---- */
+static void *pythonfmu;
+#define FMI2_FUNCTIONS(X) \
+    X(fmi2SetDebugLogging) X(fmi2Instantiate) X(fmi2FreeInstance) X(fmi2SetupExperiment) \
+    X(fmi2EnterInitializationMode) X(fmi2ExitInitializationMode) X(fmi2Terminate) X(fmi2Reset) \
+    X(fmi2GetReal) X(fmi2GetInteger) X(fmi2GetBoolean) X(fmi2GetString) \
+    X(fmi2SetReal) X(fmi2SetInteger) X(fmi2SetBoolean) X(fmi2SetString) \
+    X(fmi2GetFMUstate) X(fmi2SetFMUstate) X(fmi2FreeFMUstate) X(fmi2SerializedFMUstateSize) \
+    X(fmi2SerializeFMUstate) X(fmi2DeSerializeFMUstate) X(fmi2GetDirectionalDerivative) \
+    X(fmi2SetRealInputDerivatives) X(fmi2GetRealOutputDerivatives) X(fmi2DoStep) \
+    X(fmi2CancelStep) X(fmi2GetStatus) X(fmi2GetRealStatus) X(fmi2GetIntegerStatus) \
+    X(fmi2GetBooleanStatus) X(fmi2GetStringStatus)
+#define DECLARE(name) static name##TYPE *real_##name;
+FMI2_FUNCTIONS(DECLARE)
+#undef DECLARE
+
+static pthread_mutex_t init_lock = PTHREAD_MUTEX_INITIALIZER;
+static int python_ready;          /* 1 once an initialised interpreter is bound */
+static pthread_key_t pin_key;     /* per host thread: the GIL state of its pinned thread state */
+static __thread int pinned;       /* this thread has a Python thread state (ours or its own) */
+
+/* ---- messages ---- */
+static char looked[4096];          /* what discovery tried, for the one-line failure message */
+
+static void note(const char *fmt, ...) {
+    size_t used = strlen(looked);
+    if (used + 3 >= sizeof looked) return;
+    if (used) { strcat(looked, "; "); used += 2; }
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(looked + used, sizeof looked - used, fmt, ap);
+    va_end(ap);
+}
+
+static const char *own_directory(void) {
+    static char dir[4096];
+    Dl_info info;
+    if (!dir[0] && dladdr((void *)&own_directory, &info) && info.dli_fname) {
+        snprintf(dir, sizeof dir, "%s", info.dli_fname);
+        char *slash = strrchr(dir, '/');
+        if (slash) *slash = '\0'; else strcpy(dir, ".");
+    }
+    return dir;
+}
+
+static void initialise(void);
+
+/* ---- a Python candidate ---- */
+typedef struct {
+    char libpython[4096], home[4096], path[16384];
+} Candidate;
+
+static int is_file(const char *p) { struct stat st; return p[0] && stat(p, &st) == 0 && S_ISREG(st.st_mode); }
+static int is_dir(const char *p) { struct stat st; return p[0] && stat(p, &st) == 0 && S_ISDIR(st.st_mode); }
+
+static void chomp(char *s) { size_t n = strlen(s); while (n && (s[n - 1] == '\n' || s[n - 1] == '\r')) s[--n] = '\0'; }
+
+/* numpy importable from one of the ':'-separated folders of ``path`` */
+static int path_has_numpy(const char *path) {
+    char buf[16384], probe[4200];
+    snprintf(buf, sizeof buf, "%s", path);
+    for (char *save = NULL, *d = strtok_r(buf, ":", &save); d; d = strtok_r(NULL, ":", &save)) {
+        snprintf(probe, sizeof probe, "%s/numpy/__init__.py", d);
+        if (is_file(probe)) return 1;
+    }
+    return 0;
+}
+
+/* Ask the interpreter ``exe`` (run through /bin/sh) for its libpython, prefix and packages. */
+static const char QUERY[] =
+    "import os, sys, sysconfig\n"
+    "c = sysconfig.get_config_var\n"
+    "names = [n for n in (c('INSTSONAME'), c('LDLIBRARY')) if n and '.so' in n]\n"
+    "dirs = [d for d in (c('LIBDIR'), os.path.join(sys.base_prefix, 'lib')) if d]\n"
+    "dirs += [os.path.join(d, c('MULTIARCH')) for d in dirs if c('MULTIARCH')]\n"
+    "lib = next((os.path.join(d, n) for d in dirs for n in names if os.path.isfile(os.path.join(d, n))), '')\n"
+    "try:\n    import numpy\n    home = os.path.dirname(os.path.dirname(numpy.__file__))\n"
+    "except Exception:\n    lib, home = 'NONUMPY', ''\n"
+    "print(lib)\nprint(sys.base_prefix)\n"
+    "print(':'.join(dict.fromkeys([home] + [p for p in sys.path if '-packages' in p and os.path.isdir(p)])))\n";
+
+static int query_interpreter(const char *exe, Candidate *c, const char *label) {
+    char cmd[8192];
+    /* the script goes through a quoted heredoc-free argument: it has no single quotes */
+    snprintf(cmd, sizeof cmd, "'%s' -c \"$ARMCOSIM_LOADER_QUERY\" 2>/dev/null", exe);
+    setenv("ARMCOSIM_LOADER_QUERY", QUERY, 1);
+    FILE *p = popen(cmd, "r");
+    int ok = 0;
+    if (p) {
+        ok = fgets(c->libpython, sizeof c->libpython, p) && fgets(c->home, sizeof c->home, p)
+             && fgets(c->path, sizeof c->path, p);
+        ok = (pclose(p) == 0) && ok;
+    }
+    unsetenv("ARMCOSIM_LOADER_QUERY");
+    if (!ok) { note("%s %s: did not run", label, exe); return 0; }
+    chomp(c->libpython); chomp(c->home); chomp(c->path);
+    if (strcmp(c->libpython, "NONUMPY") == 0) { note("%s %s: has no numpy", label, exe); return 0; }
+    if (!is_file(c->libpython)) { note("%s %s: has no shared libpython", label, exe); return 0; }
+    return 1;
+}
+
+static int recorded_interpreter(const char *resources, Candidate *c) {
+    char file[4200], line[16500];
+    snprintf(file, sizeof file, "%s/%s", resources, PYTHON_RECORD);
+    FILE *f = fopen(file, "r");
+    if (!f) { note("no %s", file); return 0; }
+    c->libpython[0] = c->home[0] = c->path[0] = '\0';
+    while (fgets(line, sizeof line, f)) {
+        chomp(line);
+        if (!strncmp(line, "libpython=", 10)) snprintf(c->libpython, sizeof c->libpython, "%s", line + 10);
+        else if (!strncmp(line, "home=", 5)) snprintf(c->home, sizeof c->home, "%s", line + 5);
+        else if (!strncmp(line, "path=", 5)) snprintf(c->path, sizeof c->path, "%s", line + 5);
+    }
+    fclose(f);
+    if (!is_file(c->libpython)) { note("the build's Python: no %s", c->libpython[0] ? c->libpython : "libpython recorded"); return 0; }
+    if (!is_dir(c->home)) { note("the build's Python: no folder %s", c->home); return 0; }
+    if (!path_has_numpy(c->path)) { note("the build's Python: no numpy in %s", c->path); return 0; }
+    return 1;
+}
+
+/* Load and initialise the candidate's libpython; 1 on success. */
+static int start_candidate(const Candidate *c, const char *label) {
+    void *h = dlopen(c->libpython, RTLD_NOW | RTLD_GLOBAL);
+    if (!h) { note("%s: cannot load %s (%s)", label, c->libpython, dlerror()); return 0; }
+    if (!bind_python(h)) { note("%s: %s is not a libpython", label, c->libpython); return 0; }
+    if (!py.Py_IsInitialized()) {
+        const char *old_home = getenv("PYTHONHOME"), *old_path = getenv("PYTHONPATH");
+        char *saved_home = old_home ? strdup(old_home) : NULL, *saved_path = old_path ? strdup(old_path) : NULL;
+        setenv("PYTHONHOME", c->home, 1);
+        if (c->path[0]) setenv("PYTHONPATH", c->path, 1); else unsetenv("PYTHONPATH");
+        initialise();
+        if (saved_home) setenv("PYTHONHOME", saved_home, 1); else unsetenv("PYTHONHOME");
+        if (saved_path) setenv("PYTHONPATH", saved_path, 1); else unsetenv("PYTHONPATH");
+        free(saved_home); free(saved_path);
+        if (!py.Py_IsInitialized()) { note("%s: Py_InitializeEx failed", label); return 0; }
+    }
+    return 1;
+}
+
+/* The interpreter the loader initialised is finalised at exit (atexit: before the libraries'
+ * destructors run; for a loader unloaded with dlclose, at dlclose), on the thread that
+ * initialised it. Left running, numpy's bundled libgfortran corrupts the heap in its own
+ * destructor about one run in four (measured in a C host: 2 of 8 runs aborted without this,
+ * 0 of 8 with it); pythonfmu finalises the interpreters it initialises in the same way. */
+static void *main_ts;
+static pthread_t main_thread;
+typedef int (*FinalizeFn)(void);
+
+static void finalize_at_exit(void) {
+    FinalizeFn finalize = (FinalizeFn)dlsym(RTLD_DEFAULT, "Py_FinalizeEx");
+    if (!main_ts || !finalize || !pthread_equal(pthread_self(), main_thread) || !py.Py_IsInitialized()) return;
+    python_ready = 0;
+    py.PyEval_RestoreThread(main_ts);
+    finalize();
+}
+
+static void initialise(void) {
+    py.Py_InitializeEx(0);
+    if (!py.Py_IsInitialized()) return;
+    main_ts = py.PyEval_SaveThread();  /* release the GIL; this thread keeps its (main) thread state */
+    main_thread = pthread_self();
+    pinned = 1;
+    atexit(finalize_at_exit);
+}
+
+static void unpin(void *state) {
+    /* a host thread that had a thread state of ours ends: give it back */
+    if (python_ready && py.Py_IsInitialized() && state) {
+        py.PyEval_RestoreThread(*(void **)state);
+        py.PyGILState_Release((GILState)((long *)state)[1]);
+    }
+    free(state);
+}
+
+/* Make sure an initialised Python is in the process; 1 on success. Caller holds init_lock. */
+static int ensure_python(const char *resources) {
+    if (python_ready) return 1;
+    looked[0] = '\0';
+    if (bind_python(RTLD_DEFAULT)) {
+        /* a Python host, or libpython preloaded (armcosim host-env): use it as it is */
+        if (!py.Py_IsInitialized()) initialise();
+    } else {
+        Candidate c;
+        const char *override = getenv(OVERRIDE_VAR);
+        int ok = 0;
+        if (override && override[0])
+            ok = query_interpreter(override, &c, "$" OVERRIDE_VAR) && start_candidate(&c, "$" OVERRIDE_VAR);
+        else
+            note("$" OVERRIDE_VAR " not set");
+        if (!ok) ok = recorded_interpreter(resources, &c) && start_candidate(&c, "the build's Python");
+        if (!ok) ok = query_interpreter("python3", &c, "python3 on PATH") && start_candidate(&c, "python3 on PATH");
+        if (!ok) return 0;
+    }
+    pthread_key_create(&pin_key, unpin);
+    python_ready = 1;
+    return 1;
+}
+
+static int load_pythonfmu(void) {
+    if (pythonfmu) return 1;
+    char path[4400];
+    snprintf(path, sizeof path, "%s/%s", own_directory(), PYTHONFMU_LIBRARY);
+    void *h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!h) { note("cannot load %s (%s)", path, dlerror()); return 0; }
+#define RESOLVE(name) real_##name = (name##TYPE *)dlsym(h, #name);
+    FMI2_FUNCTIONS(RESOLVE)
+#undef RESOLVE
+    if (!real_fmi2Instantiate || !real_fmi2FreeInstance) { note("%s exports no fmi2Instantiate", path); return 0; }
+    pythonfmu = h;
+    return 1;
+}
+
+/* Give the calling host thread a Python thread state for its lifetime (once per thread). */
+static inline void pin_thread(void) {
+    if (pinned || !python_ready) return;
+    pinned = 1;
+    if (py.PyGILState_GetThisThreadState()) return;     /* a Python thread: it has its own */
+    long *state = malloc(2 * sizeof(long));
+    GILState g = py.PyGILState_Ensure();
+    state[0] = (long)py.PyEval_SaveThread();
+    state[1] = (long)g;
+    pthread_setspecific(pin_key, state);
+}
+
+static char *resources_folder(const char *uri) {
+    const char *p = uri ? uri : "";
+    if (!strncmp(p, "file://", 7)) p += 7;
+    if (!strncmp(p, "localhost/", 10)) p += 9;
+    char *out = malloc(strlen(p) + 1), *o = out;
+    for (; *p; p++) {      /* percent-decoding */
+        if (p[0] == '%' && p[1] && p[2]) { char hex[3] = {p[1], p[2], 0}; *o++ = (char)strtol(hex, NULL, 16); p += 2; }
+        else *o++ = *p;
+    }
+    *o = '\0';
+    size_t n = strlen(out);
+    while (n > 1 && out[n - 1] == '/') out[--n] = '\0';
+    return out;
+}
+
+/* ---- the FMI 2.0 interface ---- */
+FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
+
+FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                                          fmi2String fmuResourceLocation,
+                                          const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                                          fmi2Boolean loggingOn) {
+    char *resources = resources_folder(fmuResourceLocation);
+    pthread_mutex_lock(&init_lock);
+    int ok = ensure_python(resources) && load_pythonfmu();
+    pthread_mutex_unlock(&init_lock);
+    free(resources);
+    if (!ok) {
+        char msg[5000], escaped[10000], *e = escaped;
+        snprintf(msg, sizeof msg,
+                 "no usable Python 3 (with a shared libpython and numpy) for this pythonfmu FMU: %s; "
+                 "set " OVERRIDE_VAR " to such a python3, or eval \"$(armcosim host-env)\"", looked);
+        for (const char *m = msg; *m; m++) {     /* the logger takes a printf format */
+            if (*m == '%') *e++ = '%';
+            *e++ = *m;
+        }
+        *e = '\0';
+        if (functions && functions->logger)
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError", escaped);
+        return NULL;
+    }
+    pin_thread();
+    return real_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible,
+                                loggingOn);
+}
+
+FMI2_Export void fmi2FreeInstance(fmi2Component c) {
+    if (!real_fmi2FreeInstance) return;
+    pin_thread();
+    real_fmi2FreeInstance(c);
+}
+
+/* every other function: pin the thread, forward (fmi2Error before pythonfmu is loaded) */
+#define FORWARD(name, params, args) \
+    FMI2_Export fmi2Status name params { \
+        if (!real_##name) return fmi2Error; \
+        pin_thread(); \
+        return real_##name args; \
+    }
+
+FORWARD(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]), (c, on, n, cat))
+FORWARD(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean td, fmi2Real tol, fmi2Real t0, fmi2Boolean sd, fmi2Real t1),
+        (c, td, tol, t0, sd, t1))
+FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (c))
+FORWARD(fmi2ExitInitializationMode, (fmi2Component c), (c))
+FORWARD(fmi2Terminate, (fmi2Component c), (c))
+FORWARD(fmi2Reset, (fmi2Component c), (c))
+FORWARD(fmi2GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (c, vr, n, v))
+FORWARD(fmi2GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), (c, vr, n, v))
+FORWARD(fmi2GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), (c, vr, n, v))
+FORWARD(fmi2GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]), (c, vr, n, v))
+FORWARD(fmi2SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]), (c, vr, n, v))
+FORWARD(fmi2SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]),
+        (c, vr, n, v))
+FORWARD(fmi2SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]),
+        (c, vr, n, v))
+FORWARD(fmi2SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]),
+        (c, vr, n, v))
+FORWARD(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
+FORWARD(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s))
+FORWARD(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
+FORWARD(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *n), (c, s, n))
+FORWARD(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n), (c, s, b, n))
+FORWARD(fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s), (c, b, n, s))
+FORWARD(fmi2GetDirectionalDerivative,
+        (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[], size_t nz,
+         const fmi2Real dv[], fmi2Real dz[]),
+        (c, u, nu, z, nz, dv, dz))
+FORWARD(fmi2SetRealInputDerivatives,
+        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[], const fmi2Real v[]),
+        (c, vr, n, o, v))
+FORWARD(fmi2GetRealOutputDerivatives,
+        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[], fmi2Real v[]),
+        (c, vr, n, o, v))
+FORWARD(fmi2DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no), (c, t, h, no))
+FORWARD(fmi2CancelStep, (fmi2Component c), (c))
+FORWARD(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (c, k, v))
+FORWARD(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (c, k, v))
+FORWARD(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (c, k, v))
+FORWARD(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (c, k, v))
+FORWARD(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (c, k, v))

@@ -125,11 +125,13 @@ def with_tbb(env: dict | None) -> dict:
 
 
 def run_ecos_binary(ssp: Path, work: Path, *, stop: float, step: float, env: dict | None,
-                    names=ESTIMATES, parameter_set: str = "initialValues") -> tuple[dict, subprocess.CompletedProcess]:
-    """``ecos simulate`` on an SSP archive; values from its CSV (printed with 6 decimals)."""
+                    names=ESTIMATES, parameter_set: str = "initialValues",
+                    parallel: bool = False) -> tuple[dict, subprocess.CompletedProcess]:
+    """``ecos simulate`` on an SSP archive; values from its CSV (printed with 6 decimals).
+    ``parallel``: Ecos's default threading (one task per FMU) instead of ``--noParallel``."""
     exe = ecos_executable(work)
     cmd = [str(exe), "simulate", "--path", str(ssp), "--stopTime", repr(stop), "--stepSize", repr(step),
-           "--parameterSet", parameter_set, "--noParallel", "-l", "warn"]
+           "--parameterSet", parameter_set, *(() if parallel else ("--noParallel",)), "-l", "warn"]
     proc = subprocess.run(cmd, cwd=work, env=with_tbb(env), capture_output=True, text=True, timeout=600)
     out = {}
     csvs = sorted(work.glob("*.csv"))

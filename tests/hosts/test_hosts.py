@@ -20,6 +20,7 @@ resolution, 1e-6 absolute.
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -127,27 +128,32 @@ def test_ecos_binary_runs_exported_ssp_with_host_env(plant, scenarios, fmu_dir, 
 
 
 @pytest.mark.extra("hosts", "ecospy", "tbb")
-def test_ecos_binary_needs_host_env_for_pythonfmu(scenarios, fmu_dir, tmp_path):
-    """Without libpython preloaded a pythonfmu FMU crashes a non-Python host: the reason
-    ``armcosim host-env`` exists."""
+@pytest.mark.parametrize("parallel", [False, True], ids=["noParallel", "default-threading"])
+def test_ecos_binary_runs_pythonfmu_ssp_with_no_environment(parallel, scenarios, fmu_dir, reference,
+                                                            init_defects, tmp_path):
+    """The pythonfmu FMUs' loader finds a Python itself (issue 13): the ``ecos`` binary runs the
+    case-1 lag SSP with ``env -i PATH=/usr/bin:/bin`` and only libtbb's folder (ecos' own need) on
+    LD_LIBRARY_PATH, and agrees with our jacobi-sampled to the 6 decimals of its CSV. With
+    default threading each FMU is stepped on an Ecos worker thread (one pinned thread state each)."""
     ssp = export_ssp(scenarios["TwoLinkArm"], tmp_path / "case1_lag.ssp", fmu_path=[fmu_dir])
-    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
-    bare = tmp_path / "bare"
-    bare.mkdir()
-    _, proc = hostlib.run_ecos_binary(ssp, bare, stop=0.01, step=0.001, env=env)
-    # measured: killed by SIGSEGV (-11) while loading the Python FMUs, no CSV written
-    assert proc.returncode != 0 and not list(bare.glob("*.csv")), proc.returncode
-    # the same archive, the same run, with only `armcosim host-env`'s variables added: runs
-    # and gives the estimates of our master (print resolution 1e-6) -- the environment is the cause
-    env_on = environ_for_host(env)
-    fixed = tmp_path / "host_env"
-    fixed.mkdir()
-    run, proc = hostlib.run_ecos_binary(ssp, fixed, stop=0.01, step=0.001, env=env_on)
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    ref = hostlib.run_master_sampled_jacobi(hostlib.system_of(scenarios["TwoLinkArm"], fmu_dir, stop=0.01))
+    sysm = hostlib.system_of(scenarios["TwoLinkArm"], fmu_dir)
+    # libtbb alone in a folder of its own (the pip wheel puts it beside libpython, which would
+    # make LD_LIBRARY_PATH look like a hint to the loader; it opens libpython by full path)
+    tbb = tmp_path / "tbb"
+    tbb.mkdir()
+    shutil.copy2(Path(hostlib.with_tbb({})["LD_LIBRARY_PATH"]) / "libtbb.so.12", tbb)
+    env = {"PATH": "/usr/bin:/bin", "LD_LIBRARY_PATH": str(tbb)}
+    run, proc = hostlib.run_ecos_binary(ssp, tmp_path, stop=sysm.experiment.stop, step=sysm.experiment.step,
+                                        env=env, parallel=parallel)
+    assert proc.returncode == 0, f"ecos failed ({proc.returncode}):\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
+    ref = reference["TwoLinkArm"]
     for nm in hostlib.ESTIMATES:
         m = len(run[nm])
-        assert m >= 10 and float(np.max(np.abs(run[nm] - ref[nm][:m]))) <= 1e-6
+        assert m >= len(ref[nm]) - 1
+        err = float(np.max(np.abs(run[nm] - ref[nm][:m])))
+        if err > 1e-6 and init_defects:
+            pytest.xfail(f"{nm} differs by {err:.3g}; known cause: {'; '.join(init_defects)}")
+        assert err <= 1e-6, f"ecos binary without environment: {nm} differs by {err:.3g} (print resolution 1e-6)"
 
 
 @pytest.mark.extra("hosts", "ecospy", "tbb")

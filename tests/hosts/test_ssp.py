@@ -62,6 +62,24 @@ def test_fmpy_reads_and_validates_the_export(exported, fmu_dir):
                 "resources/AdaptiveComputedTorque.fmu"} <= set(z.namelist())
 
 
+def test_export_has_the_annotations_omsimulator_needs(exported):
+    # OMSimulator (issue 13) learns the system type only from its org.openmodelica annotation
+    # (a FixedStepMaster with the step) and rejects a root-level ssd:Annotations; SSP 1.0 allows
+    # annotations inside ssd:DefaultExperiment, where ours now is. Read back through load_ssp.
+    from xml.etree import ElementTree as ET
+    from armcosim.ssp import NS
+    with zipfile.ZipFile(exported) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    assert root.find("ssd:Annotations", NS) is None
+    ours = root.findall("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation", NS)
+    assert [a.get("type") for a in ours] == ["org.armcosim.experiment"]
+    master = root.find("ssd:System/ssd:Annotations/ssc:Annotation[@type='org.openmodelica']/"
+                       "oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", NS)
+    step = tomllib.loads(LAG.read_text())["experiment"]["step"]
+    assert master is not None and float(master.get("stepSize")) == step
+    assert load_ssp(exported)["experiment"]["step"] == step
+
+
 def test_ssv_variant_validates(fmu_dir, tmp_path):
     path = export_ssp(LAG, tmp_path / "ssv.ssp", fmu_path=[fmu_dir], ssv=True)
     ssd = read_ssd(str(path), validate=True)

@@ -57,14 +57,17 @@ static struct {
     ReleaseFn PyGILState_Release;
     PtrVoid PyEval_SaveThread;
     VoidPtr PyEval_RestoreThread;
+    VoidPtr PyThreadState_Clear;
+    void (*PyThreadState_DeleteCurrent)(void);   /* public since 3.9 */
 } py;
 
 static int bind_python(void *handle) {
 #define BIND(name) if (!(*(void **)&py.name = dlsym(handle, #name))) return 0;
     BIND(Py_IsInitialized) BIND(Py_InitializeEx) BIND(PyGILState_GetThisThreadState)
     BIND(PyGILState_Ensure) BIND(PyGILState_Release) BIND(PyEval_SaveThread)
-    BIND(PyEval_RestoreThread)
+    BIND(PyEval_RestoreThread) BIND(PyThreadState_Clear)
 #undef BIND
+    *(void **)&py.PyThreadState_DeleteCurrent = dlsym(handle, "PyThreadState_DeleteCurrent");
     return 1;
 }
 
@@ -208,7 +211,7 @@ static int start_candidate(const Candidate *c, const char *label) {
 }
 
 /* The interpreter the loader initialised is finalised at exit (atexit: before the libraries'
- * destructors run; for a loader unloaded with dlclose, at dlclose), on the thread that
+ * destructors run; the loader is kept mapped, see ensure_python), on the thread that
  * initialised it. Left running, numpy's bundled libgfortran corrupts the heap in its own
  * destructor about one run in four (measured in a C host: 2 of 8 runs aborted without this,
  * 0 of 8 with it); pythonfmu finalises the interpreters it initialises in the same way. */
@@ -233,13 +236,18 @@ static void initialise(void) {
     atexit(finalize_at_exit);
 }
 
-static void unpin(void *state) {
-    /* a host thread that had a thread state of ours ends: give it back */
-    if (python_ready && py.Py_IsInitialized() && state) {
-        py.PyEval_RestoreThread(*(void **)state);
-        py.PyGILState_Release((GILState)((long *)state)[1]);
+static void unpin(void *tstate) {
+    /* A host thread with a thread state of ours ends (pin_key's destructor). Python's own
+     * per-thread slot may already be cleared by now, so PyGILState_Release cannot be used: take
+     * the GIL with our thread state, clear it and delete it (which releases the GIL). */
+    if (!python_ready || !py.Py_IsInitialized() || !tstate) return;
+    py.PyEval_RestoreThread(tstate);
+    if (py.PyThreadState_DeleteCurrent) {
+        py.PyThreadState_Clear(tstate);
+        py.PyThreadState_DeleteCurrent();
+    } else {
+        py.PyEval_SaveThread();            /* Python < 3.9: leave it to the interpreter's end */
     }
-    free(state);
 }
 
 /* Make sure an initialised Python is in the process; 1 on success. Caller holds init_lock. */
@@ -261,6 +269,13 @@ static int ensure_python(const char *resources) {
         if (!ok) ok = query_interpreter("python3", &c, "python3 on PATH") && start_candidate(&c, "python3 on PATH");
         if (!ok) return 0;
     }
+    /* Keep this copy of the loader mapped through dlclose: the destructor of pin_key (run when a
+     * pinned host thread exits, possibly after the host unloaded the FMU, as libcosim does) and
+     * finalize_at_exit are its code, and a host that loads the FMU again must find the
+     * interpreter it initialised (numpy cannot be imported into a second one in one process). */
+    Dl_info info;
+    if (dladdr((void *)&ensure_python, &info) && info.dli_fname)
+        dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
     pthread_key_create(&pin_key, unpin);
     python_ready = 1;
     return 1;
@@ -285,11 +300,8 @@ static inline void pin_thread(void) {
     if (pinned || !python_ready) return;
     pinned = 1;
     if (py.PyGILState_GetThisThreadState()) return;     /* a Python thread: it has its own */
-    long *state = malloc(2 * sizeof(long));
-    GILState g = py.PyGILState_Ensure();
-    state[0] = (long)py.PyEval_SaveThread();
-    state[1] = (long)g;
-    pthread_setspecific(pin_key, state);
+    py.PyGILState_Ensure();                              /* creates this thread's state */
+    pthread_setspecific(pin_key, py.PyEval_SaveThread()); /* ...kept, the GIL released */
 }
 
 static char *resources_folder(const char *uri) {

@@ -129,8 +129,7 @@ def test_ecos_binary_runs_exported_ssp_with_host_env(plant, scenarios, fmu_dir, 
 
 @pytest.mark.extra("hosts", "ecospy", "tbb")
 @pytest.mark.parametrize("parallel", [False, True], ids=["noParallel", "default-threading"])
-def test_ecos_binary_runs_pythonfmu_ssp_with_no_environment(parallel, scenarios, fmu_dir, reference,
-                                                            init_defects, tmp_path):
+def test_ecos_binary_runs_pythonfmu_ssp_with_no_environment(parallel, scenarios, fmu_dir, reference, tmp_path):
     """The pythonfmu FMUs' loader finds a Python itself (issue 13): the ``ecos`` binary runs the
     case-1 lag SSP with ``env -i PATH=/usr/bin:/bin`` and only libtbb's folder (ecos' own need) on
     LD_LIBRARY_PATH, and agrees with our jacobi-sampled to the 6 decimals of its CSV. With
@@ -151,8 +150,6 @@ def test_ecos_binary_runs_pythonfmu_ssp_with_no_environment(parallel, scenarios,
         m = len(run[nm])
         assert m >= len(ref[nm]) - 1
         err = float(np.max(np.abs(run[nm] - ref[nm][:m])))
-        if err > 1e-6 and init_defects:
-            pytest.xfail(f"{nm} differs by {err:.3g}; known cause: {'; '.join(init_defects)}")
         assert err <= 1e-6, f"ecos binary without environment: {nm} differs by {err:.3g} (print resolution 1e-6)"
 
 

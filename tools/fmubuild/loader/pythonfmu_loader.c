@@ -19,9 +19,10 @@
  * line through the host's FMI logger naming what it looked for, and returns NULL.
  *
  * pythonfmu wraps every FMI call in PyGILState_Ensure/Release. On a host thread that has no
- * Python thread state that creates and destroys one per call (about 7 us); the loader gives
- * each such thread one thread state for its lifetime (PyGILState_Ensure once, then
- * PyEval_SaveThread), released when the thread exits.
+ * Python thread state that creates and destroys one per call (about 7 us); in an interpreter
+ * the loader started (a host that is not Python), it gives each such thread one thread state
+ * for its lifetime (PyGILState_Ensure once, then PyEval_SaveThread), deleted when the thread
+ * exits. In a Python host the interpreter and its threads are the host's: left as they are.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -297,7 +298,7 @@ static int load_pythonfmu(void) {
 
 /* Give the calling host thread a Python thread state for its lifetime (once per thread). */
 static inline void pin_thread(void) {
-    if (pinned || !python_ready) return;
+    if (pinned || !python_ready || !main_ts) return;   /* only in an interpreter we started */
     pinned = 1;
     if (py.PyGILState_GetThisThreadState()) return;     /* a Python thread: it has its own */
     py.PyGILState_Ensure();                              /* creates this thread's state */

@@ -111,7 +111,7 @@ def test_override_names_the_python(c_host, plants):
 def test_host_env_still_overrides(c_host, plants):
     # armcosim host-env (libpython preloaded, PYTHONHOME/PYTHONPATH set) is used as it is,
     # even when nothing else would be found
-    from armcosim.hostenv import host_environment
+    from armcosim.master.fmi.hostenv import host_environment
     py, c = plants
     _break_record(py)
     env = {k: v for k, v in host_environment().items() if k in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}

@@ -62,12 +62,14 @@ def test_fmpy_reads_and_validates_the_export(exported, fmu_dir):
                 "resources/AdaptiveComputedTorque.fmu"} <= set(z.namelist())
 
 
-def test_export_has_the_annotations_omsimulator_needs(exported):
+def test_export_has_the_annotations_omsimulator_needs(fmu_dir, tmp_path):
     # OMSimulator (issue 13) learns the system type only from its org.openmodelica annotation
     # (a FixedStepMaster with the step) and rejects a root-level ssd:Annotations; SSP 1.0 allows
     # annotations inside ssd:DefaultExperiment, where ours now is. Read back through load_ssp.
     from xml.etree import ElementTree as ET
-    from armcosim.ssp import NS
+    from armcosim.scenario.ssp import NS
+    exported = export_ssp(LAG, tmp_path / "oms.ssp", fmu_path=[fmu_dir], omsimulator=True)
+    read_ssd(str(exported), validate=True)
     with zipfile.ZipFile(exported) as z:
         root = ET.fromstring(z.read("SystemStructure.ssd"))
     assert root.find("ssd:Annotations", NS) is None

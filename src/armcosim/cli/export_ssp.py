@@ -20,6 +20,8 @@ def add_parser(subparsers):
     p.add_argument("--fmu-path", action="append", type=Path, default=None, metavar="DIR",
                    help="extra folder to look for FMUs in (repeatable)")
     p.add_argument("--ssv", action="store_true", help="parameters in resources/<component>.ssv files")
+    p.add_argument("--omsimulator", action="store_true",
+                   help="add the org.openmodelica fixed-step master annotation OMSimulator needs")
     p.set_defaults(func=run)
     return p
 
@@ -27,7 +29,8 @@ def add_parser(subparsers):
 def run(args) -> int:
     """``armcosim export-ssp``: 0 on success, 2 with the problems on stderr otherwise."""
     try:
-        out = export_ssp(args.scenario, args.output, fmu_path=args.fmu_path, ssv=args.ssv)
+        out = export_ssp(args.scenario, args.output, fmu_path=args.fmu_path, ssv=args.ssv,
+                         omsimulator=args.omsimulator)
     except ScenarioError as exc:
         print(exc, file=sys.stderr)
         return 2

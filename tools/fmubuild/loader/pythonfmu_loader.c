@@ -270,16 +270,26 @@ static int ensure_python(const char *resources) {
         if (!ok) ok = query_interpreter("python3", &c, "python3 on PATH") && start_candidate(&c, "python3 on PATH");
         if (!ok) return 0;
     }
-    /* Keep this copy of the loader mapped through dlclose: the destructor of pin_key (run when a
-     * pinned host thread exits, possibly after the host unloaded the FMU, as libcosim does) and
-     * finalize_at_exit are its code, and a host that loads the FMU again must find the
-     * interpreter it initialised (numpy cannot be imported into a second one in one process). */
-    Dl_info info;
-    if (dladdr((void *)&ensure_python, &info) && info.dli_fname)
-        dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
-    pthread_key_create(&pin_key, unpin);
+    if (main_ts) {
+        /* We started the interpreter. Keep this copy of the loader mapped through dlclose: the
+         * destructor of pin_key (run when a pinned host thread exits, possibly after the host
+         * unloaded the FMU, as libcosim does) and finalize_at_exit are its code, and a host that
+         * loads the FMU again must find the interpreter it initialised (numpy cannot be imported
+         * into a second one in one process). */
+        Dl_info info;
+        if (dladdr((void *)&ensure_python, &info) && info.dli_fname)
+            dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+        pthread_key_create(&pin_key, unpin);
+    }
     python_ready = 1;
     return 1;
+}
+
+/* In a Python host the loader is unloaded like any FMU library; pythonfmu's library goes with
+ * it, as it did when it was the FMU's binary (its destructors run while the host's interpreter
+ * is alive, not after it ended). */
+__attribute__((destructor)) static void unload(void) {
+    if (pythonfmu && !main_ts) dlclose(pythonfmu);
 }
 
 static int load_pythonfmu(void) {

@@ -96,7 +96,7 @@ def main() -> None:
     from fmpy import read_model_description
 
     from armcosim.master.fmi.hostenv import environ_for_host, host_environment
-    from armcosim.scenario.ssp import export_ssp
+    from armcosim.master.ssp_export import export_ssp
     host_env = {k: v for k, v in host_environment().items()}
     with tempfile.TemporaryDirectory(prefix="bench_hosts_") as tmp:
         tmp = Path(tmp)

@@ -39,7 +39,7 @@ def _unit_definitions(fmu_paths: Sequence[Path]) -> dict[str, dict[str, str]]:
 
 
 def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
-              parameter_set: str = "initialValues") -> tuple[bytes, dict[str, bytes]]:
+              parameter_set: str = "initialValues", omsimulator: bool = False) -> tuple[bytes, dict[str, bytes]]:
     """The ``SystemStructure.ssd`` of a resolved :class:`~armcosim.master.System`.
 
     Parameters
@@ -112,12 +112,22 @@ def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
     for u in sorted(used_units):
         ue = ET.SubElement(units, qname("ssc", "Unit"), {"name": u})
         ET.SubElement(ue, qname("ssc", "BaseUnit"), defs.get(u, {}))
-    ET.SubElement(root, qname("ssd", "DefaultExperiment"),
-                  {"startTime": repr(float(exp.start)), "stopTime": repr(float(exp.stop))})
-    ann = ET.SubElement(ET.SubElement(root, qname("ssd", "Annotations")), qname("ssc", "Annotation"),
+    # our step and algorithm inside DefaultExperiment, where SSP 1.0 allows annotations
+    # (OMSimulator rejects a root-level ssd:Annotations as "wrong xml schema detected")
+    de = ET.SubElement(root, qname("ssd", "DefaultExperiment"),
+                       {"startTime": repr(float(exp.start)), "stopTime": repr(float(exp.stop))})
+    ann = ET.SubElement(ET.SubElement(de, qname("ssd", "Annotations")), qname("ssc", "Annotation"),
                         {"type": ANNOTATION_TYPE})
     ET.SubElement(ann, qname("armcosim", "Experiment"),
                   {"stepSize": repr(float(exp.step)), "algorithm": str(system.algorithm)})
+    if omsimulator:
+        # OMSimulator learns the system's type only from this: a weakly coupled system stepped
+        # by its fixed-step master at our step. Opt-in: with it, ecospy (in process) corrupted
+        # the heap at process exit in 3 of 24 test runs (0 of 8 without).
+        oms = ET.SubElement(ET.SubElement(sysel, qname("ssd", "Annotations")), qname("ssc", "Annotation"),
+                            {"type": "org.openmodelica"})
+        info = ET.SubElement(ET.SubElement(oms, qname("oms", "Annotations")), qname("oms", "SimulationInformation"))
+        ET.SubElement(info, qname("oms", "FixedStepMaster"), {"description": "oms-ma", "stepSize": repr(float(exp.step))})
     return _pretty(root), extra
 
 
@@ -127,7 +137,7 @@ def _pretty(element: ET.Element) -> bytes:
 
 def export_ssp(scenario_path: str | os.PathLike, out_path: str | os.PathLike, *,
                fmu_path: Sequence[str | os.PathLike] | None = None, ssv: bool = False,
-               parameter_set: str = "initialValues") -> Path:
+               parameter_set: str = "initialValues", omsimulator: bool = False) -> Path:
     """Write the scenario as an SSP 1.0 archive with its FMUs inside.
 
     Parameters
@@ -140,6 +150,8 @@ def export_ssp(scenario_path: str | os.PathLike, out_path: str | os.PathLike, *,
         Extra folders to look for the FMUs in (as for :func:`armcosim.run_scenario`).
     ssv : bool
         Put each component's parameters in ``resources/<component>.ssv`` instead of inline.
+    omsimulator : bool
+        Also write the ``org.openmodelica`` fixed-step master annotation OMSimulator needs.
     parameter_set : str
         Name of the parameter sets (see :func:`build_ssd`): run it in Ecos with
         ``ecos simulate --path system.ssp --parameterSet initialValues --stepSize 0.001``.
@@ -169,7 +181,8 @@ def export_ssp(scenario_path: str | os.PathLike, out_path: str | os.PathLike, *,
             fname = f"{info.name}_{fname}"
         files[fname] = info.fmu_path
         fmu_names[info.name] = fname
-    ssd, extra = build_ssd(system, fmu_names=fmu_names, ssv=ssv, parameter_set=parameter_set)
+    ssd, extra = build_ssd(system, fmu_names=fmu_names, ssv=ssv, parameter_set=parameter_set,
+                           omsimulator=omsimulator)
     entries = {"SystemStructure.ssd": ssd, **extra}
     for fname, path in files.items():
         entries[f"resources/{fname}"] = Path(path).read_bytes()

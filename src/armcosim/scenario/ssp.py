@@ -12,8 +12,10 @@ is a zip file with ``SystemStructure.ssd`` at its root and, here, the FMUs under
   ``resources/<component>.ssv``);
 - one ``ssd:Connection`` per scalar link (vector shorthand already expanded by the master's
   :func:`~armcosim.master.resolve`);
-- ``ssd:DefaultExperiment`` (start, stop) plus an ``armcosim`` annotation with the step size
-  and algorithm, which SSP 1.0 has no attribute for.
+- ``ssd:DefaultExperiment`` (start, stop) holding an ``org.armcosim.experiment`` annotation with
+  the step size and algorithm, which SSP 1.0 has no attribute for (read at the root too, where
+  earlier exports put it); optionally an ``org.openmodelica`` fixed-step master annotation on
+  the system, for OMSimulator.
 
 :func:`load_ssp` goes the other way for any SSP 1.0 archive, ours or not, and returns the
 scenario data (components, parameters, connections, experiment);
@@ -41,6 +43,7 @@ NS = {
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
     "armcosim": "https://armcosim.invalid/ssp/experiment/1.0",
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
 #: Annotation type of the experiment settings SSP 1.0 has no attributes for.
 ANNOTATION_TYPE = "org.armcosim.experiment"
@@ -209,7 +212,9 @@ def load_ssp(path: str | os.PathLike) -> dict:
             for attr, key in (("startTime", "start"), ("stopTime", "stop")):
                 if de.get(attr) is not None:
                     out["experiment"][key] = float(de.get(attr))
-        for ann in root.iterfind("ssd:Annotations/ssc:Annotation", NS):
+        # inside DefaultExperiment (what we write) or at the root (what we wrote before)
+        for ann in (*root.iterfind("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation", NS),
+                    *root.iterfind("ssd:Annotations/ssc:Annotation", NS)):
             if ann.get("type") == ANNOTATION_TYPE:
                 e = ann.find("armcosim:Experiment", NS)
                 if e is not None and e.get("stepSize"):

@@ -61,10 +61,15 @@ def compile_host(work: Path) -> Path:
     return exe
 
 
-def per_step_c(host, unzip, library, guid, vr, env) -> float:
-    out = subprocess.run([str(host), str(library), str(unzip), guid, "5", str(STEPS), str(vr)],
-                         env=env, capture_output=True, text=True, check=True).stdout
-    return float(next(line.split()[1] for line in out.splitlines() if line.startswith("per_step_us")))
+CRASHES: dict[str, int] = {}
+
+
+def per_step_c(host, unzip, library, guid, vr, env, label) -> float:
+    done = subprocess.run([str(host), str(library), str(unzip), guid, "5", str(STEPS), str(vr)],
+                          env=env, capture_output=True, text=True)
+    if done.returncode != 0:        # counted: the old set-up sometimes aborts at exit
+        CRASHES[label] = CRASHES.get(label, 0) + 1
+    return float(next(line.split()[1] for line in done.stdout.splitlines() if line.startswith("per_step_us")))
 
 
 def with_pythonfmu_binary(fmu: Path, dest: Path) -> Path:
@@ -117,9 +122,9 @@ def main() -> None:
                      "Python host (fmpy)": []}
             for _ in range(args.repeats):
                 times["C host, before (pythonfmu library, host-env)"].append(
-                    per_step_c(host, unzip, lib_dir / "libpythonfmu-export.so", md.guid, vr, host_env))
+                    per_step_c(host, unzip, lib_dir / "libpythonfmu-export.so", md.guid, vr, host_env, "before"))
                 times["C host, after (loader, env -i)"].append(
-                    per_step_c(host, unzip, lib_dir / f"{name}.so", md.guid, vr, {}))
+                    per_step_c(host, unzip, lib_dir / f"{name}.so", md.guid, vr, {}, "after"))
                 out = subprocess.run([sys.executable, "-c", FMPY_LOOP, str(fmu), str(vr), str(STEPS)],
                                      capture_output=True, text=True, check=True).stdout
                 times["Python host (fmpy)"].append(float(out.strip()))
@@ -131,6 +136,7 @@ def main() -> None:
             for label, v in r.items():
                 print(f"    {label:46s} {v:8.2f}")
             print(f"    before/after {before / after:5.2f}x; after/Python host {after / py:5.2f}x")
+        print(f"  C host runs that exited non-zero (after printing their figures): {CRASHES or 'none'}")
         if args.skip_ecos:
             return
 
@@ -159,7 +165,7 @@ def main() -> None:
             "armcosim run (jacobi-sampled)": ([sys.executable, "-c", "import sys; from armcosim.cli import main; "
                                                "sys.exit(main(sys.argv[1:]))", "run", str(scenario),
                                                "--algorithm", "jacobi-sampled", "--fmu-path", str(fmus),
-                                               "--quiet", "--out", str(tmp / "run")], me),
+                                               "--quiet", "--overwrite", "--out", str(tmp / "run")], me),
             "ecos, after (loader, bare env)": ([*sim, "--path", str(ssp)], bare),
             "ecos --noParallel, after": ([*sim, "--path", str(ssp), "--noParallel"], bare),
             "ecos, before (host-env)": ([*sim, "--path", str(old_ssp)], env_old),
@@ -167,7 +173,7 @@ def main() -> None:
         times = {k: [] for k in runs}
         for _ in range(args.repeats):
             for label, (cmd, env) in runs.items():
-                work = tmp / label.split()[0]
+                work = tmp / ("work_" + "".join(ch if ch.isalnum() else "_" for ch in label))
                 work.mkdir(exist_ok=True)
                 times[label].append(timed(cmd, env, work))
         ours = statistics.median(times["armcosim run (jacobi-sampled)"])

@@ -53,6 +53,8 @@ def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
         Name of every component's ``ssv:ParameterSet``. Ecos applies only the sets named by
         ``ecos simulate --parameterSet NAME`` (``EcosSimulation.init(parameter_set=NAME)``), so
         all components use one name.
+    omsimulator : bool
+        Also write OMSimulator's ``org.openmodelica`` fixed-step master annotation on the system.
 
     Returns
     -------

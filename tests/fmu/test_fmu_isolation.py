@@ -124,7 +124,7 @@ def test_two_builds_of_one_fmu_each_run_their_own_equations(run_without_package,
 
 @pytest.mark.parametrize("escape", [False, pytest.param(True, marks=pytest.mark.xfail(
     strict=False, reason="issue 13, open: under load the probe process sometimes aborts at exit "
-    "('corrupted double-linked list', 1 of ~4 full-suite runs; 0 of 8 standalone) after all 200 "
+    "('corrupted double-linked list': 2 of the last 3 suite runs on the shared machine; 0 of 8 standalone) after all 200 "
     "cycles passed; the double free during the cycles is fixed"))], ids=["clean", "exception-escapes"])
 def test_200_instantiate_free_cycles_and_exit(run_without_package, escape):
     # pythonfmu 0.7 re-executes the slave script at every instantiation (findClass) and

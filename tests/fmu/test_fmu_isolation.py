@@ -8,6 +8,7 @@ cannot be imported (the FMUs are self-contained), through fmpy and the FMI C API
 """
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -122,10 +123,7 @@ def test_two_builds_of_one_fmu_each_run_their_own_equations(run_without_package,
     """)
 
 
-@pytest.mark.parametrize("escape", [False, pytest.param(True, marks=pytest.mark.xfail(
-    strict=False, reason="issue 13, open: under load the probe process sometimes aborts at exit "
-    "('corrupted double-linked list': 2 of the last 3 suite runs on the shared machine; 0 of 8 standalone) after all 200 "
-    "cycles passed; the double free during the cycles is fixed"))], ids=["clean", "exception-escapes"])
+@pytest.mark.parametrize("escape", [False, True], ids=["clean", "exception-escapes"])
 def test_200_instantiate_free_cycles_and_exit(run_without_package, escape):
     # pythonfmu 0.7 re-executes the slave script at every instantiation (findClass) and
     # releases a borrowed reference to the module dict each time; after an exception escaped
@@ -177,3 +175,60 @@ def test_bundled_names_are_private_to_the_build(fmu_dir):
             assert f"armcosim_models_{digest}" in tops and f"armcosim_fmu_support_{digest}" in tops
             assert "armcosim_models" not in tops and "armcosim_fmu_support" not in tops
     assert len(digests) == len(PYTHON_FMUS)   # each bundles its own slave script
+
+
+_EXIT_PROBE = """
+import sys
+from fmpy import read_model_description, extract
+from fmpy.fmi2 import FMU2Slave
+path = sys.argv[1]
+md = read_model_description(path)
+d = extract(path)
+for i in range(3):
+    f = FMU2Slave(guid=md.guid, unzipDirectory=d, instanceName="i%d" % i,
+                  modelIdentifier=md.coSimulation.modelIdentifier)
+    f.instantiate(); f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode(); f.exitInitializationMode()
+    f.doStep(0.0, 0.001)
+    f.terminate(); f.freeInstance()
+print("cycles done")
+"""
+
+
+def test_no_use_after_free_at_process_exit(fmu_dir, tmp_path):
+    # pythonfmu 0.7's library resets its PyState shared_ptr in its own destructor after the C++
+    # static destructor has already freed it (docs/pythonfmu-notes.md, row 8): a write into freed
+    # memory at every exit, which glibc reports only now and then ("corrupted double-linked list",
+    # exit 134), so an exit-code test is intermittent. valgrind sees it every time: the oracle is
+    # "no invalid access whose stack passes through the FMU's binaries". (valgrind's reports of
+    # glibc's own strncmp on the loader's rpath are not in FMU code and are not counted.)
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed (it is on this project's machine image)")
+    probe = tmp_path / "exit_probe.py"
+    probe.write_text(_EXIT_PROBE)
+    python = os.path.realpath(sys.executable)   # valgrind must see the interpreter, not a shim
+    out = subprocess.run([valgrind, "-q", "--num-callers=30", python, str(probe),
+                          str(fmu_dir / "EllipseTrajectory.fmu")],
+                         capture_output=True, text=True, cwd=tmp_path, timeout=600,
+                         env={**os.environ, "PYTHONMALLOC": "malloc"})
+    assert out.returncode == 0, out.stdout + out.stderr[-3000:]
+    assert "cycles done" in out.stdout
+    bad = [block for block in _valgrind_records(out.stderr)
+           if block.startswith("Invalid") and ("binaries/linux64" in block or "pythonfmu" in block)]
+    assert not bad, "\n\n".join(bad)
+
+
+def _valgrind_records(stderr: str) -> list[str]:
+    """valgrind's error records, one string each, without the ``==pid==`` prefixes."""
+    blocks, current = [], []
+    for line in stderr.splitlines():
+        text = line.split("== ", 1)[1] if line.startswith("==") and "== " in line else line
+        if text and not text.startswith(" ") and current:
+            blocks.append("\n".join(current))
+            current = []
+        if text:
+            current.append(text)
+    if current:
+        blocks.append("\n".join(current))
+    return blocks

@@ -288,8 +288,30 @@ static int ensure_python(const char *resources) {
 /* In a Python host the loader is unloaded like any FMU library; pythonfmu's library goes with
  * it, as it did when it was the FMU's binary (its destructors run while the host's interpreter
  * is alive, not after it ended). */
+/* pythonfmu 0.7 keeps its PyState in a namespace-scope std::shared_ptr and also resets it from
+ * its library destructor (onLibraryUnload -> finalizePythonInterpreter). At exit, or at dlclose,
+ * the C++ static destructor runs first and frees the PyState; the library destructor then resets
+ * the destroyed shared_ptr again: a reference-count write into freed memory, which glibc reports
+ * now and then as "corrupted double-linked list" (exit code 134; valgrind shows it every time:
+ * "Invalid read ... in finalizePythonInterpreter ... inside a block free'd by __run_exit_handlers").
+ * We reset it ourselves through pythonfmu's exported finalizePythonInterpreter() before either of
+ * them runs: the static destructor then sees an empty pointer and the second reset is a no-op. In a
+ * Python host the PyState owns nothing (the host's interpreter was already running), so resetting
+ * it only joins pythonfmu's idle worker thread. */
+typedef void (*ResetStateFn)(void);
+static ResetStateFn release_pystate_fn;
+
+static void release_pystate(void) {
+    ResetStateFn f = release_pystate_fn;
+    release_pystate_fn = NULL;
+    if (f) f();
+}
+
 __attribute__((destructor)) static void unload(void) {
-    if (pythonfmu && !main_ts) dlclose(pythonfmu);
+    if (pythonfmu && !main_ts) {
+        release_pystate();
+        dlclose(pythonfmu);
+    }
 }
 
 static int load_pythonfmu(void) {
@@ -303,6 +325,10 @@ static int load_pythonfmu(void) {
 #undef RESOLVE
     if (!real_fmi2Instantiate || !real_fmi2FreeInstance) { note("%s exports no fmi2Instantiate", path); return 0; }
     pythonfmu = h;
+    /* registered after pythonfmu's library was loaded, so it runs before that library's static
+     * destructors at exit (atexit handlers run last-registered first); see release_pystate */
+    release_pystate_fn = (ResetStateFn)dlsym(h, "finalizePythonInterpreter");
+    if (release_pystate_fn) atexit(release_pystate);
     return 1;
 }
 

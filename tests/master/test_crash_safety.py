@@ -128,16 +128,29 @@ def test_two_cli_runs_into_one_folder_at_once(fmu_dir, write_scenario, tmp_path)
     assert res.status == "ok" and len(res.data) == 200001
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
 def test_read_only_out_is_refused_before_simulating(fmu_dir, write_scenario, tmp_path):
+    # as a user: a folder without write permission; as root (CI, which ignores mode bits): a
+    # read-only bind mount of the folder, so the same check runs on every machine
     path = _chain(write_scenario)
     ro = tmp_path / "ro"
     ro.mkdir()
-    ro.chmod(0o500)
+    mounted = False
+    if os.geteuid() == 0:
+        for cmd in (["mount", "--bind", str(ro), str(ro)], ["mount", "-o", "remount,bind,ro", str(ro)]):
+            done = subprocess.run(cmd, capture_output=True, text=True)
+            if done.returncode != 0:
+                if mounted:
+                    subprocess.run(["umount", str(ro)])
+                pytest.skip(f"root, and no read-only bind mount here: {done.stderr.strip()}")
+            mounted = True
+    else:
+        ro.chmod(0o500)
     try:
-        with pytest.raises(OutputError, match="permission denied"):
+        with pytest.raises(OutputError, match="permission denied|read-only file system"):
             run_scenario(path, out=ro)
     finally:
+        if mounted:
+            subprocess.run(["umount", str(ro)], check=True)
         ro.chmod(0o700)
 
 

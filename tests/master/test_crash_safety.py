@@ -372,7 +372,8 @@ def _wait_for(p: Path, timeout: float = 60.0) -> None:
         time.sleep(0.002)
 
 
-def test_sigkill_at_random_moments_leaves_a_loadable_or_never_finished_folder(fmu_dir, write_scenario, tmp_path):
+def test_sigkill_at_random_moments_leaves_a_loadable_or_never_finished_folder(fmu_dir, write_scenario, tmp_path,
+                                                                               monkeypatch):
     """20 SIGKILLs while stepping and while finishing, each into a folder holding an older, different run.
 
     Oracle: two uninterrupted runs (slope 1 = the old run, slope 2 = the new one).  After
@@ -381,6 +382,9 @@ def test_sigkill_at_random_moments_leaves_a_loadable_or_never_finished_folder(fm
     refused as 'not a finished run' (killed between removing the old run and starting):
     never old rows under a new run.json, never a new run.json over old rows.
     """
+    # the Python stepping loop, here and in the children: the compiled one (master/fastloop.py)
+    # steps this chain so fast that little of the run is left to kill while stepping
+    monkeypatch.setenv("ARMCOSIM_FASTLOOP", "0")
     stop, step = 5.0, 1e-4
     path = _chain(write_scenario, stop=stop, step=step, slope=2.0)
     old_path = _chain(write_scenario, stop=stop, step=step, slope=1.0, name="old.toml")
@@ -402,8 +406,15 @@ def test_sigkill_at_random_moments_leaves_a_loadable_or_never_finished_folder(fm
             (out / n).write_bytes((ref_old_dir / n).read_bytes())
         proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(path), str(out)], env=env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        # wait until the child has the folder (the lock's holder note names it), then the delay
+        # wait until the child has the folder (the lock's holder note names it); two kills of
+        # twenty land right then (between taking the folder and the new run.json); the others count
+        # their delay from the new run.json ('running'), so that they land while stepping and
+        # while finishing whatever the child's start-up costs on a loaded machine
         _wait_until(lambda: b'"pid": %d' % proc.pid in _read(out / ".armcosim.lock") or proc.poll() is not None)
+        if i not in (0, 10):
+            _wait_until(lambda: b'"running"' in _read(out / "run.json") or proc.poll() is not None)
+        else:
+            delay = 0.0
         time.sleep(delay)
         proc.kill()
         proc.wait()

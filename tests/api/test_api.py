@@ -2,6 +2,7 @@
 validation, results (vector access, units, repr, pandas), compare, overlay figures."""
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -184,9 +185,13 @@ def test_the_code_blocks_of_docs_api_md_run(fmu_dir, tmp_path):
                           text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "plant.m_b=2.5" in done.stdout and (tmp_path / "runs" / "heavier" / "run.json").is_file()
-    assert "final:controller.e_x" in done.stdout            # SweepResult.to_pandas (test extra has pandas)
+    if importlib.util.find_spec("pandas") is not None:       # SweepResult.to_pandas (test extra has pandas)
+        assert "final:controller.e_x" in done.stdout
+    else:                                                    # a plain install: one line naming the extra
+        assert "needs pandas: pip install 'armcosim[pandas]'" in done.stdout
 
 
+@pytest.mark.extra("pandas", "pandas")                  # the README's block calls to_pandas
 def test_the_python_block_of_the_readme_runs(fmu_dir, tmp_path):
     import re
     blocks = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), flags=re.S)

@@ -15,8 +15,9 @@ import pytest
 
 pytestmark = pytest.mark.integration
 
-distributed = pytest.importorskip("distributed")
-psutil = pytest.importorskip("psutil")
+_EXTRA = "missing the optional extra 'sweep' (pip install -e '.[sweep]'): {} not installed"
+distributed = pytest.importorskip("distributed", reason=_EXTRA.format("distributed"))
+psutil = pytest.importorskip("psutil", reason=_EXTRA.format("psutil (a dependency of distributed)"))
 
 from armcosim.sweep import runner as sw  # noqa: E402
 

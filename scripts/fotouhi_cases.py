@@ -9,37 +9,30 @@ from __future__ import annotations
 
 import argparse
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 import armcosim
 from armcosim.papers.fotouhi1999 import reference
-from armcosim.papers.fotouhi1999.metrics import fotouhi_summary
+from armcosim.papers.fotouhi1999.metrics import fotouhi_summary, true_values
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ("case1", "case2", "case3", "case4a", "case4b", "case5")
-ELLIPSE = dict(y0=0.5, z0=0.5, a=0.5, b=0.23, theta=math.pi / 4)
 
 
-def truth_of(path: Path) -> dict:
-    doc = tomllib.loads(path.read_text())
-    plant = doc["components"]["plant"]["parameters"]
-    # intervals start at every event (of either mass): settling is measured after each
-    # disturbance, also for the parameter whose true value did not change
-    times = sorted({float(ev["time"]) for ev in doc.get("events", [])
-                    if any(k.startswith("plant.m_") for k in ev["set"])})
-    out = {}
-    for slot, name in (("p_hat[1]", "m_a"), ("p_hat[2]", "m_b")):
-        value = float(plant[name])
-        changes = [(0.0, value)]
-        for t in times:
-            ev = next(e for e in doc["events"] if float(e["time"]) == t)
-            value = float(ev["set"].get(f"plant.{name}", value))
-            changes.append((t, value))
-        out[slot] = changes
-    return out
+def truth_of(setup: reference.FotouhiSetup) -> dict:
+    """True m_a, m_b per interval (slot -> [(time, value), ...]). Intervals start at every
+    event (of either mass): settling is measured after each disturbance, also for the
+    parameter whose true value did not change."""
+    events = [(t, var, value) for t, role, var, value in setup.events if role == "plant"]
+    truth = true_values(setup.plant, events, ("m_a", "m_b"), t0=setup.start, split="any")
+    return {"p_hat[1]": truth["m_a"], "p_hat[2]": truth["m_b"]}
+
+
+def ellipse_of(setup: reference.FotouhiSetup) -> dict:
+    """The desired path's ellipse (eq. 36) of the trajectory component."""
+    return {k: setup.trajectory[k] for k in ("y0", "z0", "a", "b", "theta")}
 
 
 def fmt(x, digits=3):
@@ -56,11 +49,12 @@ def main() -> None:
     extra = {}
     for case in CASES:
         path = ROOT / "scenarios" / f"fotouhi_{case}.toml"
-        truth = truth_of(path)
-        res = armcosim.run_scenario(path, step=args.step)
+        scenario = armcosim.load_scenario(path, step=args.step)     # read once: the run, the reference, the truth
+        setup = reference.load_setup(scenario)
+        truth = truth_of(setup)
+        res = armcosim.run_scenario(scenario)
         d = res.data
-        s = fotouhi_summary(d, truth=truth, ellipse=ELLIPSE)
-        setup = reference.load_setup(path, step=args.step)
+        s = fotouhi_summary(d, truth=truth, ellipse=ellipse_of(setup))
         ref = reference.columns(reference.simulate(setup), setup)
         extra[case] = {"data": d, "truth": truth}
         rows.append((case, s, ref, res))
@@ -80,10 +74,12 @@ def main() -> None:
     print("| t (s) | abs Φ case 1 (kg) | abs Φ case 3 (kg) | e_Φ case 1 | e_Φ case 3 |")
     print("| --- | --- | --- | --- | --- |")
     d1, d3 = extra["case1"]["data"], extra["case3"]["data"]
+    # no payload events in cases 1 and 3: the true values are the start values
+    m1, m3 = ([extra[c]["truth"][k][0][1] for k in ("p_hat[1]", "p_hat[2]")] for c in ("case1", "case3"))
     for tt in (0.5, 1.0, 2.0, 4.0, 8.0, 12.566):
         i = int(np.searchsorted(d1["time"], tt - 1e-9))
-        n1 = math.hypot(d1["controller.p_hat[1]"][i] - 4, d1["controller.p_hat[2]"][i] - 2)
-        n3 = math.hypot(d3["controller.p_hat[1]"][i] - 4, d3["controller.p_hat[2]"][i] - 2)
+        n1 = math.hypot(d1["controller.p_hat[1]"][i] - m1[0], d1["controller.p_hat[2]"][i] - m1[1])
+        n3 = math.hypot(d3["controller.p_hat[1]"][i] - m3[0], d3["controller.p_hat[2]"][i] - m3[1])
         print(f"| {tt:g} | {n1:.2e} | {n3:.2e} | {d1['controller.e_Phi'][i]:.2e} | {d3['controller.e_Phi'][i]:.2e} |")
 
 

@@ -16,7 +16,9 @@ from ..._lazy import np  # numpy on first use (the CLI start-up imports this mod
 
 from ...figures import FigureSet, find_column, plot_lines, pyplot, save_figure
 from ...overlay import axis_label, figure_title
+from ...errors import ArmCosimError
 from ...safeio import read_regular
+from .metrics import true_values
 
 __all__ = ["FIGURES", "fotouhi_figures", "is_fotouhi"]
 
@@ -160,33 +162,44 @@ def _fotouhi(data, columns, out: Path, title: str, true_values: dict, *,
     return made
 
 
-def _true_value_curves(run_dir: Path, columns) -> dict:
-    """Piecewise-constant true m_a, m_b from the scenario's plant parameters and events."""
+def _run_setup(run_dir: Path):
+    """The Fotouhi loop a run ran: the scenario its run.json records (text and overrides, with
+    the FMUs that ran: :func:`armcosim.provenance.rerun_scenario`), else the scenario file it
+    names; ``None`` if neither can be read (or it is not a Fotouhi loop)."""
+    from ...errors import ScenarioError
+    from ...provenance import rerun_scenario
+    from ...scenario import load_scenario
+    from .reference import load_setup
+
     meta_path = run_dir / "run.json"
     if not meta_path.is_file():
-        return {}
+        return None
     try:
-        meta = json.loads(read_regular(meta_path, "run.json"))
-        scenario = Path(meta.get("scenario", {}).get("path") if isinstance(meta.get("scenario"), dict)
-                        else meta.get("scenario_path") or meta.get("scenario", ""))
-        import tomllib
-        doc = tomllib.loads(read_regular(scenario, "scenario file").decode("utf-8"))   # no device, FIFO
-    except (OSError, ValueError, TypeError, AttributeError):
-        return {}
-    plant = next((n for n, c in doc.get("components", {}).items() if "TwoLinkArm" in c.get("fmu", "")), None)
-    if plant is None:
-        return {}
-    pars = doc["components"][plant].get("parameters", {})
-    curves = {}
-    for slot, name, default in (("p_hat[1]", "m_a", 4.0), ("p_hat[2]", "m_b", 2.0)):
-        changes = [(0.0, float(pars.get(name, default)))]
-        for ev in doc.get("events", []):
-            v = ev.get("set", {}).get(f"{plant}.{name}")
-            if v is not None:
-                changes.append((float(ev["time"]), float(v)))
-        changes.sort()
+        try:
+            scenario = rerun_scenario(meta_path)
+        except ScenarioError:             # recorded before run.json held the text, or an FMU changed
+            meta = json.loads(read_regular(meta_path, "run.json"))
+            sc = meta.get("scenario")
+            path = sc.get("path") if isinstance(sc, dict) else meta.get("scenario_path") or sc
+            ov = meta.get("overrides") or {}
+            scenario = load_scenario(path, stop=ov.get("stop"), step=ov.get("step"), set=ov.get("set"),
+                                     fmu_path=ov.get("fmu_path"))
+        return load_setup(scenario)
+    except (ArmCosimError, OSError, ValueError, TypeError, AttributeError, KeyError):
+        return None
 
-        def curve(t, changes=changes):
+
+def _true_value_curves(run_dir: Path, columns) -> dict:
+    """Piecewise-constant true m_a, m_b of the plant across the run's events
+    (:func:`~armcosim.papers.fotouhi1999.metrics.true_values`)."""
+    setup = _run_setup(Path(run_dir))
+    if setup is None:
+        return {}
+    events = [(t, var, value) for t, role, var, value in setup.events if role == "plant"]
+    truth = true_values(setup.plant, events, ("m_a", "m_b"), t0=setup.start)
+    curves = {}
+    for slot, name in (("p_hat[1]", "m_a"), ("p_hat[2]", "m_b")):
+        def curve(t, changes=truth[name]):
             out = np.full_like(t, changes[0][1], dtype=float)
             for t0, v in changes[1:]:
                 out[t >= t0 - 1e-12] = v

@@ -7,6 +7,7 @@ measured by the same code.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping, Sequence
 
 from ..._lazy import np  # numpy on first use (the CLI start-up imports this module)
 
@@ -36,6 +37,48 @@ def settling_time(t: np.ndarray, y: np.ndarray, target: float, *, fraction: floa
 def piecewise_targets(t0: float, value0: float, changes: list[tuple[float, float]]) -> list[tuple[float, float]]:
     """``[(time, value), ...]`` of a piecewise-constant true value, sorted, starting at t0."""
     return sorted([(t0, value0)] + list(changes))
+
+
+def true_values(initial: Mapping[str, float], events: Iterable[tuple[float, str, float]],
+                names: Sequence[str], *, t0: float, split: str = "own") -> dict[str, list[tuple[float, float]]]:
+    """The true values of plant parameters across timed events: the one place this is worked out.
+
+    Parameters
+    ----------
+    initial : mapping
+        Each parameter's value at ``t0`` (the plant's start values with the scenario's settings).
+    events : iterable of (float, str, float)
+        ``(time, parameter, value)``: the plant settings of the timed events, in time order.
+    names : sequence of str
+        The parameters wanted (``"m_a"``, ``"m_b"`` ...).
+    t0 : float
+        Start of the run (s).
+    split : {"own", "any"}
+        Where an interval starts: ``"own"`` where this parameter is set; ``"any"`` at every
+        event that sets any of ``names`` (the value carried on where this one is not set), so
+        settling is measured after every disturbance.
+
+    Returns
+    -------
+    dict
+        ``{name: [(time, value), ...]}`` as :func:`piecewise_targets` gives it.
+    """
+    if split not in ("own", "any"):
+        raise ValueError(f"true_values: split must be 'own' or 'any', got {split!r}")
+    events = [(float(t), name, float(v)) for t, name, v in events if name in names]
+    out = {}
+    for name in names:
+        if split == "own":
+            changes = [(t, v) for t, n, v in events if n == name]
+        else:
+            changes, value, seen = [], float(initial[name]), {}
+            for t, n, v in events:
+                seen.setdefault(t, {})[n] = v
+            for t, sets in seen.items():
+                value = sets.get(name, value)
+                changes.append((t, value))
+        out[name] = piecewise_targets(t0, float(initial[name]), changes)
+    return out
 
 
 def ellipse_distance(y: np.ndarray, z: np.ndarray, *, y0: float, z0: float, a: float, b: float,

@@ -5,8 +5,10 @@ law (5)-(6) and update law (31) with Γ(t) of (34) are integrated together as a 
 continuous-time system with tight tolerances; parameter resets (32)-(33) are terminal
 events, and a scenario's timed events split the integration. It uses the same equations
 package (``armcosim.models``) as the FMUs but none of the FMI or master code: it reads the
-scenario TOML itself and takes default parameter values from the FMUs' modelDescription
-start values, so it sees exactly the system the co-simulation runs, without running it.
+same :class:`~armcosim.scenario.Scenario` the master runs (the one reader, FMUs found on the
+one search path, ``armcosim.scenario.search``) and takes default parameter values from the
+FMUs' modelDescription start values, so it sees exactly the system the co-simulation runs,
+without running it.
 
 This is the oracle the co-simulation tests compare against: the co-simulation holds the
 torque and the measured acceleration over each communication step (zero-order hold), so it
@@ -14,8 +16,6 @@ agrees with this reference to O(h).
 """
 from __future__ import annotations
 
-import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,6 +23,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ...models import adaptive, gains, kinematics, tlrm
+from ...scenario import Scenario, load_scenario
 
 PLANT_MODEL = "TwoLinkArm"
 TRAJECTORY_MODEL = "EllipseTrajectory"
@@ -44,7 +45,8 @@ class FotouhiSetup:
     names: dict = field(default_factory=dict)         # role -> instance name
 
 
-def _start_values(fmu_path: Path) -> dict:
+def _start_values(fmu_path: Path) -> tuple[dict, str]:
+    """The parameters' start values of an FMU's modelDescription, and its model name."""
     from fmpy import read_model_description
     md = read_model_description(str(fmu_path))
     out = {}
@@ -54,59 +56,76 @@ def _start_values(fmu_path: Path) -> dict:
     return out, md.modelName
 
 
-def _expand(params: dict) -> dict:
-    out = {}
-    for key, value in params.items():
-        if isinstance(value, list):
-            for i, x in enumerate(value, start=1):
-                out[f"{key}[{i}]"] = x
-        else:
-            out[key] = value
-    return out
+def _names(variable: str, known) -> list[str]:
+    """The scalar variables a setting of ``variable`` sets: a vector's base name given one
+    value (``kp = 5``) sets every element, as :func:`armcosim.master.resolve` does."""
+    if variable in known or f"{variable}[1]" not in known:
+        return [variable]
+    n = 1
+    while f"{variable}[{n + 1}]" in known:
+        n += 1
+    return [f"{variable}[{i}]" for i in range(1, n + 1)]
 
 
-def _find_fmu(name: str, scenario: Path, fmu_path=None) -> Path:
-    import os
-    cands = [scenario.parent / name]
-    for d in ([fmu_path] if fmu_path else []) + os.environ.get("ARMCOSIM_FMU_PATH", "").split(os.pathsep):
-        if d:
-            cands.append(Path(d) / name)
-    cands += [Path.cwd() / "build" / "fmus" / name, scenario.parent.parent / "build" / "fmus" / name]
-    for c in cands:
-        if c.is_file():
-            return c
-    raise FileNotFoundError(f"{scenario}: FMU {name!r} not found (looked in {', '.join(map(str, cands))})")
-
-
-def load_setup(scenario: str | Path, *, fmu_path: str | Path | None = None,
+def load_setup(scenario: str | Path | Scenario, *, fmu_path: str | Path | None = None,
                stop: float | None = None, step: float | None = None) -> FotouhiSetup:
-    """Read a Fotouhi scenario file into a :class:`FotouhiSetup` (defaults from the FMUs)."""
-    path = Path(scenario)
-    doc = tomllib.loads(path.read_text())
+    """The Fotouhi closed loop of a scenario, in plain values (defaults from the FMUs).
+
+    Parameters
+    ----------
+    scenario : path-like or Scenario
+        A scenario file (read with :func:`armcosim.scenario.load_scenario`, the one
+        reader, FMUs found on its search path) or a loaded :class:`~armcosim.scenario.Scenario`.
+    fmu_path : path-like, optional
+        A folder searched for the FMUs (as ``--fmu-path``); only with a file.
+    stop, step : float, optional
+        Override the experiment's stop time and step (s); only with a file.
+
+    Returns
+    -------
+    FotouhiSetup
+        Each role's parameters: the modelDescription's start values, then the scenario's
+        settings; the timed events as ``(time, role, variable, value)``.
+
+    Raises
+    ------
+    ScenarioError
+        From the reader (a bad file, an FMU not found).
+    ValueError
+        A component that is not a plant, trajectory or controller of this loop.
+    """
+    if isinstance(scenario, Scenario):
+        if fmu_path is not None or stop is not None or step is not None:
+            raise TypeError("load_setup: fmu_path, stop and step apply to a scenario file; "
+                            "a Scenario carries its own (Scenario.with_experiment)")
+    else:
+        scenario = load_scenario(scenario, stop=stop, step=step, fmu_path=fmu_path)
     roles = {}
     values = {}
-    for inst, comp in doc["components"].items():
-        defaults, model = _start_values(_find_fmu(comp["fmu"], path, fmu_path))
+    for comp in scenario.components:
+        defaults, model = _start_values(comp.fmu_path)
         role = {PLANT_MODEL: "plant", TRAJECTORY_MODEL: "trajectory", CONTROLLER_MODEL: "controller",
                 # the hand-written C twins (fmus/c/): the same interface and equations
                 PLANT_MODEL + "C": "plant", TRAJECTORY_MODEL + "C": "trajectory",
                 CONTROLLER_MODEL + "C": "controller"}.get(model)
         if role is None:
-            raise ValueError(f"{path}: component {inst} ({model}) is not part of the Fotouhi system")
-        defaults.update(_expand(comp.get("parameters", {})))
-        roles[role] = inst
+            raise ValueError(f"{scenario.path}: component {comp.name} ({model}) is not part of the Fotouhi system")
+        known = set(defaults)
+        for s in comp.parameters:
+            for name in _names(s.variable, known):
+                defaults[name] = s.value
+        roles[role] = comp.name
         values[role] = defaults
-    exp = doc["experiment"]
     inverse = {v: k for k, v in roles.items()}
     events = []
-    for ev in doc.get("events", []):
-        for target, value in ev["set"].items():
-            inst, var = target.split(".", 1)
-            events.append((float(ev["time"]), inverse[inst], var, float(value)))
-    events.sort(key=lambda e: e[0])
+    for ev in scenario.events:                       # sorted by time, file order for equal times
+        for s in ev.settings:
+            role = inverse[s.component]
+            for name in _names(s.variable, values[role]):
+                events.append((float(ev.time), role, name, float(s.value)))
+    exp = scenario.experiment
     return FotouhiSetup(values["plant"], values["trajectory"], values["controller"],
-                        float(exp.get("start", 0.0)), float(stop if stop is not None else exp["stop"]),
-                        float(step if step is not None else exp["step"]), events, roles)
+                        float(exp.start), float(exp.stop), float(exp.step), events, roles)
 
 
 class ClosedLoop:

@@ -14,7 +14,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from .metrics import fotouhi_summary
+from .metrics import fotouhi_summary, true_values
 
 __all__ = ["CONTROLLERS", "PLANTS", "SLOT_TO_PLANT", "SWEEP_METRICS_HELP", "TRAJECTORIES", "recognizes", "sweep_metrics"]
 
@@ -86,15 +86,12 @@ def sweep_metrics(result, system) -> dict[str, Any] | None:
     est = [k for k in range(1, len(SLOT_TO_PLANT) + 1) if _start_value(ctrl, f"estimate[{k}]")]
     truth = {}
     if plant is not None:
-        t0 = float(data["time"][0])
-        for k in est:
-            pname = SLOT_TO_PLANT[k - 1]
-            v0 = _start_value(plant, pname)
-            if v0 is None:
-                continue
-            changes = [(float(ev.time), float(value)) for ev in system.events
-                       for comp, var, value in ev.settings if comp == plant.name and var.name == pname]
-            truth[f"p_hat[{k}]"] = sorted([(t0, float(v0))] + changes)
+        initial = {SLOT_TO_PLANT[k - 1]: _start_value(plant, SLOT_TO_PLANT[k - 1]) for k in est}
+        slots = {SLOT_TO_PLANT[k - 1]: f"p_hat[{k}]" for k in est if initial[SLOT_TO_PLANT[k - 1]] is not None}
+        events = [(ev.time, var.name, value) for ev in system.events
+                  for comp, var, value in ev.settings if comp == plant.name]
+        truth = {slots[name]: pieces for name, pieces in
+                 true_values(initial, events, tuple(slots), t0=float(data["time"][0])).items()}
     t = data["time"]
     after = 1.0
     short = float(t[-1]) < after - 1e-12

@@ -28,6 +28,7 @@
 #define MODEL_NAME "AdaptiveComputedTorqueC"
 #define STATE_MAGIC 0x43544341u   /* "ACTC" */
 #define STATE_VERSION 1u
+#define MODEL_HAS_BOOLEANS
 #define NP 10
 
 enum {
@@ -63,7 +64,7 @@ typedef struct {
     double out[12];            /* tau1 tau2 e1 e2 de1 de2 ef1 ef2 e_x m11 m12 m22 */
 } ModelCache;
 
-#include "cs_common.h"
+#include "fmi2_common.h"
 
 static const double DEFAULT_P_HAT0[NP] = {3.0, 1.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
 
@@ -363,18 +364,4 @@ static fmi2Status model_set_boolean(Inst *a, const fmi2ValueReference vr[], size
         model_changed(a);
     }
     return fmi2OK;
-}
-
-static fmi2Status model_get_integer(Inst *a, const fmi2ValueReference vr[], size_t n, fmi2Integer v[])
-{
-    (void)v;
-    if (n == 0) return fmi2OK;
-    return fail(a, fmi2Error, MODEL_NAME ": fmi2GetInteger: %u: there are no Integer variables", (unsigned)vr[0]);
-}
-
-static fmi2Status model_set_integer(Inst *a, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[])
-{
-    (void)v;
-    if (n == 0) return fmi2OK;
-    return fail(a, fmi2Error, MODEL_NAME ": fmi2SetInteger: %u: there are no Integer variables", (unsigned)vr[0]);
 }

@@ -24,6 +24,7 @@
 #define MODEL_NAME "EllipseTrajectoryC"
 #define STATE_MAGIC 0x43544c45u   /* "ELTC" */
 #define STATE_VERSION 1u
+#define MODEL_HAS_INTEGERS
 
 enum {
     VR_Y0 = 0, VR_Z0, VR_A, VR_B, VR_THETA, VR_OMEGA, VR_L1, VR_L2,
@@ -43,7 +44,7 @@ typedef struct {
 
 typedef struct { int have_start; int start_ok; double start[8]; } ModelCache;
 
-#include "cs_common.h"
+#include "fmi2_common.h"
 
 static const double PI = 3.141592653589793;
 
@@ -246,18 +247,4 @@ static fmi2Status model_set_integer(Inst *a, const fmi2ValueReference vr[], size
         model_changed(a);
     }
     return fmi2OK;
-}
-
-static fmi2Status model_get_boolean(Inst *a, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[])
-{
-    (void)v;
-    if (n == 0) return fmi2OK;
-    return fail(a, fmi2Error, MODEL_NAME ": fmi2GetBoolean: %u: there are no Boolean variables", (unsigned)vr[0]);
-}
-
-static fmi2Status model_set_boolean(Inst *a, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[])
-{
-    (void)v;
-    if (n == 0) return fmi2OK;
-    return fail(a, fmi2Error, MODEL_NAME ": fmi2SetBoolean: %u: there are no Boolean variables", (unsigned)vr[0]);
 }

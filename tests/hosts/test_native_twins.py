@@ -93,7 +93,7 @@ def test_source_fmu_compiles_from_its_own_sources(fmu_dir, model, tmp_path):
     from xml.etree import ElementTree as ET
     root = ET.parse(tmp_path / "modelDescription.xml").getroot()
     files = [tmp_path / "sources" / f.get("name") for f in root.iterfind("CoSimulation/SourceFiles/File")]
-    assert files and (tmp_path / "sources" / "cs_common.h").is_file()
+    assert files and (tmp_path / "sources" / "fmi2_common.h").is_file()
     import fmpy
     lib = tmp_path / "rebuilt.so"
     subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off",

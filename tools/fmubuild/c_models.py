@@ -5,7 +5,7 @@
 parameters, start values and integrator, written in C (``fmus/c/two_link_arm.c``).
 ``EllipseTrajectoryC`` and ``AdaptiveComputedTorqueC`` are the twins of the pythonfmu
 trajectory and controller (``fmus/c/ellipse_trajectory.c``, ``fmus/c/adaptive_controller.c``,
-sharing the FMI plumbing of ``fmus/c/cs_common.h``).
+all three sharing the FMI plumbing of ``fmus/c/fmi2_common.h``).
 A new C FMU is one more :class:`~fmubuild.c_fmus.CModel` in :data:`MODELS`.
 """
 from .c_fmus import CModel
@@ -161,12 +161,13 @@ CONTROLLER_FEEDTHROUGH = {
 MODELS = (
     CModel("TwoLinkArmC", ("two_link_arm.c",), VARIABLES, FEEDTHROUGH, INITIAL_EXTRA,
            "Two-link rigid manipulator, Fotouhi et al. 1999 eq. (2) and Appendix 2 (hand-written C; "
-           "co-simulation with RK4 and model exchange)", states=STATES, derivative_deps=DERIVATIVE_DEPS),
+           "co-simulation with RK4 and model exchange)", states=STATES, derivative_deps=DERIVATIVE_DEPS,
+           headers=("fmi2_common.h",)),
     CModel("EllipseTrajectoryC", ("ellipse_trajectory.c",), TRAJECTORY_VARIABLES, {}, {},
            "Elliptical task-space trajectory and exact inverse kinematics, Fotouhi 1999 eq. (36) "
-           "(hand-written C)", headers=("cs_common.h",)),
+           "(hand-written C)", headers=("fmi2_common.h",)),
     CModel("AdaptiveComputedTorqueC", ("adaptive_controller.c",), CONTROLLER_VARIABLES,
            CONTROLLER_FEEDTHROUGH, {},
            "Adaptive computed-torque controller with payload identification, Fotouhi 1999 "
-           "(hand-written C)", headers=("cs_common.h",)),
+           "(hand-written C)", headers=("fmi2_common.h",)),
 )

@@ -45,8 +45,9 @@ def load_result(directory):
     return load(directory)
 
 
-def sweep(scenario, vary, **kw):
-    """:func:`armcosim.sweep.sweep`: returns a :class:`~armcosim.sweep.SweepResult` (``.rows``, ``.to_pandas()``)."""
+def sweep(scenario, vary=None, **kw):
+    """:func:`armcosim.sweep.sweep`: returns a :class:`~armcosim.sweep.SweepResult` (``.rows``,
+    ``.to_pandas()``); ``vary=None``: the scenario's ``[sweep]`` table; ``metrics={name: f}``."""
     from .sweep import sweep as _sweep
     return _sweep(scenario, vary, **kw)
 

@@ -31,7 +31,11 @@ def test_failing_gain_set_report_and_exit_code(capsys):
 @pytest.mark.parametrize("argv, message", [
     (["gains", "--kp", "22x", "--kv", "30"], "expected numbers like 225 or 225,200"),
     (["gains", "--kp", "1,2,3", "--kv", "30"], "one value or two comma-separated values"),
-    (["sweep", "--kp-range", "1:2", "--kv-range", "1:2:3", "--out", "x.png"], "START:STOP:N"),
+    (["sweep", "--kp-range", "1:2", "--kv-range", "1:2:n=3", "--out", "x.png"], "expected a grid a:b:n=N"),
+    # the old count form a:b:N is never read as a step: an error naming both forms
+    (["sweep", "--kp-range", "25:900:36", "--kv-range", "1:2:n=3", "--out", "x.png"],
+     "write 25:900:n=36 for 36 points from 25 to 900, or 25:900:step=36"),
+    (["sweep", "--kp-range", "900:25:n=3", "--kv-range", "1:2:n=3", "--out", "x.png"], "increasing grid"),
 ])
 def test_usage_errors_exit_2_without_traceback(argv, message, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -47,13 +51,13 @@ def test_eq29_undefined_is_reported(capsys):
 
 def test_sweep_writes_map(tmp_path, capsys):
     png = tmp_path / "map.png"
-    rc = cli.main(["sweep", "--kp-range", "25:400:6", "--kv-range", "2:40:5", "--psi-rule", "fixed:10",
+    rc = cli.main(["sweep", "--kp-range", "25:400:n=6", "--kv-range", "2:40:step=9.5", "--psi-rule", "fixed:10",
                    "--out", str(png), "--json"])
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and png.stat().st_size > 1000
     # kv grid 2, 11.5, 21, 30.5, 40: only kv = 2 is not above psi = 10 -> 6 failing points of 30
     assert out["n_points"] == 30 and out["n_spr"] == 24
-    rc = cli.main(["sweep", "--kp-range", "25:400:3", "--kv-range", "2:40:3", "--psi-rule", "bogus", "--out", str(png)])
+    rc = cli.main(["sweep", "--kp-range", "25:400:n=3", "--kv-range", "2:40:n=3", "--psi-rule", "bogus", "--out", str(png)])
     assert rc == 2 and "psi-rule: expected 'eq29' or 'fixed:VALUE'" in capsys.readouterr().err
 
 

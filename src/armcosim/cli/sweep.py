@@ -5,7 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..sweep import SweepSpecError, design, parse_vary, sweep
+from ..sweep import SweepSpecError, parse_vary, sweep
+from ..sweep.design import GRID_FORMS
 from .options import add_override_arguments, overrides
 
 __all__ = ["add_parser", "run"]
@@ -28,12 +29,17 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "sweep", help="run a scenario over a grid / random design, on a process pool or dask",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Run SCENARIO once per design point; one row per run in DIR/sweep.csv.\n\n"
-                    "Design: every --vary NAME=SPEC is a grid (a:b:step inclusive, [v1,v2,...], or one value)\n"
-                    "or a random draw (normal(mu,sigma)xN, uniform(a,b)xN; seeded by --seed and the name).\n"
+                    "Design: every --vary NAME=SPEC is one axis: a grid, [v1,v2,...] (a vector's base name\n"
+                    "takes whole vectors: [[25,25],[100,100]]) or one value, or a random draw\n"
+                    "(normal(mu,sigma)xN, uniform(a,b)xN; seeded by --seed and the name). Grids:\n"
+                    + "".join(f"  {f}\n" for f in GRID_FORMS) +
+                    "Tied variables: --vary NAME1,NAME2=SPEC sets them all to each value of the axis\n"
+                    "(or, a list of one value per variable, one each): controller.kp[1],controller.kp[2]=25:100:n=4.\n"
                     "Runs = full factorial of the grids (first --vary slowest) x the N random samples:\n"
                     "all random variables need the same N, draw i of each forms sample i, and every grid\n"
-                    "point uses the same N samples. E.g. --vary controller.gamma0[2]=150:200:10\n"
-                    "--vary plant.m_b=normal(2,0.1)x64 gives 6 x 64 = 384 runs.\n\n"
+                    "point uses the same N samples. E.g. --vary controller.gamma0[2]=150:200:step=10\n"
+                    "--vary plant.m_b=normal(2,0.1)x64 gives 6 x 64 = 384 runs. Without --vary: the\n"
+                    "scenario's [sweep] table (docs/scenario-format.md).\n\n"
                     "Resume: a run whose key (hash of the scenario file, the varied values and the fixed\n"
                     "overrides) is in DIR/sweep.csv is skipped. A failing run is recorded with its message;\n"
                     "the others go on. Exit code 0 if every run in the table is ok, 1 if any failed,\n"
@@ -41,9 +47,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "also with --dry-run).",
         epilog=_metrics_help())
     p.add_argument("scenario", help="scenario .toml file")
-    p.add_argument("--vary", action="append", required=True, metavar="NAME=SPEC",
-                   help="variable to vary: a:b:step | [v1,v2,...] | normal(mu,sigma)xN | uniform(a,b)xN (repeatable)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random draws (default 0)")
+    p.add_argument("--vary", action="append", default=None, metavar="NAME=SPEC",
+                   help="axis to vary (repeatable; NAME1,NAME2=SPEC ties variables): a:b:n=N | a:b:step=S | "
+                        "[v1,v2,...] | normal(mu,sigma)xN | uniform(a,b)xN (default: the scenario's [sweep])")
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed of the random draws (default: the scenario's [sweep].seed, else 0)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", type=int, default=None, metavar="N",
                    help="process-pool size (default: number of CPUs; 0: in this process, serially)")
@@ -66,9 +74,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """``armcosim sweep``: returns 0 (all ok), 1 (some run failed), 2 (invalid specification)."""
-    vary: dict[str, str] = {}
+    vary: dict[str, str] | None = {} if args.vary else None
     problems = []
-    for text in args.vary:
+    for text in args.vary or ():
         try:
             name, spec = parse_vary(text)
         except SweepSpecError as e:

@@ -37,7 +37,8 @@ _log = logging.getLogger(__name__)
 
 __all__ = ["integer_ratio", "load_scenario", "parse_override_value", "suggest"]
 
-_TOP_KEYS = ("description", "metadata", "experiment", "components", "connections", "events", "output")
+#: ``sweep`` is the default design of ``armcosim sweep``, checked there (armcosim.sweep.runner.file_design).
+_TOP_KEYS = ("description", "metadata", "experiment", "components", "connections", "events", "output", "sweep")
 _EXPERIMENT_KEYS = ("start", "stop", "step", "algorithm", "order")
 _COMPONENT_KEYS = ("fmu", "parameters", "step_multiple", "interface", "solver")
 _INTERFACES = ("co-simulation", "model-exchange")

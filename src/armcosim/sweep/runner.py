@@ -1,27 +1,38 @@
 """Parameter sweeps: grid and random designs over a scenario, run on a process pool or dask.
 
-``armcosim sweep SCENARIO --vary controller.gamma0[2]=150:200:10 --vary plant.m_b=normal(2,0.1)x64
+``armcosim sweep SCENARIO --vary controller.gamma0[2]=150:200:step=10 --vary plant.m_b=normal(2,0.1)x64
 --out DIR`` runs the scenario once per design point and writes one row per run to
 ``DIR/sweep.csv``.
 
 Design
 ------
-Each ``--vary NAME=SPEC`` (``NAME`` is ``instance.variable`` as in ``--set``) is either
+Each ``--vary NAME=SPEC`` (``NAME`` is ``instance.variable`` as in ``--set``) is one axis,
+either
 
 a grid
-    ``a:b:step`` (inclusive: ``a, a+step, ...`` up to ``b``, the k-th value computed as
-    ``a + k*step``; integers if ``a``, ``b`` and ``step`` are all written as integers),
-    ``[v1, v2, ...]`` (a TOML list: numbers, booleans) or a single value;
+    ``a:b:n=N`` (N points from a to b, both included: the values of
+    ``numpy.linspace(a, b, N)``), ``a:b:step=S`` or its short form ``a:b:S`` (``a, a+S, ...``
+    up to ``b``, the k-th value computed as ``a + k*S``; integers if ``a``, ``b`` and ``S``
+    are all written as integers), ``[v1, v2, ...]`` (a TOML list: numbers, booleans) or a
+    single value; a vector's base name takes whole vectors, ``[[25, 25], [100, 100]]``;
 or a random draw
     ``normal(mu,sigma)xN`` or ``uniform(a,b)xN``: N values drawn with numpy's PCG64 from
     the seed sequence ``(seed, crc32(NAME))``, so a variable's draws depend only on the seed
     and its own name (adding another ``--vary`` does not change them).
 
-The design is the **full factorial of the grids** (in the order given, the first one
+**Tied variables**: ``--vary NAME1,NAME2=SPEC`` is one axis that sets several variables:
+each of its values goes to all of them (``controller.kp[1],controller.kp[2]=25:100:n=4``:
+4 runs, both joints' kp equal), or, a list of one value per variable, one each
+(``controller.kp[1],controller.kv[1]=[[25,5],[100,10]]``: 2 runs).
+
+The design is the **full factorial of the axes' grids** (in the order given, the first one
 varying slowest) **times the N random draws**: every random variable must have the same N,
 and draw i of all random variables together forms one random sample; every grid point is
 run with the same N samples (common random numbers). With grids only there are
 ``prod(len(grid))`` runs; with random variables only, N runs.
+
+Without ``--vary`` the design is the scenario file's ``[sweep]`` table (``vary = {NAME =
+SPEC, ...}``, the same specs, and ``seed``); ``--vary`` replaces it as a whole.
 
 Runs, resume, failures
 ----------------------
@@ -53,11 +64,11 @@ Columns of ``sweep.csv``
 ------------------------
 ``run`` (index in the design), ``key``, ``status`` (ok/failed), ``message``, ``wall_s``
 (worker wall time of the run, including loading the scenario), ``t_end`` (last time
-reached), one column per varied variable, then the metric columns of
-:func:`summarize`: those of the paper that recognises the system (the papers offer them
+reached), one column per varied variable (a vector varied as a whole: one per element),
+then the metric columns of :func:`summarize`: those of the paper that recognises the system (the papers offer them
 through :func:`armcosim.papers.sweep_metrics`, e.g.
 :mod:`armcosim.papers.fotouhi1999.sweep_metrics`), else the final values of the scenario's
-``[metadata].summary`` variables.
+``[metadata].summary`` variables; then the user's metrics (``sweep(..., metrics=...)``).
 """
 from __future__ import annotations
 
@@ -73,12 +84,12 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ArmCosimError
-from .design import SweepSpecError, design, run_key
+from .design import SweepSpecError, axis_name, design, run_key, varied_names
 from .table import BASE_COLUMNS, SweepResult, read_table, sort_rows, table_columns, write_table
 from .journal import Journal
 from ..outputs import atomic_write, prepare_output_dir
 
-__all__ = ["JOURNAL_NAME", "SWEEP_FILES", "check_design", "plan", "run_one", "summarize", "sweep"]
+__all__ = ["JOURNAL_NAME", "SWEEP_FILES", "check_design", "file_design", "plan", "run_one", "summarize", "sweep"]
 
 log = logging.getLogger("armcosim.sweep")
 
@@ -122,6 +133,64 @@ def summarize(result, system) -> dict[str, Any]:
     return out
 
 
+def _user_metrics(metrics: Mapping[str, Any] | None, result, row: dict[str, Any]) -> None:
+    """The user's ``{name: callable(result) -> float}`` columns of one run; a metric that
+    raises or returns no number gets ``nan`` and fails the row with its message (the other
+    metrics are still computed)."""
+    errors = []
+    for name, fn in (metrics or {}).items():
+        try:
+            value = fn(result)
+            shape = getattr(value, "shape", ())
+            if shape != () or isinstance(value, (str, bytes)) or value is None:
+                raise TypeError(f"expected a number (float), got {type(value).__name__}"
+                                + (f" of shape {shape}" if shape != () else f" {value!r}"))
+            row[name] = float(value)
+        except Exception as e:  # noqa: BLE001 - recorded in the row, the sweep goes on
+            row[name] = math.nan
+            errors.append(f"metric {name!r}: {type(e).__name__}: {e}")
+    if errors:
+        row["status"] = "failed"
+        row["message"] = _one_line("; ".join(([row["message"]] if row["message"] else []) + errors))
+
+
+def _metric_problems(metrics: Any, workers: int | None, dask: Any) -> list[str]:
+    """User metrics: a mapping of column name -> callable; for a process pool each must
+    pickle (by reference: a function defined with ``def`` at module level of an importable
+    module), dask sends them with cloudpickle, ``workers=0`` calls them here."""
+    if metrics is None:
+        return []
+    if not isinstance(metrics, Mapping):
+        return [f"metrics: expected a mapping of column name -> callable(result) -> float, "
+                f"got {type(metrics).__name__}"]
+    problems = []
+    for name, fn in metrics.items():
+        if not isinstance(name, str) or not name:
+            problems.append(f"metrics: expected column names as non-empty strings, got {name!r}")
+        elif not callable(fn):
+            problems.append(f"metrics[{name!r}]: expected a callable(result) -> float, got {type(fn).__name__}")
+        elif dask is None and workers != 0:
+            problems += _picklable(name, fn)
+    return problems
+
+
+def _picklable(name: str, fn: Any) -> list[str]:
+    import pickle
+
+    how = ("define it with def at module level in an importable module, or run with workers=0 (in this "
+           "process) or on dask (which sends it with cloudpickle)")
+    try:
+        pickle.dumps(fn)
+    except Exception as e:  # noqa: BLE001 - pickle raises several types
+        return [f"metrics[{name!r}]: {getattr(fn, '__qualname__', fn)!r} cannot be sent to the process pool's "
+                f"workers ({type(e).__name__}: {e}); {how}"]
+    mod = sys.modules.get(getattr(fn, "__module__", None) or "")
+    if getattr(fn, "__module__", None) == "__main__" and not getattr(mod, "__file__", None):
+        return [f"metrics[{name!r}]: {fn.__qualname__!r} is defined in an interactive __main__, which the "
+                f"process pool's workers (spawned) cannot import; {how}"]
+    return []
+
+
 def _one_line(text: str) -> str:
     text = " | ".join(line.strip() for line in str(text).splitlines() if line.strip())
     return text if len(text) <= _MAX_MESSAGE else text[:_MAX_MESSAGE - 3] + "..."
@@ -136,6 +205,7 @@ def run_one(task: Mapping[str, Any], *, stop: list | None = None) -> dict[str, A
     ----------
     task : mapping
         ``index``, ``key``, ``scenario`` (path), ``set`` (all overrides: fixed and varied),
+        ``metrics`` (``{column: callable(result) -> float}`` or None),
         ``stop``, ``step``, ``algorithm``, ``fmu_path`` (list of folders or None),
         ``per_run_dir`` (folder for ``results.csv``/``run.json`` of this run, or None),
         ``quiet_logs`` (silence the ``armcosim`` loggers in this process: the message of a
@@ -175,6 +245,7 @@ def run_one(task: Mapping[str, Any], *, stop: list | None = None) -> dict[str, A
                 row.update(summarize(result, system))
             except Exception as e:  # noqa: BLE001
                 row["status"], row["message"] = "failed", _one_line(f"summary metrics failed: {type(e).__name__}: {e}")
+            _user_metrics(task.get("metrics"), result, row)
         if task.get("per_run_dir"):
             try:
                 result.save(task["per_run_dir"])
@@ -266,8 +337,11 @@ def check_design(system, points: Sequence[Mapping[str, Any]]) -> list[str]:
             if len(elems) > 1 and not many:
                 if (name, "vector") not in seen:
                     seen.add((name, "vector"))
+                    both = ",".join(f"{inst}.{e}" for e in elems)
                     problems.append(f"--vary {name}: {var} is a vector of {len(elems)} elements "
-                                    f"({', '.join(elems)}); vary its elements by name (--vary {inst}.{elems[0]}=...)")
+                                    f"({', '.join(elems)}); vary its elements by name (--vary {inst}.{elems[0]}=...), "
+                                    f"all of them together (--vary {both}=SPEC) or whole vectors "
+                                    f"(--vary '{name}=[[v1, v2], [w1, w2]]')")
                 continue
             values = list(value) if many else [value]
             if len(values) != len(elems):
@@ -281,25 +355,126 @@ def check_design(system, points: Sequence[Mapping[str, Any]]) -> list[str]:
     return problems
 
 
-def plan(scenario: str | os.PathLike, vary: Mapping[str, Any], *, seed: int = 0, stop: float | None = None,
-         step: float | None = None, algorithm: str | None = None, set: Mapping[str, Any] | None = None,
-         fmu_path: Sequence[str | os.PathLike] | None = None):
+def plan(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *, seed: int | None = None,
+         stop: float | None = None, step: float | None = None, algorithm: str | None = None,
+         set: Mapping[str, Any] | None = None, fmu_path: Sequence[str | os.PathLike] | None = None):
     """The design points and the resolved base system, every point checked (what
     ``armcosim sweep --dry-run`` shows and :func:`sweep` runs); ``SweepSpecError`` lists
-    every bad name or value before anything runs."""
-    from ..master import check_scenario
-
-    points = design(vary, seed=seed)
-    base = check_scenario(Path(scenario).resolve(), stop=stop, step=step, algorithm=algorithm,
-                          set=dict(set or {}) or None, fmu_path=_fmu_search_path(fmu_path))
-    problems = _check_names(base, list(vary)) or check_design(base, points)
-    if problems:
-        raise SweepSpecError(problems)
+    every bad name or value before anything runs.  Without ``vary``, the design of the
+    scenario file's ``[sweep]`` table."""
+    points, base, _, _ = _prepare(scenario, vary, seed, stop, step, algorithm, dict(set or {}),
+                                  _fmu_search_path(fmu_path))
     return points, base
 
 
-def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os.PathLike | None = None,
-          seed: int = 0, workers: int | None = None, dask: Any = None, stop: float | None = None,
+def _prepare(scenario, vary, seed, stop, step, algorithm, fixed_set, search):
+    """``(points, base system, vary, seed)``: the design (given, or the file's ``[sweep]``),
+    the scenario checked with the fixed overrides, every point checked against the FMUs."""
+    from ..master import check_scenario
+
+    points = design(vary, seed=seed or 0) if vary is not None else None   # cheap problems first
+    base = check_scenario(Path(scenario).resolve(), stop=stop, step=step, algorithm=algorithm,
+                          set=fixed_set or None, fmu_path=search)
+    if vary is None:
+        vary, seed, points = file_design(base.scenario, seed)
+    problems = [f"{', '.join(clash)}: both varied and fixed by set; drop one"
+                for clash in [[k for k in varied_names(vary) if k in fixed_set]] if clash]
+    problems = problems or _check_names(base, varied_names(vary)) or check_design(base, points)
+    if problems:
+        raise SweepSpecError(problems)          # every design point checked before the first run
+    return points, base, vary, seed or 0
+
+
+_FILE_KEYS = ("vary", "seed")
+
+
+def file_design(scenario, seed: int | None = None):
+    """``(vary, seed, points)`` of a scenario's ``[sweep]`` table::
+
+        [sweep]
+        seed = 1                                    # optional (default 0; --seed wins)
+        [sweep.vary]
+        "plant.m_b" = "normal(2,0.1)x16"
+        "controller.kp[1],controller.kp[2]" = "25:100:n=4"    # tied: one axis, both set
+        "controller.kv" = [[5, 5], [10, 10]]                  # whole vectors
+
+    Problems name the file, its line and the key.
+    """
+    from ..scenario.lines import line_of
+
+    doc = scenario.document or {}
+    table = doc.get("sweep")
+    lines = scenario.lines or {}
+    fname = Path(scenario.path).name
+
+    def at(where: str) -> str:
+        line = line_of(lines, where)
+        return f"{fname}: " + (f"line {line}: " if line else "") + where
+
+    if table is None:
+        raise SweepSpecError([f"nothing to vary: give --vary NAME=SPEC, or a [sweep] table with vary = {{...}} "
+                              f"in {fname}"])
+    problems = []
+    if not isinstance(table, Mapping):
+        raise SweepSpecError([f"{at('[sweep]')}: expected a table, got {type(table).__name__}"])
+    for key in table:
+        if key not in _FILE_KEYS:
+            import difflib
+            near = difflib.get_close_matches(key, _FILE_KEYS, n=1)
+            problems.append(f"{at(f'[sweep].{key}')}: unknown key" + (f" (did you mean {near[0]!r}?)" if near else "")
+                            + f"; allowed keys: {', '.join(_FILE_KEYS)}")
+    vary = table.get("vary")
+    if not isinstance(vary, Mapping) or not vary:
+        problems.append(f"{at('[sweep].vary')}: expected a table of NAME = SPEC (at least one), got {vary!r}")
+    file_seed = table.get("seed", 0)
+    if isinstance(file_seed, bool) or not isinstance(file_seed, int):
+        problems.append(f"{at('[sweep].seed')}: expected an integer, got {file_seed!r}")
+    if problems:
+        raise SweepSpecError(problems)
+    vary = {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in vary.items()}
+    seed = file_seed if seed is None else seed
+    try:
+        points = design(vary, seed=seed)
+    except SweepSpecError as e:
+        raise SweepSpecError([_file_place(p, at) for p in e.problems]) from None
+    return vary, seed, points
+
+
+def _file_place(problem: str, at) -> str:
+    """``--vary NAME: ...`` said of the file's ``[sweep].vary."NAME"`` (with its line)."""
+    if problem.startswith("--vary "):
+        axis, _, rest = problem[len("--vary "):].partition(": ")
+        return f"{at(f'[sweep].vary.{axis}')}: {rest}"
+    return problem
+
+
+def _element_columns(system, names: Sequence[str]) -> dict[str, list[str]]:
+    """The table columns of each varied variable: a vector varied as a whole gets one per element."""
+    from ..master.system import expand
+
+    comps = {c.name: c for c in system.components}
+    out = {}
+    for name in names:
+        inst, var = name.split(".", 1)
+        elems = expand(comps[inst], var) if inst in comps else None
+        out[name] = [f"{inst}.{e}" for e in elems] if elems and len(elems) > 1 else [name]
+    return out
+
+
+def _row_values(point: Mapping[str, Any], columns: Mapping[str, list[str]]) -> dict[str, Any]:
+    out = {}
+    for name, value in point.items():
+        cols = columns.get(name, [name])
+        if len(cols) > 1 and isinstance(value, (list, tuple)):
+            out.update(zip(cols, value))
+        else:
+            out[name] = value
+    return out
+
+
+def sweep(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *,
+          out: str | os.PathLike | None = None, seed: int | None = None, workers: int | None = None,
+          dask: Any = None, metrics: Mapping[str, Any] | None = None, stop: float | None = None,
           step: float | None = None, algorithm: str | None = None, set: Mapping[str, Any] | None = None,
           fmu_path: Sequence[str | os.PathLike] | None = None, per_run_csv: bool = False,
           retry_failed: bool = False, progress: bool | None = None, overwrite: bool = False) -> SweepResult:
@@ -309,19 +484,29 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
     ----------
     scenario : path-like
         The scenario TOML file.
-    vary : mapping of str to spec
-        ``{"controller.gamma0[2]": "150:200:10", "plant.m_b": "normal(2,0.1)x64"}`` (see the
-        module docstring for the specs and how they combine) or sequences of values (grids).
+    vary : mapping of axis to spec, optional
+        ``{"controller.gamma0[2]": "150:200:step=10", "plant.m_b": "normal(2,0.1)x64"}`` (see
+        the module docstring for the specs, ties and how they combine) or sequences of values
+        (grids). Default: the scenario file's ``[sweep]`` table (:func:`file_design`).
     out : path-like, optional
         Folder of ``sweep.csv`` (and ``sweep.json``, ``runs/``); needed to resume.
-    seed : int
-        Seed of the random draws (default 0: the same command draws the same values).
+    seed : int, optional
+        Seed of the random draws (default: the file's ``[sweep].seed``, else 0: the same
+        command draws the same values).
     workers : int, optional
         Size of the process pool (default: ``os.cpu_count()``); 0 runs in this process.
     dask : int, str or distributed.Client, optional
         Run on dask instead: an int is a ``LocalCluster`` of that many single-threaded
         worker processes (closed at the end), a str a scheduler address, a ``Client`` is
         used as is. Exclusive with ``workers``.
+    metrics : mapping of str to callable, optional
+        User metrics: ``{"column": f}`` with ``f(result) -> float`` called on each finished
+        run's :class:`~armcosim.results.SimulationResult`; one column each, after the
+        built-in ones. A metric that raises (or returns no number) gives ``nan`` and marks
+        that row failed with its message; the sweep goes on. On the process pool each ``f``
+        must pickle (a ``def`` at module level of an importable module; a lambda is refused
+        before anything runs); dask (cloudpickle) and ``workers=0`` take any callable. The
+        metric names are part of the run keys (rows without them are run again).
     stop, step, algorithm, set, fmu_path
         Fixed overrides, as for :func:`armcosim.run_scenario`.
     per_run_csv : bool
@@ -345,7 +530,6 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
     ScenarioError
         The scenario itself (with the fixed overrides) is invalid (nothing was run).
     """
-    from ..master import check_scenario
     from ..signals import deferred_signals
 
     w0 = time.perf_counter()
@@ -357,20 +541,20 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
     if per_run_csv and out is None:
         problems.append("per_run_csv needs out (the folder to write the runs into)")
     fixed_set = dict(set or {})
-    clash = [k for k in vary if k in fixed_set]
-    if clash:
-        problems.append(f"{', '.join(clash)}: both varied and fixed by set; drop one")
+    problems += _metric_problems(metrics, workers, dask)
     if problems:
         raise SweepSpecError(problems)
-    points = design(vary, seed=seed)
     scenario_path = Path(scenario).resolve()
     search = _fmu_search_path(fmu_path)
-    base = check_scenario(scenario_path, stop=stop, step=step, algorithm=algorithm, set=fixed_set or None,
-                          fmu_path=search)
-    name_problems = _check_names(base, list(vary)) or check_design(base, points)
-    if name_problems:
-        raise SweepSpecError(name_problems)         # every design point checked before the first run
+    points, base, vary, seed = _prepare(scenario_path, vary, seed, stop, step, algorithm, fixed_set, search)
+    elements = _element_columns(base, varied_names(vary))
+    clash = [m for m in metrics or {} if m in BASE_COLUMNS or any(m in c for c in elements.values())]
+    if clash:
+        raise SweepSpecError([f"metrics: {m!r} is also a column of the table (base or varied); rename it"
+                              for m in clash])
     fixed = {"set": fixed_set, "stop": stop, "step": step, "algorithm": algorithm}
+    if metrics:
+        fixed["metrics"] = sorted(metrics)     # a row without a metric asked for now is not done
     sha = base.scenario.sha256
     out_dir = Path(out) if out is not None else None
     table_path = out_dir / "sweep.csv" if out_dir is not None else None
@@ -381,7 +565,7 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[str, Any], *, out: str | os
         try:
             return _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, seed, workers, dask,
                                  stop, step, algorithm, per_run_csv, retry_failed, progress, out_dir, table_path,
-                                 journal, w0, flag)
+                                 journal, w0, flag, elements, dict(metrics or {}))
         finally:
             if journal is not None:
                 journal.close()
@@ -415,7 +599,8 @@ def _open_folder(out_dir: Path, table_path: Path, overwrite: bool):
 
 
 def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, seed, workers, dask, stop, step,
-                  algorithm, per_run_csv, retry_failed, progress, out_dir, table_path, journal, w0, flag):
+                  algorithm, per_run_csv, retry_failed, progress, out_dir, table_path, journal, w0, flag, elements,
+                  metrics):
     from ..signals import Interrupted
 
     existing = list(journal.rows.values()) if journal is not None else []
@@ -437,12 +622,12 @@ def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, se
         tasks.append({"index": i, "key": key, "scenario": str(scenario_path), "set": {**fixed_set, **p},
                       "stop": stop, "step": step, "algorithm": algorithm, "fmu_path": search,
                       "per_run_dir": str(out_dir / "runs" / f"{i:05d}-{key}") if per_run_csv else None,
-                      "quiet_logs": True, "_values": p})
+                      "quiet_logs": True, "metrics": metrics or None, "_values": _row_values(p, elements)})
     rows = {r["key"]: r for r in existing if r.get("key")}
-    varied = list(vary)
+    varied = [c for n in varied_names(vary) for c in elements[n]]
     if out_dir is not None:
         atomic_write(out_dir / "sweep.json", json.dumps({
-            "scenario": str(scenario_path), "scenario_sha256": sha, "vary": {k: (v if isinstance(v, str) else list(v))
+            "scenario": str(scenario_path), "scenario_sha256": sha, "vary": {axis_name(k): (v if isinstance(v, str) else list(v))
                                                                             for k, v in vary.items()},
             "seed": seed, "fixed": fixed, "design_size": len(points), "combination":
                 "full factorial of the grids x the random draws (draw i of every random variable is sample i)",

@@ -3,7 +3,7 @@
 ::
 
     armcosim analyze gains --kp KP --kv KV [--psi PSI] [--tx TX] [--scenario S] [--json] [--plots DIR]
-    armcosim analyze sweep --kp-range a:b:n --kv-range a:b:n [--psi-rule eq29|fixed:VALUE] --out map.png
+    armcosim analyze sweep --kp-range a:b:n=N --kv-range a:b:n=N [--psi-rule eq29|fixed:VALUE] --out map.png
 
 Per-joint values may be given as ``225`` (both joints) or ``225,200``. Exit codes: 0 the gain
 set is a valid SPR design (``gains``) / the map was written (``sweep``); 1 the gain set fails
@@ -48,16 +48,18 @@ def _pair(text: str) -> tuple[float, ...]:
 
 
 def _range(text: str) -> np.ndarray:
-    parts = text.split(":")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"expected START:STOP:N, got {text!r}")
-    try:
-        a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected START:STOP:N with numbers and an integer N, got {text!r}") from None
-    if not (math.isfinite(a) and math.isfinite(b)) or n < 1 or (n > 1 and not b > a):
-        raise argparse.ArgumentTypeError(f"expected finite START < STOP and N >= 1, got {text!r}")
-    return np.linspace(a, b, n)
+    """A gain grid in the one grid syntax of armcosim (:data:`armcosim.sweep.design.GRID_FORMS`):
+    ``a:b:n=N`` (N points) or ``a:b:step=S``; the bare ``a:b:c`` is refused here, since this
+    command used to read it as a count."""
+    from ....sweep.design import parse_grid
+
+    problems: list[str] = []
+    values = parse_grid(text, "grid", problems, bare_step=False)
+    if problems:
+        raise argparse.ArgumentTypeError(problems[0].removeprefix("grid: "))
+    if len(values) > 1 and not all(b > a for a, b in zip(values, values[1:])):
+        raise argparse.ArgumentTypeError(f"expected an increasing grid (a < b), got {text!r}")
+    return np.asarray(values, dtype=float)
 
 
 def _positive(text: str) -> float:
@@ -91,10 +93,20 @@ def _configure(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--json", action="store_true", help="print the report as JSON")
     g.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write bode.png and nyquist.png here")
     g.add_argument("--no-solvers", action="store_true", help="skip the cvxopt cross-checks (ispassive, KYP SDP)")
+    from ....sweep.design import GRID_FORMS
+
     s = sub.add_parser("sweep", help="map of where the design is SPR over a kp-kv grid (PNG)",
-                       description="Analytic SPR verdict and margin of G(s) on a kp x kv grid, as a PNG.")
-    s.add_argument("--kp-range", type=_range, required=True, metavar="a:b:n", help="kp grid, 1/s^2")
-    s.add_argument("--kv-range", type=_range, required=True, metavar="a:b:n", help="kv grid, 1/s")
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       description="Analytic SPR verdict and margin of G(s) on a kp x kv grid, as a PNG.\n\n"
+                                   "Grids (the syntax of armcosim sweep --vary, docs/scenario-format.md):\n"
+                                   + "".join(f"  {f}\n" for f in GRID_FORMS[:2]) +
+                                   "The bare a:b:c is refused here: this command used to read it as c points\n"
+                                   "(armcosim sweep reads it as a step); write a:b:n=c or a:b:step=c.\n"
+                                   "E.g. --kp-range 25:900:n=36 --kv-range 5:60:n=23.")
+    s.add_argument("--kp-range", type=_range, required=True, metavar="a:b:n=N",
+                   help="kp grid, 1/s^2 (a:b:n=N or a:b:step=S)")
+    s.add_argument("--kv-range", type=_range, required=True, metavar="a:b:n=N",
+                   help="kv grid, 1/s (a:b:n=N or a:b:step=S)")
     s.add_argument("--psi-rule", default="eq29", metavar="eq29|fixed:VALUE", help="psi at each point (default eq29)")
     s.add_argument("--out", type=Path, required=True, metavar="map.png", help="PNG to write")
     s.add_argument("--json", action="store_true", help="print the map summary and grid as JSON")

@@ -187,7 +187,7 @@ print(json.dumps({"n": n, "ecos": statistics.median(e), "ours": statistics.media
 def ecos_native(fmu_dir: Path, repeats: int, stop: float | None) -> dict | None:
     """Ecos (ecospy) and our master on the three native FMUs, lag wiring, in a subprocess
     (ecospy's library needs libtbb.so.12 on the loader path when the process starts)."""
-    sys.path.insert(0, str(ROOT / "tests" / "hosts"))
+    sys.path.insert(0, str(ROOT / "tools"))
     try:
         from hostlib import with_tbb
     finally:
@@ -204,7 +204,7 @@ def ecos_native(fmu_dir: Path, repeats: int, stop: float | None) -> dict | None:
                                      f"output_interval = {last!r}\n\n[metadata]"))
         env = with_tbb(None)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT / "src"), env.get("PYTHONPATH", "")) if p)
-        p = subprocess.run([sys.executable, "-c", ECOS, str(ROOT / "tests" / "hosts"), str(scen), str(lean),
+        p = subprocess.run([sys.executable, "-c", ECOS, str(ROOT / "tools"), str(scen), str(lean),
                             str(fmu_dir), str(repeats), repr(stop)], capture_output=True, text=True, env=env,
                            timeout=1800)
     if p.returncode != 0:

@@ -1,6 +1,6 @@
 """Our pythonfmu FMUs in non-Python hosts, before and after the loader (issue 13), side by side.
 
-Part 1, per-FMI-call cost: a small C host (``tests/hosts/c_host/fmi2_host.c``, compiled
+Part 1, per-FMI-call cost: a small C host (``tools/hostlib/fmi2_host.c``, compiled
 here) steps one FMU 2000 times (one ``fmi2DoStep`` + one ``fmi2GetReal`` per step, 5
 instantiations, median) in three set-ups:
 
@@ -31,7 +31,7 @@ import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "hosts"))
+sys.path.insert(0, str(ROOT / "tools"))
 STEPS = 2000
 
 FMPY_LOOP = """
@@ -54,11 +54,8 @@ print(statistics.median(per))
 
 
 def compile_host(work: Path) -> Path:
-    import fmpy
-    exe = work / "fmi2_host"
-    subprocess.run(["gcc", "-std=gnu99", "-O2", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
-                    str(ROOT / "tests" / "hosts" / "c_host" / "fmi2_host.c"), "-o", str(exe), "-ldl"], check=True)
-    return exe
+    from hostlib import build_c_host
+    return build_c_host(work, warnings_as_errors=False)
 
 
 CRASHES: dict[str, int] = {}

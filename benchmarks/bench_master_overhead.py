@@ -1,7 +1,7 @@
 """Master overhead: µs per component-step, armcosim's master vs ``fmpy.ssp.simulate_ssp`` and Ecos, side by side.
 
 The system is a ring of ``--ring`` trivial C integrators (``x' = u``, ``y = x``, no
-direct feedthrough; ``tests/master/c_fmus/cosim_models.c``) built with gcc in a
+direct feedthrough; ``tools/testfmus/c/cosim_models.c``) built with gcc in a
 temporary folder, each input fed by the previous integrator's output.  The same
 system is written as a scenario TOML (for us) and as an ``.ssp`` (for
 ``simulate_ssp``), and built directly in ecospy (Ecos, in-process).  The cost per component-step is the *marginal* cost: the
@@ -27,9 +27,9 @@ import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "master"))
+sys.path.insert(0, str(ROOT / "tools"))
 
-from cfmu import build_c_fmu  # noqa: E402
+from testfmus import build_c_fmu  # noqa: E402
 
 
 def write_scenario(path: Path, n: int, stop: float, step: float, fmu_dir: Path) -> Path:

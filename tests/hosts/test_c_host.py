@@ -1,6 +1,6 @@
 """A pythonfmu FMU of ours in a C host with an empty environment (issue 13).
 
-``c_host/fmi2_host.c`` is a minimal FMI 2.0 host compiled here with gcc: no Python in it.
+``tools/hostlib/fmi2_host.c`` is a minimal FMI 2.0 host compiled here with gcc: no Python in it.
 The FMU's ``binaries/linux64/<model>.so`` is our loader (tools/fmubuild/loader), which
 finds a Python by itself (``$ARMCOSIM_FMU_PYTHON``, the Python recorded at build time,
 ``python3`` on PATH) and forwards to pythonfmu's library beside it.
@@ -17,20 +17,14 @@ import sys
 import zipfile
 from pathlib import Path
 
+import hostlib
 import pytest
 from fmpy import read_model_description
-
-HERE = Path(__file__).resolve().parent
 
 
 @pytest.fixture(scope="module")
 def c_host(tmp_path_factory) -> Path:
-    import fmpy
-    exe = tmp_path_factory.mktemp("c_host") / "fmi2_host"
-    subprocess.run(["gcc", "-std=gnu99", "-O2", "-Wall", "-Wextra", "-Werror",
-                    f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(HERE / "c_host" / "fmi2_host.c"),
-                    "-o", str(exe), "-ldl"], check=True, capture_output=True)
-    return exe
+    return hostlib.build_c_host(tmp_path_factory.mktemp("c_host"))
 
 
 def _unzip(fmu: Path, dest: Path) -> Path:

@@ -1,4 +1,4 @@
-"""Closed form of the bouncing ball of ``c_fmus/ball.c`` (independent of any FMU or solver).
+"""Closed form of the bouncing ball of ``tools/testfmus/c/ball.c`` (independent of any FMU or solver).
 
 Between events the motion is a parabola, h(t) = h + v s - g s^2 / 2, v(t) = v - g s; the next
 impact is the positive root s = (v + sqrt(v^2 + 2 g h)) / g; at an impact v := -e v; at t_kick

@@ -9,11 +9,9 @@ from pathlib import Path
 
 import pytest
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+from testfmus import KINDS, build_c_fmu, build_kind, gcc_available
 
-from cfmu import build_c_fmu, gcc_available  # noqa: E402
-from cfmu_kinds import KINDS, build_kind  # noqa: E402
+HERE = Path(__file__).resolve().parent
 
 
 @pytest.fixture(scope="session")

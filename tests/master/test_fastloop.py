@@ -8,7 +8,7 @@ must give the same StepError (message, component, time, status, variable) and th
 partial rows.  Each case also asserts which loop ran (``metadata["stepping_loop"]``), so a
 silent fallback cannot make these comparisons vacuous.
 
-The FMUs are the tiny C test FMUs of ``c_fmus/cosim_models.c`` (built by conftest.py).
+The FMUs are the tiny C test FMUs of ``tools/testfmus/c/cosim_models.c`` (built by conftest.py).
 """
 from __future__ import annotations
 

@@ -16,7 +16,7 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
 from ball_oracle import ball
-from cfmu_kinds import KINDS
+from testfmus import KINDS
 
 pytestmark = pytest.mark.fmu
 

@@ -1,7 +1,7 @@
 """The master with FMI 3.0 co-simulation, model-exchange (FMI 2.0 and 3.0), early termination and String ports.
 
 Oracles: the closed form of the bouncing ball (``ball_oracle.py``: parabolas between impacts,
-independent of any solver), the C test FMUs' documented equations (``c_fmus/*.c`` headers), and
+independent of any solver), the C test FMUs' documented equations (``tools/testfmus/c/*.c`` headers), and
 fmpy's own ``simulate_fmu`` for the early stop (``test_fmu_kinds.py``).
 
 Tolerances: the master integrates the model-exchange ball with rtol = atol = 1e-10 and locates

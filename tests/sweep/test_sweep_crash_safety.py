@@ -32,8 +32,7 @@ from armcosim.outputs import DirLock, OutputError
 
 pytestmark = [pytest.mark.fmu, pytest.mark.integration]
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "master"))
-from cfmu import build_c_fmu, gcc_available  # noqa: E402
+from testfmus import build_c_fmu, gcc_available
 
 SCENARIO = """
 [experiment]

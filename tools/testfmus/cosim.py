@@ -1,19 +1,15 @@
-"""Build the tiny C FMUs of ``c_fmus/cosim_models.c`` into .fmu files (gcc + fmpy's FMI headers).
+"""Build the tiny C FMUs of ``c/cosim_models.c`` into .fmu files (gcc + fmpy's FMI headers).
 
-Used by the test session (``conftest.py``) and by ``benchmarks/bench_master_overhead.py``.
+Used by the master's test session (``tests/master/conftest.py``), the sweep's crash tests and
+``benchmarks/bench_master_overhead.py``.
 """
 from __future__ import annotations
 
-import shutil
-import subprocess
-import tempfile
 import uuid
-import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-HERE = Path(__file__).resolve().parent
-SOURCE = HERE / "c_fmus" / "cosim_models.c"
+from .compile import compile_fmu
 
 # name, vr, type, causality, variability, extra attributes, start
 _VARS = {
@@ -45,11 +41,6 @@ _VARS = {
 _DEPS = {"gain": {"y": ["u", "bypass"]}, "integrator": {"y": []},
          "source": {"y": [], "steps": [], "odd": []}}
 _DEFINE = {"gain": "MODEL_GAIN", "integrator": "MODEL_INTEGRATOR", "source": "MODEL_SOURCE"}
-
-
-def fmi_headers() -> Path:
-    import fmpy
-    return Path(fmpy.__file__).parent / "c-code"
 
 
 def model_description(kind: str, name: str, *, units: dict[str, str] | None = None,
@@ -98,24 +89,12 @@ def model_description(kind: str, name: str, *, units: dict[str, str] | None = No
 def build_c_fmu(kind: str, out_dir: str | Path, *, name: str | None = None, units: dict[str, str] | None = None,
                 declare_dependencies: bool = True) -> Path:
     """Compile ``kind`` ("gain", "integrator", "source") into ``out_dir/NAME.fmu``."""
-    from fmpy import platform, sharedLibraryExtension
+    from fmpy import platform
 
     name = name or {"gain": "CGain", "integrator": "CIntegrator", "source": "CSource"}[kind]
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory() as tmp:
-        lib = Path(tmp) / f"{name}{sharedLibraryExtension}"
-        cmd = ["gcc", "-shared", "-fPIC", "-O2", "-std=c99", f"-D{_DEFINE[kind]}", f"-I{fmi_headers()}",
-               str(SOURCE), "-o", str(lib), "-lm"]
-        subprocess.run(cmd, check=True, capture_output=True, text=True)
-        fmu = out_dir / f"{name}.fmu"
-        with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
-            zf.writestr("modelDescription.xml", model_description(kind, name, units=units,
-                                                                  declare_dependencies=declare_dependencies))
-            zf.write(lib, f"binaries/{platform}/{lib.name}")
-            zf.write(SOURCE, "sources/cosim_models.c")
-    return fmu
-
-
-def gcc_available() -> bool:
-    return shutil.which("gcc") is not None
+    return compile_fmu(out_dir / f"{name}.fmu", source="cosim_models.c", identifier=name,
+                       model_description=model_description(kind, name, units=units,
+                                                        declare_dependencies=declare_dependencies),
+                       platform_dir=platform, flags=("-O2", "-std=c99", f"-D{_DEFINE[kind]}"), what=name)

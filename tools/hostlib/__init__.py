@@ -14,6 +14,11 @@ Every runner takes a resolved :class:`~armcosim.master.System` (names bound to v
 references by the master), so all of them run exactly the same components, parameters
 and connections, and returns ``{"time": array, "controller.p_hat[1]": array, ...}`` at the
 communication points ``t_k = k h`` for the requested variables.
+
+:func:`build_c_host` compiles ``fmi2_host.c``, a minimal FMI 2.0 host in C (no Python in it).
+
+Test and benchmark code, not part of the installed package: the test session has ``tools/``
+on ``sys.path`` (``pythonpath`` in pyproject's pytest options), a benchmark puts it there.
 """
 from __future__ import annotations
 
@@ -242,11 +247,25 @@ def probe_initial_outputs(fmu_dir: Path) -> list[str]:
     return bad
 
 
+C_HOST_SOURCE = Path(__file__).resolve().parent / "fmi2_host.c"
+
+
+def build_c_host(out_dir: Path, *, warnings_as_errors: bool = True) -> Path:
+    """Compile :data:`C_HOST_SOURCE` with gcc against fmpy's FMI 2.0 headers into
+    ``out_dir/fmi2_host`` (``-Wall -Wextra -Werror`` unless ``warnings_as_errors`` is false)."""
+    import fmpy
+    exe = Path(out_dir) / "fmi2_host"
+    strict = ("-Wall", "-Wextra", "-Werror") if warnings_as_errors else ()
+    subprocess.run(["gcc", "-std=gnu99", "-O2", *strict, f"-I{Path(fmpy.__file__).parent / 'c-code'}",
+                    str(C_HOST_SOURCE), "-o", str(exe), "-ldl"], check=True, capture_output=True)
+    return exe
+
+
 def in_separate_python(code: str, env: dict | None = None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
                           timeout=600)
 
 
-__all__ = ["ESTIMATES", "ecos_executable", "in_separate_python", "probe_initial_outputs",
+__all__ = ["C_HOST_SOURCE", "ESTIMATES", "build_c_host", "ecos_executable", "in_separate_python", "probe_initial_outputs",
            "relative_difference", "run_ecos_binary", "run_ecospy", "run_libcosim", "run_master",
            "run_master_sampled_jacobi", "sampled_jacobi_plan", "system_of"]

@@ -1,5 +1,5 @@
 /* AllTypes3: an FMI 3.0 co-simulation FMU with arrays and every FMI 3.0 variable type, for
- * testing the armcosim master (modelDescription written by tests/master/cfmu_kinds.py).
+ * testing the armcosim master (modelDescription written by tools/testfmus/kinds.py).
  *
  *   vr  name        type        causality/variability  equation
  *    0  time        Float64     independent

@@ -1,5 +1,5 @@
 """Build the C test FMUs of other kinds: FMI 3.0 co-simulation, model exchange (FMI 2.0 and 3.0),
-early termination and String ports (sources in ``c_fmus/``; gcc + fmpy's FMI headers).
+early termination and String ports (sources in ``c/``; gcc + fmpy's FMI headers).
 
 =================  =========  =====  =========================================================
 kind               FMI        type   what it tests
@@ -16,13 +16,9 @@ kind               FMI        type   what it tests
 """
 from __future__ import annotations
 
-import subprocess
-import tempfile
-import zipfile
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-SRC = HERE / "c_fmus"
+from .compile import compile_fmu
 
 _GEN = 'generationTool="armcosim tests (gcc)"'
 
@@ -247,28 +243,13 @@ KINDS = {
 }
 
 
-def fmi_headers() -> Path:
-    import fmpy
-    return Path(fmpy.__file__).parent / "c-code"
-
-
 def build_kind(kind: str, out_dir: str | Path, *, name: str | None = None) -> Path:
     """Compile test FMU ``kind`` (see the table above) into ``out_dir/NAME.fmu``."""
     src, ident, version, defines, writer, default = KINDS[kind]
     name = name or default
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    platform_dir = "x86_64-linux" if version == 3 else "linux64"
-    with tempfile.TemporaryDirectory() as tmp:
-        lib = Path(tmp) / f"{ident}.so"
-        cmd = ["gcc", "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Werror", "-Wno-unused-parameter",
-               *(f"-D{d}" for d in defines), f"-I{fmi_headers()}", str(SRC / src), "-o", str(lib), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode:
-            raise RuntimeError(f"gcc failed for {kind}: {proc.stderr}")
-        fmu = out_dir / f"{name}.fmu"
-        with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
-            zf.writestr("modelDescription.xml", writer(name))
-            zf.write(lib, f"binaries/{platform_dir}/{lib.name}")
-            zf.write(SRC / src, f"sources/{src}")
-    return fmu
+    return compile_fmu(out_dir / f"{name}.fmu", source=src, identifier=ident, model_description=writer(name),
+                       platform_dir="x86_64-linux" if version == 3 else "linux64",
+                       flags=("-O2", "-std=c99", "-Wall", "-Werror", "-Wno-unused-parameter",
+                              *(f"-D{d}" for d in defines)), what=kind)

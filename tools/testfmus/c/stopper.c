@@ -1,5 +1,5 @@
 /* Stopper: an FMI 2.0 co-simulation FMU that asks to stop, with String ports, for testing the
- * armcosim master (modelDescription written by tests/master/cfmu_kinds.py).
+ * armcosim master (modelDescription written by tools/testfmus/kinds.py).
  *
  *   vr  Real     0 y (output) = t      1 stop_time (parameter, fixed, start 0.5)
  *   vr  Boolean  2 terminate (parameter, fixed, start true)

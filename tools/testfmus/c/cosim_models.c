@@ -2,7 +2,7 @@
  *
  * One source, compiled three times with -DMODEL_GAIN, -DMODEL_INTEGRATOR or
  * -DMODEL_SOURCE (and the matching modelDescription.xml written by
- * tests/master/cfmu.py).  Value references:
+ * tools/testfmus/cosim.py).  Value references:
  *
  *   Gain        y = bypass ? u : k*u            0 u (in)  1 y (out, deps u,bypass)  2 k (tunable)  3 bypass (Boolean in)
  *   Integrator  x' = u, y = x (explicit Euler,   0 u (in)  1 y (out, no deps)      2 x0 (fixed)

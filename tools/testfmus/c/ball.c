@@ -1,5 +1,5 @@
 /* Ball: a bouncing ball as a model-exchange-only FMU, FMI 2.0 (default) or FMI 3.0 (-DFMI3).
- * modelDescription written by tests/master/cfmu_kinds.py.
+ * modelDescription written by tools/testfmus/kinds.py.
  *
  *   states h (height, m), v (velocity, m/s):   h' = v,  v' = -g
  *   state event:  event indicator z = h; when h reaches 0 with v < 0:  v := -e*v, h := 0

@@ -14,23 +14,16 @@ import pytest
 from armcosim import run_scenario
 from armcosim.master import check_scenario
 from armcosim.master.algorithms import ops_summary
+from testfmus.scenarios import scenario, source_into
 
 pytestmark = [pytest.mark.fmu, pytest.mark.integration]
 RTOL = 1e-12  # rounding only: the models are exact recurrences
 
-RAMP = """
-[experiment]
-stop = 1.0
-step = 0.01
-algorithm = "{algo}"
-[components.src]
-fmu = "CSource.fmu"
-[components.int]
-fmu = "CIntegrator.fmu"
-[[connections]]
-from = "src.y"
-to = "int.u"
-"""
+
+
+def ramp(algo: str) -> str:
+    """CSource (y = t) into CIntegrator, 1 s in steps of 0.01 s."""
+    return source_into(step=0.01, algorithm=algo)
 
 
 @pytest.mark.parametrize("algo, expected", [
@@ -38,7 +31,7 @@ to = "int.u"
     ("gauss-seidel", lambda h, N: h * h * N * (N + 1) / 2),  # source stepped first: u = t_k+1
 ])
 def test_ramp_into_integrator(fmu_dir, write_scenario, algo, expected):
-    r = run_scenario(write_scenario(RAMP.format(algo=algo)))
+    r = run_scenario(write_scenario(ramp(algo)))
     h, N = 0.01, 100
     k = np.arange(N + 1)
     assert r.columns == ["time", "src.y", "src.steps", "src.odd", "int.y"]
@@ -48,24 +41,11 @@ def test_ramp_into_integrator(fmu_dir, write_scenario, algo, expected):
     assert abs(r.final("int.y") - 0.5) == pytest.approx(h / 2, rel=1e-9)
 
 
-FEEDBACK = """
-[experiment]
-stop = 2.0
-step = {h}
-algorithm = "{algo}"
-[components.int]
-fmu = "CIntegrator.fmu"
-parameters = {{ x0 = 1.0 }}
-[components.gain]
-fmu = "CGain.fmu"
-parameters = {{ k = -3.0 }}
-[[connections]]
-from = "int.y"
-to = "gain.u"
-[[connections]]
-from = "gain.y"
-to = "int.u"
-"""
+def feedback(h: float, algo: str) -> str:
+    """CIntegrator (x0 = 1) through CGain (k = -3) back into itself: x' = -3 x."""
+    return scenario(stop=2.0, step=h, algorithm=algo,
+                    components={"int": ("CIntegrator.fmu", "x0 = 1.0"), "gain": ("CGain.fmu", "k = -3.0")},
+                    connections=[("int.y", "gain.u"), ("gain.y", "int.u")])
 
 
 @pytest.mark.parametrize("algo", ["jacobi", "gauss-seidel"])
@@ -74,7 +54,7 @@ def test_feedback_loop_closed_form_and_order(fmu_dir, write_scenario, algo):
     a, T = 3.0, 2.0
     errs = []
     for h in (0.02, 0.01, 0.005):
-        r = run_scenario(write_scenario(FEEDBACK.format(h=h, algo=algo)))
+        r = run_scenario(write_scenario(feedback(h, algo)))
         N = round(T / h)
         x = r["int.y"]
         np.testing.assert_allclose(x, (1 - a * h) ** np.arange(N + 1), rtol=1e-11)
@@ -85,35 +65,15 @@ def test_feedback_loop_closed_form_and_order(fmu_dir, write_scenario, algo):
     assert all(1.8 < q < 2.2 for q in ratios), ratios  # first order: halving h halves the error
 
 
-CHAIN = """
-[experiment]
-stop = 0.5
-step = 0.1
-[components.src]
-fmu = "CSource.fmu"
-parameters = {{ offset = 1.0, slope = 2.0 }}
-[components.g1]
-fmu = "CGain.fmu"
-parameters = {{ k = 3.0 }}
-[components.g2]
-fmu = "CGain.fmu"
-parameters = {{ k = -0.5 }}
-[components.int]
-fmu = "CIntegrator.fmu"
-[[connections]]
-from = "g1.y"
-to = "g2.u"
-[[connections]]
-from = "src.y"
-to = "g1.u"
-[[connections]]
-from = "g2.y"
-to = "int.u"
-"""
+# a feedthrough chain src -> g1 -> g2 -> int, connections listed out of order
+CHAIN = scenario(stop=0.5, step=0.1,
+                 components={"src": ("CSource.fmu", "offset = 1.0, slope = 2.0"), "g1": ("CGain.fmu", "k = 3.0"),
+                             "g2": ("CGain.fmu", "k = -0.5"), "int": "CIntegrator.fmu"},
+                 connections=[("g1.y", "g2.u"), ("src.y", "g1.u"), ("g2.y", "int.u")])
 
 
 def test_jacobi_propagates_feedthrough_chain_in_topological_order(fmu_dir, write_scenario):
-    path = write_scenario(CHAIN.format())
+    path = write_scenario(CHAIN)
     system = check_scenario(path)
     from armcosim.master.algorithms import Jacobi
     plan = Jacobi().plan(system)
@@ -127,7 +87,7 @@ def test_jacobi_propagates_feedthrough_chain_in_topological_order(fmu_dir, write
 
 
 def test_multirate_holds_outputs(fmu_dir, write_scenario):
-    path = write_scenario(RAMP.format(algo="jacobi").replace('fmu = "CIntegrator.fmu"',
+    path = write_scenario(ramp("jacobi").replace('fmu = "CIntegrator.fmu"',
                                                              'fmu = "CIntegrator.fmu"\nstep_multiple = 4'))
     r = run_scenario(path)
     h, m = 0.01, 4
@@ -139,7 +99,7 @@ def test_multirate_holds_outputs(fmu_dir, write_scenario):
 
 
 def test_event_changes_tunable_parameter_at_its_point(fmu_dir, write_scenario):
-    path = write_scenario(CHAIN.format() + """
+    path = write_scenario(CHAIN + """
 [[events]]
 time = 0.3
 set = { "g1.k" = 10.0 }
@@ -153,7 +113,7 @@ set = { "g1.k" = 10.0 }
 
 
 def test_output_interval_and_selected_variables(fmu_dir, write_scenario):
-    path = write_scenario(CHAIN.format() + """
+    path = write_scenario(CHAIN + """
 [output]
 variables = ["g2.y", "g1.k", "int.u"]
 output_interval = 0.2
@@ -168,23 +128,11 @@ output_interval = 0.2
 
 
 def test_integer_and_boolean_exchange_and_parameters(fmu_dir, write_scenario):
-    path = write_scenario("""
-[experiment]
-stop = 0.4
-step = 0.1
-[components.src]
-fmu = "CSource.fmu"
-parameters = { mode = 3, enabled = true, slope = 0.0, offset = 1.0 }
-[components.g]
-fmu = "CGain.fmu"
-parameters = { k = 5.0 }
-[[connections]]
-from = "src.odd"
-to = "g.bypass"
-[[connections]]
-from = "src.y"
-to = "g.u"
-""")
+    path = write_scenario(scenario(
+        stop=0.4, step=0.1,
+        components={"src": ("CSource.fmu", "mode = 3, enabled = true, slope = 0.0, offset = 1.0"),
+                    "g": ("CGain.fmu", "k = 5.0")},
+        connections=[("src.odd", "g.bypass"), ("src.y", "g.u")]))
     r = run_scenario(path)
     np.testing.assert_array_equal(r["src.steps"], [0, 1, 2, 3, 4])
     np.testing.assert_array_equal(r["src.odd"], [0, 1, 0, 1, 0])
@@ -195,7 +143,7 @@ to = "g.u"
 
 
 def test_same_scenario_gives_bit_identical_results(fmu_dir, write_scenario, tmp_path):
-    path = write_scenario(FEEDBACK.format(h=0.01, algo="jacobi"))
+    path = write_scenario(feedback(0.01, "jacobi"))
     a = run_scenario(path, out=tmp_path / "a")
     b = run_scenario(path, out=tmp_path / "b")
     assert a.data.tobytes() == b.data.tobytes()
@@ -204,32 +152,17 @@ def test_same_scenario_gives_bit_identical_results(fmu_dir, write_scenario, tmp_
 
 def test_gauss_seidel_order_and_algebraic_loop_allowed(fmu_dir, write_scenario):
     """A feedthrough ring is a loop under Jacobi but runs under Gauss-Seidel in the given order."""
-    path = write_scenario("""
-[experiment]
-stop = 0.3
-step = 0.1
-algorithm = "gauss-seidel"
-order = ["g2", "g1"]
-[components.g1]
-fmu = "CGain.fmu"
-parameters = { k = 0.5 }
-[components.g2]
-fmu = "CGain.fmu"
-parameters = { k = 2.0 }
-[[connections]]
-from = "g1.y"
-to = "g2.u"
-[[connections]]
-from = "g2.y"
-to = "g1.u"
-""")
+    path = write_scenario(scenario(
+        stop=0.3, step=0.1, algorithm="gauss-seidel", order=["g2", "g1"],
+        components={"g1": ("CGain.fmu", "k = 0.5"), "g2": ("CGain.fmu", "k = 2.0")},
+        connections=[("g1.y", "g2.u"), ("g2.y", "g1.u")]))
     r = run_scenario(path)
     assert r.metadata["experiment"]["order"] == ["g2", "g1"]
     np.testing.assert_array_equal(r["g1.y"], 0.0)  # the ring's fixed point from zero start values
 
 
 def test_output_interval_not_dividing_still_records_stop(fmu_dir, write_scenario):
-    path = write_scenario(RAMP.format(algo="jacobi") + "[output]\noutput_interval = 0.3\n")
+    path = write_scenario(ramp("jacobi") + "[output]\noutput_interval = 0.3\n")
     r = run_scenario(path)
     np.testing.assert_allclose(r["time"], [0.0, 0.3, 0.6, 0.9, 1.0], atol=1e-12)
 
@@ -238,7 +171,7 @@ def test_sampled_jacobi_delays_feedthrough_by_one_step(fmu_dir, write_scenario):
     """Ecos/libcosim-style Jacobi: gain.y read at t_k still holds −a·x_{k−1} (its input of the
     previous step), so x_{k+1} = x_k − a h x_{k−1} after a consistent start (u_0 = −a x_0)."""
     a, h = 3.0, 0.01
-    r = run_scenario(write_scenario(FEEDBACK.format(h=h, algo="jacobi-sampled")))
+    r = run_scenario(write_scenario(feedback(h, "jacobi-sampled")))
     N = round(2.0 / h)
     x = [1.0, 1.0 - a * h]
     for k in range(1, N):

@@ -7,6 +7,7 @@ from armcosim.cli import main
 from armcosim.errors import ScenarioError
 from armcosim.master import check_scenario
 from armcosim.master.limits import check_limits
+from testfmus.scenarios import scenario, source_into
 
 pytestmark = [pytest.mark.fmu]
 
@@ -18,18 +19,6 @@ step = 0.1
 fmu = "AmMasterTestSlave.fmu"
 """
 
-CHAIN = """
-[experiment]
-stop = {stop}
-step = {step}
-[components.src]
-fmu = "CSource.fmu"
-[components.int]
-fmu = "CIntegrator.fmu"
-[[connections]]
-from = "src.y"
-to = "int.u"
-"""
 
 
 @pytest.mark.parametrize("value, arrives_as", [(4294967296, 0), (4294967297, 1), (-2 ** 31 - 1, 2 ** 31 - 1)])
@@ -45,7 +34,7 @@ def test_integer_outside_fmi2_int32_is_refused_not_wrapped(fmu_dir, write_scenar
 
 
 def test_real_given_as_a_400_digit_integer_is_one_problem(fmu_dir, write_scenario, capsys):
-    path = write_scenario(CHAIN.format(stop=1.0, step=0.1))
+    path = write_scenario(source_into(stop=1.0, step=0.1))
     assert main(["validate", str(path), "--set", "src.slope=" + "9" * 400]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and "too large for a 64-bit float" in err and "an integer of 400 digits" in err
@@ -53,13 +42,13 @@ def test_real_given_as_a_400_digit_integer_is_one_problem(fmu_dir, write_scenari
 
 def test_a_recording_that_cannot_fit_is_refused_with_the_numbers(fmu_dir, write_scenario, capsys):
     """step 1e-12 over 37 s validated, then ``MemoryError: 37.1 TiB``."""
-    path = write_scenario(CHAIN.format(stop=37.0, step=1e-12))
+    path = write_scenario(source_into(stop=37.0, step=1e-12))
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert "3.7e+13 steps of 1e-12 s record 3.7e+13 rows x 5 columns = about 2.63 PiB in memory" in err, err
     assert "[output].interval" in err and "Traceback" not in err
     # time + src.y, src.steps, src.odd, int.y; (1000 // 1 + 2) rows x 5 columns x 16 B = 80160 B = 78.3 KiB
-    system = check_scenario(write_scenario(CHAIN.format(stop=1.0, step=0.001), "small.toml"))
+    system = check_scenario(write_scenario(source_into(stop=1.0, step=0.001), "small.toml"))
     check_limits(system, memory=10 ** 6)
     with pytest.raises(ScenarioError, match=r"1002 rows x 5 columns = about 78.3 KiB in memory, more than 50% "
                                             r"of the 97.7 KiB available"):
@@ -68,6 +57,8 @@ def test_a_recording_that_cannot_fit_is_refused_with_the_numbers(fmu_dir, write_
 
 def test_step_below_float_time_resolution_is_refused(fmu_dir, write_scenario):
     # 2**21 steps of 2**-21 s from t = 1e9 s: exact ratio, but the ulp of 1e9 is 1.19e-7 s = 1/4 step
-    path = write_scenario(CHAIN.format(stop=1e9 + 1, step=2.0 ** -21).replace("stop =", "start = 1e9\nstop ="))
+    path = write_scenario(scenario(start="1e9", stop=1e9 + 1, step=2.0 ** -21,
+                                   components={"src": "CSource.fmu", "int": "CIntegrator.fmu"},
+                                   connections=[("src.y", "int.u")]))
     with pytest.raises(ScenarioError, match=r"below the resolution of float64 time near t = 1e\+09 s"):
         check_scenario(path)

@@ -22,21 +22,11 @@ import pytest
 
 from armcosim import archive, cli
 from armcosim.archive import ArchiveError, safe_name
+from testfmus.scenarios import source_into
 
 pytestmark = pytest.mark.integration
 
-SCENARIO = """
-[experiment]
-stop = 0.1
-step = 0.05
-[components.src]
-fmu = "CSource.fmu"
-[components.g]
-fmu = "CGain.fmu"
-[[connections]]
-from = "src.y"
-to = "g.u"
-"""
+SCENARIO = source_into("g", "CGain.fmu", stop=0.1, step=0.05)
 
 SSD = """<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription version="1.0" name="evil"

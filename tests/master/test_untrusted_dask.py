@@ -20,19 +20,9 @@ distributed = pytest.importorskip("distributed", reason=_EXTRA.format("distribut
 psutil = pytest.importorskip("psutil", reason=_EXTRA.format("psutil (a dependency of distributed)"))
 
 from armcosim.sweep import runner as sw  # noqa: E402
+from testfmus.scenarios import source_into  # noqa: E402
 
-SCENARIO = """
-[experiment]
-stop = 0.1
-step = 0.05
-[components.src]
-fmu = "CSource.fmu"
-[components.g]
-fmu = "CGain.fmu"
-[[connections]]
-from = "src.y"
-to = "g.u"
-"""
+SCENARIO = source_into("g", "CGain.fmu", stop=0.1, step=0.05)
 
 
 def listening() -> list[tuple[str, int]]:

@@ -15,19 +15,9 @@ import pytest
 
 from armcosim import cli
 from armcosim.safeio import FileRefused, read_regular, safe_filename
+from testfmus.scenarios import source_into
 
-SCENARIO = """
-[experiment]
-stop = 0.1
-step = 0.05
-[components.src]
-fmu = "CSource.fmu"
-[components.g]
-fmu = "CGain.fmu"
-[[connections]]
-from = "src.y"
-to = "g.u"
-"""
+SCENARIO = source_into("g", "CGain.fmu", stop=0.1, step=0.05)
 
 
 def run_cli(argv, capsys) -> tuple[int, str, str]:

@@ -6,21 +6,11 @@ import zipfile
 import pytest
 
 from armcosim.cli import main
+from testfmus.scenarios import source_into
 
 pytestmark = [pytest.mark.fmu]
 
-CHAIN = """
-[experiment]
-stop = 1.0
-step = 0.1
-[components.src]
-fmu = "CSource.fmu"
-[components.int]
-fmu = "CIntegrator.fmu"
-[[connections]]
-from = "src.y"
-to = "int.u"
-"""
+CHAIN = source_into()
 
 
 def _one_error(capsys, *words):

@@ -33,21 +33,8 @@ from armcosim.outputs import DirLock, OutputError
 pytestmark = [pytest.mark.fmu, pytest.mark.integration]
 
 from testfmus import build_c_fmu, gcc_available
+from testfmus.scenarios import source_into
 
-SCENARIO = """
-[experiment]
-stop = {stop}
-step = 1e-4
-[components.src]
-fmu = "CSource.fmu"
-[components.int]
-fmu = "CIntegrator.fmu"
-[[connections]]
-from = "src.y"
-to = "int.u"
-[metadata]
-summary = ["int.y"]
-"""
 VARY = {"src.slope": "1:10:1"}
 
 _CHILD = """
@@ -70,7 +57,7 @@ def c_scenario(tmp_path_factory):
     build_c_fmu("source", d)
     build_c_fmu("integrator", d)
     path = d / "chain.toml"
-    path.write_text(SCENARIO.format(stop=1.0))
+    path.write_text(source_into(stop=1.0, step="1e-4", tail='[metadata]\nsummary = ["int.y"]\n'))
     return path
 
 

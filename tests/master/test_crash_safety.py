@@ -213,14 +213,14 @@ def test_write_error_during_the_run_is_one_line_exit_1(fmu_dir, write_scenario, 
 def test_rows_are_on_disk_while_the_run_steps(fmu_dir, write_scenario, tmp_path, monkeypatch):
     """run.json says 'running' from the first step; rows reach results.csv during the run."""
     import armcosim.results as results
-    from armcosim.master import ValueObserver  # noqa: F401 - the observer protocol
+    from armcosim.master import Observer
 
     monkeypatch.setattr(results, "FLUSH_SECONDS", 0.0)     # every chunk of 256 steps
     path = _chain(write_scenario, stop=2.0, step=1e-3)
     out = tmp_path / "live"
     seen = []
 
-    class Peek:
+    class Peek(Observer):
         def started(self, system, columns):
             pass
 

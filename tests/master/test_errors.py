@@ -10,7 +10,7 @@ import pytest
 from armcosim import run_scenario
 from armcosim.cli import main
 from armcosim.errors import StepError
-from armcosim.master import Execution, check_scenario
+from armcosim.master import Execution, Observer, check_scenario
 
 pytestmark = [pytest.mark.fmu, pytest.mark.integration]
 
@@ -111,7 +111,7 @@ def test_every_fmu_freed_on_error_and_on_interrupt(fmu_dir, write_scenario):
             ex.run()
     assert [c.state for c in ex._comps] == ["freed", "freed"]
 
-    class Interrupt:
+    class Interrupt(Observer):
         def started(self, system, *, columns): pass
         def stepped(self, k, time, values):
             if k == 3:

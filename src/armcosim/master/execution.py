@@ -39,6 +39,7 @@ import time as _time
 from collections.abc import Sequence
 from ctypes import POINTER, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -53,7 +54,7 @@ from .fmi.binding import TYPE_FUN, CompiledOp, RecordOp, raw_function
 from .fmi.cache import extract
 from .fmi.log import STATUS_NAMES, FmuLog, make_callbacks
 from .fmi.pythonfmu import capture_exceptions, take_exception
-from .observers import Observer
+from .observers import Observer, ProgressObserver
 from .system import System
 
 __all__ = ["Execution", "MAX_INIT_PASSES"]
@@ -126,11 +127,12 @@ class Execution:
     system : System
         From :func:`armcosim.master.resolve`.
     observers : sequence of Observer, optional
-        Notified at the start, at every communication point (after propagation,
-        with read-only values) and at the end.
+        Notified at the start, at the communication points (after propagation, with
+        read-only values) and at the end (:mod:`armcosim.master.observers`).
     progress : bool or None, optional
-        ``None`` (default): a tqdm bar on stderr only when it is a terminal and the
-        run is expected to take more than about two seconds.
+        A :class:`~armcosim.master.ProgressObserver` (tqdm bar on stderr): ``True``
+        always, ``False`` never, ``None`` (default) only when stderr is a terminal and
+        the run is expected to take more than about two seconds.
 
     Examples
     --------
@@ -144,6 +146,10 @@ class Execution:
         self.sink = sink            # a results.ResultsWriter: rows streamed to disk while stepping
         self.stop = stop if stop is not None else [0]   # stop[0] != 0: stop at the next communication point
         self.observers = tuple(observers)
+        for o in self.observers:
+            if not isinstance(o, Observer):
+                raise TypeError(f"observers: expected armcosim.master.Observer instances (subclass it and "
+                                f"implement bind, started, stepped or finished), got {type(o).__name__}")
         self.progress = progress
         self.algorithm = get_algorithm(system.algorithm)
         self.plan = self.algorithm.plan(system)
@@ -156,6 +162,13 @@ class Execution:
         self._init_passes = 0
         self._init_converged = True
         self.stepping_loop = "python"   # "compiled" once master/fastloop.py made steps
+        self._notified: tuple[Observer, ...] = ()   # the observers of run() (with the progress bar)
+        self._tk = c_double(system.experiment.start)  # t_k of fmi2DoStep, shared by the compiled step calls
+        self._one = c_int(1)
+
+    #: The loop streams rows, checks the stop flag and lets the compiled loop (fastloop.py)
+    #: run at most this many communication points at a time.
+    CHUNK = 256
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -426,7 +439,9 @@ class Execution:
             c = self._by_name[op.component]
             info = c.info
             if op.kind == "step":
-                out.append(CompiledOp(c.index, None, None, None, "fmi2DoStep", (), True))
+                # t_k lives in one shared c_double (self._tk), set before each advance
+                out.append(CompiledOp(c.index, None, functools.partial(c.fn["fmi2DoStep"], c.cc, self._tk, c.h,
+                                                                       self._one), None, "fmi2DoStep", (), True))
                 continue
             groups: dict[str, list[str]] = {}
             for v in op.variables:
@@ -623,9 +638,11 @@ class Execution:
         every = sysm.scenario.output.interval
         self._layout()
         self._extra_columns()
-        for o in self.observers:
-            if hasattr(o, "bind"):
-                o.bind(self.slots)
+        bar = ProgressObserver.for_run(self.progress)
+        observers = self._notified = self.observers + ((bar,) if bar is not None else ())
+        slots = MappingProxyType(self.slots)
+        for o in observers:
+            o.bind(slots)
         rows = N // every + 1 + (1 if N % every else 0)  # the stop time is always recorded
         nS, nE = len(self.S), len(self.E)
         rec = np.zeros((rows, 1 + nS + nE))
@@ -661,9 +678,8 @@ class Execution:
         interrupted = False
         t_now = t_start
         k = 0
-        for o in self.observers:
+        for o in observers:
             o.started(sysm, columns=self._column_names())
-        bar = None
         sink = self.sink
         stop = self.stop
         cols = np.array([0] + self._column_index(), dtype=np.intp)
@@ -673,27 +689,50 @@ class Execution:
                 sink.start(["time"] + self._column_names() + self._string_column_names(),
                            self._metadata(0.0, "running", None))
             self._initialize()
-            spent = self._spent
-            pc = _time.perf_counter
             S, Z = self.S, self._Z
+            values = S.view()
+            values.flags.writeable = False          # what observers see: read-only
             E = self.E
             ZE = np.zeros_like(E)
             rec_ops = self.record_ops
-            observers = self.observers
             fail = self._fail
-            comps = self._comps
-            tk = c_double(t_start)
-            one = c_int(1)
-            dosteps = {c.index: (c.fn["fmi2DoStep"], c.cc, c.h) for c in comps}
-            show_bar = self._want_progress()
-            chunk = 256
-            k = 0
-            # ---- t_0
+            run_ops = self._run_ops
+            tk = self._tk
+            watch = tuple((o, max(1, int(o.interval))) for o in observers)
+            chunk = self.CHUNK
+
+            def point(k: int, t: float) -> None:
+                """At communication point k, after the propagation: finite check, record, observers."""
+                if S.dot(Z) != 0.0:
+                    self._nonfinite(k, t, every)
+                if k % every == 0 or k == N:
+                    r = self._nrec
+                    row = rec[r]
+                    row[0] = t
+                    row[1:1 + nS] = S
+                    if rec_ops:
+                        for ci, call, post, label, names, _keep in rec_ops:
+                            st = call()
+                            if st:
+                                fail(st, ci, label, names, t)
+                            if post is not None:
+                                post()
+                        row[1 + nS:] = E
+                        if E.dot(ZE) != 0.0:
+                            self._nonfinite(k, t, every, extra=True)
+                    if str_cols:
+                        self._srec.append(self._string_row(t))
+                    self._nrec = r + 1
+                for o, i in watch:
+                    if k % i == 0:
+                        o.stepped(k, t, values)
+
+            # ---- t_0 (its String values were exchanged by the initialisation)
             if 0 in events:
                 self._apply_events(events[0], t_start)
             prop, adv = plan_for(0)
-            self._run_ops(prop, t_start)
-            self._after_point(0, t_start, every)
+            run_ops(prop, t_start)
+            point(0, t_start)
             if stop[0]:
                 raise KeyboardInterrupt
             # native FMUs only: event-free stretches run in C (fastloop.py; None -> this loop)
@@ -704,82 +743,34 @@ class Execution:
                     if fast is not None:
                         k = fast.run(k, k_end)
                         t_now = t_start + k * h
+                        if k == k_end:       # the C loop made the steps up to k_end: its observers
+                            for o, i in watch:
+                                if k % i == 0:
+                                    o.stepped(k, t_now, values)
                         if stop[0]:
                             raise KeyboardInterrupt
                         if k == k_end:
                             break
-                    prop, adv = plan_for(k) if multirate else (prop, adv)
+                    # advance t_k -> t_{k+1}, then propagate and look at t_{k+1}
                     t_now = t_start + k * h
                     tk.value = t_now
-                    t0 = pc()
-                    for ci, pre, call, post, label, names, is_step, _keep in adv:
-                        if is_step:
-                            f, cc, hh = dosteps[ci]
-                            st = f(cc, tk, hh, one)
-                            if st:
-                                fail(st, ci, f"fmi2DoStep(t={t_now:.9g}, h={hh.value:.9g})", (), t_now)
-                        else:
-                            if pre is not None:
-                                pre()
-                            st = call()
-                            if st:
-                                fail(st, ci, label, names, t_now)
-                            if post is not None:
-                                post()
-                        t1 = pc()
-                        spent[ci] += t1 - t0
-                        t0 = t1
+                    run_ops(adv, t_now)
                     k += 1
                     t_now = t_start + k * h
                     if multirate:
                         prop, adv = plan_for(k)
                     if k in events:
                         self._apply_events(events[k], t_now)
-                    t0 = pc()
-                    for ci, pre, call, post, label, names, is_step, _keep in prop:
-                        if pre is not None:
-                            pre()
-                        st = call()
-                        if st:
-                            fail(st, ci, label, names, t_now)
-                        if post is not None:
-                            post()
-                        t1 = pc()
-                        spent[ci] += t1 - t0
-                        t0 = t1
+                    run_ops(prop, t_now)
                     if str_links:
                         self._string_pass(t_now)
-                    if S.dot(Z) != 0.0:
-                        self._nonfinite(k, t_now, every)
-                    if k % every == 0 or k == N:
-                        r = self._nrec
-                        row = rec[r]
-                        row[0] = t_now
-                        row[1:1 + nS] = S
-                        if rec_ops:
-                            for ci, call, post, label, names, *_ in rec_ops:
-                                st = call()
-                                if st:
-                                    fail(st, ci, label, names, t_now)
-                                if post is not None:
-                                    post()
-                            row[1 + nS:] = E
-                            if E.dot(ZE) != 0.0:
-                                self._nonfinite(k, t_now, every, extra=True)
-                        if str_cols:
-                            self._srec.append(self._string_row(t_now))
-                        self._nrec = r + 1
-                    if observers:
-                        for o in observers:
-                            o.stepped(k, t_now, S)
+                    point(k, t_now)
                     if stop[0]:
                         raise KeyboardInterrupt
                 # (with String columns the rows are written at the end, by the writer's finish)
                 if sink is not None and not str_cols and sink.due(self._nrec - written):
                     sink.append(rec[written:self._nrec][:, cols])
                     written = self._nrec
-                if show_bar:
-                    bar = self._progress(bar, k, N, wall0)
         except _Stop as e:
             stopped = e
             t_now = e.time
@@ -791,9 +782,6 @@ class Execution:
             error = e
         except KeyboardInterrupt:
             interrupted = True
-        finally:
-            if bar is not None:
-                bar.close()
         wall = _time.perf_counter() - wall0
         status = "ok" if error is None and not interrupted else ("interrupted" if interrupted else "failed")
         if stopped is not None and status == "ok":
@@ -802,7 +790,7 @@ class Execution:
                                 "step_from": stopped.step_from}
             log.info("%s asked to terminate at t = %.9g s (step from %.9g s): the run ends there",
                      stopped.component, stopped.time, stopped.step_from)
-        for o in self.observers:
+        for o in observers:
             o.finished(status)
         if interrupted:
             why = {2: "SIGINT (Ctrl-C)", 15: "SIGTERM"}.get(stop[0], "the user (KeyboardInterrupt)")
@@ -845,42 +833,24 @@ class Execution:
         return [f"{c}.{v}" for c, v in self.system.string_columns]
 
     def _run_ops(self, ops: Sequence[CompiledOp], t: float) -> None:
+        """Make the FMI call of each op at time ``t``: status checked, time charged to its component."""
         pc = _time.perf_counter
+        spent = self._spent
+        fail = self._fail
         t0 = pc()
-        for op in ops:
-            if op.pre is not None:
-                op.pre()
-            st = op.call()
+        for ci, pre, call, post, label, names, is_step, _keep in ops:
+            if pre is not None:
+                pre()
+            st = call()
             if st:
-                self._fail(st, op.ci, op.label, op.names, t)
-            if op.post is not None:
-                op.post()
+                if is_step:
+                    label = f"fmi2DoStep(t={t:.9g}, h={self._comps[ci].h.value:.9g})"
+                fail(st, ci, label, names, t)
+            if post is not None:
+                post()
             t1 = pc()
-            self._spent[op.ci] += t1 - t0
+            spent[ci] += t1 - t0
             t0 = t1
-
-    def _after_point(self, k: int, t: float, every: int) -> None:
-        """Non-finite check, record and observers at point ``k`` (used for ``t_0``)."""
-        if not np.all(np.isfinite(self.S)):
-            self._nonfinite(k, t, every)
-        if k % every == 0:
-            for ci, call, post, label, names, *_ in self.record_ops:
-                st = call()
-                if st:
-                    self._fail(st, ci, label, names, t)
-                if post is not None:
-                    post()
-            row = self._rec[self._nrec]
-            row[0] = t
-            row[1:1 + len(self.S)] = self.S
-            row[1 + len(self.S):] = self.E
-            if self.system.string_columns:
-                self._srec.append(self._string_row(t))
-            self._nrec += 1
-            if not np.all(np.isfinite(self.E)):
-                self._nonfinite(k, t, every, extra=True)
-        for o in self.observers:
-            o.stepped(k, t, self.S)
 
     def _nonfinite(self, k: int, t: float, every: int, *, extra: bool = False) -> None:
         """Raise StepError for the first non-finite exchanged (or recorded) value; keep its row."""
@@ -910,30 +880,6 @@ class Execution:
                                          "set": {f"{c}.{v.name}": x for c, v, x in ev.settings}})
             log.info("t = %g s: %s applied: %s", t, ev.origin,
                      ", ".join(f"{c}.{v.name} = {x!r}" for c, v, x in ev.settings))
-
-    # ------------------------------------------------------------------ progress
-
-    def _want_progress(self) -> bool:
-        if self.progress is False:
-            return False
-        if self.progress is True:
-            return True
-        try:
-            return sys.stderr.isatty()
-        except (AttributeError, ValueError):
-            return False
-
-    def _progress(self, bar, k: int, N: int, wall0: float):
-        elapsed = _time.perf_counter() - wall0
-        if bar is None:
-            if self.progress is not True and (elapsed < 0.25 or elapsed / max(k, 1) * N < 2.0):
-                return None
-            from tqdm import tqdm
-            bar = tqdm(total=N, initial=k, unit="step", file=sys.stderr, leave=False,
-                       desc=self.system.scenario.path.stem)
-            return bar
-        bar.update(k - bar.n)
-        return bar
 
     # ------------------------------------------------------------------ results
 

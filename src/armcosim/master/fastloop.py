@@ -10,7 +10,7 @@ Python loop's: the same calls, the same copies, the same time arithmetic.
 
 Python still does everything around it: initialisation, events (the C loop stops before
 each event's point and the Python loop makes that step), observers, the progress bar, the
-stop flag and streaming (every chunk), and the error messages: each non-OK FMI status is
+stop flag and streaming (every chunk of ``Execution.CHUNK`` points), and the error messages: each non-OK FMI status is
 handed back with the call and the step and goes through ``Execution._fail`` (a warning is
 logged there and the C loop resumes at the next call), a non-finite value through
 ``Execution._nonfinite`` -- the same :class:`~armcosim.errors.StepError` as the Python loop.
@@ -19,7 +19,8 @@ When it is used
 ---------------
 Every component an FMI 2.0 co-simulation FMU that is not a pythonfmu one (no
 ``resources/slavemodule.txt``, generationTool not PythonFMU), one rate (no
-``step_multiple``), no Integer/Boolean input set along a connection, no observer, the
+``step_multiple``), no Integer/Boolean input set along a connection, no observer notified
+more often than every ``Execution.CHUNK`` points (the progress bar is notified every 256), the
 environment variable ``ARMCOSIM_FASTLOOP`` not ``0``, and a C compiler (``$CC``, ``cc`` or
 ``gcc``) that builds ``fastloop.c``.  Otherwise the Python loop runs, and one debug line on
 the ``armcosim.master`` logger says why.
@@ -146,8 +147,11 @@ def why_not(ex) -> str | None:
     """Why the system of Execution ``ex`` cannot use the compiled loop (None: it can)."""
     if os.environ.get(ENV, "1").strip() == "0":
         return f"{ENV}=0"
-    if ex.observers:
-        return "an observer is notified at every step"
+    often = [max(1, int(o.interval)) for o in ex._notified if max(1, int(o.interval)) % ex.CHUNK]
+    if often:
+        return ("an observer is notified at every step" if min(often) == 1 else
+                f"an observer is notified every {min(often)} points (the compiled loop hands back every "
+                f"{ex.CHUNK})")
     for c in ex._comps:
         version, interface = getattr(c.info, "fmi_version", "2.0"), getattr(c.info, "interface", "cs")
         if version != "2.0" or interface != "cs" or getattr(c, "adapter", None) is not None:

@@ -86,6 +86,27 @@ def test_jacobi_propagates_feedthrough_chain_in_topological_order(fmu_dir, write
     np.testing.assert_allclose(r["int.y"], expected, rtol=RTOL, atol=1e-15)
 
 
+def test_the_system_owns_its_algorithm_and_plan_and_an_execution_takes_another(fmu_dir, write_scenario):
+    """The plan is the system's (made once); Execution(plan=...) runs another one: the sampled
+    Jacobi plan delays g2.y by one step along the feedthrough chain (oracle: the Jacobi run)."""
+    from armcosim.master import Execution
+    from armcosim.master.algorithms import Jacobi, SampledJacobi
+    path = write_scenario(CHAIN.format())
+    system = check_scenario(path)
+    assert system.algorithm == Jacobi() and system.algorithm.name == "jacobi"
+    assert system.plan is system.plan and system.plan == Jacobi().plan(system)
+    assert system.component_order == ("src", "g1", "g2", "int")
+    with Execution(system, progress=False) as ex:
+        same = ex.run()
+    other = SampledJacobi().plan(system)
+    with Execution(system, plan=other, progress=False) as ex:
+        assert ex.plan is other
+        lagged = ex.run()
+    assert lagged.metadata["plan"]["propagate"][0] == "get src"
+    assert not np.array_equal(lagged["g2.y"], same["g2.y"])
+    np.testing.assert_array_equal(lagged["g2.y"][2:], same["g2.y"][:-2])   # g1 then g2: two steps late
+
+
 def test_multirate_holds_outputs(fmu_dir, write_scenario):
     path = write_scenario(ramp("jacobi").replace('fmu = "CIntegrator.fmu"',
                                                              'fmu = "CIntegrator.fmu"\nstep_multiple = 4'))

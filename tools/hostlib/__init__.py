@@ -56,8 +56,7 @@ def sampled_jacobi_plan(system) -> Plan:
 
 
 def run_master_sampled_jacobi(system, names=ESTIMATES) -> dict[str, np.ndarray]:
-    ex = Execution(system, progress=False)
-    ex.plan = sampled_jacobi_plan(system)
+    ex = Execution(system, plan=sampled_jacobi_plan(system), progress=False)
     with ex:
         result = ex.run()
     return {"time": np.asarray(result.data["time"]), **{n: np.asarray(result.data[n]) for n in names}}

@@ -183,6 +183,15 @@ class Algorithm(ABC):
 
     name: ClassVar[str]
 
+    def __eq__(self, other: object) -> bool:        # stateless: one algorithm per class
+        return type(self) is type(other)
+
+    def __hash__(self) -> int:
+        return hash(type(self))
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
     def check(self, system) -> list[str]:
         """Problems that make the system unusable under this algorithm (none by default)."""
         return []

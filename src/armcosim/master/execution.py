@@ -47,7 +47,7 @@ import numpy as np
 from .. import provenance as _provenance
 from ..errors import StepError
 from ..outputs import OutputError
-from .algorithms import Op, get_algorithm
+from .algorithms import Op, Plan
 from .fastloop import FastLoop
 from .fmi import log as fmu_log
 from .fmi.binding import TYPE_FUN, CompiledOp, RecordOp, raw_function
@@ -126,6 +126,8 @@ class Execution:
     ----------
     system : System
         From :func:`armcosim.master.resolve`.
+    plan : Plan, optional
+        The calls of one communication step; default: ``system.plan`` (its algorithm's).
     observers : sequence of Observer, optional
         Notified at the start, at the communication points (after propagation, with
         read-only values) and at the end (:mod:`armcosim.master.observers`).
@@ -140,8 +142,8 @@ class Execution:
     ...     result = ex.run()
     """
 
-    def __init__(self, system: System, *, observers: Sequence[Observer] = (), progress: bool | None = None,
-                 sink=None, stop: list | None = None):
+    def __init__(self, system: System, *, plan: Plan | None = None, observers: Sequence[Observer] = (),
+                 progress: bool | None = None, sink=None, stop: list | None = None):
         self.system = system
         self.sink = sink            # a results.ResultsWriter: rows streamed to disk while stepping
         self.stop = stop if stop is not None else [0]   # stop[0] != 0: stop at the next communication point
@@ -151,8 +153,7 @@ class Execution:
                 raise TypeError(f"observers: expected armcosim.master.Observer instances (subclass it and "
                                 f"implement bind, started, stepped or finished), got {type(o).__name__}")
         self.progress = progress
-        self.algorithm = get_algorithm(system.algorithm)
-        self.plan = self.algorithm.plan(system)
+        self.plan = system.plan if plan is None else plan
         self._comps = [_Comp(info, i) for i, info in enumerate(system.components)]
         self._by_name = {c.name: c for c in self._comps}
         self._entered = False
@@ -596,7 +597,7 @@ class Execution:
             exact = [(v, x) for v, x, _ in c.info.start_values if v.initial != "approx"]
             if exact:
                 self._set_values(c, exact, t0, "parameters and start values")
-        order = self.algorithm.component_order(self.system)
+        order = self.system.component_order
         self._exchange_until_consistent(order, t0, "in initialization mode")
         for c in self._comps:
             self._check(c.fn["fmi2ExitInitializationMode"](c.cc), c.index,
@@ -917,9 +918,9 @@ class Execution:
             "versions": {**_provenance.library_versions(), "armcosim": arm_version,
                          "fmpy": getattr(fmpy, "__version__", "unknown"), "numpy": np.__version__,
                          "python": _platform.python_version()},
-            "experiment": {"algorithm": sysm.algorithm, "start": exp.start, "stop": exp.stop, "step": exp.step,
+            "experiment": {"algorithm": sysm.algorithm.name, "start": exp.start, "stop": exp.stop, "step": exp.step,
                            "n_steps": exp.n_steps, "output_interval_steps": sc.output.interval,
-                           "order": list(self.algorithm.component_order(sysm))},
+                           "order": list(sysm.component_order)},
             "plan": {"propagate": [f"{o.kind} {o.component}" for o in self.plan.propagate],
                      "advance": [f"{o.kind} {o.component}" for o in self.plan.advance]},
             "initialization": {"passes": self._init_passes, "converged": self._init_converged},

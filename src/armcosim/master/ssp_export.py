@@ -121,7 +121,7 @@ def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
     ann = ET.SubElement(ET.SubElement(de, qname("ssd", "Annotations")), qname("ssc", "Annotation"),
                         {"type": ANNOTATION_TYPE})
     ET.SubElement(ann, qname("armcosim", "Experiment"),
-                  {"stepSize": repr(float(exp.step)), "algorithm": str(system.algorithm)})
+                  {"stepSize": repr(float(exp.step)), "algorithm": system.algorithm.name})
     if omsimulator:
         # OMSimulator learns the system's type only from this: a weakly coupled system stepped
         # by its fixed-step master at our step. Opt-in: with it, ecospy (in process) corrupted

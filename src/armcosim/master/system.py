@@ -15,6 +15,7 @@ import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -25,6 +26,7 @@ from ..archive import ArchiveError, check_fmu
 from ..errors import ScenarioError
 from ..scenario import Scenario, Setting, Value
 from ..scenario.toml import suggest
+from .algorithms import Algorithm, Plan, get_algorithm
 
 __all__ = ["ComponentInfo", "Link", "ResolvedEvent", "System", "VariableInfo", "expand", "resolve",
            "read_component_info"]
@@ -160,9 +162,12 @@ class System:
     components : tuple of ComponentInfo
     links : tuple of Link
         Scalar connections (vector shorthand expanded).
-    algorithm : str
+    algorithm : Algorithm
+        The algorithm of ``[experiment].algorithm`` (its ``name`` is the string); it made
+        :attr:`plan` and :attr:`component_order`.
     order : tuple of str
-        Component order (Gauss-Seidel sweep order; tie-break order for Jacobi).
+        Component order the scenario prefers (``[experiment].order``, else file order):
+        the Gauss-Seidel sweep order, the tie-break order for Jacobi.
     events : tuple of ResolvedEvent
     columns : tuple of (str, str)
         Recorded ``(component, variable)`` in column order.
@@ -175,7 +180,7 @@ class System:
     scenario: Scenario
     components: tuple[ComponentInfo, ...]
     links: tuple[Link, ...]
-    algorithm: str
+    algorithm: Algorithm
     order: tuple[str, ...]
     events: tuple[ResolvedEvent, ...]
     columns: tuple[tuple[str, str], ...]
@@ -189,6 +194,18 @@ class System:
     def component(self, name: str) -> ComponentInfo:
         """The component called ``name``."""
         return self._by_name[name]
+
+    @cached_property
+    def plan(self) -> Plan:
+        """The algorithm's :class:`~armcosim.master.algorithms.Plan` of one communication step
+        (made once, on first use; what an :class:`~armcosim.master.Execution` runs unless it is
+        given another)."""
+        return self.algorithm.plan(self)
+
+    @cached_property
+    def component_order(self) -> tuple[str, ...]:
+        """The algorithm's component order (the plan's and the initial exchange's)."""
+        return tuple(self.algorithm.component_order(self))
 
     @property
     def experiment(self):
@@ -576,8 +593,6 @@ def resolve(scenario: Scenario) -> System:
         the wrong type or outside min/max, events on variables that are not
         tunable, and algebraic loops under Jacobi.
     """
-    from .algorithms import get_algorithm
-
     fname = scenario.path.name
     problems: list[str] = []
 
@@ -781,13 +796,11 @@ def resolve(scenario: Scenario) -> System:
     base_order = scenario.experiment.order or tuple(c.name for c in scenario.components)
     string_links = tuple(lk for lk in links if lk.type == "String")
     links = [lk for lk in links if lk.type != "String"]
-    system = System(scenario=scenario, components=comps, links=tuple(links),
-                    algorithm=scenario.experiment.algorithm, order=tuple(base_order),
-                    events=tuple(ResolvedEvent(*e) for e in events), columns=tuple(columns),
-                    string_links=string_links, string_columns=tuple(string_columns),
-                    _by_name=MappingProxyType({c.name: c for c in comps}))
+    system = System(scenario=scenario, components=comps, links=tuple(links), algorithm=algorithm,
+                    order=tuple(base_order), events=tuple(ResolvedEvent(*e) for e in events),
+                    columns=tuple(columns), string_links=string_links, string_columns=tuple(string_columns),
+                    _by_name=MappingProxyType({c.name: c for c in comps}), warnings=tuple(warnings))
     loop_problems = algorithm.check(system)
     if loop_problems:
         raise ScenarioError(str(scenario.path), [f"{fname}: {p}" for p in loop_problems])
-    order = algorithm.component_order(system)
-    return replace(system, order=tuple(order), warnings=tuple(warnings))
+    return system

@@ -10,6 +10,7 @@ import pytest
 
 from armcosim.errors import ScenarioError
 from armcosim.master import check_scenario
+from testfmus.scenarios import events
 
 pytestmark = [pytest.mark.fmu, pytest.mark.integration]
 
@@ -64,14 +65,7 @@ def test_a_vector_and_its_element_in_one_place_is_an_error(case1):
 
 
 def test_two_events_at_one_time_on_one_variable_are_an_error(case1):
-    path = case1(extra="""
-[[events]]
-time = 1.0
-set = { "plant.m_b" = 2.0 }
-[[events]]
-time = 1.0
-set = { "plant.m_b" = 3.0 }
-""")
+    path = case1(extra=events((1.0, '"plant.m_b" = 2.0'), (1.0, '"plant.m_b" = 3.0')))
     with pytest.raises(ScenarioError) as err:
         check_scenario(path)
     assert "plant.m_b is also set at t = 1 s by [[events]] #1" in str(err.value)

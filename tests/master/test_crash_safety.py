@@ -31,30 +31,11 @@ from armcosim.errors import StepError
 from armcosim.outputs import DirLock, OutputError, folder_in_use
 from armcosim.results import load, read_results_csv
 from armcosim.signals import Interrupted
+from testfmus.scenarios import scenario
 
 pytestmark = [pytest.mark.fmu, pytest.mark.integration]
 
 HERE = Path(__file__).resolve().parent
-
-CHAIN = """
-[experiment]
-stop = {stop}
-step = {step}
-[components.src]
-fmu = "CSource.fmu"
-parameters = {{ slope = {slope} }}
-[components.int]
-fmu = "CIntegrator.fmu"
-[components.gain]
-fmu = "CGain.fmu"
-parameters = {{ k = 2.0 }}
-[[connections]]
-from = "src.y"
-to = "int.u"
-[[connections]]
-from = "int.y"
-to = "gain.u"
-"""
 
 
 @pytest.fixture(scope="module")
@@ -68,8 +49,21 @@ def signal_fmu(fmu_dir):
     return out
 
 
+def _chain_text(*, stop=1.0, step=0.01, slope=1.0) -> str:
+    """CSource (slope) -> CIntegrator -> CGain (k = 2)."""
+    return scenario(stop=stop, step=step,
+                    components={"src": ("CSource.fmu", f"slope = {slope}"), "int": "CIntegrator.fmu",
+                                "gain": ("CGain.fmu", "k = 2.0")},
+                    connections=[("src.y", "int.u"), ("int.y", "gain.u")])
+
+
 def _chain(write_scenario, *, stop=1.0, step=0.01, slope=1.0, name="s.toml"):
-    return write_scenario(CHAIN.format(stop=stop, step=step, slope=slope), name)
+    return write_scenario(_chain_text(stop=stop, step=step, slope=slope), name)
+
+
+def _signal_slave(*, stop: float, step: float, parameters: str) -> str:
+    """The signalling pythonfmu slave alone, as ``py``."""
+    return scenario(stop=stop, step=step, components={"py": ("AmSignalTestSlave.fmu", parameters)})
 
 
 # --------------------------------------------------------------------------- folder policy
@@ -294,14 +288,7 @@ def test_plot_says_partial_never_finished_and_refuses_empty_or_cut(fmu_dir, writ
 def test_signal_inside_a_python_slave_stops_at_the_next_point_not_fatal(fmu_dir, signal_fmu, write_scenario,
                                                                         tmp_path):
     """Issue 15 item 2: Ctrl-C landing in a pythonfmu do_step became 'fmi2DoStep returned fatal'."""
-    path = write_scenario("""
-[experiment]
-stop = 1.0
-step = 0.01
-[components.py]
-fmu = "AmSignalTestSlave.fmu"
-parameters = { signal_at = 0.5, signum = 2 }
-""")
+    path = write_scenario(_signal_slave(stop=1.0, step=0.01, parameters="signal_at = 0.5, signum = 2"))
     with pytest.raises(Interrupted) as err:
         run_scenario(path, out=tmp_path / "sig")
     e = err.value
@@ -315,14 +302,8 @@ parameters = { signal_at = 0.5, signum = 2 }
 
 def test_cli_sigterm_and_sigint_exit_codes(fmu_dir, signal_fmu, write_scenario, tmp_path):
     for signum, code, name in ((signal.SIGTERM, 143, "SIGTERM"), (signal.SIGINT, 130, "SIGINT")):
-        path = write_scenario(f"""
-[experiment]
-stop = 1.0
-step = 0.01
-[components.py]
-fmu = "AmSignalTestSlave.fmu"
-parameters = {{ signal_at = 0.3, signum = {int(signum)} }}
-""", f"s{int(signum)}.toml")
+        path = write_scenario(_signal_slave(stop=1.0, step=0.01, parameters=f"signal_at = 0.3, signum = {int(signum)}"),
+                              f"s{int(signum)}.toml")
         out = tmp_path / name
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
         done = subprocess.run([sys.executable, "-m", "armcosim.cli", "run", str(path), "--out", str(out),
@@ -336,14 +317,7 @@ parameters = {{ signal_at = 0.3, signum = {int(signum)} }}
 def test_an_fmu_that_aborts_the_process_leaves_the_rows_before(fmu_dir, signal_fmu, write_scenario, tmp_path,
                                                                 monkeypatch):
     """Issue 15 item 1: an FMU calling abort() left nothing on disk."""
-    path = write_scenario("""
-[experiment]
-stop = 2.0
-step = 0.001
-[components.py]
-fmu = "AmSignalTestSlave.fmu"
-parameters = { abort_at = 1.5 }
-""")
+    path = write_scenario(_signal_slave(stop=2.0, step=0.001, parameters="abort_at = 1.5"))
     out = tmp_path / "abort"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     done = subprocess.run([sys.executable, "-c", _CHILD_FAST_FLUSH, str(path), str(out)], env=env,

@@ -11,6 +11,7 @@ from armcosim import run_scenario
 from armcosim.cli import main
 from armcosim.errors import StepError
 from armcosim.master import Execution, Observer, check_scenario
+from testfmus.scenarios import scenario
 
 pytestmark = [pytest.mark.fmu, pytest.mark.integration]
 
@@ -73,19 +74,11 @@ def test_non_finite_output_names_variable_and_time(fmu_dir, write_scenario):
 
 
 def test_python_slave_exception_text_reaches_the_user(fmu_dir, write_scenario, caplog):
-    path = write_scenario("""
-[experiment]
-stop = 1.0
-step = 0.1
-[components.py]
-fmu = "AmMasterTestSlave.fmu"
-parameters = { fail_at = 0.35, label = "hello", count = 2, flag = true }
-[components.src]
-fmu = "CSource.fmu"
-[[connections]]
-from = "src.y"
-to = "py.u"
-""")
+    path = write_scenario(scenario(stop=1.0, step=0.1,
+                                   components={"py": ("AmMasterTestSlave.fmu",
+                                                      'fail_at = 0.35, label = "hello", count = 2, flag = true'),
+                                               "src": "CSource.fmu"},
+                                   connections=[("src.y", "py.u")]))
     with caplog.at_level(logging.DEBUG, logger="armcosim.fmu"):
         with pytest.raises(StepError) as err:
             run_scenario(path)

@@ -22,47 +22,24 @@ from armcosim.errors import StepError
 from armcosim.master import Execution, check_scenario, run_scenario
 from armcosim.master import fastloop
 from armcosim.master.observers import ValueObserver
+from testfmus.scenarios import events, scenario
 
 pytestmark = pytest.mark.integration
 
 # 3000 steps (more than one 256-step chunk of the master's loop), a feedthrough gain between
 # a source with Integer/Boolean outputs and an integrator
-CHAIN = """
-[experiment]
-stop = 3.0
-step = 0.001
-algorithm = "{algo}"
-[components.src]
-fmu = "CSource.fmu"
-parameters = {{ offset = 0.25, slope = -1.5, mode = 2 {src} }}
-[components.g]
-fmu = "CGain.fmu"
-parameters = {{ k = 3.0 }}
-[components.int]
-fmu = "CIntegrator.fmu"
-parameters = {{ x0 = 1.0 {int} }}
-[[connections]]
-from = "src.y"
-to = "g.u"
-[[connections]]
-from = "g.y"
-to = "int.u"
-"""
+def chain(algo: str, *, src: str = "", integrator: str = "") -> str:
+    """CSource -> CGain (k = 3) -> CIntegrator (x0 = 1), 3 s in steps of 1 ms; ``src`` and
+    ``integrator``: more parameters of those two (", fail_time = 1.2345")."""
+    return scenario(stop=3.0, step=0.001, algorithm=algo,
+                    components={"src": ("CSource.fmu", f"offset = 0.25, slope = -1.5, mode = 2 {src}"),
+                                "g": ("CGain.fmu", "k = 3.0"),
+                                "int": ("CIntegrator.fmu", f"x0 = 1.0 {integrator}")},
+                    connections=[("src.y", "g.u"), ("g.y", "int.u")])
 
-EVENTS = """
-[[events]]
-time = 0.001
-set = { "g.k" = -2.0 }
-[[events]]
-time = 0.5
-set = { "g.k" = 7.5, "src.slope" = 0.5 }
-[[events]]
-time = 0.501
-set = { "g.k" = 1.0 }
-[[events]]
-time = 3.0
-set = { "g.k" = 4.0 }
-"""
+
+EVENTS = events((0.001, '"g.k" = -2.0'), (0.5, '"g.k" = 7.5, "src.slope" = 0.5'), (0.501, '"g.k" = 1.0'),
+                (3.0, '"g.k" = 4.0'))
 
 # recorded: exchanged outputs (Real, Integer, Boolean) and record-only variables (Real, Integer)
 OUTPUT = """
@@ -104,7 +81,7 @@ def _compare(path, monkeypatch, **kw):
 @pytest.mark.parametrize("algo", ["jacobi", "gauss-seidel"])
 @pytest.mark.parametrize("extra", ["", "events", "output1", "output7", "events+output7"])
 def test_bit_identical_to_the_python_loop(fmu_dir, write_scenario, monkeypatch, algo, extra):
-    text = CHAIN.format(algo=algo, src="", int="")
+    text = chain(algo)
     if "events" in extra:
         text += EVENTS
     if "output" in extra:
@@ -117,7 +94,7 @@ def test_bit_identical_to_the_python_loop(fmu_dir, write_scenario, monkeypatch, 
 
 
 def test_fmu_error_same_step_error_and_partial_rows(fmu_dir, write_scenario, monkeypatch):
-    path = write_scenario(CHAIN.format(algo="jacobi", src=", fail_time = 1.2345", int=""))
+    path = write_scenario(chain("jacobi", src=", fail_time = 1.2345"))
     r, e = _compare(path, monkeypatch)
     assert e is not None and e.component == "src" and e.status == "error"
     assert str(e).startswith("src: fmi2DoStep(t=1.234, h=0.001) returned error at t = 1.234 s.")
@@ -126,7 +103,7 @@ def test_fmu_error_same_step_error_and_partial_rows(fmu_dir, write_scenario, mon
 
 @pytest.mark.parametrize("interval", [1, 7])
 def test_non_finite_value_same_step_error_and_partial_rows(fmu_dir, write_scenario, monkeypatch, interval):
-    text = CHAIN.format(algo="jacobi", src=", nan_time = 2.0005", int="") + OUTPUT.format(interval=0.001 * interval)
+    text = chain("jacobi", src=", nan_time = 2.0005") + OUTPUT.format(interval=0.001 * interval)
     r, e = _compare(write_scenario(text), monkeypatch)
     assert e is not None and (e.component, e.variable, e.status) == ("src", "y", "non-finite")
     assert str(e).startswith("src: output y is nan (non-finite) at t = 2.001 s.")
@@ -134,7 +111,7 @@ def test_non_finite_value_same_step_error_and_partial_rows(fmu_dir, write_scenar
 
 
 def test_warning_is_logged_and_the_run_goes_on(fmu_dir, write_scenario, monkeypatch, caplog):
-    path = write_scenario(CHAIN.format(algo="jacobi", src="", int=", warn_time = 0.7005") + EVENTS)
+    path = write_scenario(chain("jacobi", integrator=", warn_time = 0.7005") + EVENTS)
     with caplog.at_level(logging.WARNING, logger="armcosim.fmu"):
         r, e = _compare(path, monkeypatch)
     assert e is None and r.metadata["status"] == "ok"
@@ -148,7 +125,7 @@ def _reason(caplog) -> list[str]:
 
 
 def test_fallback_env_var_observer_pythonfmu(fmu_dir, write_scenario, monkeypatch, caplog):
-    path = write_scenario(CHAIN.format(algo="jacobi", src="", int="") + EVENTS)
+    path = write_scenario(chain("jacobi") + EVENTS)
     fast, _ = _run(path, True, monkeypatch)
     caplog.set_level(logging.DEBUG, logger="armcosim.master")
     slow, _ = _run(path, False, monkeypatch)
@@ -165,8 +142,8 @@ def test_fallback_env_var_observer_pythonfmu(fmu_dir, write_scenario, monkeypatc
                                "notified at every step"]
 
     caplog.clear()
-    mixed = write_scenario(CHAIN.format(algo="jacobi", src="", int="").replace('"CGain.fmu"',
-                                                                              '"AmMasterTestSlave.fmu"')
+    mixed = write_scenario(chain("jacobi").replace('"CGain.fmu"',
+                                                   '"AmMasterTestSlave.fmu"')
                            .replace("k = 3.0", "fail_at = 100.0").replace(
                                "stop = 3.0", "stop = 0.2"), name="mixed.toml")
     r, e = _run(mixed, True, monkeypatch)
@@ -176,7 +153,7 @@ def test_fallback_env_var_observer_pythonfmu(fmu_dir, write_scenario, monkeypatc
 
 def test_no_compiler_falls_back_and_the_cache_is_keyed_by_the_source(fmu_dir, write_scenario, monkeypatch,
                                                                        caplog, tmp_path):
-    path = write_scenario(CHAIN.format(algo="jacobi", src="", int=""))
+    path = write_scenario(chain("jacobi"))
     # a fresh cache and no compiler on PATH
     path_env = os.environ["PATH"]
     monkeypatch.setenv("ARMCOSIM_FASTLOOP_CACHE", str(tmp_path / "nocc"))
@@ -199,13 +176,7 @@ def test_no_compiler_falls_back_and_the_cache_is_keyed_by_the_source(fmu_dir, wr
 
 @pytest.mark.parametrize("fmu, why", [("Ball.fmu", "FMI 2.0, me"), ("Ball3.fmu", "FMI 3.0, me")])
 def test_model_exchange_and_fmi3_take_the_python_loop(kinds_dir, write_scenario, monkeypatch, caplog, fmu, why):
-    path = write_scenario(f"""
-[experiment]
-stop = 0.5
-step = 0.01
-[components.ball]
-fmu = "{fmu}"
-""")
+    path = write_scenario(scenario(stop=0.5, step=0.01, components={"ball": fmu}))
     monkeypatch.delenv(fastloop.ENV, raising=False)
     caplog.set_level(logging.DEBUG, logger="armcosim.master")
     r = run_scenario(path, progress=False)

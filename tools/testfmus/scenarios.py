@@ -56,3 +56,9 @@ def source_into(name: str = "int", fmu: str = "CIntegrator.fmu", *, stop=1.0, st
     :func:`scenario` with these two components and that one connection."""
     return scenario(stop=stop, step=step, algorithm=algorithm, tail=tail,
                     components={"src": "CSource.fmu", name: fmu}, connections=[("src.y", f"{name}.u")])
+
+
+def events(*timed: tuple[float, str]) -> str:
+    """``[[events]]`` tables (after a blank line), one per ``(time, '"g.k" = 2.0, ...')`` pair,
+    the second the inside of the event's ``set`` inline table; to append to a scenario."""
+    return "\n" + "".join(f"[[events]]\ntime = {time}\nset = {{ {values} }}\n" for time, values in timed)

@@ -91,7 +91,7 @@ def test_the_system_owns_its_algorithm_and_plan_and_an_execution_takes_another(f
     Jacobi plan delays g2.y by one step along the feedthrough chain (oracle: the Jacobi run)."""
     from armcosim.master import Execution
     from armcosim.master.algorithms import Jacobi, SampledJacobi
-    path = write_scenario(CHAIN.format())
+    path = write_scenario(CHAIN)
     system = check_scenario(path)
     assert system.algorithm == Jacobi() and system.algorithm.name == "jacobi"
     assert system.plan is system.plan and system.plan == Jacobi().plan(system)

@@ -7,6 +7,10 @@
 ``description``). :func:`line_of` finds the line of a problem's place, falling back to
 its nearest enclosing key (``[components.g].parameters.kk`` in an inline table: the
 ``parameters`` line).
+
+An SSP scenario has the same places, mapped by :func:`armcosim.scenario.ssp.ssp_key_lines`
+to ``"N of FILE"`` (``"31 of SystemStructure.ssd"``, or an ``.ssv`` file in the archive), so a
+message reads ``case.ssp: line 31 of SystemStructure.ssd: ...``.
 """
 from __future__ import annotations
 
@@ -69,7 +73,7 @@ def key_lines(text: str) -> dict[str, int]:
     return out
 
 
-def line_of(lines: Mapping[str, int] | None, where: str) -> int | None:
+def line_of(lines: Mapping[str, int | str] | None, where: str) -> int | str | None:
     """The line of ``where`` (a check's place, e.g. ``[components.g].parameters.k``), else of
     the nearest key that encloses it; ``None`` if unknown."""
     if not lines or not where:

@@ -70,6 +70,44 @@ def format_value(value) -> str:
 # ---------------------------------------------------------------------------------- import
 
 
+def parse_xml(data: bytes | str) -> tuple[ET.Element, dict[ET.Element, int]]:
+    """An XML document as an ElementTree and the line (1-based) each element starts on.
+
+    ``ElementTree.fromstring`` keeps no line numbers; this builds the same tree (``{uri}tag``
+    names, attributes, text and tails) through expat directly, which reports
+    ``CurrentLineNumber`` at each start tag.
+
+    Raises
+    ------
+    xml.etree.ElementTree.ParseError
+        Not well-formed (the message says line and column, as ``fromstring``'s does).
+    """
+    from xml.parsers import expat
+
+    builder = ET.TreeBuilder()
+    lines: dict[ET.Element, int] = {}
+    parser = expat.ParserCreate(namespace_separator="}")
+    parser.buffer_text = True
+
+    def name(n: str) -> str:
+        return "{" + n if "}" in n else n
+
+    def start(tag, attrs):
+        el = builder.start(name(tag), {name(k): v for k, v in attrs.items()})
+        lines[el] = parser.CurrentLineNumber
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = lambda tag: builder.end(name(tag))
+    parser.CharacterDataHandler = builder.data
+    try:
+        parser.Parse(data, True)
+    except expat.ExpatError as exc:
+        err = ET.ParseError(str(exc))
+        err.position = (exc.lineno, exc.offset)
+        raise err from None
+    return builder.close(), lines
+
+
 def _value(typed: ET.Element, problems: list[str], where: str):
     kind = typed.tag.split("}")[-1]
     text = typed.get("value")
@@ -94,17 +132,19 @@ def _value(typed: ET.Element, problems: list[str], where: str):
     return None
 
 
-def _parameter_set(pset: ET.Element, problems: list[str], where: str) -> dict[str, tuple]:
+def _parameter_set(pset: ET.Element, problems: list[str], where: str, at) -> dict[str, tuple]:
+    """``{name: (value, unit, element)}`` of an ``ssv:ParameterSet``; ``at(element)`` prefixes
+    a problem with the file and line of that element."""
     out = {}
     for p in pset.iterfind("ssv:Parameters/ssv:Parameter", NS):
         name = p.get("name")
         typed = next(iter(p), None)
         if name is None or typed is None:
-            problems.append(f"{where}: ssv:Parameter needs a name and one typed child")
+            problems.append(f"{at(p)}{where}: ssv:Parameter needs a name and one typed child")
             continue
-        value = _value(typed, problems, f"{where}: parameter {name}")
+        value = _value(typed, problems, f"{at(p)}{where}: parameter {name}")
         if value is not None:
-            out[name] = (value, typed.get("unit"))
+            out[name] = (value, typed.get("unit"), p)
     return out
 
 
@@ -114,6 +154,31 @@ def _read_member(z: SafeArchive, source: str, problems, where) -> bytes | None:
         problems.append(f"{where}: {source!r} is not in the archive")
         return None
     return z.read_text(entry)
+
+
+SSD = "SystemStructure.ssd"
+
+
+class _Lines:
+    """Where each element came from: ``"N of FILE"`` (FILE: the SSD, or an ``.ssv`` in the archive)."""
+
+    def __init__(self):
+        self.of: dict[ET.Element, str] = {}
+
+    def add(self, lines: dict[ET.Element, int], member: str) -> None:
+        self.of.update((el, f"{n} of {member}") for el, n in lines.items())
+
+    def at(self, el: ET.Element | None) -> str:
+        """A problem's prefix: ``"SystemStructure.ssd: line 12: "``."""
+        return _prefix(self.of.get(el) if el is not None else None)
+
+
+def _prefix(where: str | None) -> str:
+    """``"12 of SystemStructure.ssd"`` -> ``"SystemStructure.ssd: line 12: "`` (``""`` for None)."""
+    if not where:
+        return ""
+    n, member = where.split(" of ", 1)
+    return f"{member}: line {n}: "
 
 
 def load_ssp(path: str | os.PathLike) -> dict:
@@ -129,114 +194,159 @@ def load_ssp(path: str | os.PathLike) -> dict:
     dict
         ``{"name", "description", "components": {name: {"source", "parameters"}},
         "connections": [(from, to), ...], "experiment": {"start", "stop", "step",
-        "algorithm"}}`` where ``source`` is the FMU's path inside the archive,
-        ``parameters`` maps variable names to values, ``from``/``to`` are
-        ``"component.variable"`` and experiment entries are present only when the SSP says
-        them (``step``/``algorithm`` come from the armcosim annotation).
+        "algorithm"}, "lines": {place: "N of FILE"}}`` where ``source`` is the FMU's path
+        inside the archive, ``parameters`` maps variable names to values, ``from``/``to``
+        are ``"component.variable"``, experiment entries are present only when the SSP says
+        them (``step``/``algorithm`` come from the armcosim annotation), and ``lines`` gives
+        the line of the element behind each place of the scenario document
+        (``[components.plant].parameters.m_b`` -> ``"31 of SystemStructure.ssd"``), in the
+        form of :func:`armcosim.scenario.lines.key_lines`.
 
     Raises
     ------
     ScenarioError
-        Listing everything in the archive that cannot be turned into a scenario.
+        Listing everything in the archive that cannot be turned into a scenario, each with
+        the file in the archive and the line.
     """
     path = Path(path)
     problems: list[str] = []
     z = open_archive(path, what="SSP")        # an untrusted archive: names, entry count and size checked
+    src = _Lines()
+    at = src.at
+    places: dict[str, ET.Element] = {}
     with z:
         try:
-            root = ET.fromstring(z.read_text("SystemStructure.ssd"))
+            root, lines = parse_xml(z.read_text(SSD))
         except KeyError:
-            raise ScenarioError(str(path), ["no SystemStructure.ssd at the root of the archive"]) from None
+            raise ScenarioError(str(path), [f"no {SSD} at the root of the archive"]) from None
         except ET.ParseError as exc:
-            raise ScenarioError(str(path), [f"SystemStructure.ssd: {exc}"]) from None
+            raise ScenarioError(str(path), [f"{SSD}: {exc}"]) from None
+        src.add(lines, SSD)
         if root.tag != qname("ssd", "SystemStructureDescription"):
-            raise ScenarioError(str(path), [f"SystemStructure.ssd: root element {root.tag}, expected "
+            raise ScenarioError(str(path), [f"{SSD}: line {lines[root]}: root element {root.tag}, expected "
                                             f"ssd:SystemStructureDescription of SSP 1.0"])
         system = root.find("ssd:System", NS)
         if system is None:
-            raise ScenarioError(str(path), ["SystemStructure.ssd: no ssd:System"])
+            raise ScenarioError(str(path), [f"{SSD}: no ssd:System"])
         out = {"name": root.get("name") or system.get("name") or path.stem,
                "description": system.get("description") or root.get("description") or "",
                "components": {}, "connections": [], "experiment": {}}
+        places["description"] = system
         for sub in system.iterfind("ssd:Elements/ssd:System", NS):
-            problems.append(f"ssd:System {sub.get('name')!r}: nested systems are not supported; flatten it")
-        if system.find("ssd:ParameterBindings", NS) is not None:
-            problems.append("ssd:System: system-level ParameterBindings are not supported; bind parameters "
-                            "on the components")
+            problems.append(f"{at(sub)}ssd:System {sub.get('name')!r}: nested systems are not supported; flatten it")
+        bindings = system.find("ssd:ParameterBindings", NS)
+        if bindings is not None:
+            problems.append(f"{at(bindings)}ssd:System: system-level ParameterBindings are not supported; bind "
+                            "parameters on the components")
         for comp in system.iterfind("ssd:Elements/ssd:Component", NS):
             cname = comp.get("name")
             where = f"ssd:Component {cname!r}"
+            places[f"[components.{cname}]"] = comp
             ctype = comp.get("type", FMU_MIME)
             if ctype != FMU_MIME:
-                problems.append(f"{where}: type {ctype!r}, expected {FMU_MIME!r}")
+                problems.append(f"{at(comp)}{where}: type {ctype!r}, expected {FMU_MIME!r}")
             source = comp.get("source")
             if not source:
-                problems.append(f"{where}: no source")
+                problems.append(f"{at(comp)}{where}: no source")
                 continue
             entry = safe_name(source)
             if entry is None or entry not in z:
-                problems.append(f"{where}: source {source!r} is not in the archive (FMUs must be inside)")
+                problems.append(f"{at(comp)}{where}: source {source!r} is not in the archive (FMUs must be inside)")
                 entry = source
             params: dict[str, tuple] = {}
             for b in comp.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+                places.setdefault(f"[components.{cname}].parameters", b)
                 prefix = b.get("prefix") or ""
-                if b.find("ssd:ParameterMapping", NS) is not None:
-                    problems.append(f"{where}: ssd:ParameterMapping is not supported")
+                mapping = b.find("ssd:ParameterMapping", NS)
+                if mapping is not None:
+                    problems.append(f"{at(mapping)}{where}: ssd:ParameterMapping is not supported")
                 sets = []
                 if b.get("source"):
-                    data = _read_member(z, b.get("source"), problems, where)
+                    data = _read_member(z, b.get("source"), problems, f"{at(b)}{where}")
                     if data is not None:
                         try:
-                            sets.append(ET.fromstring(data))
+                            ssv, ssv_lines = parse_xml(data)
+                            src.add(ssv_lines, safe_name(b.get("source")) or b.get("source"))
+                            sets.append(ssv)
                         except ET.ParseError as exc:
-                            problems.append(f"{where}: {b.get('source')}: {exc}")
+                            problems.append(f"{at(b)}{where}: {b.get('source')}: {exc}")
                 sets += b.findall("ssd:ParameterValues/ssv:ParameterSet", NS)
                 for pset in sets:
-                    for pname, value in _parameter_set(pset, problems, where).items():
+                    for pname, (value, unit, el) in _parameter_set(pset, problems, where, at).items():
                         if prefix and not pname.startswith(prefix):
                             continue
-                        params[pname[len(prefix):]] = value
+                        params[pname[len(prefix):]] = (value, unit)
+                        places[f"[components.{cname}].parameters.{pname[len(prefix):]}"] = el
             out["components"][cname] = {"source": entry, "parameters": params}
         for c in system.iterfind("ssd:Connections/ssd:Connection", NS):
             a, av, b, bv = (c.get(k) for k in ("startElement", "startConnector", "endElement", "endConnector"))
             where = f"ssd:Connection {a}.{av} -> {b}.{bv}"
             if not a or not b:
-                problems.append(f"{where}: connections to the system's own connectors are not supported")
+                problems.append(f"{at(c)}{where}: connections to the system's own connectors are not supported")
                 continue
             if len(c):
-                problems.append(f"{where}: transformations ({', '.join(e.tag.split('}')[-1] for e in c)}) "
+                problems.append(f"{at(c)}{where}: transformations ({', '.join(e.tag.split('}')[-1] for e in c)}) "
                                 "are not supported")
             out["connections"].append((f"{a}.{av}", f"{b}.{bv}"))
+            places[f"[[connections]] #{len(out['connections'])}"] = c
         de = root.find("ssd:DefaultExperiment", NS)
         if de is not None:
+            places["[experiment]"] = de
             for attr, key in (("startTime", "start"), ("stopTime", "stop")):
                 if de.get(attr) is not None:
-                    out["experiment"][key] = float(de.get(attr))
+                    try:
+                        out["experiment"][key] = float(de.get(attr))
+                    except ValueError:
+                        problems.append(f"{at(de)}ssd:DefaultExperiment: {attr} {de.get(attr)!r}: expected a number")
         # inside DefaultExperiment (what we write) or at the root (what we wrote before)
         for ann in (*root.iterfind("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation", NS),
                     *root.iterfind("ssd:Annotations/ssc:Annotation", NS)):
             if ann.get("type") == ANNOTATION_TYPE:
                 e = ann.find("armcosim:Experiment", NS)
                 if e is not None and e.get("stepSize"):
-                    out["experiment"]["step"] = float(e.get("stepSize"))
+                    try:
+                        out["experiment"]["step"] = float(e.get("stepSize"))
+                    except ValueError:
+                        problems.append(f"{at(e)}armcosim:Experiment: stepSize {e.get('stepSize')!r}: expected "
+                                        "a number")
+                    places["[experiment].step"] = e
                 if e is not None and e.get("algorithm"):
                     out["experiment"]["algorithm"] = e.get("algorithm")
+                    places["[experiment].algorithm"] = e
     if problems:
         raise ScenarioError(str(path), problems)
+    out["lines"] = {place: src.of[el] for place, el in places.items() if el in src.of}
     return out
+
+
+def ssp_key_lines(path: str | os.PathLike) -> dict[str, str]:
+    """``{place: "N of FILE"}`` for the scenario document of an SSP (see :func:`load_ssp`),
+    what :class:`~armcosim.scenario.toml.Checker` and ``resolve`` put in their messages as
+    ``case.ssp: line 31 of SystemStructure.ssd: [components.plant].parameters.m_b: ...``;
+    ``{}`` if the archive cannot be read (its problems are reported where it is loaded)."""
+    try:
+        return load_ssp(path)["lines"]
+    except (ScenarioError, OSError):
+        return {}
 
 
 def _check_units(data: dict, fmu_dir: Path, path: Path) -> None:
     """Parameters whose SSV unit differs from the FMU's are an error (no conversion here)."""
     from fmpy import read_model_description
     problems = []
+    lines = data.get("lines") or {}
+
+    def at(cname: str, pname: str) -> str:
+        return _prefix(lines.get(f"[components.{cname}].parameters.{pname}"))
+
     for cname, comp in data["components"].items():
         md = read_model_description(str(fmu_dir / comp["source"]))
         units = {v.name: (v.unit or (v.declaredType.unit if v.declaredType else None))
                  for v in md.modelVariables}
         for pname, (_, unit) in comp["parameters"].items():
             if unit and pname in units and units[pname] and unit != units[pname]:
-                problems.append(f"ssd:Component {cname!r}: parameter {pname} in {unit!r}, but the FMU's unit "
+                problems.append(f"{at(cname, pname)}ssd:Component {cname!r}: parameter {pname} in {unit!r}, "
+                                f"but the FMU's unit "
                                 f"is {units[pname]!r}; expected the same unit (no conversion is done)")
     if problems:
         raise ScenarioError(str(path), problems)

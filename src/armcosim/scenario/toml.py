@@ -242,6 +242,8 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
         # its FMUs are taken from the folder they were extracted to, only (a file beside the
         # .ssp never replaces one inside it); extracted once per process and content
         doc, ssp_dir = ssp_document(path, hashlib.sha256(raw_bytes).hexdigest())
+        from .ssp import ssp_key_lines
+        chk.lines = ssp_key_lines(path)          # "31 of SystemStructure.ssd": messages say "line 31 of ..."
     else:
         try:
             # utf-8-sig: a byte-order mark (Windows editors write one) is not a TOML statement

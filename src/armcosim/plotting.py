@@ -18,12 +18,29 @@ __all__ = ["plot_run"]
 
 def plot_run(run_dir: str | Path, *, out_dir: str | Path | None = None, overwrite: bool = False,
              notes: list[str] | None = None) -> list[Path]:
-    """Write the figures of a run folder; returns the PNG paths.
+    """Write the figures of a run folder: a paper's figure set if one recognises the columns, else generic ones.
 
-    The run is read with :func:`armcosim.results.load` (a run that failed, was
-    interrupted or never finished is plotted, marked "partial" in the titles, with a
-    note in ``notes``).  The plots folder follows the output policy of
-    :mod:`armcosim.outputs`: PNGs already there are kept unless ``overwrite``.
+    Parameters
+    ----------
+    run_dir : path-like
+        The run folder, read with :func:`armcosim.results.load` (a run that failed, was
+        interrupted or never finished is plotted, marked "partial" in the titles).
+    out_dir : path-like, optional
+        Where to write the PNGs; default ``run_dir/plots``.
+    overwrite : bool
+        Replace PNGs already there (default: refuse, :mod:`armcosim.outputs` policy).
+    notes : list of str, optional
+        Receives a line for a partial run.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNGs written.
+
+    Raises
+    ------
+    OutputError
+        The run recorded no rows, or the plots folder cannot be used.
     """
     from .outputs import OutputError, prepare_output_dir
     from .results import load

@@ -14,7 +14,6 @@ import os
 import platform
 import subprocess
 import sys
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -74,19 +73,11 @@ def scenario_text(scenario) -> str:
     text = getattr(scenario, "text", None)
     if text:
         return text
-    from .api import scenario_document, toml_dumps
+    from .scenario.edit import scenario_document, toml_dumps
     try:
-        return toml_dumps(_plain(scenario_document(scenario)))
+        return toml_dumps(scenario_document(scenario))     # plain dicts and lists, str keys
     except Exception:  # noqa: BLE001 - the record is informative; a rerun then says it has no text
         return ""
-
-
-def _plain(obj: Any) -> Any:
-    if isinstance(obj, Mapping):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    return obj
 
 
 def _start(var) -> Any:
@@ -161,7 +152,7 @@ def rerun_scenario(run_json: str | os.PathLike):
         recorded it), or an FMU is missing or differs from the one that ran.
     """
     from .errors import ScenarioError
-    from .api import load_scenario_text
+    from .scenario.edit import load_scenario_text
 
     p = Path(run_json)
     try:

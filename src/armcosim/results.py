@@ -200,7 +200,21 @@ class SimulationResult:
 
 
 def vector_columns(columns: Sequence[str], name: str) -> list[str]:
-    """The columns ``name[1]``, ``name[2]`` ... present in ``columns``, in element order."""
+    """The columns ``name[1]``, ``name[2]`` ... present in ``columns``, in element order.
+
+    Parameters
+    ----------
+    columns : sequence of str
+        Column names (``"instance.variable"``).
+    name : str
+        A vector's base name (``"controller.p_hat"``).
+
+    Returns
+    -------
+    list of str
+        Ordered by element index (``p_hat[2]`` before ``p_hat[10]``); empty if ``name`` is
+        not a vector in ``columns``.
+    """
     prefix = name + "["
     found = []
     for c in columns:
@@ -228,12 +242,25 @@ def _short_value(v: Any) -> str:
 
 
 def compare(a: "SimulationResult", b: "SimulationResult", names: Sequence[str] | None = None) -> dict[str, dict]:
-    """Per column: the largest absolute difference and where, for the columns both results
-    share (``names``: a subset, vector base names expand).  The time grids must be equal
-    (``ValueError`` otherwise: interpolating would hide a grid difference).
+    """Per column: the largest absolute difference and where, for the columns both results share.
 
-    Returns ``{column: {"max_abs": float, "t": float, "rms": float}}``; ``max_abs == 0`` for
-    every column means the runs are bit-identical on those columns.
+    Parameters
+    ----------
+    a, b : SimulationResult
+        Two runs on the same time grid.
+    names : sequence of str, optional
+        Compare only these columns (vector base names expand); default: every shared column.
+
+    Returns
+    -------
+    dict
+        ``{column: {"max_abs": float, "t": float, "rms": float}}``; ``max_abs == 0`` for
+        every column means the runs are bit-identical on those columns.
+
+    Raises
+    ------
+    ValueError
+        The time grids differ (interpolating would hide a grid difference).
     """
     if len(a.data) != len(b.data) or not np.array_equal(a.time, b.time):
         raise ValueError(f"the runs have different time grids ({len(a.data)} and {len(b.data)} rows, "

@@ -68,11 +68,8 @@ def _imports(name: str) -> list[tuple[str, str | None, int]]:
     return out
 
 
-#: Upward calls into the API facade (issue 16) made from inside functions of lower layers; each
-#: closes a cycle.  Known and listed here so that no new one slips in; to remove: move the
-#: scenario-document helpers of armcosim.api into armcosim.scenario (provenance needs only
-#: those) and make Scenario.with_* plain data operations whose checks the API adds.
-KNOWN_UPWARD = {("armcosim.scenario.model", "armcosim.api"), ("armcosim.provenance", "armcosim.api")}
+#: Upward imports allowed (each would close a cycle); keep it empty.
+KNOWN_UPWARD: set[tuple[str, str]] = set()
 
 
 def _graph(*, allow=KNOWN_UPWARD) -> dict[str, set[str]]:

@@ -13,10 +13,7 @@ pytestmark = pytest.mark.unit
 PACKAGES = ("armcosim", "armcosim.errors", "armcosim.scenario", "armcosim.master", "armcosim.master.fmi",
             "armcosim.sweep", "armcosim.papers", "armcosim.results", "armcosim.plotting", "armcosim.figures")
 #: Public functions still without a Parameters section (to be documented; do not add to this list).
-UNDOCUMENTED = {"armcosim.compare", "armcosim.with_parameters", "armcosim.with_experiment",
-                "armcosim.with_connections", "armcosim.overlay", "armcosim.results.compare",
-                "armcosim.results.vector_columns", "armcosim.master.read_component_info",
-                "armcosim.plotting.plot_run"}
+UNDOCUMENTED: set[str] = set()
 
 
 def _public():

@@ -254,10 +254,24 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
                         where: str = "", interface: str | None = None) -> ComponentInfo | None:
     """Read one FMU's modelDescription into a :class:`ComponentInfo` (no instantiation).
 
-    ``interface`` is "co-simulation", "model-exchange" or None (co-simulation when the FMU
-    offers it, else model exchange).  Problems (not FMI 2.0 or 3.0, the interface not
-    offered, clocks, no binary for this platform) are appended to ``problems`` (or raised
-    as ScenarioError if ``problems`` is None).
+    Parameters
+    ----------
+    name : str
+        The instance name.
+    fmu_path : path-like
+        The FMU (an untrusted archive: checked before it is read).
+    problems : list of str, optional
+        Problems (not FMI 2.0 or 3.0, the interface not offered, clocks, no binary for this
+        platform) are appended here; if None they are raised as one ScenarioError.
+    where : str
+        Prefix of each problem (the scenario key naming the FMU).
+    interface : {"co-simulation", "model-exchange"} or None
+        None: co-simulation when the FMU offers it, else model exchange.
+
+    Returns
+    -------
+    ComponentInfo or None
+        None when there were problems (appended to ``problems``).
     """
     from fmpy import read_model_description, sharedLibraryExtension
 

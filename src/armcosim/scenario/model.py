@@ -211,15 +211,15 @@ class Scenario:
         The overrides applied on top of the file (for the run record).
     document : Mapping or None
         The scenario's tables as read, before overrides (read-only; what
-        :meth:`with_connections` and the run record start from).
+        ``with_connections`` and the run record start from).
     text : str or None
         The TOML text it was read from (``None`` for an SSP or a changed document).
     lines : Mapping or None
         Line of each key in ``text`` (:func:`armcosim.scenario.lines.key_lines`), for messages.
 
-    A scenario is changed with :meth:`with_parameters`, :meth:`with_experiment` and
-    :meth:`with_connections` (see :mod:`armcosim.api`): each returns a new one, checked
-    like a scenario file.
+    A scenario is changed with the functions ``with_parameters``, ``with_experiment`` and
+    ``with_connections`` of :mod:`armcosim.scenario.edit` (file-level checks) or of
+    :mod:`armcosim.api` (and the checks against the FMUs): each returns a new one.
     """
 
     path: Path
@@ -235,22 +235,6 @@ class Scenario:
     document: Mapping[str, Any] | None = field(default=None, repr=False, compare=False)
     text: str | None = field(default=None, repr=False, compare=False)
     lines: Mapping[str, int] | None = field(default=None, repr=False, compare=False)
-
-    def with_parameters(self, values: Mapping[str, Any], *, check: bool = True) -> "Scenario":
-        """:func:`armcosim.api.with_parameters`: a copy with parameter values changed (overrides)."""
-        from ..api import with_parameters
-        return with_parameters(self, values, check=check)
-
-    def with_experiment(self, *, check: bool = True, **changes: Any) -> "Scenario":
-        """:func:`armcosim.api.with_experiment`: a copy with ``stop``, ``step``, ``algorithm``,
-        ``start``, ``order`` or ``output_interval`` changed (other keywords are a TypeError)."""
-        from ..api import with_experiment
-        return with_experiment(self, check=check, **changes)
-
-    def with_connections(self, *, add: Any = (), remove: Any = (), check: bool = True) -> "Scenario":
-        """:func:`armcosim.api.with_connections`: a copy with connections removed and added."""
-        from ..api import with_connections
-        return with_connections(self, add=add, remove=remove, check=check)
 
     def component(self, name: str) -> Component:
         """The component called ``name`` (KeyError if there is none)."""

@@ -26,6 +26,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "fmi3Functions.h"
+#include "fmi_test_stubs.h"
 
 #define TOKEN "{a1b2c3d4-0000-4000-8000-0000000000a3}"
 #define NSTR 64
@@ -84,8 +85,7 @@ static void defaults(Data *d) {
     compute(d);
 }
 
-const char *fmi3GetVersion(void) { return fmi3Version; }
-fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean on, size_t n, const fmi3String cats[]) { return fmi3OK; }
+FMI3_VERSION_AND_LOGGING
 
 fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi3String res, fmi3Boolean visible,
                                           fmi3Boolean loggingOn, fmi3InstanceEnvironment env,
@@ -311,20 +311,9 @@ fmi3Status fmi3SetString(fmi3Instance c, const fmi3ValueReference vr[], size_t n
 
 fmi3Status fmi3GetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, size_t sz[], fmi3Binary v[], size_t nv) { return bad((Inst *)c, "fmi3GetBinary", nvr ? vr[0] : 0); }
 fmi3Status fmi3SetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const size_t sz[], const fmi3Binary v[], size_t nv) { return bad((Inst *)c, "fmi3SetBinary", nvr ? vr[0] : 0); }
-fmi3Status fmi3GetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Clock v[]) { return fmi3Error; }
-fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3Clock v[]) { return fmi3Error; }
-fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance c, fmi3ValueReference vr, size_t *n) { return fmi3Error; }
-fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference dep, size_t e1[], fmi3ValueReference ind[], size_t e2[], fmi3DependencyKind k[], size_t n) { return fmi3Error; }
+FMI3_BASIC_ONLY
 
-fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *st) {
-    Data *copy = *st ? (Data *)*st : (Data *)malloc(sizeof(Data));
-    if (!copy) return fmi3Error;
-    *copy = ((Inst *)c)->d;
-    *st = copy;
-    return fmi3OK;
-}
-fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState st) { ((Inst *)c)->d = *(Data *)st; return fmi3OK; }
-fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *st) { free(*st); *st = NULL; return fmi3OK; }
+FMI3_FMU_STATE_AS_COPY_OF_DATA
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState st, size_t *n) { *n = sizeof(Data); return fmi3OK; }
 fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState st, fmi3Byte b[], size_t n) {
     if (n < sizeof(Data)) return fmi3Error;
@@ -338,18 +327,6 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte b[], size_t n,
     memcpy(*st, b, sizeof(Data));
     return fmi3OK;
 }
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference u[], size_t nu, const fmi3ValueReference k[], size_t nk, const fmi3Float64 seed[], size_t ns, fmi3Float64 sens[], size_t nse) { return fmi3Error; }
-fmi3Status fmi3GetAdjointDerivative(fmi3Instance c, const fmi3ValueReference u[], size_t nu, const fmi3ValueReference k[], size_t nk, const fmi3Float64 seed[], size_t ns, fmi3Float64 sens[], size_t nse) { return fmi3Error; }
-fmi3Status fmi3EnterConfigurationMode(fmi3Instance c) { return fmi3Error; }
-fmi3Status fmi3ExitConfigurationMode(fmi3Instance c) { return fmi3Error; }
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 iv[], fmi3IntervalQualifier q[]) { return fmi3Error; }
-fmi3Status fmi3GetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3UInt64 cn[], fmi3UInt64 r[], fmi3IntervalQualifier q[]) { return fmi3Error; }
-fmi3Status fmi3GetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 sh[]) { return fmi3Error; }
-fmi3Status fmi3GetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3UInt64 cn[], fmi3UInt64 r[]) { return fmi3Error; }
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 iv[]) { return fmi3Error; }
-fmi3Status fmi3SetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 cn[], const fmi3UInt64 r[]) { return fmi3Error; }
-fmi3Status fmi3SetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 sh[]) { return fmi3Error; }
-fmi3Status fmi3SetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 cn[], const fmi3UInt64 r[]) { return fmi3Error; }
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance c) { return fmi3Error; }
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *a, fmi3Boolean *b, fmi3Boolean *d, fmi3Boolean *e, fmi3Boolean *f, fmi3Float64 *g) { return fmi3Error; }
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { return fmi3Error; }
@@ -363,7 +340,6 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], si
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) { *n = 0; return fmi3OK; }
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) { *n = 0; return fmi3OK; }
 fmi3Status fmi3EnterStepMode(fmi3Instance c) { return fmi3OK; }
-fmi3Status fmi3GetOutputDerivatives(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Int32 o[], fmi3Float64 v[], size_t nv) { return fmi3Error; }
 
 fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean noPrior, fmi3Boolean *eventNeeded,
                       fmi3Boolean *terminate, fmi3Boolean *earlyReturn, fmi3Float64 *lastTime) {
@@ -389,4 +365,3 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     return fmi3OK;
 }
 
-fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference clk, fmi3Float64 t) { return fmi3Error; }

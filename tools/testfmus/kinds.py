@@ -99,6 +99,19 @@ _BALL_PARAMS = [("g", 5, "9.81", "m/s2", "gravity"), ("e", 6, "0.7", "1", "coeff
                 ("dv_kick", 10, "3", "m/s", "velocity added by the kick")]
 
 
+# the ball's units, log categories and default experiment, the same in 2.0 and 3.0
+_BALL_HEAD = """  <UnitDefinitions>
+    <Unit name="1"/>
+    <Unit name="m"><BaseUnit m="1"/></Unit>
+    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
+    <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
+    <Unit name="s"><BaseUnit s="1"/></Unit>
+  </UnitDefinitions>
+  <LogCategories><Category name="logEvents"/><Category name="logStatusError"/></LogCategories>
+  <DefaultExperiment startTime="0" stopTime="2" tolerance="1e-8"/>
+"""
+
+
 def _ball2(name: str) -> str:
     params = "\n".join(
         f'    <ScalarVariable name="{n}" valueReference="{vr}" causality="parameter" variability="fixed" '
@@ -109,16 +122,7 @@ def _ball2(name: str) -> str:
   description="bouncing ball (model exchange only): state event at h = 0, time event at t_kick" {_GEN}
   variableNamingConvention="structured" numberOfEventIndicators="1">
   <ModelExchange modelIdentifier="Ball" canGetAndSetFMUstate="true"/>
-  <UnitDefinitions>
-    <Unit name="1"/>
-    <Unit name="m"><BaseUnit m="1"/></Unit>
-    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
-    <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
-    <Unit name="s"><BaseUnit s="1"/></Unit>
-  </UnitDefinitions>
-  <LogCategories><Category name="logEvents"/><Category name="logStatusError"/></LogCategories>
-  <DefaultExperiment startTime="0" stopTime="2" tolerance="1e-8"/>
-  <ModelVariables>
+{_BALL_HEAD}  <ModelVariables>
     <ScalarVariable name="h" valueReference="1" causality="output" variability="continuous" initial="calculated" description="height"><Real unit="m"/></ScalarVariable>
     <ScalarVariable name="der(h)" valueReference="2" causality="local" variability="continuous" initial="calculated"><Real unit="m/s" derivative="1"/></ScalarVariable>
     <ScalarVariable name="v" valueReference="3" causality="output" variability="continuous" initial="calculated" description="velocity"><Real unit="m/s"/></ScalarVariable>
@@ -160,16 +164,7 @@ def _ball3(name: str) -> str:
   description="bouncing ball (model exchange only, FMI 3.0): state event at h = 0, time event at t_kick" {_GEN}
   variableNamingConvention="structured">
   <ModelExchange modelIdentifier="Ball3" canGetAndSetFMUState="true"/>
-  <UnitDefinitions>
-    <Unit name="1"/>
-    <Unit name="m"><BaseUnit m="1"/></Unit>
-    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
-    <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
-    <Unit name="s"><BaseUnit s="1"/></Unit>
-  </UnitDefinitions>
-  <LogCategories><Category name="logEvents"/><Category name="logStatusError"/></LogCategories>
-  <DefaultExperiment startTime="0" stopTime="2" tolerance="1e-8"/>
-  <ModelVariables>
+{_BALL_HEAD}  <ModelVariables>
     <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
     <Float64 name="h" valueReference="1" causality="output" variability="continuous" initial="calculated" unit="m" description="height"/>
     <Float64 name="der(h)" valueReference="2" causality="local" variability="continuous" initial="calculated" unit="m/s" derivative="1"/>

@@ -153,9 +153,7 @@ ECOS = r"""
 import json, statistics, sys, time
 sys.path.insert(0, sys.argv[1])
 from armcosim.master import Execution, check_scenario
-from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
-from hostlib import fill_ecos_structure
-EcosLib.set_log_level("warn")
+from hostlib import ecos_stepping_time
 scen, lean, fmu_dir, repeats = sys.argv[2], sys.argv[3], sys.argv[4], int(sys.argv[5])
 stop = None if sys.argv[6] == "None" else float(sys.argv[6])
 def ours(path):
@@ -164,16 +162,7 @@ def ours(path):
         return ex.run().metadata["wall_time_s"]
 def ecos():
     system = check_scenario(scen, fmu_path=[fmu_dir], algorithm="jacobi-sampled", stop=stop)
-    exp = system.experiment
-    with EcosSimulationStructure() as ss:
-        fill_ecos_structure(ss, system)
-        with EcosSimulation(structure=ss, step_size=exp.step) as sim:
-            sim.init(exp.start, parameter_set="armcosim")
-            t0 = time.perf_counter()
-            sim.step(exp.n_steps)
-            wall = time.perf_counter() - t0
-            sim.terminate()
-    return wall, exp.n_steps
+    return ecos_stepping_time(system)[0], system.experiment.n_steps
 ecos(); ours(lean)
 e, o, ol = [], [], []
 for _ in range(repeats):

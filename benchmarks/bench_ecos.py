@@ -39,22 +39,9 @@ def master_run(system_loader, algorithm):
 
 
 def ecos_run(system):
-    from armcosim.master.fmi.hostenv import import_ecospy
-    import_ecospy()             # loads the tbb wheel's libtbb.so.12 first (ecospy links it)
-    from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
-    from hostlib import fill_ecos_structure
-    EcosLib.set_log_level("warn")
-    exp = system.experiment
-    with EcosSimulationStructure() as ss:
-        fill_ecos_structure(ss, system)
-        with EcosSimulation(structure=ss, step_size=exp.step) as sim:
-            sim.init(exp.start, parameter_set="armcosim")
-            t0 = time.perf_counter()
-            sim.step(exp.n_steps)
-            wall = time.perf_counter() - t0
-            value = sim.get_real("controller::p_hat[1]")
-            sim.terminate()
-    return wall, value
+    from hostlib import ecos_stepping_time
+    wall, values = ecos_stepping_time(system, ["controller.p_hat[1]"])
+    return wall, values["controller.p_hat[1]"]
 
 
 def main() -> None:

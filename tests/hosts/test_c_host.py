@@ -21,6 +21,8 @@ import hostlib
 import pytest
 from fmpy import read_model_description
 
+pytestmark = pytest.mark.fmu
+
 
 @pytest.fixture(scope="module")
 def c_host(tmp_path_factory) -> Path:

@@ -109,6 +109,29 @@ def run_ecospy(system, names=ESTIMATES) -> dict[str, np.ndarray]:
     return {"time": times, **{nm: rows[:, i] for i, nm in enumerate(names)}}
 
 
+def ecos_stepping_time(system, names=()) -> tuple[float, dict[str, float]]:
+    """Ecos in-process on the resolved system, for the benchmarks: the structure built and
+    initialised, then the wall time (s) of ``sim.step(N)`` alone (all N steps in one call),
+    and the values of ``names`` ("instance.variable") after it."""
+    import time
+
+    hostenv.load_tbb()
+    from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
+
+    EcosLib.set_log_level("warn")
+    exp = system.experiment
+    with EcosSimulationStructure() as ss:
+        fill_ecos_structure(ss, system)
+        with EcosSimulation(structure=ss, step_size=exp.step) as sim:
+            sim.init(exp.start, parameter_set="armcosim")
+            t0 = time.perf_counter()
+            sim.step(exp.n_steps)
+            wall = time.perf_counter() - t0
+            values = {n: sim.get_real(n.replace(".", "::", 1)) for n in names}
+            sim.terminate()
+    return wall, values
+
+
 # ------------------------------------------------------------------------------ ecos binary
 
 
@@ -265,6 +288,6 @@ def in_separate_python(code: str, env: dict | None = None) -> subprocess.Complet
                           timeout=600)
 
 
-__all__ = ["C_HOST_SOURCE", "ESTIMATES", "build_c_host", "ecos_executable", "in_separate_python", "probe_initial_outputs",
+__all__ = ["C_HOST_SOURCE", "ESTIMATES", "build_c_host", "ecos_executable", "ecos_stepping_time", "in_separate_python", "probe_initial_outputs",
            "relative_difference", "run_ecos_binary", "run_ecospy", "run_libcosim", "run_master",
            "run_master_sampled_jacobi", "sampled_jacobi_plan", "system_of"]

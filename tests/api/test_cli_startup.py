@@ -19,30 +19,29 @@ def test_help_lines_match_the_commands_own():
         assert cli.HELP.get(name) == own[name], name
 
 
-def test_top_level_help_imports_no_heavy_module():
-    code = ("import sys, contextlib, io\n"
-            "from armcosim import cli\n"
-            "with contextlib.redirect_stdout(io.StringIO()):\n"
-            "    try: cli.main(['--help'])\n"
-            "    except SystemExit: pass\n"
-            "heavy = [m for m in ('numpy', 'scipy', 'fmpy', 'matplotlib', 'control', 'armcosim.master', "
-            "'armcosim.cli.run', 'armcosim.cli.sweep') if m in sys.modules]\n"
-            "print(','.join(heavy))\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "", f"imported by 'armcosim --help': {done.stdout}"
-
-
-def test_validate_imports_no_plotting_or_analysis():
+def _imported_by(argv: list[str], modules: tuple[str, ...]) -> list[str]:
+    """Which of ``modules`` ``cli.main(argv)`` imports, run in a fresh interpreter (output
+    swallowed, SystemExit from --help caught)."""
     code = ("import sys, contextlib, io\n"
             "from armcosim import cli\n"
             "with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):\n"
-            "    cli.main(['validate', '/nonexistent.toml'])\n"
-            "print(','.join(m for m in ('matplotlib', 'control', 'scipy.signal', 'armcosim.sweep') "
-            "if m in sys.modules))\n")
+            f"    try: cli.main({argv!r})\n"
+            "    except SystemExit: pass\n"
+            f"print(','.join(m for m in {modules!r} if m in sys.modules))\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "", f"imported by 'armcosim validate': {done.stdout}"
+    return [m for m in done.stdout.strip().split(",") if m]
+
+
+def test_top_level_help_imports_no_heavy_module():
+    heavy = _imported_by(["--help"], ("numpy", "scipy", "fmpy", "matplotlib", "control", "armcosim.master",
+                                      "armcosim.cli.run", "armcosim.cli.sweep"))
+    assert heavy == [], f"imported by 'armcosim --help': {heavy}"
+
+
+def test_validate_imports_no_plotting_or_analysis():
+    heavy = _imported_by(["validate", "/nonexistent.toml"], ("matplotlib", "control", "scipy.signal", "armcosim.sweep"))
+    assert heavy == [], f"imported by 'armcosim validate': {heavy}"
 
 
 def test_a_command_runs_with_its_parser_built(capsys):

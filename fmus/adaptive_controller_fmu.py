@@ -54,16 +54,10 @@ class AdaptiveComputedTorque(DeclaringSlave):
                              "p_hat0", "p_low", "p_high", "gamma0", "r1", "gamma_max", "p_true",
                              "inp", "theta", "time", "resets")
 
-        for j in (1, 2):
-            self.parameter(indexed("kp", j), self.item_getter("kp", j - 1), self.item_setter("kp", j - 1),
-                           unit="1/s2", minimum=0.0, description=f"position gain of joint {j}, eq. (6)")
-        for j in (1, 2):
-            self.parameter(indexed("kv", j), self.item_getter("kv", j - 1), self.item_setter("kv", j - 1),
-                           unit="1/s", minimum=0.0, description=f"velocity gain of joint {j}, eq. (6)")
-        for j in (1, 2):
-            self.parameter(indexed("psi", j), self.item_getter("psi_given", j - 1), self.item_setter("psi_given", j - 1),
-                           unit="1/s", minimum=0.0,
-                           description=f"filtered-error gain of joint {j}, eq. (14); 0 means eq. (29): kv/(1+kp)")
+        self.vector_parameter("kp", 2, unit="1/s2", minimum=0.0, description="position gain of joint {j}, eq. (6)")
+        self.vector_parameter("kv", 2, unit="1/s", minimum=0.0, description="velocity gain of joint {j}, eq. (6)")
+        self.vector_parameter("psi", 2, attr="psi_given", unit="1/s", minimum=0.0,
+                              description="filtered-error gain of joint {j}, eq. (14); 0 means eq. (29): kv/(1+kp)")
         for i, (name, desc) in enumerate((("l1", "length of the shoulder link"),
                                           ("l2", "length of the elbow link"),
                                           ("lc1", "centre of mass of the shoulder link"),

@@ -102,6 +102,14 @@ class DeclaringSlave(Fmi2Slave):
                       Fmi2Variability.tunable if tunable else Fmi2Variability.fixed,
                       getter, setter, unit, description, type_name, None, minimum, maximum)
 
+    def vector_parameter(self, name, n, *, attr=None, unit, description, **options):
+        """Declare the parameters ``name[1]`` .. ``name[n]``: elements of the list
+        ``self.<attr>`` (default ``name``); ``{j}`` in ``description`` is the index (1-based)."""
+        attr = name if attr is None else attr
+        for j in range(1, n + 1):
+            self.parameter(indexed(name, j), self.item_getter(attr, j - 1), self.item_setter(attr, j - 1),
+                           unit=unit, description=description.format(j=j), **options)
+
     def input(self, name, getter, setter, *, unit, description):
         """Declare a continuous real input."""
         self._declare(name, Fmi2Causality.input, Fmi2Variability.continuous, getter, setter,
@@ -232,6 +240,59 @@ class DeclaringSlave(Fmi2Slave):
 for _name in FMI_METHODS:
     setattr(DeclaringSlave, _name, _fmi_entry(getattr(DeclaringSlave, _name)))
 del _name
+
+
+class TrajectorySlave(DeclaringSlave):
+    """A slave whose outputs are a function of time only (the desired trajectories).
+
+    ``self.q`` holds the outputs at ``self.time``; a subclass implements ``_values(t)`` (the
+    outputs at time t, ValueError where they do not exist) and declares each output with
+    :meth:`_qget`. Before initialisation ends the outputs are the values at the start time;
+    a step evaluates at its end point and commits only on success. ``self.stop`` is the stop
+    time given to setupExperiment (None if undefined).
+    """
+
+    caches = ("_start_cache",)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.elbow = 1
+        self.time = 0.0
+        self.stop = None
+
+    def _qget(self, i):
+        return self.start_value_getter("q", i, self._start_values)
+
+    def _start_values(self):
+        # an unreachable start point keeps the old values: exitInitializationMode reports it
+        try:
+            return self._values(self.time)
+        except ValueError:
+            return list(self.q)
+
+    def _evaluate(self, t):
+        self.q = self._values(t)
+
+    def _check_elbow(self):
+        """Report and raise unless the Integer parameter ``elbow`` is +1 or -1."""
+        if self.elbow not in (-1, 1):
+            msg = f"{type(self).__name__}: parameter elbow must be +1 or -1, got {self.elbow}"
+            self.fail(msg)
+            raise ValueError(msg)
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.time = start_time
+        self.stop = stop_time
+        self._start_cache = None
+
+    def do_step(self, current_time, step_size):
+        t = current_time + step_size
+        try:
+            self._evaluate(t)
+        except ValueError as exc:
+            return self.fail(f"{type(self).__name__}: {exc}")
+        self.time = t
+        return True
 
 
 def indexed(name, i):

@@ -26,26 +26,22 @@ import math
 
 import numpy as np
 
-from armcosim_fmu_support import DeclaringSlave, indexed
+from armcosim_fmu_support import indexed
 from armcosim_models import coop, coop_rbf as cr
-
-_P_UNITS = ("kg.m2", "kg.m2", "kg.m2", "N.m", "N.m", "kg.m", "kg.m")
-_P_DESC = ("I1 + m1 l1^2 + I2 + m2 (d1^2 + l2^2)", "m2 d1 l2", "I2 + m2 l2^2",
-           "(m1 l1 + m2 d1) g", "m2 l2 g", "M2 d1", "M2 d2")
+from coop_controller import P_DESC, P_UNITS, CoopController
 
 
-class CoopRBFController(DeclaringSlave):
+class CoopRBFController(CoopController):
     author = "armcosim"
-    caches = ("_out",)
     description = ("RBF neural-network adaptive motion/force controller, Ge, Huang & Lee 2000 "
                    "eqs. (70)-(81), (86)-(88)")
+    law = "(81)"
+    estimates = "w"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        g0, k0 = coop.CoopGeometry(), cr.PAPER_RBF_GAINS
-        self.Ke = list(k0.Ke)
-        self.K = list(k0.K)
-        self.k_lambda = k0.k_lambda
+        k0 = cr.PAPER_RBF_GAINS
+        self.init_interface(k0)
         self.Ks = list(k0.Ks)
         self.rates = {"boundary": k0.boundary, "Gamma": k0.Gamma, "Q": k0.Q, "U": k0.U}
         self.net_par = {"sigma2": cr.DEFAULT_SIGMA2, "sigma2_z": cr.DEFAULT_SIGMA2,
@@ -54,29 +50,15 @@ class CoopRBFController(DeclaringSlave):
         self.grid_q = list(cr.PAPER_GRID_Q)
         self.grid_z = list(cr.PAPER_GRID_Z)
         self.p_true = list(coop.PAPER_P)
-        self.geom = [g0.d1, g0.d2]
-        # theta1 theta2 dtheta1 dtheta2 theta_d1 theta_d2 dtheta_d1 dtheta_d2 ddtheta_d1 ddtheta_d2 lambda lambda_d
-        self.inp = [0.0] * 12
         self._net = None
         self.w = cr.initial_weights(self._network())
-        self.z = 0.0
-        self.time = 0.0
-        self._out = None
         self.state_fields = ("Ke", "K", "k_lambda", "Ks", "rates", "net_par", "grid_q", "grid_z",
                              "p_true", "geom", "inp", "w", "z", "time")
 
-        for j in (1, 2):
-            self.parameter(indexed("Ke", j), self.item_getter("Ke", j - 1), self.item_setter("Ke", j - 1),
-                           unit="1/s", minimum=0.0, description=f"diagonal entry {j} of K_e, eqs. (31)-(32)")
-        for j in (1, 2):
-            self.parameter(indexed("K", j), self.item_getter("K", j - 1), self.item_setter("K", j - 1),
-                           unit="N.m.s/rad", minimum=0.0, description=f"diagonal entry {j} of K, eq. (81)")
-        for j in (1, 2):
-            self.parameter(indexed("Ks", j), self.item_getter("Ks", j - 1), self.item_setter("Ks", j - 1),
-                           unit="N.m", minimum=0.0,
-                           description=f"diagonal entry {j} of the robust gain K_s, eq. (81) (paper: not given)")
-        self.parameter("k_lambda", lambda: self.k_lambda, self.attr_setter("k_lambda"), unit="1/s",
-                       minimum=0.0, description="force-error integral gain k_lambda, eq. (81)")
+        self.declare_tracking_gains()
+        self.vector_parameter("Ks", 2, unit="N.m", minimum=0.0,
+                              description="diagonal entry {j} of the robust gain K_s, eq. (81) (paper: not given)")
+        self.declare_force_gain()
         for name, unit, desc in (
                 ("boundary", "rad/s", "boundary layer Delta: sgn(r) of (81) replaced by sat(r / Delta), remark 5"),
                 ("Gamma", "1", "learning rate Gamma_kij of the M^1 networks, eq. (86)"),
@@ -106,50 +88,13 @@ class CoopRBFController(DeclaringSlave):
         for k in range(1, 8):
             i = k - 1
             self.parameter(indexed("p_true", k), self.item_getter("p_true", i), self.item_setter("p_true", i),
-                           unit=_P_UNITS[i], tunable=True,
-                           description=f"true p{k} = {_P_DESC[i]}, for the monitoring outputs only")
-        for i, name in enumerate(("d1", "d2")):
-            self.parameter(name, self.item_getter("geom", i), self.item_setter("geom", i), unit="m", minimum=0.0,
-                           description=f"link length {name} of manipulator 1 (known to the controller)")
-
-        labels = (("theta", "rad", "measured angle"), ("dtheta", "rad/s", "measured angular velocity"),
-                  ("theta_d", "rad", "desired angle"), ("dtheta_d", "rad/s", "desired angular velocity"),
-                  ("ddtheta_d", "rad/s2", "desired angular acceleration"))
-        for b, (name, unit, desc) in enumerate(labels):
-            for j in (1, 2):
-                self.input(indexed(name, j), self.item_getter("inp", 2 * b + j - 1),
-                           self._set_input(2 * b + j - 1), unit=unit,
-                           description=f"{desc} of joint {j} of manipulator 1")
-        self.input("lambda", self.item_getter("inp", 10), self._set_input(10), unit="N",
-                   description="measured contact force lambda")
-        self.input("lambda_d", self.item_getter("inp", 11), self._set_input(11), unit="N",
-                   description="desired contact force lambda_d")
-
-        th = [indexed("theta", 1), indexed("theta", 2)]
-        dth = [indexed("dtheta", 1), indexed("dtheta", 2)]
-        pos = th + [indexed("theta_d", 1), indexed("theta_d", 2)]
-        vel = dth + [indexed("dtheta_d", 1), indexed("dtheta_d", 2)]
-        tau_deps = pos + vel + [indexed("ddtheta_d", 1), indexed("ddtheta_d", 2), "lambda_d"]
-        for j in (1, 2):
-            self.output(indexed("tau", j), self._out_get(j - 1), unit="N.m", depends=tau_deps,
-                        description=f"torque command of joint {j} of manipulator 1, eq. (81)")
-        self.output("f2", self._out_get(2), unit="N", depends=tau_deps,
-                    description="force command of manipulator 2, eq. (81)")
-        for j in (1, 2):
-            self.output(indexed("e", j), self._out_get(2 + j), unit="rad",
-                        depends=(indexed("theta", j), indexed("theta_d", j)),
-                        description=f"tracking error e = theta_d - theta of joint {j}, eq. (29)")
-        for j in (1, 2):
-            self.output(indexed("r", j), self._out_get(4 + j), unit="rad/s",
-                        depends=(indexed("theta", j), indexed("theta_d", j),
-                                 indexed("dtheta", j), indexed("dtheta_d", j)),
-                        description=f"filtered error r = de + K_e e of joint {j}, eq. (31)")
-        self.output("e_lambda", lambda: self.inp[11] - self.inp[10], unit="N",
-                    depends=("lambda", "lambda_d"), description="force error lambda_d - lambda, eq. (30)")
-        self.output("force_integral", lambda: self.k_lambda * self.z, unit="N",
-                    description="k_lambda times the integral of the force error e_lambda, eq. (81)")
-        self.output("lambda_cmd", self._out_get(7), unit="N", depends=("lambda_d",),
-                    description="force the law asks for, lambda_d + k_lambda z")
+                           unit=P_UNITS[i], tunable=True,
+                           description=f"true p{k} = {P_DESC[i]}, for the monitoring outputs only")
+        self.declare_geometry()
+        pos, vel = self.declare_inputs()
+        th, dth = pos[:2], vel[:2]
+        self.declare_commands(pos, vel)
+        self.declare_errors()
         self.output("V", self._out_get(8), unit="J", depends=pos + vel,
                     description="tracking term 1/2 r^T M_L r of the Lyapunov function (89), with p_true "
                                 "(the weight-error terms need the unknown optimal weights)")
@@ -179,23 +124,6 @@ class CoopRBFController(DeclaringSlave):
     def _set_net(self, attr, i):
         return self.item_setter(attr, i, clears=("_net", "_out"))
 
-    def _set_input(self, i):
-        # the cached outputs (_evaluate) do not depend on the measured lambda (index 10): the
-        # torques of (81) use lambda_d and the integral z only, so setting lambda (which the
-        # master does after reading the torques) keeps the cache
-        keeps_cache = i == 10
-
-        def set_value(value):
-            if keeps_cache:
-                self.inp[i] = value
-            elif self.inp[i] != value:
-                self.inp[i] = value
-                self._out = None
-        return set_value
-
-    def _out_get(self, i):
-        return self.cached_getter("_out", self._evaluate, i)
-
     def _wnorm(self, part):
         def get():
             lq = self._network().q.size
@@ -218,9 +146,6 @@ class CoopRBFController(DeclaringSlave):
         return cr.RBFGains(Ke=tuple(self.Ke), K=tuple(self.K), k_lambda=self.k_lambda,
                            Ks=tuple(self.Ks), boundary=r["boundary"], Gamma=r["Gamma"], Q=r["Q"],
                            U=r["U"])
-
-    def _geometry(self):
-        return coop.CoopGeometry(d1=self.geom[0], d2=self.geom[1])
 
     def _evaluate(self):
         """(tau1, tau2, f2, e1, e2, r1, r2, lambda_cmd, V, rob1, rob2, |M^|, |C^|, |G^|,
@@ -248,36 +173,22 @@ class CoopRBFController(DeclaringSlave):
         self._net = None
         super().on_state_restored()
 
-    # -- FMI ------------------------------------------------------------------------------------
-    def setup_experiment(self, start_time, stop_time, tolerance):
-        self.time = start_time
+    # -- initialisation and step (CoopController) ------------------------------------------------
+    def _check(self):
+        cr.check_rbf_gains(self._gains())
+        self._check_geometry()
+        if not math.isfinite(self.net_par["w0"]):
+            raise ValueError(f"w0 must be finite, got {self.net_par['w0']}")
+        self._net = None
+        self._network()
 
-    def exit_initialization_mode(self):
-        try:
-            cr.check_rbf_gains(self._gains())
-            if not (self.geom[0] > 0 and self.geom[1] > 0):
-                raise ValueError(f"d1, d2 must be > 0, got {self.geom}")
-            if not math.isfinite(self.net_par["w0"]):
-                raise ValueError(f"w0 must be finite, got {self.net_par['w0']}")
-            self._net = None
-            net = self._network()
-        except ValueError as exc:
-            msg = f"CoopRBFController: {exc}"
-            self.fail(msg)
-            raise ValueError(msg) from exc
-        self.w = cr.initial_weights(net, value=self.net_par["w0"])
-        self.z = 0.0
-        self._out = None
+    def _start(self):
+        self.w = cr.initial_weights(self._network(), value=self.net_par["w0"])
 
-    def do_step(self, current_time, step_size):
-        out = self._out if self._out is not None else self._evaluate()
-        w = self.w + step_size * cr.weight_rates(out[-1], self._gains())
-        z = self.z + step_size * (self.inp[11] - self.inp[10])
-        if not (bool(np.all(np.isfinite(w))) and math.isfinite(z)):
-            return self.fail(f"CoopRBFController: non-finite weights or force integral after the "
-                             f"step from t = {current_time:.9g} s (z = {z})")
-        self.w = w
-        self.z = z
-        self.time = current_time + step_size
-        self._out = None
-        return True
+    def _next_estimates(self, out, step_size):
+        return self.w + step_size * cr.weight_rates(out[-1], self._gains())
+
+    def _not_finite(self, w, z, t):
+        if bool(np.all(np.isfinite(w))) and math.isfinite(z):
+            return None
+        return f"non-finite weights or force integral after the step from t = {t:.9g} s (z = {z})"

@@ -11,13 +11,12 @@ with the time, the point and the reach.
 """
 import math
 
-from armcosim_fmu_support import DeclaringSlave, indexed
+from armcosim_fmu_support import TrajectorySlave, indexed
 from armcosim_models import coop, coop_trajectory as ct
 
 
-class CoopTrajectory(DeclaringSlave):
+class CoopTrajectory(TrajectorySlave):
     author = "armcosim"
-    caches = ("_start_cache",)
     description = "Object path (114), tip path on the object (113), lambda_d and inverse kinematics (102)-(107), Ge 2000"
 
     def __init__(self, **kwargs):
@@ -27,9 +26,6 @@ class CoopTrajectory(DeclaringSlave):
                   if k not in ("elbow", "lambda_d")}
         self.p["lambda_d0"] = float(p0.lambda_d)
         self.geom = {"d1": g0.d1, "d2": g0.d2, "a": g0.a, "b": g0.b}
-        self.elbow = 1
-        self.time = 0.0
-        self.stop = None
         self.q = [0.0] * 17
         self.state_fields = ("p", "geom", "elbow", "time", "stop", "q", "initialized")
         for name, unit, desc in (
@@ -74,16 +70,6 @@ class CoopTrajectory(DeclaringSlave):
             self.output(name, self._qget(6 + i), unit=unit, description=desc)
 
     # -- plumbing -----------------------------------------------------------------------------
-    def _qget(self, i):
-        return self.start_value_getter("q", i, self._start_values)
-
-    def _start_values(self):
-        # an unreachable start keeps the old values: exitInitializationMode reports it
-        try:
-            return self._values(self.time)
-        except ValueError:
-            return list(self.q)
-
     def _path(self):
         p = dict(self.p)
         return ct.CoopPath(elbow=float(self.elbow), lambda_d=p.pop("lambda_d0"), **p)
@@ -91,9 +77,6 @@ class CoopTrajectory(DeclaringSlave):
     def _geometry(self):
         g = self.geom
         return coop.CoopGeometry(d1=g["d1"], d2=g["d2"], a=g["a"], b=g["b"])
-
-    def _evaluate(self, t):
-        self.q = self._values(t)
 
     def _values(self, t):
         path, geo = self._path(), self._geometry()
@@ -106,16 +89,8 @@ class CoopTrajectory(DeclaringSlave):
             geo.d1 + geo.d2 - math.hypot(X, d.tip[1]), math.sin(d.q[1]))]
 
     # -- FMI ------------------------------------------------------------------------------------
-    def setup_experiment(self, start_time, stop_time, tolerance):
-        self.time = start_time
-        self.stop = stop_time
-        self._start_cache = None
-
     def exit_initialization_mode(self):
-        if self.elbow not in (-1, 1):
-            msg = f"CoopTrajectory: parameter elbow must be +1 or -1, got {self.elbow}"
-            self.fail(msg)
-            raise ValueError(msg)
+        self._check_elbow()
         path, geo = self._path(), self._geometry()
         omegas = [abs(w) for w in (path.obj_omega, path.tip_omega) if w != 0.0]
         horizon = (self.stop - self.time if self.stop is not None and self.stop > self.time
@@ -140,12 +115,3 @@ class CoopTrajectory(DeclaringSlave):
             self.fail(msg)
             raise
         self.initialized = True
-
-    def do_step(self, current_time, step_size):
-        t = current_time + step_size
-        try:
-            self._evaluate(t)
-        except ValueError as exc:
-            return self.fail(f"CoopTrajectory: {exc}")
-        self.time = t
-        return True

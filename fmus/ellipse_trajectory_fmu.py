@@ -5,21 +5,18 @@ Jacobian (section 4.1 inverse kinematics, elbow branch selectable). Outputs depe
 only. An ellipse that leaves the workspace fails at initialisation with the time, the point
 and the reach.
 """
-from armcosim_fmu_support import DeclaringSlave, indexed
+from armcosim_fmu_support import TrajectorySlave, indexed
 from armcosim_models import kinematics
 
 
-class EllipseTrajectory(DeclaringSlave):
+class EllipseTrajectory(TrajectorySlave):
     author = "armcosim"
-    caches = ("_start_cache",)
     description = "Elliptical task-space trajectory and exact inverse kinematics, Fotouhi 1999 eq. (36)"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.p = {"y0": 0.5, "z0": 0.5, "a": 0.5, "b": 0.23, "theta": 0.7853981633974483,
                   "omega": 0.5, "l1": 1.0, "l2": 1.0}
-        self.elbow = 1
-        self.time = 0.0
         self.q = [0.0] * 8        # phi1, phi2, dphi1, dphi2, ddphi1, ddphi2, y, z
         self.state_fields = ("p", "elbow", "time", "q", "initialized")
         for name, unit, desc in (("y0", "m", "ellipse centre, y"),
@@ -44,35 +41,15 @@ class EllipseTrajectory(DeclaringSlave):
         self.output("y_d", self._qget(6), unit="m", description="desired tip position, y")
         self.output("z_d", self._qget(7), unit="m", description="desired tip position, z")
 
-    def _qget(self, i):
-        return self.start_value_getter("q", i, self._start_values)
-
-    def _start_values(self):
-        # an unreachable start point keeps the old values: exitInitializationMode reports it
-        try:
-            return self._joint_trajectory(self.time)
-        except ValueError:
-            return list(self.q)
-
-    def _joint_trajectory(self, t):
+    def _values(self, t):
         p = self.p
         return list(kinematics.ellipse_joint_trajectory(
             t, p["y0"], p["z0"], p["a"], p["b"], p["theta"], p["omega"], p["l1"], p["l2"],
             self.elbow))
 
-    def _evaluate(self, t):
-        self.q = self._joint_trajectory(t)
-
-    def setup_experiment(self, start_time, stop_time, tolerance):
-        self.time = start_time
-        self._start_cache = None
-
     def exit_initialization_mode(self):
         p = self.p
-        if self.elbow not in (-1, 1):
-            msg = f"EllipseTrajectory: parameter elbow must be +1 or -1, got {self.elbow}"
-            self.fail(msg)
-            raise ValueError(msg)
+        self._check_elbow()
         try:
             kinematics.check_ellipse_reachable(p["y0"], p["z0"], p["a"], p["b"], p["theta"],
                                                p["l1"], p["l2"], omega=p["omega"] or 1.0)
@@ -81,12 +58,3 @@ class EllipseTrajectory(DeclaringSlave):
             self.fail(f"EllipseTrajectory: {exc}")
             raise
         self.initialized = True
-
-    def do_step(self, current_time, step_size):
-        t = current_time + step_size
-        try:
-            self._evaluate(t)
-        except ValueError as exc:
-            return self.fail(f"EllipseTrajectory: {exc}")
-        self.time = t
-        return True

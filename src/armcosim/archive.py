@@ -1,4 +1,4 @@
-"""Reading untrusted zip archives (FMUs and SSPs).
+"""Reading untrusted zip archives (FMUs and SSPs), and writing deterministic ones.
 
 Every FMU and SSP armcosim opens may come from someone else, and nothing in it is trusted
 before the user runs the FMU's binary. This module is the one place that reads them:
@@ -27,10 +27,14 @@ also reaches dask workers started on this machine, or for the process with
     ARMCOSIM_MAX_TEXT_BYTES       one XML/SSV/scenario/run.json file        128 MiB
 
 Values are integers with an optional ``K``, ``M`` or ``G`` suffix (powers of 1024).
+
+Writing: :func:`zip_bytes` is the one deterministic archive writer (sorted entries, fixed
+timestamps and permissions), used for SSP export and by ``tools/fmubuild`` for every FMU.
 """
 from __future__ import annotations
 
 import atexit
+import io
 import os
 import re
 import shutil
@@ -39,13 +43,43 @@ import stat
 import tempfile
 import threading
 import zipfile
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .errors import ArmCosimError
 
 __all__ = ["ArchiveError", "Limits", "SafeArchive", "extract_fmu", "get_limits", "install_signal_cleanup",
-           "make_extraction_dir", "open_archive", "remove_extraction_dir", "set_limits"]
+           "make_extraction_dir", "open_archive", "remove_extraction_dir", "set_limits", "zip_bytes"]
+
+#: The timestamp of every entry :func:`zip_bytes` writes (the earliest a zip file can hold).
+FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+
+
+def zip_bytes(entries: Mapping[str, bytes]) -> bytes:
+    """A deflated zip archive of ``entries`` (archive name -> bytes), deterministic.
+
+    Parameters
+    ----------
+    entries : mapping of str to bytes
+        The files of the archive by their names in it.
+
+    Returns
+    -------
+    bytes
+        The archive: entries sorted by name, every timestamp :data:`FIXED_ZIP_TIME`, shared
+        libraries (``*.so``) mode 0755 and everything else 0644, so the same entries always
+        give the same bytes (a changed archive is a changed input, never a changed clock).
+        Callers write it in one piece (``outputs.atomic_write`` or ``Path.write_bytes``).
+    """
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+        for name in sorted(entries):
+            info = zipfile.ZipInfo(name, FIXED_ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+            z.writestr(info, entries[name])
+    return buf.getvalue()
 
 _CHUNK = 1 << 20
 

@@ -1,36 +1,37 @@
-"""Deterministic archives: sorted entries, fixed timestamps, fixed permissions.
+"""Deterministic archives for the FMUs: armcosim's one writer (``armcosim.archive.zip_bytes``).
 
-Two builds of the same sources give byte-identical files, so a changed FMU is a changed
-source, never a changed clock.
+Sorted entries, fixed timestamps, fixed permissions: two builds of the same sources give
+byte-identical files, so a changed FMU is a changed source, never a changed clock. The
+writer lives in the package (SSP export uses it too; the installed package cannot import
+``tools/``); this module writes its bytes to a file and reads archives back.
 """
 from __future__ import annotations
 
-import io
+import sys
 import zipfile
 from pathlib import Path
 from typing import Mapping
 
-#: The timestamp of every entry (the earliest a zip file can hold).
-FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+from .paths import ROOT
+
+try:
+    from armcosim.archive import FIXED_ZIP_TIME, zip_bytes
+except ImportError:   # a checkout whose package is not installed: use its sources
+    sys.path.insert(0, str(ROOT / "src"))
+    from armcosim.archive import FIXED_ZIP_TIME, zip_bytes
+
+__all__ = ["FIXED_ZIP_TIME", "read_entries", "write_archive"]
 
 
 def write_archive(dest: Path, entries: Mapping[str, bytes]) -> Path:
-    """Write ``entries`` (archive name -> bytes) to ``dest``, deflated, sorted by name.
+    """Write ``entries`` (archive name -> bytes) to ``dest`` with :func:`armcosim.archive.zip_bytes`.
 
-    Shared libraries (``*.so``) get mode 0755, everything else 0644. The file is written
-    in one ``write_bytes`` of the finished archive, so an interrupted build leaves either
-    the old file or the new one's full bytes being written, never an archive assembled
-    in place.
+    The file is written in one ``write_bytes`` of the finished archive, so an interrupted
+    build leaves either the old file or the new one's full bytes being written, never an
+    archive assembled in place.
     """
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
-        for name in sorted(entries):
-            info = zipfile.ZipInfo(name, FIXED_ZIP_TIME)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
-            z.writestr(info, entries[name])
     dest = Path(dest)
-    dest.write_bytes(buf.getvalue())
+    dest.write_bytes(zip_bytes(entries))
     return dest
 
 

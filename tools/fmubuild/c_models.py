@@ -13,6 +13,14 @@ from .c_fmus import CModel
 # (name, causality, variability, type, start, unit, min, description); the value reference is
 # the position in this list and must equal the enum in two_link_arm.c (and the pythonfmu plant).
 _P, _I, _O = "parameter", "input", "output"
+
+
+def _joints(name, causality, variability, start, unit, description):
+    """The Real variables ``name[1]``, ``name[2]`` (``{j}`` in ``description`` is the joint)."""
+    return tuple((f"{name}[{j}]", causality, variability, "Real", start, unit, None,
+                  description.format(j=j)) for j in (1, 2))
+
+
 VARIABLES = (
     ("l1", _P, "fixed", "Real", 1.0, "m", 0.0, "length of the shoulder link"),
     ("l2", _P, "fixed", "Real", 1.0, "m", 0.0, "length of the elbow link"),
@@ -31,27 +39,17 @@ VARIABLES = (
     ("fv[2]", _P, "tunable", "Real", 0.0, "N.m.s/rad", 0.0, "viscous friction coefficient of joint 2"),
     ("fc[1]", _P, "tunable", "Real", 0.0, "N.m", 0.0, "Coulomb friction torque of joint 1"),
     ("fc[2]", _P, "tunable", "Real", 0.0, "N.m", 0.0, "Coulomb friction torque of joint 2"),
-    ("phi0[1]", _P, "fixed", "Real", 0.0, "rad", None, "initial angle of joint 1"),
-    ("phi0[2]", _P, "fixed", "Real", 0.0, "rad", None, "initial angle of joint 2"),
-    ("dphi0[1]", _P, "fixed", "Real", 0.0, "rad/s", None, "initial angular velocity of joint 1"),
-    ("dphi0[2]", _P, "fixed", "Real", 0.0, "rad/s", None, "initial angular velocity of joint 2"),
+    *_joints("phi0", _P, "fixed", 0.0, "rad", "initial angle of joint {j}"),
+    *_joints("dphi0", _P, "fixed", 0.0, "rad/s", "initial angular velocity of joint {j}"),
     ("n_substeps", _P, "fixed", "Integer", 1, None, 1, "RK4 sub-steps per communication step"),
-    ("tau[1]", _I, "continuous", "Real", 0.0, "N.m", None, "torque of the motor at joint 1"),
-    ("tau[2]", _I, "continuous", "Real", 0.0, "N.m", None, "torque of the motor at joint 2"),
-    ("phi[1]", _O, "continuous", "Real", None, "rad", None,
-     "angle of joint 1 (joint 1 from the y axis, joint 2 relative to link 1)"),
-    ("phi[2]", _O, "continuous", "Real", None, "rad", None,
-     "angle of joint 2 (joint 1 from the y axis, joint 2 relative to link 1)"),
-    ("dphi[1]", _O, "continuous", "Real", None, "rad/s", None, "angular velocity of joint 1"),
-    ("dphi[2]", _O, "continuous", "Real", None, "rad/s", None, "angular velocity of joint 2"),
-    ("ddphi[1]", _O, "continuous", "Real", None, "rad/s2", None,
-     "angular acceleration of joint 1 at the current torque input"),
-    ("ddphi[2]", _O, "continuous", "Real", None, "rad/s2", None,
-     "angular acceleration of joint 2 at the current torque input"),
-    ("ddphi_lag[1]", _O, "continuous", "Real", None, "rad/s2", None,
-     "angular acceleration of joint 1 under the torque of the last step"),
-    ("ddphi_lag[2]", _O, "continuous", "Real", None, "rad/s2", None,
-     "angular acceleration of joint 2 under the torque of the last step"),
+    *_joints("tau", _I, "continuous", 0.0, "N.m", "torque of the motor at joint {j}"),
+    *_joints("phi", _O, "continuous", None, "rad",
+             "angle of joint {j} (joint 1 from the y axis, joint 2 relative to link 1)"),
+    *_joints("dphi", _O, "continuous", None, "rad/s", "angular velocity of joint {j}"),
+    *_joints("ddphi", _O, "continuous", None, "rad/s2",
+             "angular acceleration of joint {j} at the current torque input"),
+    *_joints("ddphi_lag", _O, "continuous", None, "rad/s2",
+             "angular acceleration of joint {j} under the torque of the last step"),
     ("tip_y", _O, "continuous", "Real", None, "m", None, "tip position, y"),
     ("tip_z", _O, "continuous", "Real", None, "m", None, "tip position, z (up)"),
     ("energy", _O, "continuous", "Real", None, "J", None,

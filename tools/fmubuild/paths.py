@@ -5,4 +5,3 @@ ROOT = Path(__file__).resolve().parents[2]
 FMU_SOURCES = ROOT / "fmus"
 C_SOURCES = FMU_SOURCES / "c"
 MODELS = ROOT / "src" / "armcosim" / "models"
-SUPPORT = FMU_SOURCES / "armcosim_fmu_support.py"

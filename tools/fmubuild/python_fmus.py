@@ -1,7 +1,8 @@
 """The pythonfmu FMUs: every ``fmus/*_fmu.py`` slave exported with pythonfmu 0.7.
 
-Each FMU bundles its Python helpers (the equations package ``src/armcosim/models`` and
-``fmus/armcosim_fmu_support.py``) under names private to it: the module names end in
+Each FMU bundles its Python helpers (the equations package ``src/armcosim/models`` and the
+support modules of ``fmus/`` it imports: ``armcosim_fmu_support.py`` always, a shared slave
+base such as ``coop_controller.py`` where used) under names private to it: the module names end in
 :func:`bundle_digest`, a hash of everything bundled. The slave's imports are rewritten to
 those names (:func:`private_source`) and pythonfmu loads a generated entry module that
 imports all of them at instantiation. So any set of our FMUs, from one build or several,
@@ -24,7 +25,7 @@ from pathlib import Path
 from .archive import read_entries, write_archive
 from .c_fmus import CFLAGS, compile_shared, fmi_headers
 from .model_description import BuildError, complete_pythonfmu
-from .paths import FMU_SOURCES, MODELS, SUPPORT
+from .paths import FMU_SOURCES, MODELS
 
 #: The loader that is each FMU's binaries/linux64/<model>.so (see its header comment).
 LOADER_SOURCE = Path(__file__).resolve().parent / "loader" / "pythonfmu_loader.c"
@@ -85,6 +86,24 @@ def _slave_metadata(module_name: str, class_name: str, resources: Path) -> dict:
     return inst.fmu_meta
 
 
+def support_modules(script: Path) -> list[Path]:
+    """The support modules of ``fmus/`` (any ``*.py`` there that is not a slave) that ``script``
+    imports, directly or through each other, sorted by name."""
+    available = {p.stem: p for p in FMU_SOURCES.glob("*.py") if not p.name.endswith("_fmu.py")}
+    found, todo = {}, [script]
+    while todo:
+        path = todo.pop()
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
+            for name in names:
+                top = name.split(".")[0]
+                if top in available and top not in found:
+                    found[top] = available[top]
+                    todo.append(available[top])
+    return [found[k] for k in sorted(found)]
+
+
 def bundle_digest(script: Path) -> str:
     """12 hex digits of a hash of everything bundled with ``script``'s FMU.
 
@@ -95,7 +114,7 @@ def bundle_digest(script: Path) -> str:
     import pythonfmu
     h = hashlib.sha256()
     files = [(f"models/{p.relative_to(MODELS).as_posix()}", p) for p in sorted(MODELS.rglob("*.py"))]
-    files += [("support", SUPPORT), ("slave", script)]
+    files += [(f"support/{p.name}", p) for p in support_modules(script)] + [("slave", script)]
     h.update(f"pythonfmu {pythonfmu.__version__}\n".encode())
     for name, path in files:
         data = path.read_bytes()
@@ -104,23 +123,25 @@ def bundle_digest(script: Path) -> str:
     return h.hexdigest()[:12]
 
 
-_IMPORT_RULES = (
-    (re.compile(r"^(\s*from\s+)armcosim_fmu_support(\s+import\b)", re.M), "armcosim_fmu_support"),
-    (re.compile(r"^(\s*from\s+)armcosim_models((?:\.\w+)*\s+import\b)", re.M), "armcosim_models"),
-    (re.compile(r"^(\s*import\s+)armcosim_models((?:\.\w+)+\s+as\b)", re.M), "armcosim_models"),
+_MODEL_RULES = (
+    (re.compile(r"^(\s*from\s+)armcosim_models((?:\.\w+)*\s+import\b)", re.M), BUNDLED_MODELS_NAME),
+    (re.compile(r"^(\s*import\s+)armcosim_models((?:\.\w+)+\s+as\b)", re.M), BUNDLED_MODELS_NAME),
 )
-_PRIVATE = ("armcosim_fmu_support", BUNDLED_MODELS_NAME)
 
 
-def private_source(source: str, digest: str, where: str) -> str:
-    """``source`` with its imports of the bundled helpers renamed to this build's private names."""
-    for pattern, name in _IMPORT_RULES:
+def private_source(source: str, digest: str, where: str, support=()) -> str:
+    """``source`` with its imports of the bundled helpers (the models package and the support
+    modules named in ``support``) renamed to this build's private names."""
+    rules = _MODEL_RULES + tuple(
+        (re.compile(rf"^(\s*from\s+){re.escape(name)}(\s+import\b)", re.M), name) for name in support)
+    private = {BUNDLED_MODELS_NAME, *support}
+    for pattern, name in rules:
         source = pattern.sub(lambda m, n=name: f"{m.group(1)}{n}_{digest}{m.group(2)}", source)
     for node in ast.walk(ast.parse(source)):
         names = ([a.name for a in node.names] if isinstance(node, ast.Import)
                  else [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
         for n in names:
-            if n.split(".")[0] in _PRIVATE:
+            if n.split(".")[0] in private:
                 raise BuildError(f"{where} line {node.lineno}: write the import of {n} as "
                                  f"'from {n} import ...' (the bundled helpers get private names)")
     return source
@@ -156,26 +177,31 @@ __armcosim_impl__ = {impl!r}
 def stage(script: Path, class_name: str, work: Path) -> tuple[Path, list[Path]]:
     """Write ``script``'s FMU sources with private names into ``work``.
 
-    Returns the entry module (what pythonfmu exports) and the project files beside it:
-    ``<stem>_impl_<digest>.py`` (the slave, its helper imports renamed),
-    ``armcosim_fmu_support_<digest>.py`` and the package ``armcosim_models_<digest>``.
+    Returns the entry module (what pythonfmu exports) and the project files beside it: the
+    package ``armcosim_models_<digest>``, ``<stem>_impl_<digest>.py`` (the slave, its helper
+    imports renamed) and each support module as ``<name>_<digest>.py`` (renamed alike).
     """
     digest = bundle_digest(script)
     work.mkdir(parents=True)
     models = work / f"{BUNDLED_MODELS_NAME}_{digest}"
     shutil.copytree(MODELS, models, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-    support = work / f"{SUPPORT.stem}_{digest}.py"
-    support.write_text(SUPPORT.read_text())
+    support = support_modules(script)
+    names = tuple(p.stem for p in support)
+    bundled = []
+    for path in support:
+        out = work / f"{path.stem}_{digest}.py"
+        out.write_text(private_source(path.read_text(), digest, path.name, names))
+        bundled.append(out)
     impl = work / f"{script.stem}_impl_{digest}.py"
-    impl.write_text(private_source(script.read_text(), digest, script.name))
+    impl.write_text(private_source(script.read_text(), digest, script.name, names))
     modules = [models.name] + sorted(
         ".".join((models.name, *p.relative_to(models).with_suffix("").parts))
         for p in models.rglob("*.py") if p.name != "__init__.py")
-    modules += [support.stem, impl.stem]
+    modules += [p.stem for p in bundled] + [impl.stem]
     entry = work / f"{script.stem}_{digest}.py"
     entry.write_text(_ENTRY.format(model=class_name, digest=digest, modules=tuple(modules),
                                    impl=impl.stem))
-    return entry, [models, support, impl]
+    return entry, [models, impl, *bundled]
 
 
 def compile_loader(work: Path) -> bytes:
@@ -218,7 +244,7 @@ def build_one(script: Path, out_dir: Path, work: Path) -> Path:
     class_name = class_name_guess(script)
     entry, project = stage(script, class_name, work / script.stem)
     sys.path.insert(0, str(entry.parent))
-    staged_names = {entry.stem, project[1].stem, project[2].stem, project[0].name}
+    staged_names = {entry.stem, project[0].name, *(p.stem for p in project[1:])}
     try:
         meta = _slave_metadata(entry.stem, class_name, entry.parent)
         raw = FmuBuilder.build_FMU(entry, dest=work / ("raw_" + script.stem),

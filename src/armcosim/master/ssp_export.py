@@ -9,19 +9,16 @@ It lives in the master because it needs the resolved :class:`~armcosim.master.Sy
 from __future__ import annotations
 
 import os
-import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
-from ..archive import open_archive
+from ..archive import open_archive, zip_bytes
 from ..errors import ScenarioError
 from ..scenario.ssp import ANNOTATION_TYPE, FMU_MIME, format_value, qname
 
 __all__ = ["build_ssd", "export_ssp"]
-
-_FIXED_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 
 
 def _unit_definitions(fmu_paths: Sequence[Path]) -> dict[str, dict[str, str]]:
@@ -188,8 +185,6 @@ def export_ssp(scenario_path: str | os.PathLike, out_path: str | os.PathLike, *,
     entries = {"SystemStructure.ssd": ssd, **extra}
     for fname, path in files.items():
         entries[f"resources/{fname}"] = Path(path).read_bytes()
-    import io
-
     from ..outputs import OutputError, atomic_write
 
     out = Path(out_path)
@@ -197,11 +192,5 @@ def export_ssp(scenario_path: str | os.PathLike, out_path: str | os.PathLike, *,
         raise OutputError(out, "is a folder; -o expects the .ssp file to write")
     if not out.parent.is_dir():
         raise OutputError(out, f"cannot write the file: no such folder {out.parent}")
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
-        for entry in sorted(entries):
-            info = zipfile.ZipInfo(entry, _FIXED_ZIP_TIME)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            z.writestr(info, entries[entry])
-    atomic_write(out, buf.getvalue())      # one line for a read-only folder or a full disk
+    atomic_write(out, zip_bytes(entries))      # one line for a read-only folder or a full disk
     return out

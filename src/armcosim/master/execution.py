@@ -279,27 +279,17 @@ class Execution:
         for c in reversed(self._comps):
             if c.fmu is None:
                 continue
-            if c.adapter is not None:
-                if c.state in ("initializing", "initialized"):
-                    try:
-                        c.adapter.terminate()
-                    except Exception as e:  # noqa: BLE001
-                        log.warning("%s: terminate failed: %s", c.name, e)
-                    c.state = "terminated"
-                try:
-                    c.adapter.free()
-                except Exception as e:  # noqa: BLE001
-                    log.warning("%s: freeInstance failed: %s", c.name, e)
-                c.fmu = None
-                c.state = "freed"
-                continue
+            native = c.adapter is None
             if c.state in ("initializing", "initialized"):  # not after error/fatal: FMI allows only freeing
                 try:
-                    st = c.fmu.fmi2Terminate(c.fmu.component)
-                    if st > 1:
-                        log.warning("%s: fmi2Terminate returned %s", c.name, STATUS_NAMES[st])
+                    if native:
+                        st = c.fmu.fmi2Terminate(c.fmu.component)
+                        if st > 1:
+                            log.warning("%s: fmi2Terminate returned %s", c.name, STATUS_NAMES[st])
+                    else:
+                        c.adapter.terminate()
                 except Exception as e:  # noqa: BLE001
-                    log.warning("%s: fmi2Terminate failed: %s", c.name, e)
+                    log.warning("%s: %s failed: %s", c.name, "fmi2Terminate" if native else "terminate", e)
                 c.state = "terminated"
             if c.python is True and c.state == "fatal":
                 # pythonfmu 0.7 releases the slave's Python objects when an exception escapes
@@ -313,9 +303,9 @@ class Execution:
                 c.state = "abandoned"
                 continue
             try:
-                c.fmu.freeInstance()
+                c.fmu.freeInstance() if native else c.adapter.free()
             except Exception as e:  # noqa: BLE001
-                log.warning("%s: fmi2FreeInstance failed: %s", c.name, e)
+                log.warning("%s: %s failed: %s", c.name, "fmi2FreeInstance" if native else "freeInstance", e)
             c.fmu = None
             c.state = "freed"
         for c in self._comps:

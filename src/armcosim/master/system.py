@@ -616,6 +616,13 @@ def resolve(scenario: Scenario) -> System:
         line = _line_of(getattr(scenario, "lines", None), where)
         problems.append(f"{fname}: line {line}: {where}: {what}" if line else f"{fname}: {where}: {what}")
 
+    def accepted(s: Setting, v: VariableInfo, refusal: str | None) -> bool:
+        """Whether ``s`` may set ``v``: ``refusal`` (why not) or a bad value is the problem added."""
+        problem = refusal or check_value(v, s.value)
+        if problem:
+            add(s.origin, problem)
+        return not problem
+
     infos: dict[str, ComponentInfo] = {}
     for comp in scenario.components:
         info = read_component_info(comp.name, comp.fmu_path, problems=problems,
@@ -636,16 +643,11 @@ def resolve(scenario: Scenario) -> System:
                 add(s.origin, f"{info.fmu_path.name} has no variable '{s.variable}'"
                               f"{suggest(s.variable, _candidates(info, _settable_at_init))}")
                 continue
-            if not _settable_at_init(v):
-                add(s.origin, f"'{s.variable}' has causality '{v.causality}' and variability '{v.variability}'; "
-                              "expected a parameter, an input or a variable with initial exact/approx "
-                              "(a value the FMU lets the master set)")
-                continue
-            bad = check_value(v, s.value)
-            if bad:
-                add(s.origin, bad)
-                continue
-            starts.append((v, s.value, s.origin))
+            refusal = None if _settable_at_init(v) else (
+                f"'{s.variable}' has causality '{v.causality}' and variability '{v.variability}'; expected a "
+                "parameter, an input or a variable with initial exact/approx (a value the FMU lets the master set)")
+            if accepted(s, v, refusal):
+                starts.append((v, s.value, s.origin))
         infos[comp.name] = replace(info, start_values=tuple(starts), step_multiple=comp.step_multiple)
 
     # ---- connections
@@ -747,17 +749,14 @@ def resolve(scenario: Scenario) -> System:
                 continue
             tunable = v.causality == "parameter" and v.variability == "tunable"
             free_input = v.causality == "input" and (s.component, v.name) not in fed
+            refusal = None
             if not (tunable or free_input):
                 why = (f"it is fed by {fed[(s.component, v.name)]}" if (s.component, v.name) in fed else
                        f"it has causality '{v.causality}' and variability '{v.variability}'")
-                add(s.origin, f"cannot change {s.component}.{v.name} during the run: {why}; expected a tunable "
-                              "parameter or an input that no connection feeds")
-                continue
-            bad = check_value(v, s.value)
-            if bad:
-                add(s.origin, bad)
-                continue
-            settings.append((s.component, v, s.value))
+                refusal = (f"cannot change {s.component}.{v.name} during the run: {why}; expected a tunable "
+                           "parameter or an input that no connection feeds")
+            if accepted(s, v, refusal):
+                settings.append((s.component, v, s.value))
         events.append((ev.index, ev.time, tuple(settings), ev.origin))
 
     # ---- recorded columns

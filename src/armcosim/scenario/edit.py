@@ -130,11 +130,8 @@ def load_scenario_text(text: str | None = None, *, path: str | os.PathLike, docu
     Returns
     -------
     Scenario
-
-    Raises
-    ------
-    ScenarioError
-        Every file-level problem at once.
+        Checked like a file at ``path``; every file-level problem is raised at once as a
+        :class:`~armcosim.errors.ScenarioError`.
     """
     path = Path(path)
     if document is None:

@@ -22,7 +22,7 @@ import os
 import re
 import threading
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from types import MappingProxyType
@@ -136,6 +136,24 @@ class Checker:
                 hint = suggest(key, missing, cutoff=0.5) or suggest(key, allowed)
                 self.add(f"{where}.{key}" if where else key,
                          f"unknown key{hint}; allowed keys: {', '.join(allowed)}")
+
+    def tables(self, doc: Mapping[str, Any], key: str, allowed: Sequence[str], required: Sequence[str],
+               *, label: Callable[[dict], str | None] | None = None) -> Iterator[tuple[str, dict]]:
+        """``(where, table)`` for each table of the array of tables ``[[key]]`` of ``doc``: a
+        value that is not an array, an item that is not a table, unknown keys are problems
+        (``label(item)`` names an item in ``where`` besides its number)."""
+        raw = doc.get(key, [])
+        if not isinstance(raw, list):
+            self.add(f"[[{key}]]", f"expected an array of tables ([[{key}]]), got {_type_name(raw)}")
+            return
+        for i, item in enumerate(raw, start=1):
+            name = label(item) if label is not None else None
+            where = f"[[{key}]] #{i} ({name})" if name else f"[[{key}]] #{i}"
+            table = self.table(item, where)
+            if table is None:
+                continue
+            self.unknown_keys(table, allowed, where, required=required)
+            yield where, table
 
     def table(self, value: Any, where: str) -> dict | None:
         if not isinstance(value, dict):
@@ -461,19 +479,12 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
                     components[i] = replace(c, parameters=kept + tuple(new))
 
     # ---- connections
-    conns_raw = doc.get("connections", [])
+    def named(c: Any) -> str | None:                  # a connection is named, not only numbered
+        ok = isinstance(c, dict) and isinstance(c.get("from"), str) and isinstance(c.get("to"), str)
+        return f"{c['from']} -> {c['to']}" if ok else None
+
     connections: list[Connection] = []
-    if not isinstance(conns_raw, list):
-        chk.add("[[connections]]", f"expected an array of tables ([[connections]]), got {_type_name(conns_raw)}")
-        conns_raw = []
-    for i, craw in enumerate(conns_raw, start=1):
-        where = f"[[connections]] #{i}"
-        if isinstance(craw, dict) and isinstance(craw.get("from"), str) and isinstance(craw.get("to"), str):
-            where = f"[[connections]] #{i} ({craw['from']} -> {craw['to']})"     # named, not only numbered
-        craw = chk.table(craw, where)
-        if craw is None:
-            continue
-        chk.unknown_keys(craw, _CONNECTION_KEYS, where, required=("from", "to"))
+    for where, craw in chk.tables(doc, "connections", _CONNECTION_KEYS, ("from", "to"), label=named):
         ok = True
         for key in ("from", "to"):
             if key not in craw:
@@ -485,17 +496,8 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
             connections.append(Connection(craw["from"], craw["to"], where))
 
     # ---- events
-    events_raw = doc.get("events", [])
     events: list[Event] = []
-    if not isinstance(events_raw, list):
-        chk.add("[[events]]", f"expected an array of tables ([[events]]), got {_type_name(events_raw)}")
-        events_raw = []
-    for i, eraw in enumerate(events_raw, start=1):
-        where = f"[[events]] #{i}"
-        eraw = chk.table(eraw, where)
-        if eraw is None:
-            continue
-        chk.unknown_keys(eraw, _EVENT_KEYS, where, required=("time", "set"))
+    for where, eraw in chk.tables(doc, "events", _EVENT_KEYS, ("time", "set")):
         te = chk.number(eraw, "time", where, required=True)
         index = None
         if te is not None and None not in (t0, t1, h):

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.fmu
+
 ROOT = Path(__file__).resolve().parents[2]
 PYTHON_FMUS = ("AdaptiveComputedTorque", "CoopAdaptiveController", "CoopArmsPlant",
                "CoopRBFController", "CoopTrajectory", "EllipseTrajectory", "TwoLinkArm")

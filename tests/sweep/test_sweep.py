@@ -244,6 +244,7 @@ def test_cli(fmu_dir, scenarios_dir, tmp_path):
     assert p.returncode == 2 and "sigma >= 0" in p.stderr, p.stderr
 
 
+@pytest.mark.fmu
 def test_every_design_point_is_checked_before_the_first_run_also_in_dry_run(fmu_dir, scenarios_dir, tmp_path,
                                                                              capsys):
     from armcosim import cli
@@ -260,6 +261,7 @@ def test_every_design_point_is_checked_before_the_first_run_also_in_dry_run(fmu_
         sw.sweep(case1, {"plant.m_b": [-1.0]}, workers=0)
 
 
+@pytest.mark.unit
 def test_sweep_help_lists_the_metrics(capsys):
     from armcosim import cli
     with pytest.raises(SystemExit):

@@ -18,6 +18,7 @@ from armcosim.papers.fotouhi1999 import reference
 from armcosim.papers.fotouhi1999.metrics import true_values
 
 
+@pytest.mark.unit
 def test_true_values_own_and_any_intervals():
     initial = {"m_a": 4.0, "m_b": 2.0, "m1": 0.0}
     events = [(2.0, "m_b", 3.0), (2.0, "g", 9.0), (5.0, "m_a", 4.5), (7.0, "m_b", 2.0)]

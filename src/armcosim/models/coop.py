@@ -55,7 +55,7 @@ __all__ = [
     "paper_P", "physical_P", "plant_P", "object_mass", "check_P",
     "tip_position", "tip_in_object", "object_position", "constraint",
     "object_from_arm", "object_rates", "contact_normal", "arm_jacobian", "jacobian",
-    "L_matrix", "L_dot", "force_direction", "ReducedModel",
+    "ell", "L_matrix", "L_dot", "force_direction", "ReducedModel",
     "arm_mass_matrix", "arm_coriolis", "arm_gravity",
     "full_mass_matrix", "full_coriolis", "full_gravity",
     "reduced_model", "regressor", "constrained_dynamics", "constrained_dynamics_full",
@@ -292,8 +292,9 @@ def object_from_arm(q1: Vec, geometry: CoopGeometry = CoopGeometry()) -> float:
     return d1 * (c1 - s1) + d2 * (c12 - s12) + a + b
 
 
-def _ell(th1: float, th2: float, d1: float, d2: float) -> tuple[float, float, float, float, float, float]:
-    """Third row of L and pieces: returns (l1, l2, s1, c1, s12, c12)."""
+def ell(th1: float, th2: float, d1: float, d2: float) -> tuple[float, float, float, float, float, float]:
+    """Third row of ``L`` (18) for section 4 and its pieces: ``(l1, l2, s1, c1, s12, c12)``,
+    ``l2 = -d2 (s12 + c12)``, ``l1 = -d1 (s1 + c1) + l2`` (m/rad); angles in rad, lengths in m."""
     s1, c1 = math.sin(th1), math.cos(th1)
     s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
     l2 = -d2 * (s12 + c12)
@@ -315,7 +316,7 @@ def object_rates(q1: Vec, qd1: Vec, qdd1: Vec, geometry: CoopGeometry = CoopGeom
     w1, w2 = qd1
     a1, a2 = qdd1
     d1, d2 = geometry.d1, geometry.d2
-    l1, l2, s1, c1, s12, c12 = _ell(th1, th2, d1, d2)
+    l1, l2, s1, c1, s12, c12 = ell(th1, th2, d1, d2)
     w12 = w1 + w2
     kappa = d1 * (s1 - c1) * w1 * w1 + d2 * (s12 - c12) * w12 * w12
     return (l1 * w1 + l2 * w2, l1 * a1 + l2 * a2 + kappa)
@@ -354,7 +355,7 @@ def L_matrix(q1: Vec, geometry: CoopGeometry = CoopGeometry()) -> np.ndarray:
     ``[-d1 (s1 + c1) - d2 (s12 + c12), -d2 (s12 + c12)]`` (m/rad).
     """
     th1, th2 = q1
-    l1, l2, *_ = _ell(th1, th2, geometry.d1, geometry.d2)
+    l1, l2, *_ = ell(th1, th2, geometry.d1, geometry.d2)
     return np.array([[1.0, 0.0], [0.0, 1.0], [l1, l2]])
 
 
@@ -545,7 +546,7 @@ def constrained_dynamics(q1: Vec, qd1: Vec, tau: Vec, P: Vec,
     p1, p2, p3, p4, p5, p6 = P[0], P[1], P[2], P[3], P[4], P[5]
     m2o = p6 / d1
     s2, c2 = math.sin(th2), math.cos(th2)
-    l1, l2, s1, c1, s12, c12 = _ell(th1, th2, d1, d2)
+    l1, l2, s1, c1, s12, c12 = ell(th1, th2, d1, d2)
     w12 = w1 + w2
     h = p2 * s2
     # rhs = tau - C q' - G   (arm rows), and object row contribution of L' q'
@@ -693,7 +694,7 @@ def check_consistent_state(q1: Vec, qd1: Vec, x: float, xd: float,
     """
     phi = constraint(q1, x, geometry)
     x_req = object_from_arm(q1, geometry)
-    l1, l2, *_ = _ell(q1[0], q1[1], geometry.d1, geometry.d2)
+    l1, l2, *_ = ell(q1[0], q1[1], geometry.d1, geometry.d2)
     xd_req = l1 * qd1[0] + l2 * qd1[1]
     problems = []
     if not abs(phi) <= atol_position:

@@ -26,10 +26,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .coop import CoopGeometry, CoopModelError, regressor
+from .coop import CoopGeometry, CoopModelError, ell, regressor
 
 __all__ = ["CoopGains", "PAPER_GAINS", "CoopControl", "adaptive_control",
-           "adaptation_rate", "lyapunov", "check_gains"]
+           "adaptation_rate", "lyapunov", "check_gains", "check_gain_entries", "tracking_errors"]
 
 Vec = Sequence[float] | np.ndarray
 
@@ -67,17 +67,60 @@ def check_gains(gains: CoopGains) -> None:
     CoopModelError
         Listing every bad entry.
     """
+    check_gain_entries(gains, (("Ke", 2, False), ("K", 2, False), ("Gamma", 7, False)), ("k_lambda",),
+                       what="controller gains")
+
+
+def check_gain_entries(gains: NamedTuple, vectors: Sequence[tuple[str, int, bool]], scalars: Sequence[str], *,
+                       what: str) -> None:
+    """Reject gains whose diagonals have the wrong size or an entry not finite and > 0.
+
+    Parameters
+    ----------
+    gains : NamedTuple
+        The gains (attributes named in ``vectors`` and ``scalars``).
+    vectors : sequence of (str, int, bool)
+        ``(name, size, zero allowed)`` of each diagonal.
+    scalars : sequence of str
+        Scalar gains (finite, > 0).
+    what : str
+        For the message: ``"invalid {what}: ..."``.
+
+    Raises
+    ------
+    CoopModelError
+        Listing every bad entry.
+    """
     problems = []
-    for name, n in (("Ke", 2), ("K", 2), ("Gamma", 7)):
+    for name, n, allow0 in vectors:
         v = getattr(gains, name)
         if len(v) != n:
             problems.append(f"{name}: expected {n} diagonal entries, got {len(v)}")
-        elif not all(math.isfinite(x) and x > 0 for x in v):
-            problems.append(f"{name}: expected entries > 0, got {list(v)}")
-    if not (math.isfinite(gains.k_lambda) and gains.k_lambda > 0):
-        problems.append(f"k_lambda: expected > 0, got {gains.k_lambda}")
+        elif not all(math.isfinite(x) and (x >= 0 if allow0 else x > 0) for x in v):
+            problems.append(f"{name}: expected entries {'>=' if allow0 else '>'} 0, got {list(v)}")
+    for name in scalars:
+        v = getattr(gains, name)
+        if not (math.isfinite(v) and v > 0):
+            problems.append(f"{name}: expected > 0, got {v!r}")
     if problems:
-        raise CoopModelError("invalid controller gains: " + "; ".join(problems))
+        raise CoopModelError(f"invalid {what}: " + "; ".join(problems))
+
+
+def tracking_errors(th1: float, th2: float, w1: float, w2: float, q1_d: Vec, qd1_d: Vec, qdd1_d: Vec,
+                    Ke: Sequence[float]) -> tuple[float, ...]:
+    """Errors and reference motion of section 3, shared by the laws (34) and (81).
+
+    Returns ``(e1, e2, ed1, ed2, v1, v2, a1, a2, r1, r2)``: ``e^1 = q_d^1 - q^1`` (29) (rad),
+    its rate (rad/s), ``q_r^1' = q_d^1' + K_e e^1`` (32) (rad/s), ``q_r^1''`` (rad/s^2) and
+    ``r^1 = e^1' + K_e e^1`` (31) (rad/s).
+    """
+    ke1, ke2 = Ke
+    e1, e2 = q1_d[0] - th1, q1_d[1] - th2
+    ed1, ed2 = qd1_d[0] - w1, qd1_d[1] - w2
+    v1, v2 = qd1_d[0] + ke1 * e1, qd1_d[1] + ke2 * e2          # q_r'  (32)
+    a1, a2 = qdd1_d[0] + ke1 * ed1, qdd1_d[1] + ke2 * ed2      # q_r''
+    r1, r2 = ed1 + ke1 * e1, ed2 + ke2 * e2                    # r     (31)
+    return e1, e2, ed1, ed2, v1, v2, a1, a2, r1, r2
 
 
 class CoopControl(NamedTuple):
@@ -139,19 +182,10 @@ def adaptive_control(q1: Vec, qd1: Vec, q1_d: Vec, qd1_d: Vec, qdd1_d: Vec, P_ha
     """
     th1, th2 = q1
     w1, w2 = qd1
-    ke1, ke2 = gains.Ke
     k1, k2 = gains.K
-    e1, e2 = q1_d[0] - th1, q1_d[1] - th2
-    ed1, ed2 = qd1_d[0] - w1, qd1_d[1] - w2
-    v1, v2 = qd1_d[0] + ke1 * e1, qd1_d[1] + ke2 * e2
-    a1, a2 = qdd1_d[0] + ke1 * ed1, qdd1_d[1] + ke2 * ed2
-    r1, r2 = ed1 + ke1 * e1, ed2 + ke2 * e2
+    e1, e2, ed1, ed2, v1, v2, a1, a2, r1, r2 = tracking_errors(th1, th2, w1, w2, q1_d, qd1_d, qdd1_d, gains.Ke)
     Psi = regressor(q1, qd1, (v1, v2), (a1, a2))
-    d1, d2 = geometry.d1, geometry.d2
-    s1, c1 = math.sin(th1), math.cos(th1)
-    s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
-    l2 = -d2 * (s12 + c12)
-    l1 = -d1 * (s1 + c1) + l2
+    l1, l2, *_ = ell(th1, th2, geometry.d1, geometry.d2)
     # L (L^T L)^-1 K r : L^T L = I + l l^T, its inverse = I - l l^T / (1 + |l|^2)
     kr1, kr2 = k1 * r1, k2 * r2
     sc = (l1 * kr1 + l2 * kr2) / (1.0 + l1 * l1 + l2 * l2)
@@ -192,11 +226,7 @@ def lyapunov(q1: Vec, r: Vec, P_true: Vec, P_hat: Vec, gains: CoopGains = PAPER_
     p1, p2, p3 = P_true[0], P_true[1], P_true[2]
     m2o = P_true[5] / geometry.d1
     c2 = math.cos(th2)
-    d1, d2 = geometry.d1, geometry.d2
-    s1, c1 = math.sin(th1), math.cos(th1)
-    s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
-    l2 = -d2 * (s12 + c12)
-    l1 = -d1 * (s1 + c1) + l2
+    l1, l2, *_ = ell(th1, th2, geometry.d1, geometry.d2)
     a11 = p1 + 2.0 * p2 * c2 + m2o * l1 * l1
     a12 = p3 + p2 * c2 + m2o * l1 * l2
     a22 = p3 + m2o * l2 * l2

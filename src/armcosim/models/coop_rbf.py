@@ -53,7 +53,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .coop import CoopGeometry, CoopModelError, reduced_model
+from .coop import CoopGeometry, CoopModelError, ell, reduced_model
+from .coop_control import check_gain_entries, tracking_errors
 
 __all__ = ["RBFGrid", "RBFNetworks", "RBFGains", "RBFControl", "PAPER_RBF_GAINS",
            "PAPER_Q_RANGE", "PAPER_QD_RANGE", "PAPER_GRID_Q", "PAPER_GRID_Z", "DEFAULT_SIGMA2",
@@ -236,12 +237,9 @@ class RBFGains(NamedTuple):
 
     Attributes
     ----------
-    Ke : (float, float)
-        ``K_e`` (1/s), (31)-(32).
-    K : (float, float)
-        ``K`` (N m s/rad), (81).
-    k_lambda : float
-        Force-integral gain (1/s), (81).
+    Ke, K, k_lambda
+        As :class:`~armcosim.models.coop_control.CoopGains` (``K_e`` (1/s) of (31)-(32),
+        ``K`` (N m s/rad) and ``k_lambda`` (1/s) here of (81)).
     Ks : (float, float)
         Robust gain ``K_s`` (N m), (81); the paper gives no value (our choice: 0.5).
     boundary : float
@@ -265,26 +263,10 @@ PAPER_RBF_GAINS = RBFGains()
 
 
 def check_rbf_gains(gains: RBFGains) -> None:
-    """Reject wrongly sized, non-finite or non-positive gains (``K_s`` may be 0).
-
-    Raises
-    ------
-    CoopModelError
-        Listing every bad entry.
-    """
-    problems = []
-    for name, n, allow0 in (("Ke", 2, False), ("K", 2, False), ("Ks", 2, True)):
-        v = getattr(gains, name)
-        if len(v) != n:
-            problems.append(f"{name}: expected {n} diagonal entries, got {len(v)}")
-        elif not all(math.isfinite(x) and (x >= 0 if allow0 else x > 0) for x in v):
-            problems.append(f"{name}: expected entries {'>=' if allow0 else '>'} 0, got {list(v)}")
-    for name in ("k_lambda", "boundary", "Gamma", "Q", "U"):
-        v = getattr(gains, name)
-        if not (math.isfinite(v) and v > 0):
-            problems.append(f"{name}: expected > 0, got {v!r}")
-    if problems:
-        raise CoopModelError("invalid RBF controller gains: " + "; ".join(problems))
+    """Reject wrongly sized, non-finite or non-positive gains (``K_s`` may be 0): a
+    :class:`CoopModelError` lists every bad entry (:func:`check_gain_entries`)."""
+    check_gain_entries(gains, (("Ke", 2, False), ("K", 2, False), ("Ks", 2, True)),
+                       ("k_lambda", "boundary", "Gamma", "Q", "U"), what="RBF controller gains")
 
 
 # --------------------------------------------------------------------------- control
@@ -374,17 +356,9 @@ def rbf_control(q1: Vec, qd1: Vec, q1_d: Vec, qd1_d: Vec, qdd1_d: Vec, weights: 
     """
     th1, th2 = float(q1[0]), float(q1[1])
     w1, w2 = float(qd1[0]), float(qd1[1])
-    ke1, ke2 = gains.Ke
-    e1, e2 = q1_d[0] - th1, q1_d[1] - th2
-    ed1, ed2 = qd1_d[0] - w1, qd1_d[1] - w2
-    v1, v2 = qd1_d[0] + ke1 * e1, qd1_d[1] + ke2 * e2          # q_r'  (32)
-    a1, a2 = qdd1_d[0] + ke1 * ed1, qdd1_d[1] + ke2 * ed2      # q_r''
-    r1, r2 = ed1 + ke1 * e1, ed2 + ke2 * e2                    # r     (31)
+    e1, e2, ed1, ed2, v1, v2, a1, a2, r1, r2 = tracking_errors(th1, th2, w1, w2, q1_d, qd1_d, qdd1_d, gains.Ke)
     # kinematics of section 4: third row of L; J^1T n_c = [l1, l2, -1] / sqrt(2)
-    d1, d2 = geometry.d1, geometry.d2
-    s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
-    l2 = -d2 * (s12 + c12)
-    l1 = -d1 * (math.sin(th1) + math.cos(th1)) + l2
+    l1, l2, *_ = ell(th1, th2, geometry.d1, geometry.d2)
     # networks (78)-(80): M and G share xi (one product), C uses zeta
     lq, lz = net.sizes
     xi = net.q.basis((th1, th2))

@@ -76,6 +76,18 @@ def joint_trajectory(y: float, z: float, dy: float, dz: float, ddy: float, ddz: 
         raise ModelDomainError(
             f"point (y, z) = ({y:.6g}, {z:.6g}) m is at a singular configuration "
             f"(det J = {det:.3g} m^2, elbow angle {phi2:.6g} rad)")
+    return (phi1, phi2) + joint_rates(phi1, phi2, ((a, b), (c, d)), det, dy, dz, ddy, ddz, l1, l2)
+
+
+def joint_rates(phi1: float, phi2: float, jac: tuple, det: float, dy: float, dz: float, ddy: float,
+                ddz: float, l1: float, l2: float) -> tuple:
+    """Joint rates and accelerations of a tip motion at a regular configuration.
+
+    ``φ̇ = J⁻¹ (ẏ, ż)``, ``φ̈ = J⁻¹ ((ÿ, z̈) − J̇ φ̇)`` with ``jac`` = J at (φ1, φ2) (rad)
+    and ``det`` = det J (m², nonzero); pure arithmetic, so :mod:`vectorised` runs this very
+    code on arrays. Returns ``(dphi1, dphi2, ddphi1, ddphi2)`` (rad/s, rad/s²).
+    """
+    (a, b), (c, d) = jac
     dphi1 = (d * dy - b * dz) / det
     dphi2 = (a * dz - c * dy) / det
     # J̇ φ̇, from differentiating the Jacobian entries
@@ -86,9 +98,7 @@ def joint_trajectory(y: float, z: float, dy: float, dz: float, ddy: float, ddz: 
     jd_z = -l1 * s1 * dphi1 * dphi1 - l2 * s12 * w12 * w12
     ry = ddy - jd_y
     rz = ddz - jd_z
-    ddphi1 = (d * ry - b * rz) / det
-    ddphi2 = (a * rz - c * ry) / det
-    return phi1, phi2, dphi1, dphi2, ddphi1, ddphi2
+    return dphi1, dphi2, (d * ry - b * rz) / det, (a * rz - c * ry) / det
 
 
 def ellipse(t: float, y0: float, z0: float, a: float, b: float, theta: float,

@@ -68,7 +68,8 @@ def base_parameters(a: ArmParameters) -> tuple:
             (a.m2 * lc2 + a.m_b * l2) * l1)
 
 
-def _sign(x: float) -> float:
+def sign(x: float) -> float:
+    """-1.0, 0.0 or 1.0: the sign of ``x`` (0.0 for ±0 and nan)."""
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
@@ -91,11 +92,10 @@ def mass_and_bias(phi1: float, phi2: float, dphi1: float, dphi2: float, p: tuple
     a24 = (p9 + p10) * c12
     a14 = (p7 + p8) * c1 + a24
     fv1, fv2, fc1, fc2 = friction
-    # _sign(dphi) written inline (this runs five times per plant step)
-    sg1 = 1.0 if dphi1 > 0.0 else (-1.0 if dphi1 < 0.0 else 0.0)
-    sg2 = 1.0 if dphi2 > 0.0 else (-1.0 if dphi2 < 0.0 else 0.0)
-    q1 = -a13 * (2.0 * dphi1 + dphi2) * dphi2 + a14 * g + fv1 * dphi1 + fc1 * sg1
-    q2 = a13 * dphi1 * dphi1 + a24 * g + fv2 * dphi2 + fc2 * sg2
+    # sign() a call, not inline, so vectorised.py runs this very code with numpy's sign
+    # (measured: 3.5 % of this function, 0.02 us per call)
+    q1 = -a13 * (2.0 * dphi1 + dphi2) * dphi2 + a14 * g + fv1 * dphi1 + fc1 * sign(dphi1)
+    q2 = a13 * dphi1 * dphi1 + a24 * g + fv2 * dphi2 + fc2 * sign(dphi2)
     return a11, a12, a22, q1, q2
 
 
@@ -218,8 +218,8 @@ def regressor_rows(phi1: float, phi2: float, dphi1: float, dphi2: float,
     # m2: p3 lc2^2, p5 l1^2, p8 l1, p9 lc2, p11 lc2 l1
     w1_m2 = lc2 * lc2 * s + l1 * l1 * dd1 + l1 * gc1 + lc2 * gc12 + lc2 * l1 * cor1
     w2_m2 = lc2 * lc2 * s + lc2 * gc12 + lc2 * l1 * cor2
-    sg1 = _sign(dphi1)
-    sg2 = _sign(dphi2)
+    sg1 = sign(dphi1)
+    sg2 = sign(dphi2)
     row1 = (w1_ma, w1_mb, w1_m1, w1_m2, dd1, s, dphi1, 0.0, sg1, 0.0)
     row2 = (w2_ma, w2_mb, 0.0, w2_m2, 0.0, s, 0.0, dphi2, 0.0, sg2)
     return row1, row2

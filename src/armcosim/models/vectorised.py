@@ -2,11 +2,13 @@
 
 The scalar functions in :mod:`kinematics`, :mod:`tlrm` and :mod:`adaptive` run on Python
 floats with :mod:`math` (they run inside the FMUs at every step). Where one of them is pure
-arithmetic it is reused here unchanged, with :mod:`numpy` standing in for :mod:`math`
-(:func:`ellipse`, :func:`jacobian`, :func:`forward_kinematics` are those very functions,
-re-bound); the functions with branches (clipping, sign, singularity checks, saturation) are
-written out with numpy's element-wise forms and checked against the scalar ones in
-``tests/unit/test_vectorised.py``. :func:`adaptive.lumped_parameters`,
+arithmetic it is reused here unchanged, with :mod:`numpy` standing in for :mod:`math` and
+for the helpers it calls (:func:`ellipse`, :func:`jacobian`, :func:`forward_kinematics`,
+:func:`joint_rates`, :func:`mass_and_bias` with numpy's ``sign``, :func:`computed_torque`
+are those very functions, re-bound): one text of each equation. Only the branches
+(the reach and singularity checks, which name the first bad time here, clipping and
+saturation) are written out with numpy's element-wise forms, checked against the scalar ones
+in ``tests/unit/test_reference_fast.py``. :func:`adaptive.lumped_parameters`,
 :func:`gains.tracking_norm` and :func:`adaptive.estimation_norm` take arrays as they are.
 
 numpy's ``cos``/``sin``/``arccos``/``arctan2`` may differ from libm's by an ulp, so these agree
@@ -18,16 +20,17 @@ import types
 
 import numpy as np
 
-from . import kinematics
+from . import adaptive, kinematics, tlrm
 from ._errors import ModelDomainError
 
 _NUMPY_MATH = types.SimpleNamespace(cos=np.cos, sin=np.sin, sqrt=np.sqrt, exp=np.exp,
                                     acos=np.arccos, atan2=np.arctan2, hypot=np.hypot)
 
 
-def _with_numpy(f):
-    """``f`` with ``math`` resolved to numpy's element-wise functions (same code object)."""
-    g = types.FunctionType(f.__code__, {**f.__globals__, "math": _NUMPY_MATH}, f.__name__,
+def _with_numpy(f, **names):
+    """``f`` with ``math`` resolved to numpy's element-wise functions (same code object), and
+    the global ``names`` it calls re-bound to their array versions."""
+    g = types.FunctionType(f.__code__, {**f.__globals__, "math": _NUMPY_MATH, **names}, f.__name__,
                            f.__defaults__, f.__closure__)
     g.__doc__ = f.__doc__
     return g
@@ -36,6 +39,7 @@ def _with_numpy(f):
 ellipse = _with_numpy(kinematics.ellipse)
 jacobian = _with_numpy(kinematics.jacobian)
 forward_kinematics = _with_numpy(kinematics.forward_kinematics)
+joint_rates = _with_numpy(kinematics.joint_rates)
 
 
 def _first(mask, t) -> float:
@@ -61,21 +65,13 @@ def joint_trajectory(y, z, dy, dz, ddy, ddz, l1, l2, elbow=1, *, t=None, min_abs
         phi1 = alpha - chi
     else:
         phi1, phi2 = alpha + chi, -phi2
-    (a, b), (c, d) = jacobian(phi1, phi2, l1, l2)
+    jac = jacobian(phi1, phi2, l1, l2)
+    (a, b), (c, d) = jac
     det = a * d - b * c
     if np.any(np.abs(det) < min_abs_det):
         at = "" if t is None else f"at t = {_first(np.abs(det) < min_abs_det, t):.6g} s: "
         raise ModelDomainError(f"{at}the path passes a singular configuration (|det J| < {min_abs_det:g} m^2)")
-    dphi1 = (d * dy - b * dz) / det
-    dphi2 = (a * dz - c * dy) / det
-    s1, c1 = np.sin(phi1), np.cos(phi1)
-    s12, c12 = np.sin(phi1 + phi2), np.cos(phi1 + phi2)
-    w12 = dphi1 + dphi2
-    jd_y = -l1 * c1 * dphi1 * dphi1 - l2 * c12 * w12 * w12
-    jd_z = -l1 * s1 * dphi1 * dphi1 - l2 * s12 * w12 * w12
-    ry = ddy - jd_y
-    rz = ddz - jd_z
-    return phi1, phi2, dphi1, dphi2, (d * ry - b * rz) / det, (a * rz - c * ry) / det
+    return (phi1, phi2) + joint_rates(phi1, phi2, jac, det, dy, dz, ddy, ddz, l1, l2)
 
 
 def ellipse_joint_trajectory(t, y0, z0, a, b, theta, omega, l1, l2, elbow=1) -> tuple:
@@ -84,23 +80,8 @@ def ellipse_joint_trajectory(t, y0, z0, a, b, theta, omega, l1, l2, elbow=1) -> 
     return joint_trajectory(y, z, dy, dz, ddy, ddz, l1, l2, elbow, t=t) + (y, z)
 
 
-def mass_and_bias(phi1, phi2, dphi1, dphi2, p, g, friction=(0.0, 0.0, 0.0, 0.0)) -> tuple:
-    """:func:`tlrm.mass_and_bias` over arrays."""
-    c2 = np.cos(phi2)
-    s2 = np.sin(phi2)
-    c1 = np.cos(phi1)
-    c12 = np.cos(phi1 + phi2)
-    p1, p2, p3, p4, p5, p6, p7, p8, p9, p10, p11 = p
-    a22 = p3 + p4 + p6
-    a12 = a22 + p11 * c2
-    a11 = p1 + p2 + p5 + a22 + 2.0 * p11 * c2
-    a13 = p11 * s2
-    a24 = (p9 + p10) * c12
-    a14 = (p7 + p8) * c1 + a24
-    fv1, fv2, fc1, fc2 = friction
-    q1 = -a13 * (2.0 * dphi1 + dphi2) * dphi2 + a14 * g + fv1 * dphi1 + fc1 * np.sign(dphi1)
-    q2 = a13 * dphi1 * dphi1 + a24 * g + fv2 * dphi2 + fc2 * np.sign(dphi2)
-    return a11, a12, a22, q1, q2
+#: :func:`tlrm.mass_and_bias` over arrays: its code, with ``sign`` numpy's.
+mass_and_bias = _with_numpy(tlrm.mass_and_bias, sign=np.sign)
 
 
 def forward_dynamics(phi1, phi2, dphi1, dphi2, tau1, tau2, p, g,
@@ -115,16 +96,9 @@ def forward_dynamics(phi1, phi2, dphi1, dphi2, tau1, tau2, p, g,
     return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
 
 
-def computed_torque(phi1, phi2, dphi1, dphi2, e1, e2, de1, de2, ddphi_d1, ddphi_d2, kp, kv,
-                    theta, geometry, g) -> tuple:
-    """:func:`adaptive.computed_torque` over arrays (``theta`` entries arrays or floats)."""
-    from .adaptive import lumped_parameters
-    p_hat = lumped_parameters(geometry[0], geometry[1], geometry[2], geometry[3], theta)
-    m11, m12, m22, q1, q2 = mass_and_bias(phi1, phi2, dphi1, dphi2, p_hat, g,
-                                          (theta[6], theta[7], theta[8], theta[9]))
-    a1 = ddphi_d1 + kv[0] * de1 + kp[0] * e1
-    a2 = ddphi_d2 + kv[1] * de2 + kp[1] * e2
-    return m11 * a1 + m12 * a2 + q1, m12 * a1 + m22 * a2 + q2, m11, m12, m22
+#: :func:`adaptive.computed_torque` over arrays (``theta`` entries arrays or floats): its code,
+#: calling :func:`mass_and_bias` above.
+computed_torque = _with_numpy(adaptive.computed_torque, mass_and_bias=mass_and_bias)
 
 
 def gamma_at(t, gamma0, r1, alpha, gamma_max):

@@ -16,20 +16,18 @@ Oracles and tolerances
 """
 from __future__ import annotations
 
-import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
 
 from armcosim import run_scenario
 from armcosim.models import coop
 from armcosim.models.coop_trajectory import desired_joint_trajectory
 from armcosim.papers.ge2000.reference import reference_ge, sampled_reference_ge
+from armcosim.papers.ge2000.setup import ge_inputs
 
 SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "ge_model_based.toml"
 NAMES = ("CoopArmsPlant", "CoopTrajectory", "CoopAdaptiveController")
@@ -37,6 +35,13 @@ NAMES = ("CoopArmsPlant", "CoopTrajectory", "CoopAdaptiveController")
 
 def _cosim(stop=None, step=None, set=None):
     return run_scenario(SCENARIO, stop=stop, step=step, set=set, progress=False).data
+
+
+def _inputs(**kw):
+    """The references' inputs read from the scenario the co-simulation runs (the same numbers)."""
+    g = ge_inputs(SCENARIO, **kw)
+    assert g.controller == "model-based"
+    return g
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +56,9 @@ def test_full_scenario_matches_references(full_run):
     T = float(d["time"][-1])
     assert T == pytest.approx(12.566, abs=1e-12)
     # the exact sampled-data loop: rounding only (1e-10 on O(1) values after 12566 steps)
-    s = sampled_reference_ge(step=1e-3, t_end=T, output_every=10)
+    g = _inputs()
+    assert g.t_end == T and g.step == 1e-3
+    s = sampled_reference_ge(step=g.step, t_end=g.t_end, output_every=10, n_substeps=g.n_substeps, **g.kwargs)
     sub = d[::10]
     assert len(sub) == len(s)
     for a, b in (("plant.theta[1]", "theta1"), ("plant.theta[2]", "theta2"),
@@ -59,7 +66,7 @@ def test_full_scenario_matches_references(full_run):
                  ("controller.p_hat[2]", "p_hat2"), ("controller.V", "V"), ("controller.f2", "f2")):
         assert np.max(np.abs(sub[a] - s[b])) < 1e-10, a
     # the continuous closed loop: O(h) co-simulation error, tolerances in the module docstring
-    ref = reference_ge(t_end=T, dt_output=0.01)[:len(sub)]
+    ref = reference_ge(t_end=T, dt_output=0.01, **g.kwargs)[:len(sub)]
     np.testing.assert_allclose(sub["time"], ref["time"], atol=1e-12)
     for a, b, tol in (("plant.theta[1]", "theta1", 5e-5), ("plant.theta[2]", "theta2", 5e-5),
                       ("plant.x", "x", 2e-5), ("plant.lambda", "lambda", 1.5e-2),
@@ -94,7 +101,7 @@ def test_cosimulation_error_is_first_order_in_the_step(fmu_dir):
     ratio within 2 +- 0.3 for theta and lambda over 1 s.  The largest one-step increase
     of V is O(h^2): ratio 4 +- 1."""
     T = 1.0
-    ref = reference_ge(t_end=T, dt_output=0.02)
+    ref = reference_ge(t_end=T, dt_output=0.02, **_inputs().kwargs)
     errs, dV = [], []
     for h in (2e-3, 1e-3):
         d = _cosim(stop=T, step=h)
@@ -112,60 +119,15 @@ def test_physical_parameter_set(fmu_dir):
     """The physical P as a scenario choice: 1 s against the sampled reference (rounding)."""
     P = coop.physical_P().tolist()
     d = _cosim(stop=1.0, set={"plant.use_paper_P": False, "controller.p_true": P})
-    s = sampled_reference_ge(step=1e-3, t_end=1.0, parameter_set="physical")
+    kw = _inputs().kwargs
+    assert kw.pop("parameter_set") == "paper"
+    s = sampled_reference_ge(step=1e-3, t_end=1.0, parameter_set="physical", **kw)
     assert np.max(np.abs(d["plant.theta[1]"] - s["theta1"])) < 1e-10
     assert np.max(np.abs(d["controller.V"] - s["V"])) < 1e-12
 
 
 # ------------------------------------------------------------------ single FMUs (fmpy C API)
-class _Driver:
-    def __init__(self, path: Path, name: str):
-        import fmpy.fmi2 as F
-        self.md = read_model_description(str(path))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.types = {v.name: v.type for v in self.md.modelVariables}
-        self.messages = []
-
-        def logger(env, inst, status, cat, msg):
-            self.messages.append(msg.decode())
-        cb = F.fmi2CallbackFunctions()
-        cb.logger = F.fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = F.fmi2CallbackAllocateMemoryTYPE(F.calloc)
-        cb.freeMemory = F.fmi2CallbackFreeMemoryTYPE(F.free)
-        self._cb = cb
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path)),
-                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate(loggingOn=True, callbacks=cb)
-        self.fmu.setupExperiment(startTime=0.0, stopTime=12.566)
-        self.fmu.enterInitializationMode()
-
-    def set(self, mapping):
-        for name, value in mapping.items():
-            {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
-             "Boolean": self.fmu.setBoolean}[self.types[name]]([self.vr[name]], [value])
-
-    def get(self, *names):
-        return self.fmu.getReal([self.vr[n] for n in names])
-
-    def free(self):
-        # pythonfmu 0.7 releases a slave's Python objects when an exception escapes it and
-        # again in fmi2FreeInstance: freeing such an instance corrupts memory and crashes the
-        # process later. Leak it instead (as the master does).
-        if not getattr(self, "poisoned", False):
-            self.fmu.freeInstance()
-
-
-@pytest.fixture
-def driver(fmu_dir):
-    made = []
-
-    def make(name):
-        d = _Driver(fmu_dir / f"{name}.fmu", f"{name}_{len(made)}")
-        made.append(d)
-        return d
-    yield make
-    for d in made:
-        d.free()
+# (the ``driver`` fixture is tests/conftest.py's: one instance through fmpy's FMI 2.0 C API)
 
 
 @pytest.mark.fmu
@@ -188,14 +150,21 @@ def test_plant_feedthrough_declared(fmu_dir):
 
 
 @pytest.mark.fmu
-def test_plant_rejects_inconsistent_initial_state(driver):
-    d = driver("CoopArmsPlant")
-    d.set({"x0": 0.2})
+@pytest.mark.parametrize("model, setting, expected", [
+    # the plant: an initial state off the constraint, with the value it requires
+    ("CoopArmsPlant", {"x0": 0.2}, ("off the constraint (101)", "requires x = 0.1536572918")),
+    # the trajectory: an unreachable path, with where
+    ("CoopTrajectory", {"b": 0.7}, ("t = ", "(x_c, y_c)", "reach is [0, 0.6] m")),
+    ("CoopAdaptiveController", {"Gamma[3]": -1.0}, ("Gamma: expected entries > 0",)),
+])
+def test_initialisation_refuses_bad_parameters_saying_why(driver, model, setting, expected):
+    d = driver(model, stop=12.566)
+    d.set(setting)
     d.poisoned = True
     with pytest.raises(FMICallException):
         d.fmu.exitInitializationMode()
     text = " ".join(d.messages)
-    assert "off the constraint (101)" in text and "requires x = 0.1536572918" in text, text
+    assert all(e in text for e in expected), text
 
 
 @pytest.mark.fmu
@@ -203,7 +172,7 @@ def test_plant_outputs_match_the_model(driver):
     """Adapter test: outputs at a state and input equal the model functions the FMU wraps
     (1e-14: same code path). It cannot find an equation error; tests/ge/test_coop_models.py
     checks the equations against the textbook arm, energy and a KKT solve."""
-    d = driver("CoopArmsPlant")
+    d = driver("CoopArmsPlant", stop=12.566)
     d.fmu.exitInitializationMode()
     tau = {"tau[1]": 1.1, "tau[2]": 0.4, "f2": 0.9}
     d.set(tau)
@@ -211,27 +180,6 @@ def test_plant_outputs_match_the_model(driver):
     a1, a2, lam = coop.constrained_dynamics(des.q, des.qd, (1.1, 0.4, 0.9), coop.paper_P())
     got = d.get("ddtheta[1]", "ddtheta[2]", "lambda", "x", "phi")
     np.testing.assert_allclose(got, [a1, a2, lam, des.x, 0.0], atol=1e-14)
-
-
-@pytest.mark.fmu
-def test_trajectory_rejects_unreachable_path_with_where(driver):
-    d = driver("CoopTrajectory")
-    d.set({"b": 0.7})
-    d.poisoned = True
-    with pytest.raises(FMICallException):
-        d.fmu.exitInitializationMode()
-    text = " ".join(d.messages)
-    assert "t = " in text and "(x_c, y_c)" in text and "reach is [0, 0.6] m" in text, text
-
-
-@pytest.mark.fmu
-def test_controller_rejects_bad_gains(driver):
-    d = driver("CoopAdaptiveController")
-    d.set({"Gamma[3]": -1.0})
-    d.poisoned = True
-    with pytest.raises(FMICallException):
-        d.fmu.exitInitializationMode()
-    assert "Gamma: expected entries > 0" in " ".join(d.messages)
 
 
 @pytest.mark.fmu

@@ -22,8 +22,9 @@ import numpy as np
 import pytest
 
 from armcosim import run_scenario
-from armcosim.papers.ge2000.reference_rbf import (GE_RBF_T_END, reference_ge_rbf, run_summary,
+from armcosim.papers.ge2000.reference_rbf import (GE_RBF_T_END, rbf_setup, reference_ge_rbf, run_summary,
                                        sampled_reference_ge_rbf)
+from armcosim.papers.ge2000.setup import ge_inputs
 
 pytestmark = pytest.mark.integration
 
@@ -45,6 +46,14 @@ def run(fmu_dir):
     return run_scenario(RBF, progress=False)
 
 
+@pytest.fixture(scope="module")
+def setup(fmu_dir):
+    """The references' inputs read from the scenario the co-simulation runs (the same numbers)."""
+    g = ge_inputs(RBF)
+    assert g.controller == "rbf" and g.step == 1e-3 and g.n_substeps == 1
+    return rbf_setup(**g.kwargs)
+
+
 def test_scenario_differs_from_the_model_based_one_only_in_the_controller():
     """The swap is one ``fmu = "..."`` line plus the controller's own parameter table (the
     two laws have different parameters); plant, trajectory, wiring and experiment are equal."""
@@ -59,9 +68,9 @@ def test_scenario_differs_from_the_model_based_one_only_in_the_controller():
     assert a == b
 
 
-def test_matches_the_sampled_reference_to_rounding(run):
+def test_matches_the_sampled_reference_to_rounding(run, setup):
     d = run.data
-    s = sampled_reference_ge_rbf(step=1e-3, t_end=float(d["time"][-1]), output_every=10)
+    s = sampled_reference_ge_rbf(step=1e-3, t_end=float(d["time"][-1]), output_every=10, setup=setup)
     sub = d[::10]
     assert len(sub) == len(s)
     np.testing.assert_array_equal(sub["time"], s["time"])
@@ -72,10 +81,10 @@ def test_matches_the_sampled_reference_to_rounding(run):
     assert np.max(np.abs(sub["controller.force_integral"] - 15.0 * s["z"])) < 1e-10
 
 
-def test_matches_the_continuous_reference_to_O_h(run):
+def test_matches_the_continuous_reference_to_O_h(run, setup):
     d = run.data
     sub = d[::10]
-    ref = reference_ge_rbf(t_end=GE_RBF_T_END, dt_output=0.01, rtol=1e-9, atol=1e-11)[:len(sub)]
+    ref = reference_ge_rbf(t_end=GE_RBF_T_END, dt_output=0.01, rtol=1e-9, atol=1e-11, setup=setup)[:len(sub)]
     np.testing.assert_allclose(sub["time"], ref["time"], atol=1e-12)
     for field, tol in (("theta1", 4e-5), ("theta2", 4e-5), ("x", 2e-5), ("lambda", 2.5e-2),
                        ("tau1", 3.5e-2), ("G_hat_norm", 3.5e-2), ("M_hat_norm", 5e-3)):

@@ -23,12 +23,16 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ...models import adaptive, gains, kinematics, tlrm
-from ...scenario import Scenario, load_scenario
+from ...scenario import Scenario
+from ..values import role_values, scenario_of
 
 PLANT_MODEL = "TwoLinkArm"
 TRAJECTORY_MODEL = "EllipseTrajectory"
 CONTROLLER_MODEL = "AdaptiveComputedTorque"
 _N = len(tlrm.LINEAR_PARAMETERS)
+#: Role of each model (the hand-written C twins in fmus/c/: the same interface and equations).
+ROLES = {PLANT_MODEL: "plant", TRAJECTORY_MODEL: "trajectory", CONTROLLER_MODEL: "controller",
+         PLANT_MODEL + "C": "plant", TRAJECTORY_MODEL + "C": "trajectory", CONTROLLER_MODEL + "C": "controller"}
 
 
 @dataclass
@@ -43,28 +47,6 @@ class FotouhiSetup:
     step: float
     events: list = field(default_factory=list)        # (time, role, variable, value)
     names: dict = field(default_factory=dict)         # role -> instance name
-
-
-def _start_values(fmu_path: Path) -> tuple[dict, str]:
-    """The parameters' start values of an FMU's modelDescription, and its model name."""
-    from fmpy import read_model_description
-    md = read_model_description(str(fmu_path))
-    out = {}
-    for v in md.modelVariables:
-        if v.causality == "parameter" and v.start is not None:
-            out[v.name] = {"Real": float, "Integer": int, "Boolean": lambda s: str(s).lower() in ("true", "1")}[v.type](v.start)
-    return out, md.modelName
-
-
-def _names(variable: str, known) -> list[str]:
-    """The scalar variables a setting of ``variable`` sets: a vector's base name given one
-    value (``kp = 5``) sets every element, as :func:`armcosim.master.resolve` does."""
-    if variable in known or f"{variable}[1]" not in known:
-        return [variable]
-    n = 1
-    while f"{variable}[{n + 1}]" in known:
-        n += 1
-    return [f"{variable}[{i}]" for i in range(1, n + 1)]
 
 
 def load_setup(scenario: str | Path | Scenario, *, fmu_path: str | Path | None = None,
@@ -94,38 +76,11 @@ def load_setup(scenario: str | Path | Scenario, *, fmu_path: str | Path | None =
     ValueError
         A component that is not a plant, trajectory or controller of this loop.
     """
-    if isinstance(scenario, Scenario):
-        if fmu_path is not None or stop is not None or step is not None:
-            raise TypeError("load_setup: fmu_path, stop and step apply to a scenario file; "
-                            "a Scenario carries its own (Scenario.with_experiment)")
-    else:
-        scenario = load_scenario(scenario, stop=stop, step=step, fmu_path=fmu_path)
-    roles = {}
-    values = {}
-    for comp in scenario.components:
-        defaults, model = _start_values(comp.fmu_path)
-        role = {PLANT_MODEL: "plant", TRAJECTORY_MODEL: "trajectory", CONTROLLER_MODEL: "controller",
-                # the hand-written C twins (fmus/c/): the same interface and equations
-                PLANT_MODEL + "C": "plant", TRAJECTORY_MODEL + "C": "trajectory",
-                CONTROLLER_MODEL + "C": "controller"}.get(model)
-        if role is None:
-            raise ValueError(f"{scenario.path}: component {comp.name} ({model}) is not part of the Fotouhi system")
-        known = set(defaults)
-        for s in comp.parameters:
-            for name in _names(s.variable, known):
-                defaults[name] = s.value
-        roles[role] = comp.name
-        values[role] = defaults
-    inverse = {v: k for k, v in roles.items()}
-    events = []
-    for ev in scenario.events:                       # sorted by time, file order for equal times
-        for s in ev.settings:
-            role = inverse[s.component]
-            for name in _names(s.variable, values[role]):
-                events.append((float(ev.time), role, name, float(s.value)))
-    exp = scenario.experiment
-    return FotouhiSetup(values["plant"], values["trajectory"], values["controller"],
-                        float(exp.start), float(exp.stop), float(exp.step), events, roles)
+    rv = role_values(scenario_of(scenario, fmu_path=fmu_path, stop=stop, step=step), ROLES, what="Fotouhi")
+    exp = rv.scenario.experiment
+    return FotouhiSetup(rv.values["plant"], rv.values["trajectory"], rv.values["controller"],
+                        float(exp.start), float(exp.stop), float(exp.step),
+                        [(t, role, var, float(value)) for t, role, var, value in rv.events], rv.names)
 
 
 class ClosedLoop:
@@ -201,30 +156,12 @@ def simulate(setup: FotouhiSetup, *, rtol: float = 1e-10, atol: float = 1e-12,
     loop = ClosedLoop(setup)
     n = int(round((setup.stop - setup.start) / setup.step))
     grid = setup.start + setup.step * np.arange(n + 1)
-    C = setup.controller
     P = setup.plant
     y = [P["phi0[1]"], P["phi0[2]"], P["dphi0[1]"], P["dphi0[2]"]] + [loop.known[i] for i in loop.est]
     segments = []          # (t_from, t_to, dense solution, loop parameters snapshot)
     resets = []
     t = setup.start
     pending = list(setup.events)
-    est = loop.est
-
-    def make_events():
-        evs = []
-        for k, i in enumerate(est):
-            lo = loop.low[i] - loop.delta
-            hi = loop.high[i] + loop.delta
-
-            def below(tt, yy, k=k, lo=lo):
-                return yy[4 + k] - lo
-            below.terminal, below.direction = True, -1
-
-            def above(tt, yy, k=k, hi=hi):
-                return yy[4 + k] - hi
-            above.terminal, above.direction = True, 1
-            evs += [below, above]
-        return evs
 
     while t < setup.stop - 1e-12:
         while pending and pending[0][0] <= t + 1e-12:
@@ -233,30 +170,55 @@ def simulate(setup: FotouhiSetup, *, rtol: float = 1e-10, atol: float = 1e-12,
             loop.refresh()
         t_end = min(pending[0][0], setup.stop) if pending else setup.stop
         sol = solve_ivp(loop.rhs, (t, t_end), y, method=method, rtol=rtol, atol=atol,
-                        dense_output=True, events=make_events() or None)
+                        dense_output=True, events=reset_events(loop) or None)
         if sol.status < 0:
             raise RuntimeError(f"reference integration failed at t = {sol.t[-1]}: {sol.message}")
         segments.append((t, sol.t[-1], sol.sol, _snapshot(setup)))
         y = list(sol.y[:, -1])
         t = float(sol.t[-1])
         if sol.status == 1:                        # a reset event
-            n_before = len(resets)
-            for k, i in enumerate(est):
-                if y[4 + k] <= loop.low[i] - loop.delta + 1e-9:
-                    y[4 + k] = loop.low[i]
-                    resets.append((t, i + 1, loop.low[i]))
-                elif y[4 + k] >= loop.high[i] + loop.delta - 1e-9:
-                    y[4 + k] = loop.high[i]
-                    resets.append((t, i + 1, loop.high[i]))
-            # with delta = 0 the reset target lies on the reset threshold: an estimate pushed
-            # outwards is reset again at once, forever (Zeno); eq. (13) needs delta > 0
-            if n_before >= 10 and len(resets) > n_before and t - resets[n_before - 10][0] <= 1e-9:
-                _, slot, value = resets[-1]
-                raise RuntimeError(
-                    f"reference: p_hat[{slot}] is reset to {value} again and again at t = {t:.9g} s "
-                    f"(delta = {loop.delta}: the reset value is on the reset threshold); eqs. (13), "
-                    f"(32)-(33) need delta > 0 for the continuous reference")
+            apply_resets(loop, t, y, resets)
     return _sample(grid, segments, setup, resets)
+
+
+def reset_events(loop: ClosedLoop) -> list:
+    """Terminal events of the resets (32)-(33): an estimate crossing ``low - delta`` downwards
+    or ``high + delta`` upwards (state ``y[4 + k]`` is the k-th estimated slot)."""
+    evs = []
+    for k, i in enumerate(loop.est):
+        lo = loop.low[i] - loop.delta
+        hi = loop.high[i] + loop.delta
+
+        def below(tt, yy, k=k, lo=lo):
+            return yy[4 + k] - lo
+        below.terminal, below.direction = True, -1
+
+        def above(tt, yy, k=k, hi=hi):
+            return yy[4 + k] - hi
+        above.terminal, above.direction = True, 1
+        evs += [below, above]
+    return evs
+
+
+def apply_resets(loop: ClosedLoop, t: float, y: list, resets: list) -> None:
+    """At a reset event: reset the estimates beyond their band (in ``y``, in place), append
+    ``(t, slot, value)`` to ``resets``; raise if the resets repeat without time passing."""
+    n_before = len(resets)
+    for k, i in enumerate(loop.est):
+        if y[4 + k] <= loop.low[i] - loop.delta + 1e-9:
+            y[4 + k] = loop.low[i]
+            resets.append((t, i + 1, loop.low[i]))
+        elif y[4 + k] >= loop.high[i] + loop.delta - 1e-9:
+            y[4 + k] = loop.high[i]
+            resets.append((t, i + 1, loop.high[i]))
+    # with delta = 0 the reset target lies on the reset threshold: an estimate pushed
+    # outwards is reset again at once, forever (Zeno); eq. (13) needs delta > 0
+    if n_before >= 10 and len(resets) > n_before and t - resets[n_before - 10][0] <= 1e-9:
+        _, slot, value = resets[-1]
+        raise RuntimeError(
+            f"reference: p_hat[{slot}] is reset to {value} again and again at t = {t:.9g} s "
+            f"(delta = {loop.delta}: the reset value is on the reset threshold); eqs. (13), "
+            f"(32)-(33) need delta > 0 for the continuous reference")
 
 
 def _snapshot(setup):

@@ -96,23 +96,6 @@ class _Loop:
         }
 
 
-def _reset_events(loop: _Loop):
-    evs = []
-    b = loop.base
-    for k, i in enumerate(loop.est):
-        lo, hi = b.low[i] - b.delta, b.high[i] + b.delta
-
-        def below(t, y, k=k, lo=lo):
-            return y[4 + k] - lo
-        below.terminal, below.direction = True, -1
-
-        def above(t, y, k=k, hi=hi):
-            return y[4 + k] - hi
-        above.terminal, above.direction = True, 1
-        evs += [below, above]
-    return evs
-
-
 def simulate(setup: FotouhiSetup, *, rtol: float = 1e-10, atol: float = 1e-12,
              method: str = "DOP853") -> dict:
     """Integrate the closed loop; the same keys as :func:`reference.simulate`."""
@@ -139,29 +122,14 @@ def simulate(setup: FotouhiSetup, *, rtol: float = 1e-10, atol: float = 1e-12,
             changed = False
         t_end = min(pending[0][0], setup.stop) if pending else setup.stop
         sol = solve_ivp(loop.rhs, (t, t_end), y, method=method, rtol=rtol, atol=atol,
-                        dense_output=True, events=_reset_events(loop) or None)
+                        dense_output=True, events=reference.reset_events(loop.base) or None)
         if sol.status < 0:
             raise RuntimeError(f"reference integration failed at t = {sol.t[-1]}: {sol.message}")
         segments.append((t, float(sol.t[-1]), sol.sol, loop))
         y = list(sol.y[:, -1])
         t = float(sol.t[-1])
         if sol.status == 1:
-            b = loop.base
-            n_before = len(resets)
-            for k, i in enumerate(loop.est):
-                if y[4 + k] <= b.low[i] - b.delta + 1e-9:
-                    y[4 + k] = b.low[i]
-                    resets.append((t, i + 1, b.low[i]))
-                elif y[4 + k] >= b.high[i] + b.delta - 1e-9:
-                    y[4 + k] = b.high[i]
-                    resets.append((t, i + 1, b.high[i]))
-            # as reference.simulate: with delta = 0 the reset value is on the threshold (Zeno)
-            if n_before >= 10 and len(resets) > n_before and t - resets[n_before - 10][0] <= 1e-9:
-                _, slot, value = resets[-1]
-                raise RuntimeError(
-                    f"reference: p_hat[{slot}] is reset to {value} again and again at t = {t:.9g} s "
-                    f"(delta = {b.delta}: the reset value is on the reset threshold); eqs. (13), "
-                    f"(32)-(33) need delta > 0 for the continuous reference")
+            reference.apply_resets(loop.base, t, y, resets)
     return _sample(grid, segments, resets)
 
 

@@ -32,26 +32,37 @@ def is_ge(columns) -> bool:
     return all(find_column(columns, s) for s in ("lambda", "lambda_d", "x_d", "tip_xo", "f2"))
 
 
+def _tracking_force_commands(plt, t, data, f, out: Path, title: str, *, what: str, files, numbers,
+                             force_styles, command_styles) -> list[Path]:
+    """The three figures both controllers' sets open with: object and tip tracking, contact
+    force, actuator commands (Ge 2000 figs. 4-6 for the model-based law, 7-9 for the NN law)."""
+    made = []
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    plot_lines(axes[0], t, data, [f("x_d"), f("x")], ["x_d (object, desired)", "x (object)"], ["-", "--"])
+    axes[0].set(ylabel="m", title=f"{title}: object and tip tracking{what} (fig. {numbers[0]})")
+    plot_lines(axes[1], t, data, [f("xco_d"), f("tip_xo")], ["x_co desired (tip on object)", "x_co"], ["-", "--"])
+    axes[1].set(xlabel="time (s)", ylabel="m")
+    made.append(save_figure(fig, out, f"{files[0]}.png"))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    plot_lines(ax, t, data, [f("lambda_d"), f("lambda")], ["lambda_d", "lambda"], force_styles)
+    ax.set(xlabel="time (s)", ylabel="contact force (N)", title=f"{title}: contact force{what} (fig. {numbers[1]})")
+    made.append(save_figure(fig, out, f"{files[1]}.png"))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    plot_lines(ax, t, data, [f("tau[1]"), f("tau[2]"), f("f2")], ["tau1 (N.m)", "tau2 (N.m)", "f2 (N)"],
+               command_styles)
+    ax.set(xlabel="time (s)", ylabel="command", title=f"{title}: actuator commands{what} (fig. {numbers[2]})")
+    made.append(save_figure(fig, out, f"{files[2]}.png"))
+    return made
+
+
 def ge_figures(data, columns, out: Path, title: str, run_dir: Path | None = None) -> list[Path]:
     """Ge, Huang & Lee 2000 figures 4-6 (object and tip tracking, force, commands)."""
     plt = pyplot()
     t = data["time"]
     f = lambda s: find_column(columns, s)
-    made = []
-    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    plot_lines(axes[0], t, data, [f("x_d"), f("x")], ["x_d (object, desired)", "x (object)"], ["-", "--"])
-    axes[0].set(ylabel="m", title=f"{title}: object and tip tracking (fig. 4)")
-    plot_lines(axes[1], t, data, [f("xco_d"), f("tip_xo")], ["x_co desired (tip on object)", "x_co"], ["-", "--"])
-    axes[1].set(xlabel="time (s)", ylabel="m")
-    made.append(save_figure(fig, out, "ge_fig4_tracking.png"))
-    fig, ax = plt.subplots(figsize=(7, 4))
-    plot_lines(ax, t, data, [f("lambda_d"), f("lambda")], ["lambda_d", "lambda"], ["-", "-"])
-    ax.set(xlabel="time (s)", ylabel="contact force (N)", title=f"{title}: contact force (fig. 5)")
-    made.append(save_figure(fig, out, "ge_fig5_force.png"))
-    fig, ax = plt.subplots(figsize=(7, 4))
-    plot_lines(ax, t, data, [f("tau[1]"), f("tau[2]"), f("f2")], ["tau1 (N.m)", "tau2 (N.m)", "f2 (N)"])
-    ax.set(xlabel="time (s)", ylabel="command", title=f"{title}: actuator commands (fig. 6)")
-    made.append(save_figure(fig, out, "ge_fig6_commands.png"))
+    made = _tracking_force_commands(
+        plt, t, data, f, out, title, what="", files=("ge_fig4_tracking", "ge_fig5_force", "ge_fig6_commands"),
+        numbers=(4, 5, 6), force_styles=["-", "-"], command_styles=None)
     fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     plot_lines(axes[0], t, data, [f("e[1]"), f("e[2]")], ["e1", "e2"])
     axes[0].set(ylabel="joint error (rad)", title=f"{title}: joint errors and Lyapunov function")
@@ -86,26 +97,10 @@ def ge_rbf_figures(data: np.ndarray, columns: list[str], out_dir: Path, title: s
     plt = pyplot()
     t = data["time"]
     f = lambda s: find_column(columns, s)  # noqa: E731
-    made = []
-
-    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    plot_lines(axes[0], t, data, [f("x_d"), f("x")], ["x_d (object, desired)", "x (object)"], ["-", "--"])
-    axes[0].set(ylabel="m", title=f"{title}: object and tip tracking, NN control (fig. 7)")
-    plot_lines(axes[1], t, data, [f("xco_d"), f("tip_xo")], ["x_co desired (tip on object)", "x_co"],
-          ["-", "--"])
-    axes[1].set(xlabel="time (s)", ylabel="m")
-    made.append(save_figure(fig, out_dir, "ge_rbf_fig07_tracking.png"))
-
-    fig, ax = plt.subplots(figsize=(7, 4))
-    plot_lines(ax, t, data, [f("lambda_d"), f("lambda")], ["lambda_d", "lambda"], ["-", "--"])
-    ax.set(xlabel="time (s)", ylabel="contact force (N)", title=f"{title}: contact force, NN control (fig. 8)")
-    made.append(save_figure(fig, out_dir, "ge_rbf_fig08_force.png"))
-
-    fig, ax = plt.subplots(figsize=(7, 4))
-    plot_lines(ax, t, data, [f("tau[1]"), f("tau[2]"), f("f2")], ["tau1 (N.m)", "tau2 (N.m)", "f2 (N)"],
-          ["-", "--", "-."])
-    ax.set(xlabel="time (s)", ylabel="command", title=f"{title}: actuator commands, NN control (fig. 9)")
-    made.append(save_figure(fig, out_dir, "ge_rbf_fig09_commands.png"))
+    made = _tracking_force_commands(
+        plt, t, data, f, out_dir, title, what=", NN control",
+        files=("ge_rbf_fig07_tracking", "ge_rbf_fig08_force", "ge_rbf_fig09_commands"), numbers=(7, 8, 9),
+        force_styles=["-", "--"], command_styles=["-", "--", "-."])
 
     for X, unit, no in (("M", "kg.m2", 10), ("C", "kg.m2/s", 11), ("G", "N.m", 12)):
         fig, ax = plt.subplots(figsize=(7, 4))

@@ -218,7 +218,8 @@ def sampled_reference_ge_rbf(*, step: float = 1e-3, t_end: float = GE_RBF_T_END,
     Returns
     -------
     ndarray
-        Structured array with the fields :data:`FIELDS`.
+        One row per kept communication point, the fields :data:`FIELDS` (as
+        :func:`reference_ge_rbf`).
 
     Raises
     ------

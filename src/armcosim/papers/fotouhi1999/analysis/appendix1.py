@@ -53,7 +53,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import nnls
 
-from ....models import adaptive, gains as model_gains, kinematics, tlrm
+from ....models import gains as model_gains, tlrm
 from .gains import as_pair, resolve_psi
 
 __all__ = ["GammaEstimate", "InitialState", "estimate_gamma", "gamma_for_scenario", "initial_state"]

@@ -132,3 +132,61 @@ def run_without_package(fmu_dir, tmp_path):
         assert out.returncode == 0, out.stdout + out.stderr
         assert "self-contained OK" in out.stdout
     return run
+
+
+# ------------------------------------------------------------------ one FMU through fmpy's C API
+class Driver:
+    """One instance of an FMU, variables by name, the FMU logger collected in ``messages``."""
+
+    def __init__(self, path: Path, name: str, unzip: Path, *, stop: float | None = None):
+        import fmpy.fmi2 as F
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+        self.md = read_model_description(str(path))
+        self.var = {v.name: v for v in self.md.modelVariables}
+        self.messages: list[str] = []
+        self.poisoned = False
+
+        def logger(env, inst, status, cat, msg):
+            self.messages.append(msg.decode())
+        cb = F.fmi2CallbackFunctions()
+        cb.logger = F.fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = F.fmi2CallbackAllocateMemoryTYPE(F.calloc)
+        cb.freeMemory = F.fmi2CallbackFreeMemoryTYPE(F.free)
+        self._cb = cb
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path), unzipdir=str(unzip)),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(loggingOn=True, callbacks=cb)
+        self.fmu.setupExperiment(startTime=0.0, stopTime=stop)
+        self.fmu.enterInitializationMode()
+
+    def set(self, mapping: dict) -> None:
+        for name, value in mapping.items():
+            v = self.var[name]
+            {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger,
+             "Boolean": self.fmu.setBoolean}[v.type]([v.valueReference], [value])
+
+    def get(self, *names: str) -> list[float]:
+        return self.fmu.getReal([self.var[n].valueReference for n in names])
+
+    def free(self) -> None:
+        # pythonfmu 0.7 releases a slave's Python objects when an exception escapes it and
+        # again in fmi2FreeInstance, which corrupts memory: such an instance is leaked
+        # (``poisoned``), as the master does
+        if not self.poisoned:
+            self.fmu.freeInstance()
+
+
+@pytest.fixture
+def driver(fmu_dir, tmp_path):
+    """``driver(model, stop=None)``: a :class:`Driver` of ``fmu_dir/model.fmu`` in
+    initialisation mode, freed after the test (unless ``poisoned``)."""
+    made = []
+
+    def make(model: str, *, stop: float | None = None) -> Driver:
+        d = Driver(fmu_dir / f"{model}.fmu", f"{model}_{len(made)}", tmp_path / f"u{len(made)}", stop=stop)
+        made.append(d)
+        return d
+    yield make
+    for d in made:
+        d.free()

@@ -13,24 +13,15 @@ import pytest
 
 from armcosim.master import Execution, Observer, ProgressObserver, check_scenario, run_scenario
 from armcosim.master import fastloop
+from testfmus.scenarios import scenario
 
 pytestmark = pytest.mark.integration
 
 # 3000 points (more than one Execution.CHUNK): a C source feeding a C integrator
-SOURCE_INTEGRATOR = """
-[experiment]
-stop = 3.0
-step = 0.001
-[components.src]
-fmu = "CSource.fmu"
-parameters = { offset = 0.25, slope = -1.5 }
-[components.int]
-fmu = "CIntegrator.fmu"
-parameters = { x0 = 1.0 }
-[[connections]]
-from = "src.y"
-to = "int.u"
-"""
+SOURCE_INTEGRATOR = scenario(stop=3.0, step=0.001,
+                             components={"src": ("CSource.fmu", "offset = 0.25, slope = -1.5"),
+                                         "int": ("CIntegrator.fmu", "x0 = 1.0")},
+                             connections=[("src.y", "int.u")])
 
 
 @pytest.fixture

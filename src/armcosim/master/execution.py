@@ -687,7 +687,26 @@ class Execution:
             ZE = np.zeros_like(E)
             rec_ops = self.record_ops
             fail = self._fail
-            run_ops = self._run_ops
+            spent = self._spent
+            pc = _time.perf_counter
+            comps = self._comps
+
+            def run_ops(ops: Sequence[CompiledOp], t: float) -> None:
+                """The FMI call of each op at time t: status checked, time charged to its component."""
+                t0 = pc()
+                for ci, pre, call, post, label, names, is_step, _keep in ops:
+                    if pre is not None:
+                        pre()
+                    st = call()
+                    if st:
+                        if is_step:
+                            label = f"fmi2DoStep(t={t:.9g}, h={comps[ci].h.value:.9g})"
+                        fail(st, ci, label, names, t)
+                    if post is not None:
+                        post()
+                    t1 = pc()
+                    spent[ci] += t1 - t0
+                    t0 = t1
             tk = self._tk
             watch = tuple((o, max(1, int(o.interval))) for o in observers)
             chunk = self.CHUNK
@@ -714,9 +733,10 @@ class Execution:
                     if str_cols:
                         self._srec.append(self._string_row(t))
                     self._nrec = r + 1
-                for o, i in watch:
-                    if k % i == 0:
-                        o.stepped(k, t, values)
+                if watch:
+                    for o, i in watch:
+                        if k % i == 0:
+                            o.stepped(k, t, values)
 
             # ---- t_0 (its String values were exchanged by the initialisation)
             if 0 in events:
@@ -822,26 +842,6 @@ class Execution:
 
     def _string_column_names(self) -> list[str]:
         return [f"{c}.{v}" for c, v in self.system.string_columns]
-
-    def _run_ops(self, ops: Sequence[CompiledOp], t: float) -> None:
-        """Make the FMI call of each op at time ``t``: status checked, time charged to its component."""
-        pc = _time.perf_counter
-        spent = self._spent
-        fail = self._fail
-        t0 = pc()
-        for ci, pre, call, post, label, names, is_step, _keep in ops:
-            if pre is not None:
-                pre()
-            st = call()
-            if st:
-                if is_step:
-                    label = f"fmi2DoStep(t={t:.9g}, h={self._comps[ci].h.value:.9g})"
-                fail(st, ci, label, names, t)
-            if post is not None:
-                post()
-            t1 = pc()
-            spent[ci] += t1 - t0
-            t0 = t1
 
     def _nonfinite(self, k: int, t: float, every: int, *, extra: bool = False) -> None:
         """Raise StepError for the first non-finite exchanged (or recorded) value; keep its row."""

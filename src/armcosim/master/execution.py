@@ -728,11 +728,11 @@ class Execution:
                             if post is not None:
                                 post()
                         row[1 + nS:] = E
-                        if E.dot(ZE) != 0.0:
-                            self._nonfinite(k, t, every, extra=True)
                     if str_cols:
                         self._srec.append(self._string_row(t))
                     self._nrec = r + 1
+                    if rec_ops and E.dot(ZE) != 0.0:    # the row is kept (as fastloop.c keeps it)
+                        self._nonfinite(k, t, every, extra=True)
                 if watch:
                     for o, i in watch:
                         if k % i == 0:

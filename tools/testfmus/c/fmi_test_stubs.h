@@ -13,6 +13,19 @@
 
 #include <stdlib.h>
 
+/* The FMU state is a malloc'ed copy of the instance's `Data d`, in FMI 2.0 or 3.0: P is the
+ * prefix (fmi2, fmi3), STATE and INSTANCE the two names the versions spell differently. */
+#define FMU_STATE_AS_COPY_OF_DATA(P, STATE, INSTANCE) \
+P##Status P##Get##STATE(P##INSTANCE c, P##STATE *st) { \
+    Data *copy = *st ? (Data *)*st : (Data *)malloc(sizeof(Data)); \
+    if (!copy) return P##Error; \
+    *copy = ((Inst *)c)->d; *st = copy; return P##OK; \
+} \
+P##Status P##Set##STATE(P##INSTANCE c, P##STATE st) { ((Inst *)c)->d = *(Data *)st; return P##OK; } \
+P##Status P##Free##STATE(P##INSTANCE c, P##STATE *st) { free(*st); *st = NULL; return P##OK; }
+#define FMI2_FMU_STATE_AS_COPY_OF_DATA FMU_STATE_AS_COPY_OF_DATA(fmi2, FMUstate, Component)
+#define FMI3_FMU_STATE_AS_COPY_OF_DATA FMU_STATE_AS_COPY_OF_DATA(fmi3, FMUState, Instance)
+
 #ifdef fmi2Functions_h
 /* fmi2GetTypesPlatform, fmi2GetVersion, fmi2SetDebugLogging (accepted, changes nothing) */
 #define FMI2_VERSION_AND_LOGGING \
@@ -32,16 +45,6 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *st) { return fmi2Error; } \
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate st) { return fmi2Error; } \
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *st) { return fmi2Error; }
-
-/* the FMU state is a copy of the instance's `Data d` */
-#define FMI2_FMU_STATE_AS_COPY_OF_DATA \
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *st) { \
-    Data *copy = *st ? (Data *)*st : (Data *)malloc(sizeof(Data)); \
-    if (!copy) return fmi2Error; \
-    *copy = ((Inst *)c)->d; *st = copy; return fmi2OK; \
-} \
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate st) { ((Inst *)c)->d = *(Data *)st; return fmi2OK; } \
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *st) { free(*st); *st = NULL; return fmi2OK; }
 
 /* co-simulation, synchronous steps only: no cancel, no input/output derivatives; of the
  * status queries only fmi2LastSuccessfulTime (= TIME, an expression of `c`), and
@@ -64,16 +67,6 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 #define FMI3_VERSION_AND_LOGGING \
 const char *fmi3GetVersion(void) { return fmi3Version; } \
 fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean on, size_t n, const fmi3String cats[]) { return fmi3OK; }
-
-/* the FMU state is a copy of the instance's `Data d` */
-#define FMI3_FMU_STATE_AS_COPY_OF_DATA \
-fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *st) { \
-    Data *copy = *st ? (Data *)*st : (Data *)malloc(sizeof(Data)); \
-    if (!copy) return fmi3Error; \
-    *copy = ((Inst *)c)->d; *st = copy; return fmi3OK; \
-} \
-fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState st) { ((Inst *)c)->d = *(Data *)st; return fmi3OK; } \
-fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *st) { free(*st); *st = NULL; return fmi3OK; }
 
 /* no clocks, no configuration mode, no variable dependencies at run time, no derivatives,
  * no model partitions (basic FMI 3.0) */

@@ -112,6 +112,35 @@ static int set_real(Data *d, unsigned vr, double x) {
     return 0;
 }
 
+/* Continuous-time mode, the same in FMI 2.0 and 3.0: states x = (h, v), derivatives (v, -g),
+ * event indicator z = h. P is the prefix (fmi2, fmi3); INSTANCE, REAL and DERIVATIVES the names
+ * the versions spell differently. */
+#define BALL_CONTINUOUS_TIME(P, INSTANCE, REAL, DERIVATIVES) \
+P##Status P##EnterContinuousTimeMode(P##INSTANCE c) { return P##OK; } \
+P##Status P##CompletedIntegratorStep(P##INSTANCE c, P##Boolean np, P##Boolean *enter, P##Boolean *term) { \
+    *enter = P##False; *term = P##False; return P##OK; \
+} \
+P##Status P##SetTime(P##INSTANCE c, P##REAL t) { ((Inst *)c)->d.time = t; return P##OK; } \
+P##Status P##SetContinuousStates(P##INSTANCE c, const P##REAL x[], size_t n) { \
+    if (n != 2) return P##Error; \
+    ((Inst *)c)->d.h = x[0]; ((Inst *)c)->d.v = x[1]; return P##OK; \
+} \
+P##Status P##DERIVATIVES(P##INSTANCE c, P##REAL dx[], size_t n) { \
+    if (n != 2) return P##Error; \
+    dx[0] = ((Inst *)c)->d.v; dx[1] = -((Inst *)c)->d.g; return P##OK; \
+} \
+P##Status P##GetEventIndicators(P##INSTANCE c, P##REAL z[], size_t n) { \
+    if (n != 1) return P##Error; \
+    z[0] = ((Inst *)c)->d.h; return P##OK; \
+} \
+P##Status P##GetContinuousStates(P##INSTANCE c, P##REAL x[], size_t n) { \
+    if (n != 2) return P##Error; \
+    x[0] = ((Inst *)c)->d.h; x[1] = ((Inst *)c)->d.v; return P##OK; \
+} \
+P##Status P##GetNominalsOfContinuousStates(P##INSTANCE c, P##REAL x[], size_t n) { \
+    size_t i; for (i = 0; i < n; i++) x[i] = 1.0; return P##OK; \
+}
+
 #ifdef FMI3
 /* ===================================================================== FMI 3.0 */
 FMI3_VERSION_AND_LOGGING
@@ -194,30 +223,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *needUpdate, fmi
     *next = te;
     return fmi3OK;
 }
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { return fmi3OK; }
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean n, fmi3Boolean *enter, fmi3Boolean *term) {
-    *enter = fmi3False; *term = fmi3False; return fmi3OK;
-}
-fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 t) { ((Inst *)c)->d.time = t; return fmi3OK; }
-fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t n) {
-    if (n != 2) return fmi3Error;
-    ((Inst *)c)->d.h = x[0]; ((Inst *)c)->d.v = x[1]; return fmi3OK;
-}
-fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], size_t n) {
-    if (n != 2) return fmi3Error;
-    dx[0] = ((Inst *)c)->d.v; dx[1] = -((Inst *)c)->d.g; return fmi3OK;
-}
-fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t n) {
-    if (n != 1) return fmi3Error;
-    z[0] = ((Inst *)c)->d.h; return fmi3OK;
-}
-fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t n) {
-    if (n != 2) return fmi3Error;
-    x[0] = ((Inst *)c)->d.h; x[1] = ((Inst *)c)->d.v; return fmi3OK;
-}
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t n) {
-    size_t i; for (i = 0; i < n; i++) x[i] = 1.0; return fmi3OK;
-}
+BALL_CONTINUOUS_TIME(fmi3, Instance, Float64, GetContinuousStateDerivatives)
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) { *n = 1; return fmi3OK; }
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) { *n = 2; return fmi3OK; }
 fmi3Status fmi3EnterStepMode(fmi3Instance c) { return fmi3Error; }
@@ -288,28 +294,5 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *ei) {
     ei->nextEventTime = te;
     return fmi2OK;
 }
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { return fmi2OK; }
-fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean np, fmi2Boolean *enter, fmi2Boolean *term) {
-    *enter = fmi2False; *term = fmi2False; return fmi2OK;
-}
-fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { ((Inst *)c)->d.time = t; return fmi2OK; }
-fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n) {
-    if (n != 2) return fmi2Error;
-    ((Inst *)c)->d.h = x[0]; ((Inst *)c)->d.v = x[1]; return fmi2OK;
-}
-fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t n) {
-    if (n != 2) return fmi2Error;
-    dx[0] = ((Inst *)c)->d.v; dx[1] = -((Inst *)c)->d.g; return fmi2OK;
-}
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t n) {
-    if (n != 1) return fmi2Error;
-    z[0] = ((Inst *)c)->d.h; return fmi2OK;
-}
-fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t n) {
-    if (n != 2) return fmi2Error;
-    x[0] = ((Inst *)c)->d.h; x[1] = ((Inst *)c)->d.v; return fmi2OK;
-}
-fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t n) {
-    size_t i; for (i = 0; i < n; i++) x[i] = 1.0; return fmi2OK;
-}
+BALL_CONTINUOUS_TIME(fmi2, Component, Real, GetDerivatives)
 #endif

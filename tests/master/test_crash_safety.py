@@ -27,7 +27,6 @@ import pytest
 
 from armcosim import run_scenario
 from armcosim.cli import main
-from armcosim.errors import StepError
 from armcosim.outputs import DirLock, OutputError, folder_in_use
 from armcosim.results import load, read_results_csv
 from armcosim.signals import Interrupted

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from armcosim.master.fmi import hostenv
-from armcosim.master import Execution, Op, Plan, check_scenario
+from armcosim.master import Execution, Plan, check_scenario
 
 ESTIMATES = ("controller.p_hat[1]", "controller.p_hat[2]")
 

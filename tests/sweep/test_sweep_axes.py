@@ -247,3 +247,19 @@ def test_user_metrics_on_dask_take_any_callable(fmu_dir, scenarios_dir):
                    metrics={"p2_final": lambda r: float(r[P2][-1])})
     assert res.failed == 0, [r["message"] for r in res.rows]
     assert list(res.column("p2_final")) == list(res.column(f"final:{P2}"))
+
+
+@pytest.mark.unit
+def test_both_commands_help_show_the_one_grid_syntax(capsys):
+    from armcosim import cli
+    from armcosim.sweep.design import GRID_FORMS
+    for argv in (["sweep", "--help"], ["analyze", "sweep", "--help"]):
+        with pytest.raises(SystemExit):
+            cli.main(argv)
+        out = capsys.readouterr().out
+        for form in GRID_FORMS[:2]:                     # the count and step forms, word for word
+            assert form in out, (argv, form)
+    with pytest.raises(SystemExit):
+        cli.main(["sweep", "--help"])
+    out = capsys.readouterr().out
+    assert GRID_FORMS[2] in out and "NAME1,NAME2=SPEC" in out and "metrics={" in out

@@ -18,6 +18,8 @@ def _metrics_help() -> str:
              "recorded time), the varied variables, then the metrics of each run."]
     parts += [p.sweep_metrics_help for p in papers() if p.sweep_metrics_help]
     parts.append("Any other system: final:<column> of the scenario's [metadata].summary variables.\n"
+                 "Your own metrics (from Python): armcosim.api.sweep(..., metrics={\"name\": f}) with\n"
+                 "f(result) -> float adds a column per metric (docs/api.md, \"Sweeps\").\n"
                  "See docs/performance.md.")
     return "\n".join(parts)
 

@@ -13,7 +13,7 @@ Over a communication step the estimates advance by explicit Euler with the input
 """
 import math
 
-from armcosim_fmu_support import DeclaringSlave, indexed
+from armcosim_fmu_support import DeclaringSlave, indexed, indexed_names
 from armcosim_models import adaptive, gains, tlrm
 
 _NAMES = tlrm.LINEAR_PARAMETERS
@@ -96,33 +96,28 @@ class AdaptiveComputedTorque(DeclaringSlave):
                   ("phi_d", "rad", "desired angle"), ("dphi_d", "rad/s", "desired angular velocity"),
                   ("ddphi_d", "rad/s2", "desired angular acceleration"))
         for b, (name, unit, desc) in enumerate(labels):
-            for j in (1, 2):
-                self.input(indexed(name, j), self.item_getter("inp", 2 * b + j - 1), self._set_input(2 * b + j - 1),
-                           unit=unit, description=f"{desc} of joint {j}")
+            self.vector_input(name, 2, "inp", self._set_input, first=2 * b, unit=unit,
+                              description=desc + " of joint {j}")
         ph = [indexed(n, j) for n in ("phi", "phi_d") for j in (1, 2)]
         vel = [indexed(n, j) for n in ("dphi", "dphi_d") for j in (1, 2)]
         tau_deps = ph + vel + [indexed("ddphi_d", 1), indexed("ddphi_d", 2)]
-        for j in (1, 2):
-            self.output(indexed("tau", j), self._out_get(j - 1), unit="N.m", depends=tau_deps,
-                        description=f"control torque of joint {j}, eq. (5)")
+        self.vector_output("tau", 2, self._out_get, unit="N.m", depends=tau_deps,
+                           description="control torque of joint {j}, eq. (5)")
         for k in range(1, n + 1):
             self.output(indexed("p_hat", k), self.item_getter("theta", k - 1), unit=_UNITS[k - 1],
                         description=f"estimate of {_NAMES[k - 1]}")
         for k in range(1, n + 1):
             self.output(indexed("gamma", k), self._gamma_get(k - 1), unit="",
                         description=f"adaptation gain gamma_{k}(t) of {_NAMES[k - 1]}")
-        for j in (1, 2):
-            self.output(indexed("e", j), self._out_get(1 + j), unit="rad",
-                        depends=(indexed("phi", j), indexed("phi_d", j)),
-                        description=f"tracking error phi_d - phi of joint {j}, eq. (3)")
-        for j in (1, 2):
-            self.output(indexed("de", j), self._out_get(3 + j), unit="rad/s",
-                        depends=(indexed("dphi", j), indexed("dphi_d", j)),
-                        description=f"velocity error of joint {j}")
-        for j in (1, 2):
-            self.output(indexed("e_f", j), self._out_get(5 + j), unit="rad/s",
-                        depends=(indexed("phi", j), indexed("phi_d", j), indexed("dphi", j), indexed("dphi_d", j)),
-                        description=f"filtered error of joint {j}, eq. (14)")
+        self.vector_output("e", 2, lambda i: self._out_get(2 + i), unit="rad",
+                           depends=lambda j: indexed_names(j, "phi", "phi_d"),
+                           description="tracking error phi_d - phi of joint {j}, eq. (3)")
+        self.vector_output("de", 2, lambda i: self._out_get(4 + i), unit="rad/s",
+                           depends=lambda j: indexed_names(j, "dphi", "dphi_d"),
+                           description="velocity error of joint {j}")
+        self.vector_output("e_f", 2, lambda i: self._out_get(6 + i), unit="rad/s",
+                           depends=lambda j: indexed_names(j, "phi", "phi_d", "dphi", "dphi_d"),
+                           description="filtered error of joint {j}, eq. (14)")
         self.output("e_x", self._out_get(8), unit="", depends=ph + vel,
                     description="tracking error norm x' Omega x, eq. (17)")
         self.output("e_Phi", self._ephi, unit="",

@@ -48,24 +48,19 @@ class TwoLinkArm(DeclaringSlave):
                                           ("lc2", "centre of mass of the elbow link from its joint"))):
             self.parameter(name, self.item_getter("geom", i), self.item_setter("geom", i),
                            unit="m", description=desc, minimum=0.0)
-        for name, unit, desc in (("m1", "kg", "mass of the shoulder link"),
-                                 ("m2", "kg", "mass of the elbow link"),
-                                 ("I1", "kg.m2", "inertia of the shoulder link about its centre of mass"),
-                                 ("I2", "kg.m2", "inertia of the elbow link about its centre of mass"),
-                                 ("m_a", "kg", "point mass at the elbow joint"),
-                                 ("m_b", "kg", "payload: point mass at the tip")):
-            self.parameter(name, self.item_getter("mass", name), self.item_setter("mass", name),
-                           unit=unit, description=desc + " (tunable)", tunable=True, minimum=0.0)
+        self.keyed_parameters("mass", (("m1", "kg", "mass of the shoulder link"),
+                                       ("m2", "kg", "mass of the elbow link"),
+                                       ("I1", "kg.m2", "inertia of the shoulder link about its centre of mass"),
+                                       ("I2", "kg.m2", "inertia of the elbow link about its centre of mass"),
+                                       ("m_a", "kg", "point mass at the elbow joint"),
+                                       ("m_b", "kg", "payload: point mass at the tip")),
+                              suffix=" (tunable)", tunable=True, nonnegative=True)
         self.parameter("g", lambda: self.g, self.attr_setter("g", clears=("_acc",)), unit="m/s2",
                        description="gravitational acceleration (along -z)")
-        for j in (1, 2):
-            self.parameter(indexed("fv", j), self.item_getter("friction", j - 1),
-                           self.item_setter("friction", j - 1), unit="N.m.s/rad", tunable=True,
-                           minimum=0.0, description=f"viscous friction coefficient of joint {j}")
-        for j in (1, 2):
-            self.parameter(indexed("fc", j), self.item_getter("friction", j + 1),
-                           self.item_setter("friction", j + 1), unit="N.m", tunable=True,
-                           minimum=0.0, description=f"Coulomb friction torque of joint {j}")
+        self.vector_parameter("fv", 2, attr="friction", unit="N.m.s/rad", tunable=True, minimum=0.0,
+                              description="viscous friction coefficient of joint {j}")
+        self.vector_parameter("fc", 2, attr="friction", first=2, unit="N.m", tunable=True, minimum=0.0,
+                              description="Coulomb friction torque of joint {j}")
         for j in (1, 2):
             self.parameter(indexed("phi0", j), self.item_getter("phi0", j - 1),
                            self._initial_setter("phi0", j - 1, j - 1), unit="rad",
@@ -77,22 +72,16 @@ class TwoLinkArm(DeclaringSlave):
         self.parameter("n_substeps", lambda: self.n_substeps, self.attr_setter("n_substeps", convert=int, clears=()), unit="1",
                        type_name="Integer", minimum=1,
                        description="RK4 sub-steps per communication step")
-        for j in (1, 2):
-            self.input(indexed("tau", j), self.item_getter("tau", j - 1), self._set_tau(j - 1),
-                       unit="N.m", description=f"torque of the motor at joint {j}")
+        self.vector_input("tau", 2, "tau", self._set_tau, unit="N.m", description="torque of the motor at joint {j}")
         taus = (indexed("tau", 1), indexed("tau", 2))
-        for j in (1, 2):
-            self.output(indexed("phi", j), self.item_getter("x", j - 1), unit="rad",
-                        description=f"angle of joint {j} (joint 1 from the y axis, joint 2 relative to link 1)")
-        for j in (1, 2):
-            self.output(indexed("dphi", j), self.item_getter("x", j + 1), unit="rad/s",
-                        description=f"angular velocity of joint {j}")
-        for j in (1, 2):
-            self.output(indexed("ddphi", j), self._acc_getter(j - 1), unit="rad/s2", depends=taus,
-                        description=f"angular acceleration of joint {j} at the current torque input")
-        for j in (1, 2):
-            self.output(indexed("ddphi_lag", j), self._lag_getter(j - 1), unit="rad/s2", initial_depends=taus,
-                        description=f"angular acceleration of joint {j} under the torque of the last step")
+        self.vector_output("phi", 2, lambda i: self.item_getter("x", i), unit="rad",
+                           description="angle of joint {j} (joint 1 from the y axis, joint 2 relative to link 1)")
+        self.vector_output("dphi", 2, lambda i: self.item_getter("x", i + 2), unit="rad/s",
+                           description="angular velocity of joint {j}")
+        self.vector_output("ddphi", 2, self._acc_getter, unit="rad/s2", depends=taus,
+                           description="angular acceleration of joint {j} at the current torque input")
+        self.vector_output("ddphi_lag", 2, self._lag_getter, unit="rad/s2", initial_depends=taus,
+                           description="angular acceleration of joint {j} under the torque of the last step")
         self.output("tip_y", lambda: self._tip()[0], unit="m", description="tip position, y")
         self.output("tip_z", lambda: self._tip()[1], unit="m", description="tip position, z (up)")
         self.output("energy", self._energy, unit="J",

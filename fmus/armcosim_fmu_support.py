@@ -102,18 +102,42 @@ class DeclaringSlave(Fmi2Slave):
                       Fmi2Variability.tunable if tunable else Fmi2Variability.fixed,
                       getter, setter, unit, description, type_name, None, minimum, maximum)
 
-    def vector_parameter(self, name, n, *, attr=None, unit, description, **options):
-        """Declare the parameters ``name[1]`` .. ``name[n]``: elements of the list
-        ``self.<attr>`` (default ``name``); ``{j}`` in ``description`` is the index (1-based)."""
+    def vector_parameter(self, name, n, *, attr=None, first=0, unit, description, **options):
+        """Declare the parameters ``name[1]`` .. ``name[n]``: elements ``first`` .. ``first + n - 1``
+        of the list ``self.<attr>`` (default ``name``); ``{j}`` in ``description`` is the index
+        (1-based)."""
         attr = name if attr is None else attr
         for j in range(1, n + 1):
-            self.parameter(indexed(name, j), self.item_getter(attr, j - 1), self.item_setter(attr, j - 1),
-                           unit=unit, description=description.format(j=j), **options)
+            self.parameter(indexed(name, j), self.item_getter(attr, first + j - 1),
+                           self.item_setter(attr, first + j - 1), unit=unit,
+                           description=description.format(j=j), **options)
+
+    def keyed_parameters(self, attr, rows, *, unit=None, nonnegative=(), suffix="", setter=None,
+                         **options):
+        """Declare one parameter per row ``(name, unit, description)`` (``(name, description)``
+        when ``unit`` is given for all): the element ``self.<attr>[name]``, set through
+        ``setter(attr, name)`` (default :meth:`item_setter`); those in ``nonnegative`` get
+        minimum 0 (all of them if it is True); ``suffix`` is appended to every description."""
+        make_setter = self.item_setter if setter is None else setter
+        for row in rows:
+            name, vunit, desc = (row[0], unit, row[1]) if unit is not None else row
+            self.parameter(name, self.item_getter(attr, name), make_setter(attr, name), unit=vunit,
+                           description=desc + suffix,
+                           minimum=0.0 if nonnegative is True or name in nonnegative else None,
+                           **options)
 
     def input(self, name, getter, setter, *, unit, description):
         """Declare a continuous real input."""
         self._declare(name, Fmi2Causality.input, Fmi2Variability.continuous, getter, setter,
                       unit, description)
+
+    def vector_input(self, name, n, attr, setter, *, first=0, unit, description):
+        """Declare the inputs ``name[1]`` .. ``name[n]``: elements ``first`` .. ``first + n - 1``
+        of the list ``self.<attr>``, set through ``setter(index)``; ``{j}`` in ``description``
+        is the index (1-based)."""
+        for j in range(1, n + 1):
+            self.input(indexed(name, j), self.item_getter(attr, first + j - 1), setter(first + j - 1),
+                       unit=unit, description=description.format(j=j))
 
     def output(self, name, getter, *, unit, description, depends=(), initial_depends=None):
         """Declare a continuous real output depending directly on the inputs ``depends``.
@@ -125,6 +149,14 @@ class DeclaringSlave(Fmi2Slave):
                       unit, description, depends=tuple(depends))
         if initial_depends is not None:
             self.fmu_meta[name]["initial_depends"] = tuple(initial_depends)
+
+    def vector_output(self, name, n, getter, *, unit, description, depends=(), **options):
+        """Declare the outputs ``name[1]`` .. ``name[n]``; ``getter(i)`` gives the getter of
+        element i (0-based), ``{j}`` in ``description`` is the index (1-based), ``depends`` is
+        the inputs all depend on, or ``depends(j)`` those of element j."""
+        for j in range(1, n + 1):
+            self.output(indexed(name, j), getter(j - 1), unit=unit, description=description.format(j=j),
+                        depends=depends(j) if callable(depends) else depends, **options)
 
     # -- fast real access ---------------------------------------------------------------------
     # The master reads every output at every communication point, so these two run about
@@ -298,3 +330,8 @@ class TrajectorySlave(DeclaringSlave):
 def indexed(name, i):
     """FMI structured name of element i (1-based): ``indexed('phi', 1) -> 'phi[1]'``."""
     return f"{name}[{i}]"
+
+
+def indexed_names(i, *names):
+    """Element i of each of ``names``: ``indexed_names(1, 'phi', 'phi_d') -> ('phi[1]', 'phi_d[1]')``."""
+    return tuple(indexed(name, i) for name in names)

@@ -12,9 +12,7 @@ parameters and outputs and its adaptive state (estimates or weights).
 pythonfmu numbers the variables in declaration order, so a subclass calls the ``declare_*``
 methods where its variables stand in its modelDescription.
 """
-import math
-
-from armcosim_fmu_support import DeclaringSlave, indexed
+from armcosim_fmu_support import DeclaringSlave, indexed, indexed_names
 from armcosim_models import coop
 
 #: units and meaning of the parameters p1..p7 of the linear parameterisation, eq. (20)
@@ -79,10 +77,8 @@ class CoopController(DeclaringSlave):
                   ("theta_d", "rad", "desired angle"), ("dtheta_d", "rad/s", "desired angular velocity"),
                   ("ddtheta_d", "rad/s2", "desired angular acceleration"))
         for b, (name, unit, desc) in enumerate(labels):
-            for j in (1, 2):
-                self.input(indexed(name, j), self.item_getter("inp", 2 * b + j - 1),
-                           self._set_input(2 * b + j - 1), unit=unit,
-                           description=f"{desc} of joint {j} of manipulator 1")
+            self.vector_input(name, 2, "inp", self._set_input, first=2 * b, unit=unit,
+                              description=desc + " of joint {j} of manipulator 1")
         self.input("lambda", self.item_getter("inp", 10), self._set_input(10), unit="N",
                    description="measured contact force lambda")
         self.input("lambda_d", self.item_getter("inp", 11), self._set_input(11), unit="N",
@@ -94,29 +90,29 @@ class CoopController(DeclaringSlave):
     def declare_commands(self, pos, vel):
         """tau[1], tau[2], f2 (outputs 0..2 of ``_evaluate``)."""
         tau_deps = pos + vel + [indexed("ddtheta_d", 1), indexed("ddtheta_d", 2), "lambda_d"]
-        for j in (1, 2):
-            self.output(indexed("tau", j), self._out_get(j - 1), unit="N.m", depends=tau_deps,
-                        description=f"torque command of joint {j} of manipulator 1, eq. {self.law}")
+        self.vector_output("tau", 2, self._out_get, unit="N.m", depends=tau_deps,
+                           description="torque command of joint {j} of manipulator 1, eq. " + self.law)
         self.output("f2", self._out_get(2), unit="N", depends=tau_deps,
                     description=f"force command of manipulator 2, eq. {self.law}")
 
     def declare_errors(self):
         """e[1..2], r[1..2], e_lambda, force_integral, lambda_cmd (outputs 3..7 of ``_evaluate``)."""
-        for j in (1, 2):
-            self.output(indexed("e", j), self._out_get(2 + j), unit="rad",
-                        depends=(indexed("theta", j), indexed("theta_d", j)),
-                        description=f"tracking error e = theta_d - theta of joint {j}, eq. (29)")
-        for j in (1, 2):
-            self.output(indexed("r", j), self._out_get(4 + j), unit="rad/s",
-                        depends=(indexed("theta", j), indexed("theta_d", j),
-                                 indexed("dtheta", j), indexed("dtheta_d", j)),
-                        description=f"filtered error r = de + K_e e of joint {j}, eq. (31)")
+        self.vector_output("e", 2, lambda i: self._out_get(3 + i), unit="rad",
+                           depends=lambda j: indexed_names(j, "theta", "theta_d"),
+                           description="tracking error e = theta_d - theta of joint {j}, eq. (29)")
+        self.vector_output("r", 2, lambda i: self._out_get(5 + i), unit="rad/s", depends=self.joint_motion,
+                           description="filtered error r = de + K_e e of joint {j}, eq. (31)")
         self.output("e_lambda", lambda: self.inp[11] - self.inp[10], unit="N",
                     depends=("lambda", "lambda_d"), description="force error lambda_d - lambda, eq. (30)")
         self.output("force_integral", lambda: self.k_lambda * self.z, unit="N",
                     description=f"k_lambda times the integral of the force error e_lambda, eq. {self.law}")
         self.output("lambda_cmd", self._out_get(7), unit="N", depends=("lambda_d",),
                     description="force the law asks for, lambda_d + k_lambda z")
+
+    @staticmethod
+    def joint_motion(j):
+        """The inputs of joint j's position and velocity, measured and desired."""
+        return indexed_names(j, "theta", "theta_d", "dtheta", "dtheta_d")
 
     # -- plumbing -----------------------------------------------------------------------------
     def _set_input(self, i):

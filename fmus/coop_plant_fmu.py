@@ -48,33 +48,25 @@ class CoopArmsPlant(DeclaringSlave):
         self.state_fields = ("geom", "mass", "use_paper_P", "theta0", "dtheta0", "obj0",
                              "n_substeps", "tau", "x", "time")
 
-        for name, desc in (("d1", "length of link 1 of manipulator 1"),
-                           ("d2", "length of link 2 of manipulator 1"),
-                           ("a", "horizontal offset of manipulator 1's base from the world origin, eq. (98)"),
-                           ("b", "height of the object frame origin, eq. (100)")):
-            self.parameter(name, self.item_getter("geom", name), self.item_setter("geom", name), unit="m",
-                           description=desc, minimum=0.0 if name in ("d1", "d2") else None)
-        for name, unit, desc in (("l1", "m", "distance of link 1's mass centre from its joint"),
-                                 ("l2", "m", "distance of link 2's mass centre from its joint"),
-                                 ("m1", "kg", "mass of link 1"), ("m2", "kg", "mass of link 2"),
-                                 ("I1", "kg.m2", "inertia of link 1 about its mass centre"),
-                                 ("I2", "kg.m2", "inertia of link 2 about its mass centre"),
-                                 ("M2", "kg", "mass of manipulator 2 with the object"),
-                                 ("g", "m/s2", "gravitational acceleration (along -y)")):
-            self.parameter(name, self.item_getter("mass", name), self.item_setter("mass", name), unit=unit,
-                           description=desc + " (used when use_paper_P = false)", minimum=0.0)
+        self.keyed_parameters("geom", (
+            ("d1", "length of link 1 of manipulator 1"), ("d2", "length of link 2 of manipulator 1"),
+            ("a", "horizontal offset of manipulator 1's base from the world origin, eq. (98)"),
+            ("b", "height of the object frame origin, eq. (100)")), unit="m", nonnegative=("d1", "d2"))
+        self.keyed_parameters("mass", (("l1", "m", "distance of link 1's mass centre from its joint"),
+                                       ("l2", "m", "distance of link 2's mass centre from its joint"),
+                                       ("m1", "kg", "mass of link 1"), ("m2", "kg", "mass of link 2"),
+                                       ("I1", "kg.m2", "inertia of link 1 about its mass centre"),
+                                       ("I2", "kg.m2", "inertia of link 2 about its mass centre"),
+                                       ("M2", "kg", "mass of manipulator 2 with the object"),
+                                       ("g", "m/s2", "gravitational acceleration (along -y)")),
+                              suffix=" (used when use_paper_P = false)", nonnegative=True)
         self.parameter("use_paper_P", lambda: self.use_paper_P, self._set_paper, unit="",
                        type_name="Boolean",
                        description="true: the paper's printed P = [0.6 0.04 0.3 0.44 0.15 0.06 0.06]; "
                                    "false: P computed from the masses and inertias")
-        for j in (1, 2):
-            self.parameter(indexed("theta0", j), self.item_getter("theta0", j - 1),
-                           self.item_setter("theta0", j - 1), unit="rad",
-                           description=f"initial angle of joint {j} of manipulator 1")
-        for j in (1, 2):
-            self.parameter(indexed("dtheta0", j), self.item_getter("dtheta0", j - 1),
-                           self.item_setter("dtheta0", j - 1), unit="rad/s",
-                           description=f"initial angular velocity of joint {j} of manipulator 1")
+        self.vector_parameter("theta0", 2, unit="rad", description="initial angle of joint {j} of manipulator 1")
+        self.vector_parameter("dtheta0", 2, unit="rad/s",
+                              description="initial angular velocity of joint {j} of manipulator 1")
         self.parameter("x0", self.item_getter("obj0", 0), self.item_setter("obj0", 0), unit="m",
                        description="initial object position q2; must equal eq. (109) at theta0 (1e-9 m)")
         self.parameter("dx0", self.item_getter("obj0", 1), self.item_setter("obj0", 1), unit="m/s",
@@ -82,22 +74,18 @@ class CoopArmsPlant(DeclaringSlave):
         self.parameter("n_substeps", lambda: self.n_substeps, self.attr_setter("n_substeps", convert=int, clears=()), unit="1",
                        type_name="Integer", minimum=1, description="RK4 sub-steps per communication step")
 
-        for j in (1, 2):
-            self.input(indexed("tau", j), self.item_getter("tau", j - 1), self._set_tau(j - 1),
-                       unit="N.m", description=f"torque at joint {j} of manipulator 1")
+        self.vector_input("tau", 2, "tau", self._set_tau, unit="N.m",
+                          description="torque at joint {j} of manipulator 1")
         self.input("f2", self.item_getter("tau", 2), self._set_tau(2), unit="N",
                    description="force of manipulator 2 (prismatic joint)")
         ins = (indexed("tau", 1), indexed("tau", 2), "f2")
 
-        for j in (1, 2):
-            self.output(indexed("theta", j), self.item_getter("x", j - 1), unit="rad",
-                        description=f"angle of joint {j} of manipulator 1 (joint 1 from the x axis)")
-        for j in (1, 2):
-            self.output(indexed("dtheta", j), self.item_getter("x", j + 1), unit="rad/s",
-                        description=f"angular velocity of joint {j} of manipulator 1")
-        for j in (1, 2):
-            self.output(indexed("ddtheta", j), self._acc_getter(j - 1), unit="rad/s2", depends=ins,
-                        description=f"angular acceleration of joint {j} at the current inputs, eq. (112)")
+        self.vector_output("theta", 2, lambda i: self.item_getter("x", i), unit="rad",
+                           description="angle of joint {j} of manipulator 1 (joint 1 from the x axis)")
+        self.vector_output("dtheta", 2, lambda i: self.item_getter("x", i + 2), unit="rad/s",
+                           description="angular velocity of joint {j} of manipulator 1")
+        self.vector_output("ddtheta", 2, self._acc_getter, unit="rad/s2", depends=ins,
+                           description="angular acceleration of joint {j} at the current inputs, eq. (112)")
         self.output("x", lambda: self._kin()[0], unit="m",
                     description="object position q2 (manipulator 2 joint), eq. (109)")
         self.output("dx", lambda: self._kin()[1], unit="m/s", description="object velocity, eq. (18)")

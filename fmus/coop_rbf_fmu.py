@@ -98,11 +98,8 @@ class CoopRBFController(CoopController):
         self.output("V", self._out_get(8), unit="J", depends=pos + vel,
                     description="tracking term 1/2 r^T M_L r of the Lyapunov function (89), with p_true "
                                 "(the weight-error terms need the unknown optimal weights)")
-        for j in (1, 2):
-            self.output(indexed("robust", j), self._out_get(8 + j), unit="N.m",
-                        depends=(indexed("theta", j), indexed("theta_d", j),
-                                 indexed("dtheta", j), indexed("dtheta_d", j)),
-                        description=f"robust term K_s sat(r / boundary) of joint {j}, eq. (81)")
+        self.vector_output("robust", 2, lambda i: self._out_get(9 + i), unit="N.m", depends=self.joint_motion,
+                           description="robust term K_s sat(r / boundary) of joint {j}, eq. (81)")
         for i, (name, unit, deps, desc) in enumerate((
                 ("M_hat_norm", "kg.m2", th, "Frobenius norm of the network estimate M_hat^1(q), eq. (78)"),
                 ("C_hat_norm", "kg.m2", th + dth, "Frobenius norm of the network estimate C_hat^1(q, dq), eq. (79)"),

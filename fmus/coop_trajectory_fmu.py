@@ -11,7 +11,7 @@ with the time, the point and the reach.
 """
 import math
 
-from armcosim_fmu_support import TrajectorySlave, indexed
+from armcosim_fmu_support import TrajectorySlave
 from armcosim_models import coop, coop_trajectory as ct
 
 
@@ -28,7 +28,7 @@ class CoopTrajectory(TrajectorySlave):
         self.geom = {"d1": g0.d1, "d2": g0.d2, "a": g0.a, "b": g0.b}
         self.q = [0.0] * 17
         self.state_fields = ("p", "geom", "elbow", "time", "stop", "q", "initialized")
-        for name, unit, desc in (
+        self.keyed_parameters("p", (
                 ("obj_offset", "m", "object path (114): offset c_o (paper 0.1)"),
                 ("obj_amplitude", "m", "object path (114): amplitude A_o of the sine (paper -0.1)"),
                 ("obj_omega", "rad/s", "object path (114): angular frequency w_o (paper 4)"),
@@ -36,15 +36,12 @@ class CoopTrajectory(TrajectorySlave):
                 ("tip_amplitude", "m", "tip path on the object (113): amplitude A_co of the cosine (paper -1/12)"),
                 ("tip_omega", "rad/s", "tip path on the object (113): angular frequency w_co (paper 1)"),
                 ("tip_phase", "rad", "tip path on the object (113): phase phi_co (paper 2)"),
-                ("lambda_d0", "N", "desired contact force, constant (paper 2)")):
-            self.parameter(name, self.item_getter("p", name), self.item_setter("p", name), unit=unit,
-                           description=desc)
-        for name, desc in (("d1", "length of link 1 of manipulator 1"),
-                           ("d2", "length of link 2 of manipulator 1"),
-                           ("a", "horizontal offset of manipulator 1's base, eq. (98)"),
-                           ("b", "height of the object frame origin, eq. (100)")):
-            self.parameter(name, self.item_getter("geom", name), self.item_setter("geom", name), unit="m",
-                           description=desc, minimum=0.0 if name in ("d1", "d2") else None)
+                ("lambda_d0", "N", "desired contact force, constant (paper 2)")))
+        self.keyed_parameters("geom", (("d1", "length of link 1 of manipulator 1"),
+                                       ("d2", "length of link 2 of manipulator 1"),
+                                       ("a", "horizontal offset of manipulator 1's base, eq. (98)"),
+                                       ("b", "height of the object frame origin, eq. (100)")),
+                              unit="m", nonnegative=("d1", "d2"))
         self.parameter("elbow", lambda: self.elbow, self.attr_setter("elbow", convert=int), unit="1", type_name="Integer",
                        minimum=-1, maximum=1,
                        description="branch of eq. (105): +1 gives sin(theta2) > 0, -1 the mirrored branch")
@@ -52,9 +49,8 @@ class CoopTrajectory(TrajectorySlave):
                 ("dtheta_d", "rad/s", "desired angular velocity of joint {j}"),
                 ("ddtheta_d", "rad/s2", "desired angular acceleration of joint {j}"))
         for k, (name, unit, desc) in enumerate(outs):
-            for j in (1, 2):
-                self.output(indexed(name, j), self._qget(2 * k + j - 1), unit=unit,
-                            description=desc.format(j=j) + " of manipulator 1, eqs. (102)-(107)")
+            self.vector_output(name, 2, lambda i, k=k: self._qget(2 * k + i), unit=unit,
+                               description=desc + " of manipulator 1, eqs. (102)-(107)")
         for i, (name, unit, desc) in enumerate((
                 ("x_d", "m", "desired object position, eq. (114)"),
                 ("dx_d", "m/s", "desired object velocity"),

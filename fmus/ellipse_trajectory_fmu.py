@@ -5,7 +5,7 @@ Jacobian (section 4.1 inverse kinematics, elbow branch selectable). Outputs depe
 only. An ellipse that leaves the workspace fails at initialisation with the time, the point
 and the reach.
 """
-from armcosim_fmu_support import TrajectorySlave, indexed
+from armcosim_fmu_support import TrajectorySlave
 from armcosim_models import kinematics
 
 
@@ -19,25 +19,22 @@ class EllipseTrajectory(TrajectorySlave):
                   "omega": 0.5, "l1": 1.0, "l2": 1.0}
         self.q = [0.0] * 8        # phi1, phi2, dphi1, dphi2, ddphi1, ddphi2, y, z
         self.state_fields = ("p", "elbow", "time", "q", "initialized")
-        for name, unit, desc in (("y0", "m", "ellipse centre, y"),
-                                 ("z0", "m", "ellipse centre, z"),
-                                 ("a", "m", "semi-axis along the rotated y axis"),
-                                 ("b", "m", "semi-axis along the rotated z axis"),
-                                 ("theta", "rad", "rotation of the ellipse from the y axis"),
-                                 ("omega", "rad/s", "manoeuvre frequency"),
-                                 ("l1", "m", "length of the shoulder link"),
-                                 ("l2", "m", "length of the elbow link")):
-            self.parameter(name, self.item_getter("p", name), self.item_setter("p", name), unit=unit, description=desc,
-                           minimum=0.0 if name in ("a", "b", "l1", "l2") else None)
+        self.keyed_parameters("p", (("y0", "m", "ellipse centre, y"),
+                                    ("z0", "m", "ellipse centre, z"),
+                                    ("a", "m", "semi-axis along the rotated y axis"),
+                                    ("b", "m", "semi-axis along the rotated z axis"),
+                                    ("theta", "rad", "rotation of the ellipse from the y axis"),
+                                    ("omega", "rad/s", "manoeuvre frequency"),
+                                    ("l1", "m", "length of the shoulder link"),
+                                    ("l2", "m", "length of the elbow link")),
+                              nonnegative=("a", "b", "l1", "l2"))
         self.parameter("elbow", lambda: self.elbow, self.attr_setter("elbow", convert=int), unit="1", type_name="Integer",
                        minimum=-1, maximum=1,
                        description="elbow branch: +1 gives phi2 >= 0 (paper), -1 the mirrored branch")
         for k, (name, unit, desc) in enumerate((("phi_d", "rad", "desired angle of joint {j}"),
                                                 ("dphi_d", "rad/s", "desired angular velocity of joint {j}"),
                                                 ("ddphi_d", "rad/s2", "desired angular acceleration of joint {j}"))):
-            for j in (1, 2):
-                self.output(indexed(name, j), self._qget(2 * k + j - 1), unit=unit,
-                            description=desc.format(j=j))
+            self.vector_output(name, 2, lambda i, k=k: self._qget(2 * k + i), unit=unit, description=desc)
         self.output("y_d", self._qget(6), unit="m", description="desired tip position, y")
         self.output("z_d", self._qget(7), unit="m", description="desired tip position, z")
 

@@ -12,6 +12,7 @@ import os
 import shutil
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -125,6 +126,15 @@ def test_two_builds_of_one_fmu_each_run_their_own_equations(run_without_package,
     """)
 
 
+#: probe code: instance ``i`` of ``md`` from the extraction folder ``d``, initialised and stepped once
+_CYCLE = """\
+f = FMU2Slave(guid=md.guid, unzipDirectory=d, instanceName="i%d" % i,
+              modelIdentifier=md.coSimulation.modelIdentifier)
+f.instantiate(); f.setupExperiment(startTime=0.0)
+f.enterInitializationMode(); f.exitInitializationMode()
+f.doStep(0.0, 0.001)"""
+
+
 @pytest.mark.parametrize("escape", [False, True], ids=["clean", "exception-escapes"])
 def test_200_instantiate_free_cycles_and_exit(run_without_package, escape):
     # pythonfmu 0.7 re-executes the slave script at every instantiation (findClass) and
@@ -140,11 +150,7 @@ def test_200_instantiate_free_cycles_and_exit(run_without_package, escape):
         d = extract(path)
         fatal = 0
         for i in range(200):
-            f = FMU2Slave(guid=md.guid, unzipDirectory=d, instanceName="i%d" % i,
-                          modelIdentifier=md.coSimulation.modelIdentifier)
-            f.instantiate(); f.setupExperiment(startTime=0.0)
-            f.enterInitializationMode(); f.exitInitializationMode()
-            f.doStep(0.0, 0.001)
+{textwrap.indent(_CYCLE, " " * 12)}
             if {escape!r}:
                 try:
                     f.getReal([99999])          # no such variable: a KeyError escapes the slave
@@ -187,11 +193,7 @@ path = sys.argv[1]
 md = read_model_description(path)
 d = extract(path)
 for i in range(3):
-    f = FMU2Slave(guid=md.guid, unzipDirectory=d, instanceName="i%d" % i,
-                  modelIdentifier=md.coSimulation.modelIdentifier)
-    f.instantiate(); f.setupExperiment(startTime=0.0)
-    f.enterInitializationMode(); f.exitInitializationMode()
-    f.doStep(0.0, 0.001)
+""" + textwrap.indent(_CYCLE, "    ") + """
     f.terminate(); f.freeInstance()
 print("cycles done")
 """

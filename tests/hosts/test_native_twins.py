@@ -231,27 +231,23 @@ def test_trajectory_bit_identical(fmu_dir, tmp_path, params):
         p.close()
 
 
-def test_unreachable_ellipse_fails_at_initialisation(fmu_dir, tmp_path):
-    md = read_model_description(str(fmu_dir / "EllipseTrajectoryC.fmu"))
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu_dir / "EllipseTrajectoryC.fmu"), str(tmp_path / "u")),
-                  modelIdentifier="EllipseTrajectoryC", instanceName="traj")
+def _instance(fmu_dir, tmp_path, model, name):
+    """An instantiated fmpy slave of the built ``model``, its value references by name and its
+    modelDescription."""
+    md = read_model_description(str(fmu_dir / f"{model}.fmu"))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu_dir / f"{model}.fmu"), str(tmp_path / name)),
+                  modelIdentifier=model, instanceName=name)
     s.instantiate()
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    s.setReal([vr["a"]], [1.8])
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    with pytest.raises(FMICallException):
-        s.exitInitializationMode()
-    s.freeInstance()
+    return s, {v.name: v.valueReference for v in md.modelVariables}, md
 
 
-def test_controller_rejects_bad_parameters(fmu_dir, tmp_path):
-    md = read_model_description(str(fmu_dir / "AdaptiveComputedTorqueC.fmu"))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu_dir / "AdaptiveComputedTorqueC.fmu"), str(tmp_path / "c")),
-                  modelIdentifier="AdaptiveComputedTorqueC", instanceName="ctl")
-    s.instantiate()
-    s.setReal([vr["p_low[1]"], vr["p_high[1]"]], [5.0, 4.0])
+@pytest.mark.parametrize("model, values", [
+    ("EllipseTrajectoryC", {"a": 1.8}),                            # the ellipse leaves the workspace
+    ("AdaptiveComputedTorqueC", {"p_low[1]": 5.0, "p_high[1]": 4.0}),  # p_low > p_high
+])
+def test_bad_parameters_fail_at_initialisation(fmu_dir, tmp_path, model, values):
+    s, vr, _ = _instance(fmu_dir, tmp_path, model, "bad")
+    s.setReal([vr[k] for k in values], list(values.values()))
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
     with pytest.raises(FMICallException):
@@ -261,11 +257,7 @@ def test_controller_rejects_bad_parameters(fmu_dir, tmp_path):
 
 def test_controller_fmu_state_round_trip(fmu_dir, tmp_path):
     """Get, serialise, step on, restore from the bytes: the re-run steps are bit-identical."""
-    md = read_model_description(str(fmu_dir / "AdaptiveComputedTorqueC.fmu"))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu_dir / "AdaptiveComputedTorqueC.fmu"), str(tmp_path / "s")),
-                  modelIdentifier="AdaptiveComputedTorqueC", instanceName="ctl")
-    s.instantiate()
+    s, vr, md = _instance(fmu_dir, tmp_path, "AdaptiveComputedTorqueC", "ctl")
     s.setReal([vr["alpha"], vr["R1[1]"]], [0.5, 100.0])
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()

@@ -133,6 +133,7 @@ def test_tied_and_whole_vector_rows_equal_single_runs(fmu_dir, scenarios_dir):
     assert "controller.kv" not in res.columns
     assert list(res.column("controller.kp[1]")) == list(res.column("controller.kp[2]")) == [100, 100, 300, 300]
     assert list(res.column("controller.kv[2]")) == [20, 25, 20, 25]
+    assert res.column("controller.kv").tolist() == [[20, 20], [30, 25], [20, 20], [30, 25]]   # (runs, k)
     for row in res.rows:
         one = armcosim.run_scenario(case1, stop=STOP, set={
             "controller.kp[1]": row["controller.kp[1]"], "controller.kp[2]": row["controller.kp[2]"],

@@ -60,10 +60,15 @@ class SweepResult:
         return pd.DataFrame({c: self.column(c) for c in self.columns})
 
     def column(self, name: str):
-        """One column as a numpy array (float, or object for the text columns)."""
+        """One column as a numpy array (float, or object for the text columns); a vector's
+        base name (``"controller.kv"``, varied as a whole or element by element) gives an
+        ``(n_runs, k)`` array of its element columns."""
         import numpy as np
 
         if name not in self.columns:
+            elems = [c for c in self.columns if c.startswith(name + "[") and c.endswith("]")]
+            if elems:
+                return np.column_stack([self.column(c) for c in elems])
             raise KeyError(f"no column {name!r} in the sweep table; columns: {', '.join(self.columns)}")
         vals = [r.get(name, math.nan) for r in self.rows]
         if name in _TEXT_COLUMNS:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -35,6 +36,19 @@ def _installed(dist: str) -> bool:
         return True
     except importlib.metadata.PackageNotFoundError:
         return False
+
+
+def pytest_configure(config):
+    """Ctrl-C acts during the session even when pytest was started with SIGINT ignored.
+
+    A non-interactive shell starts a background job (``cmd &``) with SIGINT ignored, Python
+    then keeps it ignored, and so does armcosim (deliberately, as under ``nohup``:
+    armcosim.signals); the signal tests (tests/master/test_crash_safety.py,
+    tests/sweep/test_sweep_crash_safety.py) send SIGINT to this process and to children, which
+    inherit the disposition, and found nothing to interrupt. A handler set here is reset to
+    the default in every child at exec, so the children get Python's KeyboardInterrupt too."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.hookimpl(tryfirst=True)

@@ -87,17 +87,27 @@ def _journal_keys(out: Path) -> list[str]:
 def test_kill_or_interrupt_then_resume_equals_an_uninterrupted_sweep(c_scenario, reference, tmp_path):
     ref, sweep_s = reference
     rng = random.Random(1999)
-    plan = [(signal.SIGKILL, rng.uniform(0, sweep_s)) for _ in range(5)] + \
-           [(signal.SIGINT, rng.uniform(0, sweep_s)) for _ in range(5)]
+    # Half the signals land at a random moment of the sweep's wall time (which the machine's load
+    # stretches), half once the journal holds a random number of finished runs: those interrupt
+    # the sweep in the middle whatever the load, so the count asserted below cannot depend on it.
+    plan = [(signal.SIGKILL, "delay", rng.uniform(0, sweep_s)) for _ in range(3)] + \
+           [(signal.SIGKILL, "rows", rng.randint(1, 8)) for _ in range(2)] + \
+           [(signal.SIGINT, "delay", rng.uniform(0, sweep_s)) for _ in range(3)] + \
+           [(signal.SIGINT, "rows", rng.randint(1, 8)) for _ in range(2)]
     interrupted_mid_sweep = 0
-    for i, (sig, delay) in enumerate(plan):
+    for i, (sig, mode, when) in enumerate(plan):
         out = tmp_path / f"s{i}"
         proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(c_scenario), str(out), "0"], env=_env(),
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         t_end = time.monotonic() + 60
         while not (out / JOURNAL_NAME).exists() and proc.poll() is None and time.monotonic() < t_end:
             time.sleep(0.002)
-        time.sleep(delay)
+        if mode == "delay":
+            time.sleep(when)
+        else:
+            while proc.poll() is None and time.monotonic() < t_end and \
+                    len(_journal_keys(out)) < when:
+                time.sleep(0.002)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
         before = Journal(out / JOURNAL_NAME).open()
@@ -116,12 +126,12 @@ def test_kill_or_interrupt_then_resume_equals_an_uninterrupted_sweep(c_scenario,
         again = sw.sweep(c_scenario, VARY, out=out, workers=0, progress=False)
         assert (again.ran, again.skipped) == (10 - len(finished), len(finished))
         assert again.failed == 0
-        assert _comparable(again.rows) == _comparable(ref.rows), f"attempt {i} ({sig.name} after {delay:.2f} s)"
+        assert _comparable(again.rows) == _comparable(ref.rows), f"attempt {i} ({sig.name}, {mode} {when})"
         keys = _journal_keys(out)
         assert sorted(keys) == sorted(set(keys)) and len(keys) == 10      # every finished run kept once
         # the derived table says the same (what the user opens)
         assert _comparable(read_table(out / "sweep.csv")) == _comparable(ref.rows)
-    assert interrupted_mid_sweep >= 3
+    assert interrupted_mid_sweep >= 4     # the four row-counted signals at least
 
 
 def _processes_with_tag(tag: str) -> list[int]:

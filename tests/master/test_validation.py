@@ -229,6 +229,12 @@ def test_line_numbers_connection_names_port_lists_and_missing_key_suggestions(fm
     with pytest.raises(ScenarioError) as err:
         check_scenario(path)
     assert "s.toml: line 5: [experiment].stpe: unknown key (did you mean 'step'?)" in str(err.value)
+    # the checks against the FMUs, run on what could be built despite a file-level problem, say lines too
+    both = write_scenario(BASE.replace("k = 2.0", "k = 500.0") + "\n[bogus]\n", name="u.toml")
+    with pytest.raises(ScenarioError) as err:
+        check_scenario(both)
+    assert "u.toml: line 11: [components.g].parameters.k: expected a float in [-100, 100]" in str(err.value)
+    assert "u.toml: line 21: bogus: unknown key" in str(err.value), str(err.value)
     ok = write_scenario(BASE.replace('to = "int.u"', 'to = "int.zzz"').replace("k = 2.0", "k = 500.0"),
                         name="t.toml")
     with pytest.raises(ScenarioError) as err:

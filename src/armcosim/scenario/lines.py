@@ -89,4 +89,4 @@ def line_of(lines: Mapping[str, int | str] | None, where: str) -> int | str | No
         if cut <= 0:
             break
         place = place[:cut]
-    return lines.get(place)
+    return lines.get(place) or lines.get(f"[{place}]")       # an unknown top-level table: "bogus" -> "[bogus]"

@@ -578,7 +578,8 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
                 experiment=Experiment(start=t0, stop=t1, step=h, n_steps=n_steps or 1, algorithm=algo,
                                       order=order if order and len(order) == len(found) else ()),
                 events=tuple(events), output=Output(variables=variables, interval=interval),
-                metadata=MappingProxyType(_freeze(metadata)), overrides=MappingProxyType(overrides))
+                metadata=MappingProxyType(_freeze(metadata)), overrides=MappingProxyType(overrides),
+                lines=MappingProxyType(dict(chk.lines)))      # the FMU checks of a partial say lines too
         return None
     experiment = Experiment(start=t0, stop=t1, step=h, n_steps=n_steps, algorithm=algo, order=order)
     return Scenario(path=path.resolve(), sha256=sha, description=description, components=tuple(components),

@@ -74,12 +74,10 @@ class TwoLinkArm(DeclaringSlave):
                        description="RK4 sub-steps per communication step")
         self.vector_input("tau", 2, "tau", self._set_tau, unit="N.m", description="torque of the motor at joint {j}")
         taus = (indexed("tau", 1), indexed("tau", 2))
-        self.vector_output("phi", 2, lambda i: self.item_getter("x", i), unit="rad",
-                           description="angle of joint {j} (joint 1 from the y axis, joint 2 relative to link 1)")
-        self.vector_output("dphi", 2, lambda i: self.item_getter("x", i + 2), unit="rad/s",
-                           description="angular velocity of joint {j}")
-        self.vector_output("ddphi", 2, self._acc_getter, unit="rad/s2", depends=taus,
-                           description="angular acceleration of joint {j} at the current torque input")
+        self.joint_outputs(("phi", "dphi", "ddphi"), (
+            "angle of joint {j} (joint 1 from the y axis, joint 2 relative to link 1)",
+            "angular velocity of joint {j}",
+            "angular acceleration of joint {j} at the current torque input"), depends=taus)
         self.vector_output("ddphi_lag", 2, self._lag_getter, unit="rad/s2", initial_depends=taus,
                            description="angular acceleration of joint {j} under the torque of the last step")
         self.output("tip_y", lambda: self._tip()[0], unit="m", description="tip position, y")

@@ -158,6 +158,18 @@ class DeclaringSlave(Fmi2Slave):
             self.output(indexed(name, j), getter(j - 1), unit=unit, description=description.format(j=j),
                         depends=depends(j) if callable(depends) else depends, **options)
 
+    def joint_outputs(self, names, descriptions, *, depends):
+        """The outputs of a two-joint plant's state ``self.x = (q1, q2, dq1, dq2)``: angles
+        ``names[0][1..2]`` (rad), rates ``names[1][1..2]`` (rad/s) and accelerations
+        ``names[2][1..2]`` (rad/s2, ``self._acc_getter(i)``, depending on the inputs
+        ``depends``); ``descriptions`` has one per name, ``{j}`` the joint."""
+        angle, rate, acceleration = names
+        self.vector_output(angle, 2, lambda i: self.item_getter("x", i), unit="rad", description=descriptions[0])
+        self.vector_output(rate, 2, lambda i: self.item_getter("x", i + 2), unit="rad/s",
+                           description=descriptions[1])
+        self.vector_output(acceleration, 2, self._acc_getter, unit="rad/s2", depends=depends,
+                           description=descriptions[2])
+
     # -- fast real access ---------------------------------------------------------------------
     # The master reads every output at every communication point, so these two run about
     # 40 times per step per FMU. pythonfmu's versions look each variable up in an OrderedDict

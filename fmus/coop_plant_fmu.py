@@ -80,12 +80,10 @@ class CoopArmsPlant(DeclaringSlave):
                    description="force of manipulator 2 (prismatic joint)")
         ins = (indexed("tau", 1), indexed("tau", 2), "f2")
 
-        self.vector_output("theta", 2, lambda i: self.item_getter("x", i), unit="rad",
-                           description="angle of joint {j} of manipulator 1 (joint 1 from the x axis)")
-        self.vector_output("dtheta", 2, lambda i: self.item_getter("x", i + 2), unit="rad/s",
-                           description="angular velocity of joint {j} of manipulator 1")
-        self.vector_output("ddtheta", 2, self._acc_getter, unit="rad/s2", depends=ins,
-                           description="angular acceleration of joint {j} at the current inputs, eq. (112)")
+        self.joint_outputs(("theta", "dtheta", "ddtheta"), (
+            "angle of joint {j} of manipulator 1 (joint 1 from the x axis)",
+            "angular velocity of joint {j} of manipulator 1",
+            "angular acceleration of joint {j} at the current inputs, eq. (112)"), depends=ins)
         self.output("x", lambda: self._kin()[0], unit="m",
                     description="object position q2 (manipulator 2 joint), eq. (109)")
         self.output("dx", lambda: self._kin()[1], unit="m/s", description="object velocity, eq. (18)")

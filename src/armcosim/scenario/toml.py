@@ -60,20 +60,13 @@ def suggest(name: str, candidates: Sequence[str], *, cutoff: float = 0.6) -> str
     return f" (did you mean '{match[0]}'?)" if match else ""
 
 
+#: TOML value types in messages, first match wins (bool before int: a bool is an int).
+_TYPE_NAMES = ((bool, "a boolean"), (int, "an integer"), (float, "a float"), (str, "a string"),
+               (list, "an array"), (dict, "a table"))
+
+
 def _type_name(value: Any) -> str:
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, int):
-        return "an integer"
-    if isinstance(value, float):
-        return "a float"
-    if isinstance(value, str):
-        return "a string"
-    if isinstance(value, list):
-        return "an array"
-    if isinstance(value, dict):
-        return "a table"
-    return type(value).__name__
+    return next((name for t, name in _TYPE_NAMES if isinstance(value, t)), type(value).__name__)
 
 
 def _show(value: Any) -> str:

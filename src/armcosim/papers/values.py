@@ -105,7 +105,7 @@ def scenario_of(scenario: str | os.PathLike | Scenario, *, fmu_path: str | os.Pa
     if isinstance(scenario, Scenario):
         if fmu_path is not None or stop is not None or step is not None:
             raise TypeError("fmu_path, stop and step apply to a scenario file; "
-                            "a Scenario carries its own (Scenario.with_experiment)")
+                            "a Scenario carries its own (armcosim.with_experiment)")
         return scenario
     return load_scenario(Path(scenario), stop=stop, step=step, fmu_path=fmu_path)
 

@@ -352,8 +352,9 @@ def test_sigkill_at_random_moments_leaves_a_loadable_or_never_finished_folder(fm
     Oracle: two uninterrupted runs (slope 1 = the old run, slope 2 = the new one).  After
     each kill the folder must either load as the complete new run (bit-identical), or as
     a never-finished new run whose rows are a bit-identical prefix of the new run's, or be
-    refused as 'not a finished run' (killed between removing the old run and starting):
-    never old rows under a new run.json, never a new run.json over old rows.
+    refused as 'not a finished run' (killed between removing the old run and starting), or
+    still hold the older run whole (killed between taking the folder and touching it): never
+    old rows under a new run.json, never a new run.json over old rows.
     """
     # the Python stepping loop, here and in the children: the compiled one (master/fastloop.py)
     # steps this chain so fast that little of the run is left to kill while stepping
@@ -371,7 +372,7 @@ def test_sigkill_at_random_moments_leaves_a_loadable_or_never_finished_folder(fm
     # half while stepping, half around the end (writing the last rows, fsync, run.json)
     delays = [rng.uniform(0, run_s) for _ in range(10)] + [rng.uniform(0.8 * run_s, 1.3 * run_s) for _ in range(10)]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    outcomes = {"complete": 0, "never finished": 0, "no run.json": 0}
+    outcomes = {"complete": 0, "never finished": 0, "no run.json": 0, "old run intact": 0}
     for i, delay in enumerate(delays):
         out = tmp_path / f"k{i}"
         out.mkdir()
@@ -398,8 +399,15 @@ def test_sigkill_at_random_moments_leaves_a_loadable_or_never_finished_folder(fm
             assert not (out / "results.csv").exists() or _csv_is_old(out, ref_old), f"kill {i}: mixed folder"
             outcomes["no run.json"] += 1
             continue
-        assert res.metadata["overrides"] == {}                      # the new run's run.json ...
-        assert res.metadata["scenario"]["path"] == str(path)
+        assert res.metadata["overrides"] == {}
+        if res.metadata["scenario"]["path"] == str(old_path):
+            # killed after taking the folder but before touching it: the older run, whole and intact
+            assert i in (0, 10), f"kill {i}: the old run.json is still there after the new run started"
+            np.testing.assert_array_equal(res.data, ref_old)
+            assert res.status == "ok" and not res.partial
+            outcomes["old run intact"] += 1
+            continue
+        assert res.metadata["scenario"]["path"] == str(path)       # the new run's run.json ...
         n = len(res.data)
         np.testing.assert_array_equal(res.data, ref_new[:n])        # ... over the new run's rows only
         if res.never_finished:

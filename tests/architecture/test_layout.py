@@ -2,7 +2,8 @@
 
 - no import cycle between the modules of ``armcosim`` (module granularity, strongly connected
   components by :func:`armcosim.master.algorithms.strongly_connected`, itself checked below);
-- no module imports another module's private (``_name``) attribute;
+- no module imports another module's private (``_name``) attribute, nor reads one on another
+  object (``x._name``, x not self/cls/super()) but the few listed with a reason;
 - the generic core names no paper and no model: it imports paper code only through the
   registry ``armcosim.papers`` and has no paper or model name in its code (strings included,
   docstrings and comments excluded).
@@ -113,6 +114,47 @@ def test_no_private_names_imported_across_modules():
             if attr and attr.startswith("_") and not attr.startswith("__") and target != m:
                 bad.append(f"{MODULES[m].relative_to(SRC)}:{line}: from {target} import {attr}")
     assert bad == []
+
+
+#: ``_name`` attributes of the namedtuple API (documented public, underscored against field clashes).
+NAMEDTUPLE_API = {"_replace", "_asdict", "_fields", "_field_defaults", "_make"}
+#: ``(module, expression)`` of the private attributes read on another object, each with its reason.
+KNOWN_PRIVATE_ATTRIBUTES = {
+    # the stdlib's type of every foreign function pointer: ctypes has no public name for it
+    ("armcosim.master.fastloop", "ctypes._CFuncPtr"),
+    # os._exit is the documented way to end a forked child without running the parent's cleanup
+    ("armcosim.sweep.runner", "os._exit"),
+    # python-control's right-hand side of an interconnected system (no public f(t, x, u))
+    ("armcosim.papers.fotouhi1999.analysis.linearize", "loop._rhs"),
+}
+
+
+def _private_attribute_reads(m: str) -> list[tuple[int, str]]:
+    """``(line, expression)`` of every ``x._name`` in module ``m`` where x is not self, cls or super()."""
+    out = []
+    for node in ast.walk(ast.parse(MODULES[m].read_text())):
+        if not (isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")):
+            continue
+        base = node.value
+        if isinstance(base, ast.Name) and base.id in ("self", "cls") or node.attr in NAMEDTUPLE_API:
+            continue
+        if isinstance(base, ast.Call) and isinstance(base.func, ast.Name) and base.func.id == "super":
+            continue
+        out.append((node.lineno, ast.unparse(node)))
+    return out
+
+
+def test_no_private_attributes_read_across_objects():
+    """A module reads another object's private attribute only where KNOWN_PRIVATE_ATTRIBUTES says why.
+
+    An object's ``_name`` is its class's business: the compiled loop (master/fastloop.py), for
+    one, gets what it needs of an Execution through the declared ``fastloop.LoopHost``.
+    """
+    bad = [f"{MODULES[m].relative_to(SRC)}:{line}: {expr}" for m in MODULES
+           for line, expr in _private_attribute_reads(m) if (m, expr) not in KNOWN_PRIVATE_ATTRIBUTES]
+    assert bad == []
+    stale = [e for e in KNOWN_PRIVATE_ATTRIBUTES if e[1] not in {x for _, x in _private_attribute_reads(e[0])}]
+    assert stale == [], "no longer needed: drop them from KNOWN_PRIVATE_ATTRIBUTES"
 
 
 def _code_strings_and_names(path: Path) -> list[tuple[int, str]]:

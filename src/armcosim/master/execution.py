@@ -48,7 +48,7 @@ from .. import provenance as _provenance
 from ..errors import StepError
 from ..outputs import OutputError
 from .algorithms import Op, Plan
-from .fastloop import FastLoop
+from .fastloop import FastLoop, LoopHost
 from .fmi import log as fmu_log
 from .fmi.binding import TYPE_FUN, CompiledOp, RecordOp, raw_function
 from .fmi.cache import extract
@@ -162,7 +162,7 @@ class Execution:
         self._events_applied: list[dict] = []
         self._init_passes = 0
         self._init_converged = True
-        self.stepping_loop = "python"   # "compiled" once master/fastloop.py made steps
+        self._fast: FastLoop | None = None   # the compiled loop of run() (master/fastloop.py), if it qualified
         self._notified: tuple[Observer, ...] = ()   # the observers of run() (with the progress bar)
         self._tk = c_double(system.experiment.start)  # t_k of fmi2DoStep, shared by the compiled step calls
         self._one = c_int(1)
@@ -170,6 +170,11 @@ class Execution:
     #: The loop streams rows, checks the stop flag and lets the compiled loop (fastloop.py)
     #: run at most this many communication points at a time.
     CHUNK = 256
+
+    @property
+    def stepping_loop(self) -> str:
+        """``"compiled"`` once the compiled loop (master/fastloop.py) made steps, else ``"python"``."""
+        return "compiled" if self._fast is not None and self._fast.used else "python"
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -714,7 +719,7 @@ class Execution:
             def point(k: int, t: float) -> None:
                 """At communication point k, after the propagation: finite check, record, observers."""
                 if S.dot(Z) != 0.0:
-                    self._nonfinite(k, t, every)
+                    self._nonfinite(k, t)
                 if k % every == 0 or k == N:
                     r = self._nrec
                     row = rec[r]
@@ -732,7 +737,7 @@ class Execution:
                         self._srec.append(self._string_row(t))
                     self._nrec = r + 1
                     if rec_ops and E.dot(ZE) != 0.0:    # the row is kept (as fastloop.c keeps it)
-                        self._nonfinite(k, t, every, extra=True)
+                        self._nonfinite(k, t, extra=True)
                 if watch:
                     for o, i in watch:
                         if k % i == 0:
@@ -747,7 +752,8 @@ class Execution:
             if stop[0]:
                 raise KeyboardInterrupt
             # native FMUs only: event-free stretches run in C (fastloop.py; None -> this loop)
-            fast = None if multirate else FastLoop.create(self, prop, adv, events, rec, every)
+            fast = self._fast = None if multirate else FastLoop.create(self._loop_host(), prop, adv, events, rec,
+                                                                       every)
             while k < N:
                 k_end = min(N, k + chunk)
                 while k < k_end:
@@ -843,7 +849,16 @@ class Execution:
     def _string_column_names(self) -> list[str]:
         return [f"{c}.{v}" for c, v in self.system.string_columns]
 
-    def _nonfinite(self, k: int, t: float, every: int, *, extra: bool = False) -> None:
+    def _loop_host(self) -> LoopHost:
+        """What the compiled loop (master/fastloop.py) gets of this run, after ``run()`` laid it out."""
+        def set_rows(n: int) -> None:
+            self._nrec = n
+        return LoopHost(components=tuple(self._comps), store=self.S, extra=self.E, record_ops=tuple(self.record_ops),
+                        observers=self._notified, chunk=self.CHUNK, experiment=self.system.experiment,
+                        spent=self._spent, fail=self._fail, nonfinite=self._nonfinite,
+                        rows=lambda: self._nrec, set_rows=set_rows)
+
+    def _nonfinite(self, k: int, t: float, *, extra: bool = False) -> None:
         """Raise StepError for the first non-finite exchanged (or recorded) value; keep its row."""
         arr = self.E if extra else self.S
         slots = self.extra_slots if extra else self.slots

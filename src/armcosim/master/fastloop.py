@@ -2,18 +2,22 @@
 
 On native FMUs the master's Python loop costs an order of magnitude more than the FMUs' own
 work (ctypes dispatch and bookkeeping, about 2 µs per FMI call).  :class:`FastLoop` hands
-the plan the master compiled (``Execution._compile``: the same ``fmi2GetReal`` /
-``fmi2SetReal`` / ``fmi2DoStep`` calls on the same instances, value references and store
-slots, in the same order) to a small C loop (``fastloop.c``, shipped with the package) for
-each stretch of communication steps with no event.  The results are bit-identical to the
+the plan the master compiled (:class:`~armcosim.master.fmi.binding.CompiledOp`: the same
+``fmi2GetReal`` / ``fmi2SetReal`` / ``fmi2DoStep`` calls on the same instances, value
+references and store slots, in the same order) to a small C loop (``fastloop.c``, shipped
+with the package) for each stretch of communication steps with no event.
+
+What the loop gets from the :class:`~armcosim.master.Execution` is declared in one place,
+:class:`LoopHost`: the run's components, store and record ops, and the callbacks it reports
+through.  It reads no private attribute of the Execution (tests/architecture checks it).  The results are bit-identical to the
 Python loop's: the same calls, the same copies, the same time arithmetic.
 
 Python still does everything around it: initialisation, events (the C loop stops before
 each event's point and the Python loop makes that step), observers, the progress bar, the
 stop flag and streaming (every chunk of ``Execution.CHUNK`` points), and the error messages: each non-OK FMI status is
-handed back with the call and the step and goes through ``Execution._fail`` (a warning is
+handed back with the call and the step and goes through ``LoopHost.fail`` (a warning is
 logged there and the C loop resumes at the next call), a non-finite value through
-``Execution._nonfinite`` -- the same :class:`~armcosim.errors.StepError` as the Python loop.
+``LoopHost.nonfinite`` -- the same :class:`~armcosim.errors.StepError` as the Python loop.
 
 When it is used
 ---------------
@@ -40,12 +44,17 @@ import platform
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable, Sequence
 from ctypes import POINTER, Structure, c_double, c_int, c_long, c_size_t, c_uint, c_void_p
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-__all__ = ["FastLoop", "library", "SOURCE", "ENV"]
+from .fmi.binding import CompiledOp, RecordOp
+
+__all__ = ["FastLoop", "LoopHost", "library", "why_not", "SOURCE", "ENV"]
 
 log = logging.getLogger("armcosim.master")
 
@@ -72,6 +81,60 @@ class FastRun(Structure):
                 ("rec", POINTER(c_double)), ("rec_rows", c_long), ("timing", c_int),
                 ("nrec", c_long), ("spent", POINTER(c_double)),
                 ("status", c_int), ("phase", c_int), ("op", c_int), ("k", c_long)]
+
+
+@dataclass(frozen=True, eq=False)
+class LoopHost:
+    """What an :class:`~armcosim.master.Execution` hands the compiled loop for one run.
+
+    Attributes
+    ----------
+    components : sequence
+        The run's components, by index.  The loop reads their ``name``, ``info`` (the
+        :class:`~armcosim.master.system.ComponentInfo`), ``fn`` (FMI function name -> the
+        FMU's ctypes function), ``cc`` (the instance, ``c_void_p``), ``h`` (its
+        communication step, ``c_double``), ``mult`` (step multiple), ``python`` (a
+        pythonfmu instance), ``unzip`` (extraction folder) and ``adapter`` (None for a
+        native FMI 2.0 co-simulation FMU).
+    store : numpy.ndarray
+        The float64 store of exchanged values (``S``) the compiled ops read and write.
+    extra : numpy.ndarray
+        The recorded values that are not exchanged (``E``), written by ``record_ops``.
+    record_ops : sequence of RecordOp
+        The gets made when a row is recorded.
+    observers : sequence of Observer
+        The observers notified during the run (their ``interval`` decides whether the
+        compiled loop can run).
+    chunk : int
+        The loop hands back at least every ``chunk`` points (``Execution.CHUNK``).
+    experiment : Experiment
+        ``start``, ``step`` and ``n_steps`` of the run.
+    spent : list of float
+        Seconds spent in each component's calls; the loop adds its own to it.
+    fail : callable
+        ``fail(status, component_index, call, variables, time)``: a non-OK FMI status; logs
+        a warning and returns, or raises StepError.
+    nonfinite : callable
+        ``nonfinite(k, time, *, extra)``: raises StepError for the first non-finite
+        exchanged (``extra=False``) or recorded-only (``extra=True``) value at point ``k``.
+    rows : callable
+        ``rows() -> int``: the rows recorded so far (the loop records from there).
+    set_rows : callable
+        ``set_rows(n)``: the rows recorded, after each C call (before any callback above).
+    """
+
+    components: Sequence[Any]
+    store: np.ndarray
+    extra: np.ndarray
+    record_ops: Sequence[RecordOp]
+    observers: Sequence[Any]
+    chunk: int
+    experiment: Any
+    spent: list[float]
+    fail: Callable[[int, int, str, Sequence[str], float], None]
+    nonfinite: Callable[..., None]
+    rows: Callable[[], int]
+    set_rows: Callable[[int], None]
 
 
 def _cache_dir() -> Path:
@@ -143,16 +206,16 @@ def _addr(f) -> int:
     return ctypes.cast(f, c_void_p).value
 
 
-def why_not(ex) -> str | None:
-    """Why the system of Execution ``ex`` cannot use the compiled loop (None: it can)."""
+def why_not(host: LoopHost) -> str | None:
+    """Why the run ``host`` describes cannot use the compiled loop (None: it can)."""
     if os.environ.get(ENV, "1").strip() == "0":
         return f"{ENV}=0"
-    often = [max(1, int(o.interval)) for o in ex._notified if max(1, int(o.interval)) % ex.CHUNK]
+    often = [max(1, int(o.interval)) for o in host.observers if max(1, int(o.interval)) % host.chunk]
     if often:
         return ("an observer is notified at every step" if min(often) == 1 else
                 f"an observer is notified every {min(often)} points (the compiled loop hands back every "
-                f"{ex.CHUNK})")
-    for c in ex._comps:
+                f"{host.chunk})")
+    for c in host.components:
         version, interface = getattr(c.info, "fmi_version", "2.0"), getattr(c.info, "interface", "cs")
         if version != "2.0" or interface != "cs" or getattr(c, "adapter", None) is not None:
             return f"{c.name} is not an FMI 2.0 co-simulation FMU (FMI {version}, {interface})"
@@ -170,28 +233,30 @@ class FastLoop:
     """The compiled plan of one :class:`~armcosim.master.Execution` run.
 
     Use :meth:`create` (returns None, with a debug log line, when the system does not
-    qualify), then :meth:`run` for each stretch of steps.
+    qualify), then :meth:`run` for each stretch of steps.  ``used`` is True once it made
+    steps (the run's ``stepping_loop`` is then "compiled").
     """
 
-    def __init__(self, ex, dll, prop, adv, events, rec, every: int):
-        self.ex = ex
+    def __init__(self, host: LoopHost, dll, prop: Sequence[CompiledOp], adv: Sequence[CompiledOp], events,
+                 rec: np.ndarray, every: int):
+        self.host = host
+        self.used = False
         self._fun = dll.fastloop_run
         self._keep: list = []
-        self._phase_ops = {PH_ADVANCE: adv, PH_PROPAGATE: prop, PH_RECORD: ex.record_ops}
+        self._phase_ops = {PH_ADVANCE: adv, PH_PROPAGATE: prop, PH_RECORD: host.record_ops}
         self._adv = self._ops(adv, step_ok=True)
         self._prop = self._ops(prop)
-        self._rec_ops = self._ops([(r[0], None, r[1], r[2], r[3], r[4], False, None) for r in ex.record_ops],
+        self._rec_ops = self._ops([(r[0], None, r[1], r[2], r[3], r[4], False, None) for r in host.record_ops],
                                   record=True)
         self._events = sorted(events)
-        sysm = ex.system
-        exp = sysm.experiment
-        S, E = ex.S, ex.E
-        self._spent = np.zeros(len(ex._comps))
+        exp = host.experiment
+        S, E = host.store, host.extra
+        self._spent = np.zeros(len(host.components))
         self._rec = rec
         r = self.r = FastRun()
         r.adv, r.nadv = self._adv, len(adv)
         r.prop, r.nprop = self._prop, len(prop)
-        r.rec_ops, r.nrec_ops = self._rec_ops, len(ex.record_ops)
+        r.rec_ops, r.nrec_ops = self._rec_ops, len(host.record_ops)
         r.t_start, r.h, r.n_total, r.every = exp.start, exp.step, exp.n_steps, every
         r.S, r.nS = S.ctypes.data_as(POINTER(c_double)), len(S)
         r.E, r.nE = E.ctypes.data_as(POINTER(c_double)), len(E)
@@ -203,24 +268,26 @@ class FastLoop:
     # ------------------------------------------------------------------ building
 
     @classmethod
-    def create(cls, ex, prop, adv, events, rec, every: int) -> "FastLoop | None":
-        """A FastLoop for ``ex``'s compiled plan, or None (logged at debug level) if it does not qualify."""
-        why = why_not(ex)
+    def create(cls, host: LoopHost, prop: Sequence[CompiledOp], adv: Sequence[CompiledOp], events,
+               rec: np.ndarray, every: int) -> "FastLoop | None":
+        """A FastLoop for a run's compiled plan, or None (logged at debug level) if it does not qualify."""
+        why = why_not(host)
         if why is None:
             dll, why = library()
             if dll is not None:
                 try:
-                    return cls(ex, dll, prop, adv, events, rec, every)
+                    return cls(host, dll, prop, adv, events, rec, every)
                 except _NotHandled as e:
                     why = str(e)
         log.debug("compiled stepping loop not used (Python loop instead): %s", why)
         return None
 
     def _ops(self, compiled, *, step_ok: bool = False, record: bool = False):
-        ex = self.ex
+        host = self.host
+        S, E = host.store, host.extra
         arr = (FastOp * max(1, len(compiled)))()
         for o, (ci, pre, call, post, label, names, is_step, _buf) in zip(arr, compiled):
-            c = ex._comps[ci]
+            c = host.components[ci]
             o.comp_index = ci
             if is_step:
                 if not step_ok:
@@ -234,7 +301,7 @@ class FastLoop:
                 raise _NotHandled(f"{c.name}: {label} is not a direct FMI call")
             if label != "fmi2GetReal" and label != "fmi2SetReal":
                 # functools.partial(S.put or E.put, idx, ibuf) after a get into the int32 buffer ibuf
-                target = ex.E if record else ex.S
+                target = E if record else S
                 if not (isinstance(post, functools.partial) and post.func == target.put and pre is None
                         and isinstance(post.args[1], np.ndarray) and post.args[1].dtype == np.int32
                         and post.args[1].ctypes.data == ctypes.cast(ptr, c_void_p).value):
@@ -251,18 +318,18 @@ class FastLoop:
             o.values = ctypes.cast(ptr, POINTER(c_double))
             self._keep.append((vr, ptr))
             if o.kind == OP_SET and pre is not None:       # functools.partial(S.take, src, None, buf)
-                if not (isinstance(pre, functools.partial) and pre.func == ex.S.take):
+                if not (isinstance(pre, functools.partial) and pre.func == S.take):
                     raise _NotHandled(f"{c.name}: {label} with an unknown gather")
                 src = np.ascontiguousarray(pre.args[0], dtype=np.int64)
                 self._keep.append(src)
                 o.index = src.ctypes.data_as(POINTER(c_long))
             elif o.kind == OP_GET and post is not None:    # functools.partial(E.put, idx, buf)
-                if not (record and isinstance(post, functools.partial) and post.func == ex.E.put):
+                if not (record and isinstance(post, functools.partial) and post.func == E.put):
                     raise _NotHandled(f"{c.name}: {label} with an unknown scatter")
                 idx = np.ascontiguousarray(post.args[0], dtype=np.int64)
                 self._keep.append(idx)
                 o.index = idx.ctypes.data_as(POINTER(c_long))
-                o.target = ex.E.ctypes.data_as(POINTER(c_double))
+                o.target = E.ctypes.data_as(POINTER(c_double))
             elif pre is not None or post is not None:
                 raise _NotHandled(f"{c.name}: {label} with a conversion step")
         if ctypes.sizeof(c_long) != 8:
@@ -283,41 +350,42 @@ class FastLoop:
                 break
         if k_end <= k:
             return k
-        ex = self.ex
-        ex.stepping_loop = "compiled"
+        host = self.host
+        exp = host.experiment
+        self.used = True
         r = self.r
         r.k = k
-        r.nrec = ex._nrec
+        r.nrec = host.rows()
         phase = op = 0
         spent = self._spent
         try:
             while True:
                 st = self._fun(r, k_end, phase, op)
-                ex._nrec = r.nrec
+                host.set_rows(r.nrec)
                 if st == 0:
                     return r.k
                 kk = r.k
-                t_step = ex.system.experiment.start + kk * ex.system.experiment.step
-                t_point = ex.system.experiment.start + (kk + 1) * ex.system.experiment.step
+                t_step = exp.start + kk * exp.step
+                t_point = exp.start + (kk + 1) * exp.step
                 if st == -1:
-                    ex._nonfinite(kk, t_step, int(r.every))
+                    host.nonfinite(kk, t_step, extra=False)
                 if st == -2:
-                    ex._nonfinite(kk, t_step, int(r.every), extra=True)
+                    host.nonfinite(kk, t_step, extra=True)
                 ci, _pre, _call, _post, label, names, is_step, *_ = self._entry(r.phase, r.op)
                 if is_step:
-                    hh = ex._comps[ci].h.value
-                    ex._fail(st, ci, f"fmi2DoStep(t={t_step:.9g}, h={hh:.9g})", (), t_step)
+                    hh = host.components[ci].h.value
+                    host.fail(st, ci, f"fmi2DoStep(t={t_step:.9g}, h={hh:.9g})", (), t_step)
                 else:   # a get/set of the advance (Gauss-Seidel) at t_k, of the propagation or record at t_k+1
-                    ex._fail(st, ci, label, names, t_step if r.phase == PH_ADVANCE else t_point)
+                    host.fail(st, ci, label, names, t_step if r.phase == PH_ADVANCE else t_point)
                 phase, op = r.phase, r.op + 1          # a warning: resume at the next call
         finally:
             for i, x in enumerate(spent):
-                ex._spent[i] += float(x)
+                host.spent[i] += float(x)
             spent[:] = 0.0
 
     def _entry(self, phase: int, op: int) -> tuple:
         if phase == PH_RECORD:
-            ci, call, post, label, names, *_ = self.ex.record_ops[op]
+            ci, call, post, label, names, *_ = self.host.record_ops[op]
             return (ci, None, call, post, label, names, False)
         return self._phase_ops[phase][op]
 

@@ -26,6 +26,17 @@ def ramp(algo: str) -> str:
     return source_into(step=0.01, algorithm=algo)
 
 
+def test_the_scenario_names_are_exactly_the_implemented_algorithms():
+    """scenario.model.ALGORITHMS is the one list of names; each gives its own algorithm, nothing else does."""
+    from armcosim.master.algorithms import get_algorithm
+    from armcosim.scenario.model import ALGORITHMS
+
+    assert ALGORITHMS == ("jacobi", "gauss-seidel", "jacobi-sampled")
+    assert [get_algorithm(n).name for n in ALGORITHMS] == list(ALGORITHMS)
+    with pytest.raises(ValueError, match="unknown algorithm 'seidel'; expected one of jacobi, gauss-seidel"):
+        get_algorithm("seidel")
+
+
 @pytest.mark.parametrize("algo, expected", [
     ("jacobi", lambda h, N: h * h * N * (N - 1) / 2),        # u = t_k over [t_k, t_k+1]
     ("gauss-seidel", lambda h, N: h * h * N * (N + 1) / 2),  # source stepped first: u = t_k+1

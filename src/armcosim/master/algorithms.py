@@ -45,6 +45,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
+from ..scenario.model import ALGORITHMS
+
 __all__ = ["Algorithm", "GaussSeidel", "Jacobi", "SampledJacobi", "Op", "Plan", "get_algorithm", "find_cycle", "strongly_connected"]
 
 
@@ -296,6 +298,11 @@ class SampledJacobi(Algorithm):
 
 
 _ALGORITHMS = {a.name: a for a in (Jacobi, GaussSeidel, SampledJacobi)}
+# The names a scenario may give are the scenario layer's (scenario.model.ALGORITHMS, which cannot
+# import the master); the registry must implement exactly those, in that order (checked on import).
+if tuple(_ALGORITHMS) != ALGORITHMS:
+    raise ImportError(f"armcosim.master.algorithms implements {tuple(_ALGORITHMS)} but "
+                      f"armcosim.scenario.model.ALGORITHMS lists {ALGORITHMS}: keep the two the same")
 
 
 def get_algorithm(name: str) -> Algorithm:

@@ -20,7 +20,8 @@ __all__ = ["ALGORITHMS", "GRID_RTOL", "Component", "Connection", "Event", "Exper
 #: A parameter / event value as written in TOML (vectors are expanded on load).
 Value = Union[bool, int, float, str]
 
-#: Algorithms the master implements.
+#: The algorithm names a scenario may give: the one list (``armcosim.master.algorithms``
+#: implements exactly these and checks on import that its registry matches).
 ALGORITHMS = ("jacobi", "gauss-seidel", "jacobi-sampled")
 
 #: Relative tolerance used to decide that a ratio of times is an integer.

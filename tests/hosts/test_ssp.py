@@ -19,7 +19,8 @@ import armcosim
 import hostlib
 from armcosim.errors import ScenarioError
 from armcosim.master.ssp_export import export_ssp
-from armcosim.scenario.ssp import document_to_toml, load_ssp, scenario_document_from_ssp
+from armcosim.scenario.edit import toml_dumps
+from armcosim.scenario.ssp import load_ssp, scenario_document_from_ssp
 
 ROOT = Path(__file__).resolve().parents[2]
 LAG = ROOT / "scenarios" / "fotouhi_case1_lag.toml"
@@ -94,7 +95,7 @@ def test_round_trip_through_ssp_is_bit_identical(exported, lag_run, tmp_path):
     doc, fmu_dir = scenario_document_from_ssp(exported, extract_to=tmp_path / "fmus")
     assert doc["experiment"]["step"] == 0.001 and doc["experiment"]["algorithm"] == "jacobi"
     toml = tmp_path / "from_ssp.toml"
-    toml.write_text(document_to_toml(doc, header=f"imported from {exported.name}"))
+    toml.write_text(toml_dumps(doc, header=f"imported from {exported.name}"))
     assert tomllib.loads(toml.read_text()) == doc
     _same_results(lag_run, armcosim.run_scenario(toml, fmu_path=[fmu_dir], stop=STOP, progress=False))
 
@@ -228,7 +229,7 @@ def test_hand_written_ssp_runs_like_the_scenario(fmu_dir, lag_run, tmp_path):
                                            extract_to=tmp_path / "x")
     assert doc["experiment"]["step"] == 0.001        # from the FMUs' DefaultExperiment
     toml = tmp_path / "hand.toml"
-    toml.write_text(document_to_toml(doc))
+    toml.write_text(toml_dumps(doc))
     run = armcosim.run_scenario(toml, fmu_path=[dirs], progress=False)
     for n in hostlib.ESTIMATES + ("plant.phi[1]", "controller.tau[2]"):
         assert np.array_equal(run.data[n], lag_run.data[n]), n

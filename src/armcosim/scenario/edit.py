@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import math
 import os
 import tomllib
 from collections.abc import Iterable, Mapping, Sequence
@@ -25,26 +26,54 @@ from typing import Any
 from ..errors import ScenarioError
 from .lines import key_lines
 from .model import Scenario
-from .ssp import toml_key, toml_value
 from .toml import Checker, build_scenario, ssp_document
 
 __all__ = ["load_scenario_text", "scenario_document", "toml_dumps", "with_connections", "with_experiment",
            "with_parameters"]
 
 
-def toml_dumps(doc: Mapping[str, Any]) -> str:
+def _toml_key(key: str) -> str:
+    return key if key.replace("_", "").replace("-", "").isalnum() else '"' + key.replace('"', '\\"') + '"'
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {type(value).__name__} {value!r} to TOML")
+
+
+def toml_dumps(doc: Mapping[str, Any], *, header: str = "") -> str:
     """A scenario document as TOML text, what :func:`tomllib.loads` reads back into the same document.
+
+    The one TOML writer of the package: scenario documents built by the edits below, read
+    from an SSP archive (:func:`armcosim.scenario.ssp.scenario_document_from_ssp`) or made
+    for provenance.
 
     Parameters
     ----------
     doc : Mapping
         Tables (mappings), arrays of tables (sequences of mappings), scalars and arrays.
+    header : str, optional
+        Text written first as ``#`` comment lines (one per line of ``header``), e.g. where
+        the document came from.
 
     Returns
     -------
     str
     """
-    lines: list[str] = []
+    lines: list[str] = [f"# {line}" for line in header.splitlines()]
 
     def is_tables(v: Any) -> bool:
         return isinstance(v, (list, tuple)) and bool(v) and all(isinstance(x, Mapping) for x in v)
@@ -52,9 +81,9 @@ def toml_dumps(doc: Mapping[str, Any]) -> str:
     def emit(table: Mapping[str, Any], prefix: str) -> None:
         for k, v in table.items():
             if not isinstance(v, Mapping) and not is_tables(v):
-                lines.append(f"{toml_key(k)} = {toml_value(v)}")
+                lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
         for k, v in table.items():
-            name = f"{prefix}.{toml_key(k)}" if prefix else toml_key(k)
+            name = f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k)
             if isinstance(v, Mapping):
                 lines.extend(["", f"[{name}]"])
                 emit(v, name)

@@ -110,6 +110,44 @@ def test_non_finite_value_same_step_error_and_partial_rows(fmu_dir, write_scenar
     assert np.isnan(r["src.y"][-1]) and r["time"][-1] == pytest.approx(2.001)
 
 
+@pytest.fixture(scope="module")
+def monitor_fmu(fmu_dir, tmp_path_factory):
+    """CMonitor (tools/testfmus/cosim.py): a local ``level`` = offset + slope t, NaN from ``nan_time`` on."""
+    from testfmus import build_c_fmu
+    return build_c_fmu("monitor", tmp_path_factory.mktemp("monitor"))
+
+
+@pytest.mark.parametrize("interval", [1, 7])
+def test_non_finite_record_only_value_keeps_its_row_in_both_loops(fmu_dir, monitor_fmu, write_scenario, monkeypatch,
+                                                                  interval):
+    """A recorded variable that is not exchanged (``mon.level``, a local) turns NaN at t >= 2.0005 s.
+
+    Oracle: the row of the first recorded point at or after 2.0005 s is in the partial result,
+    with the NaN and every other column read at that point, in the compiled and the Python
+    loop alike (bit-identical, ``_compare``; before 6c3ca48 the Python loop dropped that row at
+    k > 0). The row before holds level = offset + slope t exactly (no tolerance: the same
+    float64 expression as the C code, with the FMU's time t_(k-1) + h).
+    """
+    text = scenario(stop=3.0, step=0.001, algorithm="jacobi",
+                    components={"src": ("CSource.fmu", "offset = 0.25, slope = -1.5, mode = 2"),
+                                "g": ("CGain.fmu", "k = 3.0"), "int": ("CIntegrator.fmu", "x0 = 1.0"),
+                                "mon": (str(monitor_fmu), "offset = 0.5, slope = 2.0, nan_time = 2.0005")},
+                    connections=[("src.y", "g.u"), ("g.y", "int.u")])
+    text += (f'\n[output]\nvariables = ["src.y", "int.y", "mon.level", "g.k"]\n'
+             f"output_interval = {0.001 * interval}\n")
+    r, e = _compare(write_scenario(text), monkeypatch)
+    assert e is not None and (e.component, e.variable, e.status) == ("mon", "level", "non-finite")
+    k_bad = -(-2001 // interval) * interval                 # the first recorded point with t >= 2.0005 s
+    t_bad = k_bad * 0.001
+    assert str(e).startswith(f"mon: output level is nan (non-finite) at t = {t_bad:.9g} s.")
+    assert r.partial and len(r.data) == k_bad // interval + 1   # rows 0 .. k_bad: the offending one kept
+    assert r["time"][-1] == t_bad and np.isnan(r["mon.level"][-1])
+    assert np.isfinite(r["mon.level"][:-1]).all()
+    assert np.isfinite(r["int.y"]).all() and r["g.k"][-1] == 3.0      # the rest of the row was recorded
+    k_prev = k_bad - interval
+    assert r["mon.level"][-2] == 0.5 + 2.0 * ((k_prev - 1) * 0.001 + 0.001)   # the FMU's time: t_(k-1) + h
+
+
 def test_warning_is_logged_and_the_run_goes_on(fmu_dir, write_scenario, monkeypatch, caplog):
     path = write_scenario(chain("jacobi", integrator=", warn_time = 0.7005") + EVENTS)
     with caplog.at_level(logging.WARNING, logger="armcosim.fmu"):

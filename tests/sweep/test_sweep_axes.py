@@ -166,6 +166,23 @@ def test_ties_and_vectors_are_checked_before_the_first_run_also_in_dry_run(fmu_d
     assert "3 runs" in out and "controller.kp[1] = 150, controller.kp[2] = 150" in out
 
 
+@pytest.mark.integration
+def test_a_tied_axis_given_lists_of_the_wrong_length_is_one_problem_naming_the_tie(fmu_dir, scenarios_dir,
+                                                                                 tmp_path, capsys):
+    from armcosim import cli
+    case1 = str(scenarios_dir / CASE1)
+    assert cli.main(["sweep", case1, "--vary", "controller.kp[1],controller.kp[2]=[[1, 2, 3], [4, 5, 6]]",
+                     "--vary", "controller.kv=[[20, 20], [30]]", "--out", str(tmp_path / "sw"), "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    # one line per run for the axis (not one per tied variable), saying what the tie expects
+    assert err.count("--vary controller.kp[1],controller.kp[2]: run ") == 2, err
+    assert ("--vary controller.kp[1],controller.kp[2]: run 1 gives 3 values [1, 2, 3] to 2 tied scalar variables; "
+            "give one value for all of them or a list of one value per variable ([v1, v2])") in err
+    assert "--vary controller.kp[1]: run" not in err and "--vary controller.kp[2]: run" not in err
+    assert "run 2 gives 1 value [30], kv has 2 elements (kv[1], kv[2])" in err      # singular where it is one
+    assert "Traceback" not in err
+
+
 _SWEEP_TABLE = """
 [sweep]
 seed = 4

@@ -84,7 +84,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ArmCosimError
-from .design import SweepSpecError, axis_name, design, run_key, varied_names
+from .design import SweepSpecError, axis_name, design, run_key, split_names, varied_names
 from .table import BASE_COLUMNS, SweepResult, read_table, sort_rows, table_columns, write_table
 from .journal import Journal
 from ..outputs import atomic_write, prepare_output_dir
@@ -315,17 +315,44 @@ def _check_names(system, names: Sequence[str]) -> list[str]:
     return problems
 
 
-def check_design(system, points: Sequence[Mapping[str, Any]]) -> list[str]:
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def check_design(system, points: Sequence[Mapping[str, Any]], ties: Sequence[Sequence[str]] = ()) -> list[str]:
     """Every value of every design point checked against the FMU's variable (type, min/max,
-    a vector's base name given a list of one value per element), before anything runs."""
+    a vector's base name given a list of one value per element), before anything runs.
+
+    ``ties`` are the axes that set several variables (``("controller.kp[1]", "controller.kp[2]")``):
+    a list value that fits neither the tie (one entry per variable) nor the variables (one
+    entry per element) is reported once for the axis."""
     from ..master.system import check_value, expand
 
     comps = {c.name: c for c in system.components}
     problems: list[str] = []
     seen: set[tuple[str, str]] = set()
+
+    def n_elements(name: str) -> int:
+        inst, var = name.split(".", 1)
+        return len(expand(comps[inst], var) or ()) if inst in comps else 0
+
+    ties = [tuple(t) for t in ties if len(t) > 1]
     for i, point in enumerate(points, start=1):
+        skip: set[str] = set()
+        for tie in ties:
+            value = point.get(tie[0])
+            if (not isinstance(value, (list, tuple)) or any(point.get(n) != value for n in tie[1:])
+                    or not all(n_elements(n) == 1 for n in tie)):
+                continue                     # split one each, or whole vectors: checked per variable below
+            skip.update(tie)
+            example = "[v1, v2]" if len(tie) == 2 else f"[v1, ..., v{len(tie)}]"
+            if (",".join(tie), repr(value)) not in seen:
+                seen.add((",".join(tie), repr(value)))
+                problems.append(f"--vary {','.join(tie)}: run {i} gives {_plural(len(value), 'value')} {value!r} "
+                                f"to {len(tie)} tied scalar variables; give one value for all of them or a list of "
+                                f"one value per variable ({example})")
         for name, value in point.items():
-            if (name, repr(value)) in seen:
+            if name in skip or (name, repr(value)) in seen:
                 continue
             seen.add((name, repr(value)))
             inst, var = name.split(".", 1)
@@ -345,8 +372,8 @@ def check_design(system, points: Sequence[Mapping[str, Any]]) -> list[str]:
                 continue
             values = list(value) if many else [value]
             if len(values) != len(elems):
-                problems.append(f"--vary {name}: run {i} gives {len(values)} values {value!r}, {var} has "
-                                f"{len(elems)} elements ({', '.join(elems)})")
+                problems.append(f"--vary {name}: run {i} gives {_plural(len(values), 'value')} {value!r}, {var} has "
+                                f"{_plural(len(elems), 'element')} ({', '.join(elems)})")
                 continue
             for e, v in zip(elems, values):
                 bad = check_value(info.variables[e], v)
@@ -379,7 +406,8 @@ def _prepare(scenario, vary, seed, stop, step, algorithm, fixed_set, search):
         vary, seed, points = file_design(base.scenario, seed)
     problems = [f"{', '.join(clash)}: both varied and fixed by set; drop one"
                 for clash in [[k for k in varied_names(vary) if k in fixed_set]] if clash]
-    problems = problems or _check_names(base, varied_names(vary)) or check_design(base, points)
+    problems = (problems or _check_names(base, varied_names(vary))
+                or check_design(base, points, [split_names(k) for k in vary]))
     if problems:
         raise SweepSpecError(problems)          # every design point checked before the first run
     return points, base, vary, seed or 0

@@ -16,9 +16,23 @@ from pathlib import Path
 __all__ = ["axis_label", "default_names", "figure_title", "file_stem", "plot_variables"]
 
 
+#: Characters of a title line that fit over a 7-inch axes at the default font size.
+TITLE_WIDTH = 76
+
+
 def figure_title(subject: str, context: str | None = None) -> str:
-    """``"subject - context"``: what the figure shows, then which run(s) (one style everywhere)."""
-    return f"{subject} - {context}" if context else subject
+    """``"subject - context"``: what the figure shows, then which run(s) (one style everywhere).
+
+    A title longer than :data:`TITLE_WIDTH` characters (a run with several overrides, a
+    partial run) is broken into lines, the subject on the first, so it never runs past the
+    figure's edges."""
+    if not context:
+        return subject
+    one = f"{subject} - {context}"
+    if len(one) <= TITLE_WIDTH:
+        return one
+    import textwrap
+    return "\n".join([*textwrap.wrap(subject, TITLE_WIDTH), *textwrap.wrap(context, TITLE_WIDTH)])
 
 
 def axis_label(quantity: str, unit: str | None) -> str:

@@ -6,14 +6,15 @@ that writes PNGs; the papers offer theirs through :mod:`armcosim.papers`, and
 """
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from .outputs import save_png
 from .safeio import safe_filename
 
-__all__ = ["FigureSet", "find_column", "generic_figures", "plot_lines", "pyplot", "save_figure"]
+__all__ = ["TITLE_WIDTH", "FigureSet", "axis_label", "figure_title", "find_column", "generic_figures", "plot_lines",
+           "pyplot", "save_figure"]
 
 
 @dataclass(frozen=True)
@@ -35,6 +36,46 @@ class FigureSet:
     name: str
     detect: Callable[[Sequence[str]], bool]
     make: Callable[..., list[Path]]
+
+
+#: Characters of a title line that fit over a 7-inch axes at the default font size.
+TITLE_WIDTH = 76
+
+
+def figure_title(subject: str, context: str | None = None) -> str:
+    """``"subject - context"``: what the figure shows, then which run(s) (one style everywhere).
+
+    A title longer than :data:`TITLE_WIDTH` characters (a run with several overrides, a
+    partial run) is broken into lines, the subject on the first, so it never runs past the
+    figure's edges.
+
+    Parameters
+    ----------
+    subject : str
+        What the figure shows (``"plant.phi"``, ``"parameter estimates (Fotouhi 1999 fig. 12)"``).
+    context : str, optional
+        Which run or runs (``SimulationResult.label``, ``"2 runs"``).
+    """
+    if not context:
+        return subject
+    one = f"{subject} - {context}"
+    if len(one) <= TITLE_WIDTH:
+        return one
+    import textwrap
+    return "\n".join([*textwrap.wrap(subject, TITLE_WIDTH), *textwrap.wrap(context, TITLE_WIDTH)])
+
+
+def axis_label(quantity: str, unit: str | None) -> str:
+    """``"quantity [unit]"``; ``"quantity [-]"`` for a variable whose FMU declares no unit.
+
+    Parameters
+    ----------
+    quantity : str
+        What the axis shows.
+    unit : str or None
+        The unit as the FMU declares it (``""`` or ``None``: none).
+    """
+    return f"{quantity} [{unit or '-'}]"
 
 
 def find_column(columns, suffix: str) -> str | None:
@@ -102,8 +143,9 @@ def plot_lines(ax, t, data, cols, labels, styles=None):
     ax.legend(loc="best", fontsize=8)
 
 
-def generic_figures(data, columns, out: Path, title: str) -> list[Path]:
-    """One figure per component with its recorded variables (at most 12 each).
+def generic_figures(data, columns, out: Path, title: str, units: Mapping[str, str] | None = None) -> list[Path]:
+    """One figure per component with its recorded numeric variables (at most 12 each), one
+    axes per unit, each y axis labelled with its unit (:func:`axis_label`).
 
     Parameters
     ----------
@@ -114,7 +156,9 @@ def generic_figures(data, columns, out: Path, title: str) -> list[Path]:
     out : pathlib.Path
         Existing folder for the PNGs.
     title : str
-        Prefix of every title.
+        Which run (the context of every title, :func:`figure_title`).
+    units : mapping of str to str, optional
+        Unit of each column (``SimulationResult.units``); a column without one is ``[-]``.
 
     Returns
     -------
@@ -122,17 +166,26 @@ def generic_figures(data, columns, out: Path, title: str) -> list[Path]:
     """
     plt = pyplot()
     t = data["time"]
+    units = units or {}
     made = []
     groups: dict[str, list[str]] = {}
     for c in columns:
-        if c != "time":
+        if c != "time" and data[c].dtype.kind in "biuf":      # String columns are not drawn
             groups.setdefault(c.split(".", 1)[0], []).append(c)
     for comp, cols in groups.items():
-        fig, ax = plt.subplots(figsize=(7, 4))
+        by_unit: dict[str, list[str]] = {}
         for c in cols[:12]:
-            ax.plot(t, data[c], label=c.split(".", 1)[1], lw=1)
-        ax.set(xlabel="time (s)", title=f"{title}: {comp}")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, ncol=2)
+            by_unit.setdefault(units.get(c, ""), []).append(c)
+        fig, axes = plt.subplots(len(by_unit), 1, figsize=(7, 4 if len(by_unit) == 1 else 1.2 + 2.2 * len(by_unit)),
+                                 sharex=True, squeeze=False)
+        for ax, (unit, group) in zip(axes[:, 0], by_unit.items()):
+            for c in group:
+                ax.plot(t, data[c], label=c.split(".", 1)[1], lw=1)
+            bases = {c.split(".", 1)[1].split("[", 1)[0] for c in group}
+            ax.set_ylabel(axis_label(bases.pop() if len(bases) == 1 else "value", unit))
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=7, ncol=2)
+        axes[-1, 0].set_xlabel("time [s]")
+        axes[0, 0].set_title(figure_title(comp, title))
         made.append(save_figure(fig, out, f"{comp}.png"))
     return made

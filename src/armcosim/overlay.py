@@ -5,7 +5,8 @@ one figure per name (a vector's base name draws all its elements), every run on 
 its own colour with a legend naming the run and its overrides, the times of applied
 events marked by dotted vertical lines, a partial run marked (legend, ``x`` at its
 last row), the unit of the variable on the y axis and seconds on the x axis.
-One title style for every figure armcosim draws: :func:`figure_title`.
+One title style for every figure armcosim draws: :func:`figure_title` (defined in
+:mod:`armcosim.figures` with :func:`axis_label`, the figure helpers).
 """
 from __future__ import annotations
 
@@ -13,31 +14,9 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["axis_label", "default_names", "figure_title", "file_stem", "plot_variables"]
+from .figures import TITLE_WIDTH, axis_label, figure_title
 
-
-#: Characters of a title line that fit over a 7-inch axes at the default font size.
-TITLE_WIDTH = 76
-
-
-def figure_title(subject: str, context: str | None = None) -> str:
-    """``"subject - context"``: what the figure shows, then which run(s) (one style everywhere).
-
-    A title longer than :data:`TITLE_WIDTH` characters (a run with several overrides, a
-    partial run) is broken into lines, the subject on the first, so it never runs past the
-    figure's edges."""
-    if not context:
-        return subject
-    one = f"{subject} - {context}"
-    if len(one) <= TITLE_WIDTH:
-        return one
-    import textwrap
-    return "\n".join([*textwrap.wrap(subject, TITLE_WIDTH), *textwrap.wrap(context, TITLE_WIDTH)])
-
-
-def axis_label(quantity: str, unit: str | None) -> str:
-    """``"quantity [unit]"``; ``"quantity [-]"`` for a variable whose FMU declares no unit."""
-    return f"{quantity} [{unit or '-'}]"
+__all__ = ["TITLE_WIDTH", "axis_label", "default_names", "figure_title", "file_stem", "plot_variables"]
 
 
 def file_stem(name: str) -> str:

@@ -70,7 +70,7 @@ def plot_run(run_dir: str | Path, *, out_dir: str | Path | None = None, overwrit
             if fs.detect(columns):
                 made += fs.make(data, columns, out, title, run_dir)
         if not made:
-            made += generic_figures(data, columns, out, title)
+            made += generic_figures(data, columns, out, title, res.units)
     finally:
         lock.release()
     return made

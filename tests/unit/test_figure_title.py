@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pytest
 
-from armcosim.overlay import figure_title
+from armcosim.figures import figure_title
 
 pytestmark = pytest.mark.unit
 

@@ -306,8 +306,8 @@ def prepare_output_dir(out: str | os.PathLike, *, existing: Iterable[str], overw
         if found and not overwrite:
             about = describe(p) if describe is not None else ""
             raise OutputError(p, f"already holds a {what.replace(' folder', '')} ({', '.join(found)}"
-                                 f"{'; ' + about if about else ''}); it is kept: give --overwrite to replace it, "
-                                 f"or choose another {option}")
+                                 f"{'; ' + about if about else ''}); it is kept: give --overwrite "
+                                 f"(Python: overwrite=True) to replace it, or choose another {option}")
         if found:
             remove_outputs(p, found)
     except BaseException:

@@ -74,7 +74,7 @@ def test_existing_run_is_kept_unless_overwrite(fmu_dir, write_scenario, tmp_path
     first = run_scenario(path, out=out)
     before = {n: (out / n).read_bytes() for n in ("run.json", "results.csv")}
     with pytest.raises(OutputError, match=r"already holds a run \(run.json, results.csv; status ok\); it is kept: "
-                                          r"give --overwrite"):
+                                          r"give --overwrite \(Python: overwrite=True\) to replace it"):
         run_scenario(path, out=out, set={"src.slope": 3.0})
     assert {n: (out / n).read_bytes() for n in before} == before          # untouched
     assert main(["run", str(path), "--out", str(out), "--set", "src.slope=3.0"]) == 2

@@ -185,6 +185,9 @@ def test_the_code_blocks_of_docs_api_md_run(fmu_dir, tmp_path):
                           text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "plant.m_b=2.5" in done.stdout and (tmp_path / "runs" / "heavier" / "run.json").is_file()
+    again = subprocess.run([sys.executable, "-W", "error", "-c", code], cwd=tmp_path, capture_output=True,
+                           text=True, timeout=300)                  # a reader runs the page twice
+    assert again.returncode == 0, again.stdout + again.stderr
     if importlib.util.find_spec("pandas") is not None:       # SweepResult.to_pandas (test extra has pandas)
         assert "final:controller.e_x" in done.stdout
     else:                                                    # a plain install: one line naming the extra

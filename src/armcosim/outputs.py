@@ -305,7 +305,8 @@ def prepare_output_dir(out: str | os.PathLike, *, existing: Iterable[str], overw
         found = [n for n in existing if os.path.lexists(p / n)]
         if found and not overwrite:
             about = describe(p) if describe is not None else ""
-            raise OutputError(p, f"already holds a {what.replace(' folder', '')} ({', '.join(found)}"
+            noun = what.removesuffix(" folder")          # "run", "sweep"; "plots" takes no article
+            raise OutputError(p, f"already holds {noun if noun.endswith('s') else 'a ' + noun} ({', '.join(found)}"
                                  f"{'; ' + about if about else ''}); it is kept: give --overwrite "
                                  f"(Python: overwrite=True) to replace it, or choose another {option}")
         if found:

@@ -258,7 +258,7 @@ def test_plot_says_partial_never_finished_and_refuses_empty_or_cut(fmu_dir, writ
     assert capsys.readouterr().err == ""
     assert (out / "plots" / "generic.png").exists() or list((out / "plots").glob("*.png"))
     assert main(["plot", str(out)]) == 2                                   # PNGs kept unless --overwrite
-    assert "already holds a plots" in capsys.readouterr().err
+    assert "already holds plots (" in capsys.readouterr().err
     assert main(["plot", str(out), "--overwrite"]) == 0
     capsys.readouterr()
     # never finished: run.json 'running', last line cut

@@ -200,8 +200,9 @@ def test_the_python_block_of_the_readme_runs(fmu_dir, tmp_path):
     blocks = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), flags=re.S)
     assert blocks
     (tmp_path / "scenarios").symlink_to(ROOT / "scenarios")
-    done = subprocess.run([sys.executable, "-W", "error", "-c", "\n".join(blocks)], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stdout + done.stderr
-    assert "plant.m_b=2.5" in done.stdout and "(2001, 10)" in done.stdout
-    assert (tmp_path / "runs" / "py" / "controller.p_hat[2].png").is_file()
+    for _ in range(2):                                        # a reader runs it twice: the PNGs exist then
+        done = subprocess.run([sys.executable, "-W", "error", "-c", "\n".join(blocks)], cwd=tmp_path,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stdout + done.stderr
+        assert "plant.m_b=2.5" in done.stdout and "(2001, 10)" in done.stdout
+        assert (tmp_path / "runs" / "py" / "controller.p_hat[2].png").is_file()

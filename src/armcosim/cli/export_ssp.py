@@ -15,7 +15,7 @@ def add_parser(subparsers):
     p = subparsers.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive with its FMUs",
                               description="Write SCENARIO as an SSP 1.0 archive (SystemStructure.ssd, "
                                           "parameter sets, the FMUs under resources/).")
-    p.add_argument("scenario", type=Path, help="scenario TOML")
+    p.add_argument("scenario", type=Path, help="scenario .toml (or .ssp) file")
     p.add_argument("-o", "--output", type=Path, required=True, help="the .ssp file to write")
     p.add_argument("--fmu-path", action="append", type=Path, default=None, metavar="DIR",
                    help="extra folder to look for FMUs in (repeatable)")

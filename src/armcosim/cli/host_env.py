@@ -24,7 +24,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register ``host-env`` on an ``argparse`` subparsers object."""
     return _configure(subparsers.add_parser(
         "host-env", help="print the environment a non-Python host needs for pythonfmu FMUs",
-        description=hostenv.__doc__.split("\n\n")[0]))
+        description=hostenv.__doc__.split("\n\n")[0].replace("``", "'")))
 
 
 def run(args: argparse.Namespace) -> int:

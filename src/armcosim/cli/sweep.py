@@ -48,7 +48,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "2 for an invalid specification (every design point is checked against the FMUs first,\n"
                     "also with --dry-run).",
         epilog=_metrics_help())
-    p.add_argument("scenario", help="scenario .toml file")
+    p.add_argument("scenario", help="scenario .toml (or .ssp) file")
     p.add_argument("--vary", action="append", default=None, metavar="NAME=SPEC",
                    help="axis to vary (repeatable; NAME1,NAME2=SPEC ties variables): a:b:n=N | a:b:step=S | "
                         "[v1,v2,...] | normal(mu,sigma)xN | uniform(a,b)xN (default: the scenario's [sweep])")

@@ -8,7 +8,7 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser("validate", help="check a scenario against its FMUs without running it",
                               description="Check a scenario file and its FMUs' modelDescriptions (nothing is "
                                           "instantiated). Prints OK or every problem; exit code 0 or 2.")
-    p.add_argument("scenario", help="scenario .toml file")
+    p.add_argument("scenario", help="scenario .toml (or .ssp) file")
     add_override_arguments(p)
 
 

@@ -115,7 +115,7 @@ def _configure(parser: argparse.ArgumentParser) -> None:
 def add_parser(subparsers: "argparse._SubParsersAction") -> argparse.ArgumentParser:
     """Add ``analyze`` (with ``gains`` and ``sweep``) to an argparse subparsers object."""
     p = subparsers.add_parser("analyze", help="linear analysis: gains, SPR/KYP, Appendix-1 Gamma, SPR map",
-                              description=__doc__.split("\n\n")[0])
+                              description=__doc__.split("\n\n")[0].replace("``", "'"))
     _configure(p)
     return p
 

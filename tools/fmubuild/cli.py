@@ -15,6 +15,15 @@ from .python_fmus import build_python_fmus, slave_sources
 DEFAULT_OUT = ROOT / "build" / "fmus"
 
 
+def _shown(path: Path) -> Path:
+    """``path`` as a user finds it: relative to the current folder when under it, else absolute."""
+    path = Path(path).resolve()
+    try:
+        return path.relative_to(Path.cwd().resolve())
+    except ValueError:
+        return path
+
+
 def _report(fmus, out: Path, *, check: bool, quiet: bool) -> int:
     failures = 0
     for fmu in fmus:
@@ -25,7 +34,7 @@ def _report(fmus, out: Path, *, check: bool, quiet: bool) -> int:
             for p in problems:
                 print(f"  - {p}", file=sys.stderr)
         elif not quiet:
-            print(f"built {fmu.relative_to(out.parent) if fmu.is_relative_to(out.parent) else fmu}")
+            print(f"built {_shown(fmu)}")
     return failures
 
 

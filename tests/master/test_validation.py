@@ -244,3 +244,9 @@ def test_line_numbers_connection_names_port_lists_and_missing_key_suggestions(fm
     # nothing close to 'zzz': the valid inputs are listed
     assert ("t.toml: line 19: [[connections]] #2 (g.y -> int.zzz).to: CIntegrator.fmu (int) has no variable "
             "'zzz'; its inputs: u") in text
+    # a parameter with nothing close: the variables that may be set are listed
+    far = write_scenario(BASE.replace("k = 2.0", "label = 2.0"), name="far.toml")
+    with pytest.raises(ScenarioError) as err:
+        check_scenario(far)
+    assert ("far.toml: line 11: [components.g].parameters.label: CGain.fmu has no variable 'label'; its settable "
+            "variables: u, k, bypass") in str(err.value), str(err.value)

@@ -442,9 +442,10 @@ def _candidates(info: ComponentInfo, pred=None) -> list[str]:
     return names + sorted(bases)
 
 
-def _suggest_or_list(name: str, info: ComponentInfo, causality: str) -> str:
-    """The nearest port of that causality, or, when none is close, the list of them."""
-    cands = _candidates(info, lambda v: v.causality == causality)
+def _suggest_or_list(name: str, info: ComponentInfo, causality: str, pred=None) -> str:
+    """The nearest port of that causality (or that ``pred`` accepts, ``causality`` then naming
+    them), or, when none is close, the list of them."""
+    cands = _candidates(info, pred or (lambda v: v.causality == causality))
     hint = suggest(name, cands)
     if hint:
         return hint
@@ -641,7 +642,7 @@ def resolve(scenario: Scenario) -> System:
             v = info.variables.get(s.variable)
             if v is None:
                 add(s.origin, f"{info.fmu_path.name} has no variable '{s.variable}'"
-                              f"{suggest(s.variable, _candidates(info, _settable_at_init))}")
+                              f"{_suggest_or_list(s.variable, info, 'settable variable', _settable_at_init)}")
                 continue
             refusal = None if _settable_at_init(v) else (
                 f"'{s.variable}' has causality '{v.causality}' and variability '{v.variability}'; expected a "

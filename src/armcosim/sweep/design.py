@@ -33,6 +33,12 @@ class SweepSpecError(ArmCosimError, ValueError):
                          + "\n".join(f"  - {p}" for p in self.problems))
 
 
+def _names_default_to_name(axis) -> None:
+    """An axis that names no tied variables sets the one variable it is named after."""
+    if not axis.names:
+        object.__setattr__(axis, "names", (axis.name,))
+
+
 @dataclass(frozen=True)
 class Grid:
     """Values of one axis, every one of which is run (a factor of the full factorial).
@@ -46,8 +52,7 @@ class Grid:
     names: tuple[str, ...] = ()
 
     def __post_init__(self):
-        if not self.names:
-            object.__setattr__(self, "names", (self.name,))
+        _names_default_to_name(self)
 
     def __len__(self) -> int:
         return len(self.values)
@@ -66,8 +71,7 @@ class RandomDraw:
     names: tuple[str, ...] = ()
 
     def __post_init__(self):
-        if not self.names:
-            object.__setattr__(self, "names", (self.name,))
+        _names_default_to_name(self)
 
     def draw(self, seed: int) -> tuple[float, ...]:
         """The n values for ``seed`` (PCG64 seeded with ``(seed, crc32(name))``)."""

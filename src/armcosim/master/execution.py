@@ -162,7 +162,7 @@ class Execution:
         self._events_applied: list[dict] = []
         self._init_passes = 0
         self._init_converged = True
-        self._fast: FastLoop | None = None   # the compiled loop of run() (master/fastloop.py), if it qualified
+        self.stepping_loop = "python"   # "compiled" once master/fastloop.py made steps
         self._notified: tuple[Observer, ...] = ()   # the observers of run() (with the progress bar)
         self._tk = c_double(system.experiment.start)  # t_k of fmi2DoStep, shared by the compiled step calls
         self._one = c_int(1)
@@ -170,11 +170,6 @@ class Execution:
     #: The loop streams rows, checks the stop flag and lets the compiled loop (fastloop.py)
     #: run at most this many communication points at a time.
     CHUNK = 256
-
-    @property
-    def stepping_loop(self) -> str:
-        """``"compiled"`` once the compiled loop (master/fastloop.py) made steps, else ``"python"``."""
-        return "compiled" if self._fast is not None and self._fast.used else "python"
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -672,6 +667,7 @@ class Execution:
         wall0 = _time.perf_counter()
         error: StepError | None = None
         interrupted = False
+        fast = None
         t_now = t_start
         k = 0
         for o in observers:
@@ -752,8 +748,7 @@ class Execution:
             if stop[0]:
                 raise KeyboardInterrupt
             # native FMUs only: event-free stretches run in C (fastloop.py; None -> this loop)
-            fast = self._fast = None if multirate else FastLoop.create(self._loop_host(), prop, adv, events, rec,
-                                                                       every)
+            fast = None if multirate else FastLoop.create(self._loop_host(), prop, adv, events, rec, every)
             while k < N:
                 k_end = min(N, k + chunk)
                 while k < k_end:
@@ -800,6 +795,8 @@ class Execution:
         except KeyboardInterrupt:
             interrupted = True
         wall = _time.perf_counter() - wall0
+        if fast is not None and fast.used:
+            self.stepping_loop = "compiled"
         status = "ok" if error is None and not interrupted else ("interrupted" if interrupted else "failed")
         if stopped is not None and status == "ok":
             status = "terminated"

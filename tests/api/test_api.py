@@ -194,6 +194,18 @@ def test_the_code_blocks_of_docs_api_md_run(fmu_dir, tmp_path):
         assert "needs pandas: pip install 'armcosim[pandas]'" in done.stdout
 
 
+def test_documented_example_passes_every_check_against_our_fmus(fmu_dir, tmp_path):
+    # what a reader who copies the example gets from `armcosim validate` (it named a 'label' no FMU has)
+    import re
+
+    from armcosim.master import check_scenario
+    example = re.search(r"## A complete example\n\n```toml\n(.*?)```", (ROOT / "docs" / "scenario-format.md").read_text(), re.S).group(1)
+    path = tmp_path / "example.toml"
+    path.write_text(example)
+    system = check_scenario(path, fmu_path=[fmu_dir])
+    assert [c.name for c in system.components] == ["plant", "trajectory", "controller"]
+
+
 @pytest.mark.extra("pandas", "pandas")                  # the README's block calls to_pandas
 def test_the_python_block_of_the_readme_runs(fmu_dir, tmp_path):
     import re

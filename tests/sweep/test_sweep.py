@@ -246,17 +246,13 @@ def test_cli(fmu_dir, scenarios_dir, tmp_path):
 
 @pytest.mark.fmu
 def test_every_design_point_is_checked_before_the_first_run_also_in_dry_run(fmu_dir, scenarios_dir, tmp_path,
-                                                                             capsys):
-    from armcosim import cli
+                                                                             refused_before_running):
     case1 = str(scenarios_dir / "fotouhi_case1.toml")
     args = ["sweep", case1, "--vary", "plant.m_b=[2,-1]", "--vary", "controller.kp=[200,300]",
             "--out", str(tmp_path / "sw")]
-    for extra in (["--dry-run"], []):
-        assert cli.main(args + extra) == 2
-        err = capsys.readouterr().err
+    for err in refused_before_running(args, tmp_path / "sw"):
         assert "--vary plant.m_b: run 3 (plant.m_b = -1): expected a float >= 0 (min from modelDescription)" in err
         assert "--vary controller.kp: kp is a vector of 2 elements (kp[1], kp[2]); vary its elements by name" in err
-        assert not (tmp_path / "sw" / "sweep.csv").exists()             # nothing ran
     with pytest.raises(sw.SweepSpecError, match="run 1"):
         sw.sweep(case1, {"plant.m_b": [-1.0]}, workers=0)
 

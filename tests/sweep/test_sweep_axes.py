@@ -145,18 +145,15 @@ def test_tied_and_whole_vector_rows_equal_single_runs(fmu_dir, scenarios_dir):
 
 @pytest.mark.integration
 def test_ties_and_vectors_are_checked_before_the_first_run_also_in_dry_run(fmu_dir, scenarios_dir, tmp_path,
-                                                                          capsys):
+                                                                          capsys, refused_before_running):
     from armcosim import cli
     case1 = str(scenarios_dir / CASE1)
     args = ["sweep", case1, "--vary", "plant.m_a,plant.m_b=[3, -1]", "--vary", "controller.kp=[[1, 2, 3]]",
             "--out", str(tmp_path / "sw")]
-    for extra in (["--dry-run"], []):
-        assert cli.main(args + extra) == 2
-        err = capsys.readouterr().err
+    for err in refused_before_running(args, tmp_path / "sw"):
         assert "--vary plant.m_a: run 2 (plant.m_a = -1): expected a float >= 0" in err
         assert "--vary plant.m_b: run 2 (plant.m_b = -1): expected a float >= 0" in err
         assert "--vary controller.kp: run 1 gives 3 values [1, 2, 3], kp has 2 elements" in err
-        assert not (tmp_path / "sw" / "sweep.csv").exists()
     assert cli.main(["sweep", case1, "--vary", "controller.kp=100:200:n=2", "--out", str(tmp_path / "v"),
                      "--dry-run"]) == 2
     assert "all of them together (--vary controller.kp[1],controller.kp[2]=SPEC)" in capsys.readouterr().err

@@ -148,6 +148,34 @@ def test_non_finite_record_only_value_keeps_its_row_in_both_loops(fmu_dir, monit
     assert r["mon.level"][-2] == 0.5 + 2.0 * ((k_prev - 1) * 0.001 + 0.001)   # the FMU's time: t_(k-1) + h
 
 
+@pytest.mark.parametrize("fast", [True, False])
+def test_an_execution_is_freed_with_its_last_reference(fmu_dir, write_scenario, monkeypatch, fast):
+    """No reference cycle keeps a finished Execution (and its recording) alive until a gc pass.
+
+    The compiled loop's LoopHost holds the Execution's bound methods; an Execution that kept its
+    FastLoop made a cycle, and a run's memory stayed allocated into the next run (5% slower runs
+    of the compiled loop, measured in benchmarks). Oracle: a weak reference is dead right after
+    ``del`` with the cyclic collector off.
+    """
+    import gc
+    import weakref
+
+    monkeypatch.setenv(fastloop.ENV, "1" if fast else "0")
+    system = check_scenario(write_scenario(chain("jacobi")))
+    gc.collect()
+    gc.disable()
+    try:
+        ex = Execution(system, progress=False)
+        with ex:
+            r = ex.run()
+        assert r.metadata["stepping_loop"] == ("compiled" if fast else "python")
+        ref = weakref.ref(ex)
+        del ex
+        assert ref() is None
+    finally:
+        gc.enable()
+
+
 def test_warning_is_logged_and_the_run_goes_on(fmu_dir, write_scenario, monkeypatch, caplog):
     path = write_scenario(chain("jacobi", integrator=", warn_time = 0.7005") + EVENTS)
     with caplog.at_level(logging.WARNING, logger="armcosim.fmu"):

@@ -62,3 +62,26 @@ def test_offered_to_plotting_through_the_paper():
     assert names.count(plotting_ge.NAME) == 1
     rbf = next(fs for fs in PAPER.figures if fs.name == plotting_ge.NAME)
     assert rbf.detect is plotting_ge.is_ge_rbf and rbf.make is plotting_ge.ge_rbf_figures
+
+
+@pytest.mark.parametrize("make", [plotting_ge.ge_figures, plotting_ge.ge_rbf_figures])
+def test_one_title_style_and_units_on_every_axis(make, tmp_path, monkeypatch):
+    # the style of every armcosim figure (armcosim.figures.figure_title / axis_label): "subject - run",
+    # "quantity [unit]", time in seconds on the bottom axes
+    seen = {}
+    save = plotting_ge.save_figure
+
+    def keep(fig, out_dir, name):
+        seen[name] = [(ax.get_title(), ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes]
+        return save(fig, out_dir, name)
+    monkeypatch.setattr(plotting_ge, "save_figure", keep)
+    data = _table()
+    make(data, list(data.dtype.names), tmp_path, "ge_run (stop=1)")
+    assert seen
+    for name, axes in seen.items():
+        assert axes[0][0].endswith(" - ge_run (stop=1)"), (name, axes[0][0])
+        assert axes[-1][1] == "time [s]", name
+        for _, _, ylabel in axes:
+            assert ylabel.endswith("]") and "[" in ylabel, (name, ylabel)
+        if "fig" in name:                                        # the paper's figure number in the title
+            assert "(Ge 2000 fig. " in axes[0][0], (name, axes[0][0])

@@ -17,12 +17,14 @@ from pathlib import Path
 
 from ..._lazy import np  # numpy on first use (the CLI start-up imports this module)
 
-from ...figures import FigureSet, find_column, plot_lines, pyplot, save_figure
+from ...figures import FigureSet, axis_label, figure_title, find_column, plot_lines, pyplot, save_figure
 
 __all__ = ["FIGURES", "NAME", "ge_figures", "ge_rbf_figures", "is_ge", "is_ge_rbf"]
 
 #: Name of the figure set in ``FIGURE_SETS``.
 NAME = "ge2000-rbf"
+
+_TIME = "time [s]"
 
 _NORMS = ("M_hat_norm", "C_hat_norm", "G_hat_norm", "M_norm", "C_norm", "G_norm")
 
@@ -39,18 +41,21 @@ def _tracking_force_commands(plt, t, data, f, out: Path, title: str, *, what: st
     made = []
     fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     plot_lines(axes[0], t, data, [f("x_d"), f("x")], ["x_d (object, desired)", "x (object)"], ["-", "--"])
-    axes[0].set(ylabel="m", title=f"{title}: object and tip tracking{what} (fig. {numbers[0]})")
+    axes[0].set(ylabel=axis_label("position", "m"),
+                title=figure_title(f"object and tip tracking{what} (Ge 2000 fig. {numbers[0]})", title))
     plot_lines(axes[1], t, data, [f("xco_d"), f("tip_xo")], ["x_co desired (tip on object)", "x_co"], ["-", "--"])
-    axes[1].set(xlabel="time (s)", ylabel="m")
+    axes[1].set(xlabel=_TIME, ylabel=axis_label("position", "m"))
     made.append(save_figure(fig, out, f"{files[0]}.png"))
     fig, ax = plt.subplots(figsize=(7, 4))
     plot_lines(ax, t, data, [f("lambda_d"), f("lambda")], ["lambda_d", "lambda"], force_styles)
-    ax.set(xlabel="time (s)", ylabel="contact force (N)", title=f"{title}: contact force{what} (fig. {numbers[1]})")
+    ax.set(xlabel=_TIME, ylabel=axis_label("contact force", "N"),
+           title=figure_title(f"contact force{what} (Ge 2000 fig. {numbers[1]})", title))
     made.append(save_figure(fig, out, f"{files[1]}.png"))
     fig, ax = plt.subplots(figsize=(7, 4))
-    plot_lines(ax, t, data, [f("tau[1]"), f("tau[2]"), f("f2")], ["tau1 (N.m)", "tau2 (N.m)", "f2 (N)"],
+    plot_lines(ax, t, data, [f("tau[1]"), f("tau[2]"), f("f2")], ["tau1 [N.m]", "tau2 [N.m]", "f2 [N]"],
                command_styles)
-    ax.set(xlabel="time (s)", ylabel="command", title=f"{title}: actuator commands{what} (fig. {numbers[2]})")
+    ax.set(xlabel=_TIME, ylabel="tau [N.m], f2 [N]",
+           title=figure_title(f"actuator commands{what} (Ge 2000 fig. {numbers[2]})", title))
     made.append(save_figure(fig, out, f"{files[2]}.png"))
     return made
 
@@ -65,11 +70,12 @@ def ge_figures(data, columns, out: Path, title: str, run_dir: Path | None = None
         numbers=(4, 5, 6), force_styles=["-", "-"], command_styles=None)
     fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     plot_lines(axes[0], t, data, [f("e[1]"), f("e[2]")], ["e1", "e2"])
-    axes[0].set(ylabel="joint error (rad)", title=f"{title}: joint errors and Lyapunov function")
+    axes[0].set(ylabel=axis_label("joint error", "rad"),
+                title=figure_title("joint errors and Lyapunov function", title))
     if f("V") is not None:
         axes[1].semilogy(t, np.maximum(data[f("V")], 1e-12))
         axes[1].grid(True, which="both", alpha=0.3)
-    axes[1].set(xlabel="time (s)", ylabel="V, eq. (43)")
+    axes[1].set(xlabel=_TIME, ylabel=axis_label("V, eq. (43)", "J"))
     made.append(save_figure(fig, out, "ge_errors_lyapunov.png"))
     return made
 
@@ -106,8 +112,8 @@ def ge_rbf_figures(data: np.ndarray, columns: list[str], out_dir: Path, title: s
         fig, ax = plt.subplots(figsize=(7, 4))
         plot_lines(ax, t, data, [f(f"{X}_norm"), f(f"{X}_hat_norm")],
               [f"||{X}^1|| (true, from p_true)", f"||{X}_hat^1|| (networks)"], ["-", "--"])
-        ax.set(xlabel="time (s)", ylabel=f"Frobenius norm ({unit})",
-               title=f"{title}: approximation of {X}^1 (fig. {no})")
+        ax.set(xlabel=_TIME, ylabel=axis_label("Frobenius norm", unit),
+               title=figure_title(f"approximation of {X}^1 (Ge 2000 fig. {no})", title))
         made.append(save_figure(fig, out_dir, f"ge_rbf_fig{no}_{X}_norm.png"))
 
     errs = [f(f"{X}_err_norm") for X in "MCG"]
@@ -118,16 +124,16 @@ def ge_rbf_figures(data: np.ndarray, columns: list[str], out_dir: Path, title: s
             ax.semilogy(t, np.maximum(rel, 1e-6), label=f"||{X}_hat - {X}|| / ||{X}||", lw=1)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-        ax.set(xlabel="time (s)", ylabel="relative error",
-               title=f"{title}: network estimation errors (element-wise)")
+        ax.set(xlabel=_TIME, ylabel=axis_label("relative error", "1"),
+               title=figure_title("network estimation errors (element-wise)", title))
         made.append(save_figure(fig, out_dir, "ge_rbf_estimation_errors.png"))
 
     if f("e[1]") is not None:
         fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
         plot_lines(axes[0], t, data, [f("e[1]"), f("e[2]")], ["e1", "e2"])
-        axes[0].set(ylabel="joint error (rad)", title=f"{title}: joint errors and robust term")
+        axes[0].set(ylabel=axis_label("joint error", "rad"), title=figure_title("joint errors and robust term", title))
         plot_lines(axes[1], t, data, [f("robust[1]"), f("robust[2]")], ["K_s sat(r1/Delta)", "K_s sat(r2/Delta)"])
-        axes[1].set(xlabel="time (s)", ylabel="N.m")
+        axes[1].set(xlabel=_TIME, ylabel=axis_label("robust term", "N.m"))
         made.append(save_figure(fig, out_dir, "ge_rbf_errors_robust.png"))
     return made
 

@@ -218,3 +218,19 @@ def test_the_python_block_of_the_readme_runs(fmu_dir, tmp_path):
         assert done.returncode == 0, done.stdout + done.stderr
         assert "plant.m_b=2.5" in done.stdout and "(2001, 10)" in done.stdout
         assert (tmp_path / "runs" / "py" / "controller.p_hat[2].png").is_file()
+
+
+def test_run_scenario_of_a_scenario_object_takes_the_documented_overrides(fmu_dir):
+    # docs/api.md: run_scenario(scenario_or_path, stop=, step=, algorithm=, set=, ...); a Scenario object
+    # raised TypeError. Oracle: the same overrides given with the file's path (the loader's route).
+    sc = armcosim.load_scenario(CASE1)
+    kw = dict(stop=0.05, step=0.0005, set={"plant.m_b": 2.5})
+    a = armcosim.run_scenario(sc, **kw)
+    b = armcosim.run_scenario(CASE1, **kw)
+    assert np.array_equal(a.data, b.data)                                  # bit-identical
+    assert a.overrides == b.overrides and a.label == b.label
+    assert a.time[-1] == 0.05 and len(a.time) == 101
+    with pytest.raises(armcosim.ScenarioError, match=r"plant.m_b: expected a float >= 0"):
+        armcosim.run_scenario(sc, set={"plant.m_b": -1.0})               # checked as a file's override is
+    with pytest.raises(TypeError, match="fmu_path needs a scenario path"):
+        armcosim.run_scenario(sc, fmu_path=[fmu_dir])

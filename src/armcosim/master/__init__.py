@@ -32,18 +32,25 @@ def check_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None
                    fmu_path: Sequence[str | os.PathLike] | None = None) -> System:
     """Load (if given a path), apply overrides and resolve: every check, no FMU instantiated.
 
-    Parameters are those of :func:`run_scenario`.  A :class:`Scenario` object is
-    accepted only without overrides (overrides are applied while loading the file).
+    Parameters are those of :func:`run_scenario`.  On a :class:`Scenario` object the
+    overrides are applied as :func:`armcosim.api.with_experiment` and
+    :func:`armcosim.api.with_parameters` apply them (recorded as overrides, checked alike);
+    ``fmu_path`` needs a path (a Scenario's FMUs are already found).
 
     Raises
     ------
     ScenarioError
     """
     if isinstance(scenario, Scenario):
-        if any(x is not None for x in (stop, step, algorithm, set, fmu_path)):
-            raise TypeError("overrides (stop, step, algorithm, set, fmu_path) need a scenario path, not a "
-                            "Scenario object; pass the path")
+        if fmu_path is not None:
+            raise TypeError("fmu_path needs a scenario path: a Scenario object's FMUs were found when it was "
+                            "loaded; pass fmu_path to load_scenario")
+        from ..scenario import edit
         sc = scenario
+        if any(x is not None for x in (stop, step, algorithm)):
+            sc = edit.with_experiment(sc, stop=stop, step=step, algorithm=algorithm)
+        if set:
+            sc = edit.with_parameters(sc, set)
     else:
         try:
             sc = load_scenario(scenario, stop=stop, step=step, algorithm=algorithm, set=set, fmu_path=fmu_path)

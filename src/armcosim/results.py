@@ -229,7 +229,9 @@ def suggest_column(name: str, columns: Sequence[str]) -> str:
     import difflib
 
     bases = sorted({c.split("[", 1)[0] for c in columns})
-    match = difflib.get_close_matches(name, bases + list(columns), n=1, cutoff=0.6)
+    variable = name.split(".", 1)[-1]
+    elsewhere = [c for c in bases + list(columns) if c.split(".", 1)[-1] == variable]   # same name, other instance
+    match = elsewhere or difflib.get_close_matches(name, bases + list(columns), n=1, cutoff=0.6)
     return f" (did you mean {match[0]!r}?)" if match else ""
 
 

@@ -71,6 +71,8 @@ def test_vector_access_units_and_repr(tour):
     assert "controller.p_hat" in r and "controller.p_ht" not in r
     with pytest.raises(KeyError, match="did you mean 'controller.p_hat'"):
         r["controller.p_ht"]
+    with pytest.raises(KeyError, match="did you mean 'controller.tau'"):   # recorded on the other side
+        r.unit("plant.tau")                                               # of the connection (was: plant.tip_z)
     # units as the FMUs' modelDescriptions declare them (read here with fmpy, not our reader)
     fmu = Path(r.metadata["components"]["plant"]["fmu"])
     md = {v.name: v for v in read_model_description(str(fmu)).modelVariables}

@@ -78,6 +78,21 @@ def test_rerun_with_a_change_on_top(first_run, tmp_path):
     assert (tmp_path / "c" / "results.csv").read_bytes() != (first_run / "results.csv").read_bytes()
 
 
+def test_rerun_after_the_scenario_file_was_edited_says_which_text_it_runs(fmu_dir, tmp_path, capsys):
+    # a rerun runs the text run.json recorded; a user who edited the file since is told so (one note line)
+    sc = tmp_path / "case1.toml"
+    sc.write_text(CASE1.read_text())
+    assert cli.main(["run", str(sc), "--stop", "0.01", "--out", str(tmp_path / "a"), "--quiet"]) == 0
+    assert cli.main(["run", str(tmp_path / "a"), "--out", str(tmp_path / "same")]) == 0
+    assert "has changed since" not in capsys.readouterr().err               # unchanged: no note
+    sc.write_text(CASE1.read_text().replace("stop = 12.566", "stop = 1.0"))
+    assert cli.main(["run", str(tmp_path / "a"), "--out", str(tmp_path / "b")]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert f"armcosim run: note: {sc} has changed since that run; rerunning the scenario text" in err
+    assert (tmp_path / "b" / "results.csv").read_bytes() == (tmp_path / "a" / "results.csv").read_bytes()
+
+
 def test_rerun_refuses_a_changed_fmu(fmu_dir, tmp_path, capsys):
     fmus = tmp_path / "fmus"
     shutil.copytree(fmu_dir, fmus)

@@ -51,6 +51,10 @@ def run(args) -> int:
     if rerun is not None:
         target, name = _rerun_target(rerun, kw), f"{_recorded_stem(rerun)}-rerun"
         kw = {}
+        changed = _scenario_changed_since(rerun)
+        if changed and not args.quiet:
+            print(f"armcosim run: note: {changed} has changed since that run; rerunning the scenario text "
+                  f"{rerun} recorded (run {changed} itself to use the changed file)", file=sys.stderr)
     out = Path(args.out) if args.out else Path("runs") / name
     try:
         result = run_scenario(target, out=out, overwrite=args.overwrite,
@@ -117,6 +121,19 @@ def _recorded_stem(run_json: Path) -> str:
         return Path(str(json.loads(run_json.read_text())["scenario"]["path"])).stem
     except (OSError, ValueError, KeyError, TypeError):
         return run_json.parent.name or "run"
+
+
+def _scenario_changed_since(run_json: Path) -> str | None:
+    """The scenario file a run recorded if it still exists but its SHA-256 is not the one
+    recorded (edited since), else ``None``."""
+    import hashlib
+    import json
+    try:
+        recorded = json.loads(Path(run_json).read_text()).get("scenario") or {}
+        path = Path(recorded["path"])
+        return str(path) if hashlib.sha256(path.read_bytes()).hexdigest() != recorded.get("sha256") else None
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None                          # gone, unreadable or not recorded: nothing to compare
 
 
 def _rerun_target(run_json: Path, kw: dict):

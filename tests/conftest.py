@@ -109,6 +109,24 @@ def fmu_dir(tmp_path_factory) -> Path:
         os.environ["ARMCOSIM_FMU_PATH"] = old
 
 
+@pytest.fixture
+def drawn_figures(monkeypatch):
+    """``record(module) -> dict``: patches ``module.save_figure`` so that every figure saved
+    through it is kept as ``{file name: {"suptitle": str, "axes": [(title, xlabel, ylabel), ...]}}``
+    in the dict returned (then written as usual)."""
+    def record(module) -> dict:
+        seen: dict = {}
+        save = module.save_figure
+
+        def keep(fig, out_dir, name):
+            seen[name] = {"suptitle": fig._suptitle.get_text() if fig._suptitle else "",
+                          "axes": [(ax.get_title(), ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes]}
+            return save(fig, out_dir, name)
+        monkeypatch.setattr(module, "save_figure", keep)
+        return seen
+    return record
+
+
 @pytest.fixture(scope="session")
 def scenarios_dir() -> Path:
     return SCENARIOS

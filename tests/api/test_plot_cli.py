@@ -15,24 +15,11 @@ ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.integration
 
 
-def _drawn(monkeypatch):
-    """Record title and axis labels of every paper figure as it is saved."""
-    seen = {}
-    save = figures.save_figure
-
-    def keep(fig, out_dir, name):
-        seen[name] = {"suptitle": fig._suptitle.get_text() if fig._suptitle else "",
-                      "axes": [(ax.get_title(), ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes]}
-        return save(fig, out_dir, name)
-    monkeypatch.setattr(figures, "save_figure", keep)
-    return seen
-
-
-def test_case3_figures_name_the_case3_paper_figures(fmu_dir, tmp_path, monkeypatch, capsys):
+def test_case3_figures_name_the_case3_paper_figures(fmu_dir, tmp_path, drawn_figures, capsys):
     out = tmp_path / "case3"
     assert cli.main(["run", str(ROOT / "scenarios" / "fotouhi_case3.toml"), "--stop", "0.3", "--out", str(out),
                      "--quiet"]) == 0
-    seen = _drawn(monkeypatch)
+    seen = drawn_figures(figures)
     with warnings.catch_warnings():
         warnings.simplefilter("error")                   # no matplotlib warning (empty legend ...)
         assert cli.main(["plot", str(out)]) == 0
@@ -52,7 +39,7 @@ def test_case3_figures_name_the_case3_paper_figures(fmu_dir, tmp_path, monkeypat
     assert seen["gamma.png"]["axes"][0][2] == f"Gamma [{units['controller.gamma[1]']}]"
 
 
-def test_only_figures_whose_columns_were_recorded(fmu_dir, tmp_path, monkeypatch):
+def test_only_figures_whose_columns_were_recorded(fmu_dir, tmp_path, drawn_figures):
     text = (ROOT / "scenarios" / "fotouhi_case1.toml").read_text()
     text = text.replace("[metadata]", '[output]\nvariables = ["controller.p_hat", "controller.tau", "plant.phi", '
                                       '"trajectory.phi_d", "plant.tip_y"]\n\n[metadata]')
@@ -60,7 +47,7 @@ def test_only_figures_whose_columns_were_recorded(fmu_dir, tmp_path, monkeypatch
     sc.write_text(text)
     out = tmp_path / "few"
     assert cli.main(["run", str(sc), "--stop", "0.2", "--out", str(out), "--quiet"]) == 0
-    seen = _drawn(monkeypatch)
+    seen = drawn_figures(figures)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert cli.main(["plot", str(out)]) == 0

@@ -65,20 +65,15 @@ def test_offered_to_plotting_through_the_paper():
 
 
 @pytest.mark.parametrize("make", [plotting_ge.ge_figures, plotting_ge.ge_rbf_figures])
-def test_one_title_style_and_units_on_every_axis(make, tmp_path, monkeypatch):
+def test_one_title_style_and_units_on_every_axis(make, tmp_path, drawn_figures):
     # the style of every armcosim figure (armcosim.figures.figure_title / axis_label): "subject - run",
     # "quantity [unit]", time in seconds on the bottom axes
-    seen = {}
-    save = plotting_ge.save_figure
-
-    def keep(fig, out_dir, name):
-        seen[name] = [(ax.get_title(), ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes]
-        return save(fig, out_dir, name)
-    monkeypatch.setattr(plotting_ge, "save_figure", keep)
+    seen = drawn_figures(plotting_ge)
     data = _table()
     make(data, list(data.dtype.names), tmp_path, "ge_run (stop=1)")
     assert seen
-    for name, axes in seen.items():
+    for name, drawn in seen.items():
+        axes = drawn["axes"]
         assert axes[0][0].endswith(" - ge_run (stop=1)"), (name, axes[0][0])
         assert axes[-1][1] == "time [s]", name
         for _, _, ylabel in axes:

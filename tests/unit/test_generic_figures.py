@@ -17,7 +17,7 @@ from armcosim.plotting import plot_run
 pytestmark = pytest.mark.unit
 
 
-def test_generic_figures_label_every_axis_with_its_unit(tmp_path, monkeypatch):
+def test_generic_figures_label_every_axis_with_its_unit(tmp_path, drawn_figures):
     d = tmp_path / "run"
     d.mkdir()
     (d / "results.csv").write_text('"time","arm.x[1]","arm.x[2]","arm.v","arm.n","tag.s"\n'
@@ -25,16 +25,10 @@ def test_generic_figures_label_every_axis_with_its_unit(tmp_path, monkeypatch):
     (d / "run.json").write_text(json.dumps({
         "status": "ok", "partial": False, "columns": ["time", "arm.x[1]", "arm.x[2]", "arm.v", "arm.n", "tag.s"],
         "units": {"arm.x[1]": "m", "arm.x[2]": "m", "arm.v": "m/s", "arm.n": ""}}))
-    seen = {}
-    save = figures.save_figure
-
-    def keep(fig, out_dir, name):
-        seen[name] = [(ax.get_title(), ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes]
-        return save(fig, out_dir, name)
-    monkeypatch.setattr(figures, "save_figure", keep)
+    seen = drawn_figures(figures)
     made = plot_run(d)
     assert [p.name for p in made] == ["arm.png"]              # the String-only component draws nothing
-    axes = seen["arm.png"]
+    axes = seen["arm.png"]["axes"]
     assert [y for _, _, y in axes] == ["x [m]", "v [m/s]", "n [-]"]
     assert axes[-1][1] == "time [s]"
     assert axes[0][0] == "arm - run"                          # figure_title(subject, the run's label)

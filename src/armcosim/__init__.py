@@ -13,7 +13,7 @@ _LAZY = {
     "check_scenario": ("armcosim.master", "check_scenario"),
     "resolve": ("armcosim.master", "resolve"),
     "Execution": ("armcosim.master", "Execution"),
-    "load_scenario": ("armcosim.scenario", "load_scenario"),
+    "load_scenario": ("armcosim.api", "load_scenario"),
     "Scenario": ("armcosim.scenario", "Scenario"),
     "SimulationResult": ("armcosim.results", "SimulationResult"),
     "load_result": ("armcosim.results", "load"),

@@ -25,10 +25,32 @@ __all__ = ["compare", "load_result", "load_scenario", "load_scenario_text", "ove
            "scenario_document", "sweep", "with_connections", "with_experiment", "with_parameters"]
 
 
-def load_scenario(path, **kw):
-    """:func:`armcosim.scenario.load_scenario` (see there)."""
+def load_scenario(path, *, check: bool = True, **kw):
+    """Read a scenario file and check it as ``armcosim validate`` does.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``.toml`` or ``.ssp`` file.
+    check : bool
+        Also check it against the FMUs' modelDescriptions (variable names, causality, type,
+        min/max: :func:`armcosim.master.check_scenario`); default True.  The file-level checks
+        (keys, types, time grid, connections, FMU files found) are always made.
+    **kw
+        ``stop``, ``step``, ``algorithm``, ``set``, ``fmu_path``, as for
+        :func:`armcosim.scenario.load_scenario`.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        Every problem found.
+    """
     from .scenario import load_scenario as _load
-    return _load(path, **kw)
+    return _checked(_load(path, **kw), check)
 
 
 def run_scenario(scenario, **kw):

@@ -236,3 +236,15 @@ def test_run_scenario_of_a_scenario_object_takes_the_documented_overrides(fmu_di
         armcosim.run_scenario(sc, set={"plant.m_b": -1.0})               # checked as a file's override is
     with pytest.raises(TypeError, match="fmu_path needs a scenario path"):
         armcosim.run_scenario(sc, fmu_path=[fmu_dir])
+
+
+def test_load_scenario_checks_against_the_fmus_as_validate_does(fmu_dir):
+    # a misspelt parameter passed armcosim.load_scenario and failed only at run time
+    for load in (armcosim.load_scenario, api.load_scenario):
+        with pytest.raises(ScenarioError, match=r"override plant\.mb: TwoLinkArm\.fmu has no variable 'mb' "
+                                                r"\(did you mean 'm_b'\?\)"):
+            load(CASE1, set={"plant.mb": 1.0})
+        with pytest.raises(ScenarioError, match=r"plant\.m_b: expected a float >= 0"):
+            load(CASE1, set={"plant.m_b": -1.0})
+    sc = armcosim.load_scenario(CASE1, set={"plant.mb": 1.0}, check=False)       # the file-level reader only
+    assert sc.overrides == {"set": {"plant.mb": 1.0}}

@@ -178,6 +178,16 @@ def test_a_tied_axis_given_lists_of_the_wrong_length_is_one_problem_naming_the_t
     assert "--vary controller.kp[1]: run" not in err and "--vary controller.kp[2]: run" not in err
     assert "run 2 gives 1 value [30], kv has 2 elements (kv[1], kv[2])" in err      # singular where it is one
     assert "Traceback" not in err
+    # an Integer parameter given a grid with a non-whole point (all its values are floats then): how to get integers
+    assert cli.main(["sweep", case1, "--vary", "plant.n_substeps=1:4:n=3", "--out", str(tmp_path / "i"),
+                     "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    assert ("--vary plant.n_substeps: run 1 (plant.n_substeps = 1.0): expected an integer >= 1 (min from "
+            "modelDescription), got 1.0 (a grid a:b:n=N gives integers only when a, b and every point are whole; "
+            "write a:b:step=1 or a list of integers)") in err
+    assert cli.main(["sweep", case1, "--vary", "plant.n_substeps=1:4:step=1", "--out", str(tmp_path / "i"),
+                     "--dry-run"]) == 0
+    assert "Traceback" not in err
 
 
 _SWEEP_TABLE = """

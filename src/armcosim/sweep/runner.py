@@ -378,6 +378,9 @@ def check_design(system, points: Sequence[Mapping[str, Any]], ties: Sequence[Seq
             for e, v in zip(elems, values):
                 bad = check_value(info.variables[e], v)
                 if bad:
+                    if info.variables[e].type in ("Integer", "Enumeration") and isinstance(v, float):
+                        bad += (" (a grid a:b:n=N gives integers only when a, b and every point are whole; "
+                                "write a:b:step=1 or a list of integers)")
                     problems.append(f"--vary {name}: run {i} ({inst}.{e} = {v!r}): {bad}")
     return problems
 

@@ -95,6 +95,8 @@ CASES = [
       "expected a tunable parameter or an input that no connection feeds"]),
     ("event-on-connected-input", append('[[events]]\ntime = 0.5\nset = { "int.u" = 1.0 }\n'),
      ["cannot change int.u during the run: it is fed by [[connections]] #2 (g.y -> int.u) (from g.y)"]),
+    ("event-unknown-variable-lists-what-events-set", append('[[events]]\ntime = 0.5\nset = { "g.label" = 1.0 }\n'),
+     ["[[events]] #1.set.\"g.label\": CGain.fmu (g) has no variable 'label'; its tunable parameters and inputs: "]),
     ("event-value-out-of-range", append('[[events]]\ntime = 0.5\nset = { "g.k" = -500.0 }\n'),
      ["[[events]] #1.set.\"g.k\": expected a float in [-100, 100]"]),
     ("step-zero", edit("step = 0.1", "step = 0.0"), ["[experiment].step: expected a step > 0 s, got 0.0"]),

@@ -442,9 +442,9 @@ def _candidates(info: ComponentInfo, pred=None) -> list[str]:
     return names + sorted(bases)
 
 
-def _suggest_or_list(name: str, info: ComponentInfo, causality: str, pred=None) -> str:
+def _suggest_or_list(name: str, info: ComponentInfo, causality: str, pred=None, what: str | None = None) -> str:
     """The nearest port of that causality (or that ``pred`` accepts, ``causality`` then naming
-    them), or, when none is close, the list of them."""
+    them), or, when none is close, the list of them (called ``what``, default ``causality + "s"``)."""
     cands = _candidates(info, pred or (lambda v: v.causality == causality))
     hint = suggest(name, cands)
     if hint:
@@ -452,7 +452,7 @@ def _suggest_or_list(name: str, info: ComponentInfo, causality: str, pred=None) 
     bases = {m.group(1) for n in cands if (m := _INDEX_RE.match(n))}
     ports = sorted(b for b in bases) + [n for n in cands if not _INDEX_RE.match(n) and n not in bases]
     shown = ", ".join(ports[:25]) + (f", ... ({len(ports)} in all)" if len(ports) > 25 else "")
-    return f"; its {causality}s: {shown or '(none)'}"
+    return f"; its {what or causality + 's'}: {shown or '(none)'}"
 
 
 def _range_text(v: VariableInfo) -> str:
@@ -511,6 +511,11 @@ def check_value(v: VariableInfo, value: Any) -> str | None:
         if v.fmi_type == "Float32" and abs(x) > 3.4028234663852886e38:
             return f"expected a float of type Float32 (|x| <= 3.4e38), got {value!r}"
     return None
+
+
+def _event_settable(v: VariableInfo) -> bool:
+    """What an event may set: a tunable parameter or an input (a connected input is refused later)."""
+    return (v.causality == "parameter" and v.variability == "tunable") or v.causality == "input"
 
 
 def _settable_at_init(v: VariableInfo) -> bool:
@@ -740,8 +745,9 @@ def resolve(scenario: Scenario) -> System:
             info = infos[s.component]
             v = info.variables.get(s.variable)
             if v is None:
-                add(s.origin, f"{info.fmu_path.name} ({s.component}) has no variable '{s.variable}'"
-                              f"{suggest(s.variable, _candidates(info))}")
+                hint = suggest(s.variable, _candidates(info)) or _suggest_or_list(
+                    s.variable, info, "input", _event_settable, what="tunable parameters and inputs")
+                add(s.origin, f"{info.fmu_path.name} ({s.component}) has no variable '{s.variable}'{hint}")
                 continue
             first = set_at.setdefault((ev.index, s.component, v.name), s.origin)
             if first != s.origin:

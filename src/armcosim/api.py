@@ -135,7 +135,7 @@ def _checked(sc, check: bool):
 def load_scenario_text(text: str | None = None, *, path: str | os.PathLike, document: dict | None = None,
                        fmus: Mapping[str, str] | None = None, stop: float | None = None, step: float | None = None,
                        algorithm: str | None = None, set: Mapping[str, Any] | None = None, fmu_path=None,
-                       origin: str | None = None, check: bool = False):
+                       origin: str | None = None, check: bool = True):
     """A scenario from TOML ``text`` (or a ``document``), checked as a file at ``path`` would be.
 
     Parameters
@@ -145,7 +145,8 @@ def load_scenario_text(text: str | None = None, *, path: str | os.PathLike, docu
         looked up from its folder; ``fmus``: ``{component: file}`` replaces the FMU files
         named in the text).
     check : bool
-        Also check against the FMUs (:func:`armcosim.master.check_scenario`).
+        Also check against the FMUs (:func:`armcosim.master.check_scenario`); default True, as
+        :func:`load_scenario` and the ``with_*`` functions.
 
     Returns
     -------

@@ -248,3 +248,8 @@ def test_load_scenario_checks_against_the_fmus_as_validate_does(fmu_dir):
             load(CASE1, set={"plant.m_b": -1.0})
     sc = armcosim.load_scenario(CASE1, set={"plant.mb": 1.0}, check=False)       # the file-level reader only
     assert sc.overrides == {"set": {"plant.mb": 1.0}}
+    text = CASE1.read_text().replace("m_b = ", "mb = ", 1)                      # and from TOML text alike
+    assert "mb = " in text
+    with pytest.raises(ScenarioError, match=r"has no variable 'mb'"):
+        api.load_scenario_text(text, path=CASE1)
+    assert api.load_scenario_text(text, path=CASE1, check=False).path.name == CASE1.name

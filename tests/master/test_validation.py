@@ -184,7 +184,7 @@ def test_all_problems_reported_at_once(fmu_dir, write_scenario):
     assert "expected a float" in err.value.problems[0] and "expected an input" in err.value.problems[1]
 
 
-def test_override_problems_are_named(fmu_dir, write_scenario, capsys):
+def test_override_problems_are_named(fmu_dir, write_scenario, capsys, monkeypatch):
     path = write_scenario(BASE)
     with pytest.raises(ScenarioError) as err:
         check_scenario(path, set={"g.kk": 1.0, "nope.k": 1.0}, step=0.3)
@@ -195,6 +195,11 @@ def test_override_problems_are_named(fmu_dir, write_scenario, capsys):
     assert "--set 'g.k': expected COMP.VAR=VALUE" in capsys.readouterr().err
     assert main(["validate", str(path), "--set", "g.kk=3"]) == 2
     assert "override g.kk: CGain.fmu has no variable 'kk' (did you mean 'k'?)" in capsys.readouterr().err
+    # the heading names the file as it was given, for problems found against the FMUs as for the file's own
+    monkeypatch.chdir(path.parent)
+    for bad in (["--set", "g.kk=3"], ["--step", "0.3"]):
+        assert main(["validate", path.name, *bad]) == 2
+        assert capsys.readouterr().err.startswith(f"armcosim validate: error: {path.name}: 1 problem found:"), bad
 
 
 

@@ -66,7 +66,13 @@ def check_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None
                 problems = err.problems + [p for p in more.problems if p not in err.problems]
                 raise ScenarioError(err.path, problems) from None
             raise ScenarioError(err.path, err.problems) from None
-    system = resolve(sc)
+    try:
+        system = resolve(sc)
+    except ScenarioError as err:
+        if isinstance(scenario, Scenario) or err.path != str(sc.path):
+            raise
+        # headed by the path as the user gave it, as the file-level problems are
+        raise ScenarioError(str(scenario), err.problems, note=err.note, partial=err.partial) from None
     check_limits(system)
     if system.warnings:
         import warnings

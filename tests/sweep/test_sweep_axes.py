@@ -45,6 +45,17 @@ def test_count_grid_of_integers_stays_integer_and_step_forms_agree():
 
 
 @pytest.mark.unit
+def test_a_vector_and_its_element_in_one_tie_is_named_as_such():
+    with pytest.raises(sw.SweepSpecError) as ei:
+        sw.design({"c.kp,c.kp[1]": "1:2:n=2"})
+    assert ei.value.problems == ["--vary c.kp,c.kp[1]: c.kp and c.kp[1] set the same variable (a vector and its "
+                                 "element); name each variable once in the tie"]
+    with pytest.raises(sw.SweepSpecError) as ei:                       # across two axes: the other axis named
+        sw.design({"c.kp": "[[1, 2]]", "c.kp[1]": "1:2:n=2"})
+    assert "--vary c.kp[1]: c.kp[1] is also set by --vary c.kp; vary each variable once" in str(ei.value)
+
+
+@pytest.mark.unit
 def test_bad_grids_are_errors_naming_the_forms():
     with pytest.raises(sw.SweepSpecError) as ei:
         sw.design({"a.b": "1:2:n=0", "a.c": "1:2:n=2.5", "a.d": "1:2:k=3", "a.e": "2:1:step=0.5"})

@@ -291,6 +291,10 @@ def _tie_problems(vary: Mapping[Any, Any]) -> list[str]:
             base = n.split("[", 1)[0]
             for other, where in owner.items():
                 if other == n or (other.split("[", 1)[0] == base and ("[" not in n or "[" not in other)):
+                    if where == axis:                # a vector and one of its elements in one tie
+                        problems.append(f"--vary {axis}: {other} and {n} set the same variable (a vector and "
+                                        f"its element); name each variable once in the tie")
+                        continue
                     problems.append(f"--vary {axis}: {n} is also set by --vary {where}; vary each variable once "
                                     f"(tie them in one axis: --vary NAME1,NAME2=SPEC)")
             owner[n] = axis

@@ -43,11 +43,13 @@ def load_scenario(path, *, check: bool = True, **kw):
     Returns
     -------
     Scenario
+        Frozen; change it with :func:`with_parameters`, :func:`with_experiment`,
+        :func:`with_connections`.
 
     Raises
     ------
     ScenarioError
-        Every problem found.
+        Every problem found, the file's and (with ``check``) the FMUs' at once.
     """
     from .scenario import load_scenario as _load
     return _checked(_load(path, **kw), check)

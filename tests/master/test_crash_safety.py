@@ -364,14 +364,23 @@ def test_sigkill_at_random_moments_leaves_a_loadable_or_never_finished_folder(fm
     old_path = _chain(write_scenario, stop=stop, step=step, slope=1.0, name="old.toml")
     ref_new = run_scenario(path, out=tmp_path / "ref_new").data
     ref_old_dir = tmp_path / "ref_old"
-    t0 = time.monotonic()
     ref_old = run_scenario(old_path, out=ref_old_dir).data
-    run_s = time.monotonic() - t0
     assert not np.array_equal(ref_old["int.y"], ref_new["int.y"])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    # the kills count from the child's new run.json ('running'); place them on a child's own time
+    # from there to its finished run.json, measured once uninterrupted (timing this process's run
+    # instead, the whole call in a long test session, put most 'while stepping' kills after the end)
+    calib = tmp_path / "calibrate"
+    proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(path), str(calib)], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _wait_until(lambda: b'"running"' in _read(calib / "run.json") or proc.poll() is not None)
+    t0 = time.monotonic()
+    _wait_until(lambda: b'"status": "ok"' in _read(calib / "run.json") or proc.poll() is not None)
+    run_s = time.monotonic() - t0
+    assert proc.wait(timeout=120) == 0 and b'"status": "ok"' in _read(calib / "run.json")
     rng = random.Random(15)
     # half while stepping, half around the end (writing the last rows, fsync, run.json)
     delays = [rng.uniform(0, run_s) for _ in range(10)] + [rng.uniform(0.8 * run_s, 1.3 * run_s) for _ in range(10)]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     outcomes = {"complete": 0, "never finished": 0, "no run.json": 0, "old run intact": 0}
     for i, delay in enumerate(delays):
         out = tmp_path / f"k{i}"

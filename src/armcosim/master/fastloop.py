@@ -210,7 +210,8 @@ def why_not(host: LoopHost) -> str | None:
     """Why the run ``host`` describes cannot use the compiled loop (None: it can)."""
     if os.environ.get(ENV, "1").strip() == "0":
         return f"{ENV}=0"
-    often = [max(1, int(o.interval)) for o in host.observers if max(1, int(o.interval)) % host.chunk]
+    intervals = (max(1, int(o.interval)) for o in host.observers)        # as Execution.run reads them
+    often = [i for i in intervals if i % host.chunk]
     if often:
         return ("an observer is notified at every step" if min(often) == 1 else
                 f"an observer is notified every {min(often)} points (the compiled loop hands back every "

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from subproc import report
+
 pytestmark = pytest.mark.fmu
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -211,12 +213,13 @@ def test_no_use_after_free_at_process_exit(fmu_dir, tmp_path):
         pytest.skip("valgrind is not installed (it is on this project's machine image)")
     probe = tmp_path / "exit_probe.py"
     probe.write_text(_EXIT_PROBE)
-    python = os.path.realpath(sys.executable)   # valgrind must see the interpreter, not a shim
-    out = subprocess.run([valgrind, "-q", "--num-callers=30", python, str(probe),
+    # this test's own interpreter (a venv's python is a symlink valgrind follows, and keeps the venv):
+    # realpath() of it is the base interpreter, which on a new machine has no fmpy (issue 23)
+    out = subprocess.run([valgrind, "-q", "--num-callers=30", sys.executable, str(probe),
                           str(fmu_dir / "EllipseTrajectory.fmu")],
                          capture_output=True, text=True, cwd=tmp_path, timeout=600,
                          env={**os.environ, "PYTHONMALLOC": "malloc"})
-    assert out.returncode == 0, out.stdout + out.stderr[-3000:]
+    assert out.returncode == 0, report(out)
     assert "cycles done" in out.stdout
     bad = [block for block in _valgrind_records(out.stderr)
            if block.startswith("Invalid") and ("binaries/linux64" in block or "pythonfmu" in block)]

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import hostlib
 import pytest
+
+from subproc import report
 from fmpy import read_model_description
 
 pytestmark = pytest.mark.fmu
@@ -51,7 +53,7 @@ class Plant:
 
 
 def _value(proc) -> float:
-    assert proc.returncode == 0, f"host exited {proc.returncode}:\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
+    assert proc.returncode == 0, "the C host failed: " + report(proc)
     return float(next(line.split()[1] for line in proc.stdout.splitlines() if line.startswith("value ")))
 
 
@@ -71,7 +73,7 @@ def test_c_host_drives_the_pythonfmu_plant_with_an_empty_environment(c_host, pla
 def test_200_instantiate_free_cycles_and_exit_in_the_c_host(c_host, plants):
     py, _ = plants
     proc = py.run(c_host, 200, 1, env={})
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert proc.returncode == 0, report(proc)
     assert "log:" not in proc.stdout
 
 

@@ -27,6 +27,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from subproc import report
+
 import hostlib
 from armcosim.master.fmi.hostenv import environ_for_host
 from armcosim.master.ssp_export import export_ssp
@@ -117,7 +119,7 @@ def test_ecos_binary_runs_exported_ssp_with_host_env(plant, scenarios, fmu_dir, 
     sysm = hostlib.system_of(scenarios[plant], fmu_dir)
     run, proc = hostlib.run_ecos_binary(ssp, tmp_path, stop=sysm.experiment.stop, step=sysm.experiment.step,
                                         env=environ_for_host())
-    assert proc.returncode == 0, f"ecos failed ({proc.returncode}):\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
+    assert proc.returncode == 0, "ecos failed: " + report(proc)
     ref = reference[plant]
     for nm in hostlib.ESTIMATES:
         # the CSV starts at t_0 and may stop one step short of the stop time
@@ -144,7 +146,7 @@ def test_ecos_binary_runs_pythonfmu_ssp_with_no_environment(parallel, scenarios,
     env = {"PATH": "/usr/bin:/bin", "LD_LIBRARY_PATH": str(tbb)}
     run, proc = hostlib.run_ecos_binary(ssp, tmp_path, stop=sysm.experiment.stop, step=sysm.experiment.step,
                                         env=env, parallel=parallel)
-    assert proc.returncode == 0, f"ecos failed ({proc.returncode}):\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
+    assert proc.returncode == 0, "ecos failed: " + report(proc)
     ref = reference["TwoLinkArm"]
     for nm in hostlib.ESTIMATES:
         m = len(run[nm])
@@ -166,7 +168,7 @@ def test_c_plant_needs_no_environment_in_the_ecos_binary(fmu_dir, tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
     names = ("plant.phi[1]", "plant.phi[2]")
     run, proc = hostlib.run_ecos_binary(ssp, tmp_path, stop=0.5, step=0.001, env=env, names=names)
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert proc.returncode == 0, report(proc)
     ref = hostlib.run_master(hostlib.system_of(scenario, fmu_dir), names=names)
     for nm in names:
         m = len(run[nm])

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from subproc import report
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
@@ -324,7 +326,7 @@ def test_native_case1_runs_in_the_ecos_binary_without_python(fmu_dir, tmp_path):
     system = hostlib.system_of(NATIVE, fmu_dir)
     run, proc = hostlib.run_ecos_binary(ssp, tmp_path, stop=system.experiment.stop, step=system.experiment.step,
                                         env=env)
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert proc.returncode == 0, report(proc)
     ref = hostlib.run_master_sampled_jacobi(system)
     for nm in hostlib.ESTIMATES:
         m = min(len(run[nm]), len(ref[nm]))

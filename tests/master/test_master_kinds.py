@@ -17,6 +17,8 @@ import sys
 import numpy as np
 import pytest
 
+from subproc import report
+
 import armcosim
 from armcosim.errors import ScenarioError, StepError
 
@@ -265,7 +267,7 @@ def test_validate_and_run_every_kind_from_the_cli(kinds_dir, write_scenario, tmp
         sc = write_scenario(BALL.format(fmu=fmu, method="cvode", extra=""), name=f"{fmu}.toml")
         v = _cli("validate", str(sc))
         r = _cli("run", str(sc), "--out", str(tmp_path / fmu), "--quiet")
-        assert v.returncode == 0 and r.returncode == 0, (v.stderr, r.stderr)
+        assert v.returncode == 0 and r.returncode == 0, report(v) + "\n" + report(r)
 
 
 def test_ssp_with_fmi3_components_runs_as_the_scenario(kinds_dir, fmu_dir, write_scenario, tmp_path):

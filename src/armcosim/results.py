@@ -1,8 +1,10 @@
 """Simulation results: one structured array plus metadata, saved as ``results.csv`` + ``run.json``.
 
-``results.csv`` is written with :func:`fmpy.util.write_csv` (first column ``time``,
-then ``instance.variable`` columns), so :func:`fmpy.util.read_csv` and fmpy's
-plotting read it unchanged.  ``run.json`` holds the metadata: the scenario's path
+``results.csv`` is written as :func:`fmpy.util.write_csv` writes (first column ``time``,
+then ``instance.variable`` columns, numbers only), so :func:`fmpy.util.read_csv` and
+fmpy's plotting read it unchanged.  String columns go to ``strings.csv`` beside it
+(``time`` and the Strings, each value encoded losslessly: :func:`encode_string_cell`);
+:func:`load` joins the two.  ``run.json`` holds the metadata: the scenario's path
 and hash, overrides, each component's FMU path, GUID and hash, versions,
 algorithm and time grid, wall time and time per component, events applied,
 ``partial`` and the error message, and the column list.
@@ -192,7 +194,8 @@ class SimulationResult:
                                   describe=describe_run_folder)
         try:
             w = ResultsWriter(d)
-            w.start(self.columns, self.metadata)
+            w.start(self.columns, self.metadata,
+                    string_columns=[n for n in self.columns if self.data.dtype[n] == object])
             w.finish(self)
         finally:
             lock.release()
@@ -281,7 +284,7 @@ def compare(a: "SimulationResult", b: "SimulationResult", names: Sequence[str] |
 
 #: What a run folder holds, in the order ``--overwrite`` removes them (``run.json``
 #: first: without it the folder reads as "not a finished run", never as a mix).
-RUN_FILES = ("run.json", "results.csv", "results.mat", "plots")
+RUN_FILES = ("run.json", "results.csv", "strings.csv", "results.mat", "plots")
 
 #: Rows are appended to ``results.csv`` at least this often while a run steps (s) ...
 FLUSH_SECONDS = 1.0
@@ -331,7 +334,8 @@ def _csv_lines(block: np.ndarray) -> bytes:
 
 class ResultsWriter:
     """Streams a run into a folder: ``run.json`` (status ``running``) first, rows appended
-    to ``results.csv`` as they are recorded, ``run.json`` replaced at the end.
+    to ``results.csv`` (and the String columns' to ``strings.csv``) as they are recorded,
+    ``run.json`` replaced at the end.
 
     A crash at any moment (``SIGKILL``, ``abort()`` in an FMU) leaves ``run.json`` saying
     ``running`` beside the rows written so far (at most :data:`FLUSH_SECONDS` or
@@ -344,26 +348,38 @@ class ResultsWriter:
                  flush_rows: int | None = None):
         self.directory = Path(directory)
         self.csv_path = self.directory / "results.csv"
+        self.strings_path = self.directory / STRINGS_CSV
         self.flush_seconds = FLUSH_SECONDS if flush_seconds is None else flush_seconds
         self.flush_rows = FLUSH_ROWS if flush_rows is None else flush_rows
         self.rows_written = 0
         self.fd: int | None = None
+        self.sfd: int | None = None
         self._last = 0.0
         self._meta: dict = {}
 
-    def start(self, columns: Sequence[str], meta: dict) -> None:
-        """Write ``run.json`` (status ``running``) and the CSV header."""
+    def start(self, columns: Sequence[str], meta: dict, *, string_columns: Sequence[str] = ()) -> None:
+        """Write ``run.json`` (status ``running``) and the CSV header(s).
+
+        ``columns``: every column, ``time`` first; those named in ``string_columns`` go to
+        ``strings.csv`` (after its own ``time``), the others to ``results.csv``.
+        """
         import socket
         import time
 
         from .outputs import append_bytes, open_new_for_append
 
+        wanted = set(string_columns)
+        strs = [c for c in columns if c in wanted]
         self._meta = {**meta, "status": "running", "partial": True, "error": None, "columns": list(columns),
+                      "string_columns": strs,
                       "writer": {"pid": os.getpid(), "host": socket.gethostname(),
                                  "started": time.strftime("%Y-%m-%dT%H:%M:%S")}}
         write_run_json(self.directory, self._meta)
         self.fd = open_new_for_append(self.csv_path)
-        append_bytes(self.fd, (",".join(f'"{c}"' for c in columns) + "\n").encode("utf-8"), self.csv_path)
+        append_bytes(self.fd, _header([c for c in columns if c not in wanted]), self.csv_path)
+        if strs:
+            self.sfd = open_new_for_append(self.strings_path)
+            append_bytes(self.sfd, _header(["time", *strs]), self.strings_path)
         self._last = time.monotonic()
 
     def due(self, pending_rows: int) -> bool:
@@ -373,8 +389,9 @@ class ResultsWriter:
         return pending_rows >= self.flush_rows or (pending_rows > 0 and
                                                    time.monotonic() - self._last >= self.flush_seconds)
 
-    def append(self, block: np.ndarray) -> None:
-        """Append rows (a 2-D float array in column order, ``time`` first)."""
+    def append(self, block: np.ndarray, strings: Sequence[Sequence[str]] = ()) -> None:
+        """Append rows: ``block`` a 2-D float array in column order (``time`` first), and,
+        with String columns, their rows (one tuple of ``str`` per row of ``block``)."""
         import time
 
         from .outputs import append_bytes
@@ -382,28 +399,40 @@ class ResultsWriter:
         if self.fd is None:
             raise RuntimeError("ResultsWriter.append before start()")
         append_bytes(self.fd, _csv_lines(block), self.csv_path)
+        if self.sfd is not None:
+            append_bytes(self.sfd, _string_lines(block[:, 0] if len(block) else (), strings), self.strings_path)
         self.rows_written += len(block)
         self._last = time.monotonic()
 
     def finish(self, result: "SimulationResult") -> None:
-        """Append the rows not yet written, ``fsync``, then replace ``run.json`` with the final metadata."""
-        from .outputs import path_problem
+        """Append the rows not yet written, ``fsync``, then replace ``run.json`` with the final metadata.
+
+        A write error on the rows (disk full, file too large) still replaces ``run.json``,
+        as ``failed`` with the write error in its message (the rows already written are
+        kept), then raises that error.
+        """
+        from .outputs import OutputError, path_problem
 
         if self.fd is None:
             raise RuntimeError("ResultsWriter.finish before start()")
         data = result.data
-        rest = data[self.rows_written:]
-        if len(rest) and any(data.dtype[n] == object for n in data.dtype.names):
-            from .outputs import append_bytes
-            append_bytes(self.fd, _csv_lines_with_strings(rest), self.csv_path)
-            self.rows_written += len(rest)
-        elif len(rest):
-            block = np.column_stack([rest[n] for n in data.dtype.names]) if data.dtype.names else rest
-            self.append(block)
+        write_error: OutputError | None = None
         try:
-            os.fsync(self.fd)
-        except OSError as e:
-            raise path_problem(self.csv_path, "write the file", e, during_run=True) from None
+            rest = data[self.rows_written:]
+            if len(rest):
+                names = data.dtype.names
+                numeric = [n for n in names if data.dtype[n] != object]
+                strs = [n for n in names if data.dtype[n] == object]
+                block = np.column_stack([rest[n].astype(np.float64) for n in numeric])
+                self.append(block, list(zip(*(rest[n] for n in strs))) if strs else ())
+            for fd, path in ((self.fd, self.csv_path), (self.sfd, self.strings_path)):
+                if fd is not None:
+                    try:
+                        os.fsync(fd)
+                    except OSError as e:
+                        raise path_problem(path, "write the file", e, during_run=True) from None
+        except OutputError as e:
+            write_error = e
         finally:
             self.close()
         meta = {k: v for k, v in self._meta.items() if k != "writer"}
@@ -411,35 +440,170 @@ class ResultsWriter:
         meta["partial"] = result.partial
         meta["error"] = result.error
         meta["rows"] = len(data)
+        if write_error is not None:
+            said = str(write_error)
+            meta.update(status="failed", partial=True, rows=self.rows_written,
+                        error=result.error if said in (result.error or "") else
+                        (f"{result.error}; then {said}" if result.error else said))
         write_run_json(self.directory, meta)
+        if write_error is not None:
+            raise write_error
+
+    def abandon(self, status: str, message: str) -> None:
+        """Replace ``run.json`` (still ``running``) by one with ``status`` and ``message`` when
+        the run ends without a result to :meth:`finish` with (a second Ctrl-C, an error
+        outside the stepping loop); the rows written so far stay.  Never raises."""
+        from .outputs import OutputError
+
+        self.close()
+        if not self._meta:
+            return
+        meta = {k: v for k, v in self._meta.items() if k != "writer"}
+        meta.update(status=status, partial=True, error=message, rows=self.rows_written)
+        try:
+            write_run_json(self.directory, meta)
+        except OutputError:
+            pass
 
     def close(self) -> None:
-        if self.fd is not None:
-            os.close(self.fd)
-            self.fd = None
+        for attr in ("fd", "sfd"):
+            fd = getattr(self, attr)
+            if fd is not None:
+                setattr(self, attr, None)
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
 
 
-def _csv_lines_with_strings(rows: np.ndarray) -> bytes:
-    """Rows with String (object) fields: numbers as :func:`_csv_lines` writes them, strings
-    quoted (an embedded double quote doubled, as RFC 4180 writes it)."""
-    names = rows.dtype.names
-    is_str = [rows.dtype[n] == object for n in names]
+#: The side file of a run's String columns.  ``results.csv`` holds numbers only, so that
+#: :func:`fmpy.util.read_csv` reads it (it converts every field with ``float``);
+#: ``strings.csv`` holds ``time``, then one column per String variable, row for row.
+STRINGS_CSV = "strings.csv"
+
+#: A cell starting with one of these is a formula to a spreadsheet (CSV injection); it is
+#: written with a ``'`` in front (a real leading ``'`` too), see :func:`encode_string_cell`.
+_FORMULA_START = ("=", "+", "-", "@", "'")
+
+_ESCAPES = {"\\": "\\\\", "\n": "\\n", "\r": "\\r", "\t": "\\t", "\0": "\\0"}
+_UNESCAPES = {"\\": "\\", "n": "\n", "r": "\r", "t": "\t", "0": "\0"}
+
+
+def encode_string_cell(value: str) -> str:
+    r"""One String value as a ``strings.csv`` field (lossless: :func:`decode_string_cell` inverts it).
+
+    1. ``\`` becomes ``\\``; newline, carriage return, tab and NUL become ``\n``, ``\r``,
+       ``\t``, ``\0``; every other control character (U+0001-U+001F, U+007F) ``\xHH`` and a
+       lone surrogate ``\uHHHH``.  So one line of the file is one row.
+    2. A value then starting with ``=``, ``+``, ``-``, ``@`` or ``'`` gets a ``'`` in front:
+       a spreadsheet shows it as text instead of running it as a formula.
+    3. The field is quoted, an embedded ``"`` doubled (RFC 4180), so commas are data.
+    """
     out = []
-    for row in rows:
-        out.append(",".join('"' + str(row[n]).replace('"', '""') + '"' if st else str(float(row[n]))
-                            for n, st in zip(names, is_str)))
-    return ("\n".join(out) + "\n").encode("utf-8")
+    for ch in str(value):
+        o = ord(ch)
+        if ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        elif o < 0x20 or o == 0x7F:
+            out.append(f"\\x{o:02x}")
+        elif 0xD800 <= o <= 0xDFFF:
+            out.append(f"\\u{o:04x}")
+        else:
+            out.append(ch)
+    text = "".join(out)
+    if text.startswith(_FORMULA_START):
+        text = "'" + text
+    return '"' + text.replace('"', '""') + '"'
 
 
-def _read_rows_with_strings(names: Sequence[str], body: Sequence[bytes]) -> np.ndarray:
-    """Rows of a results.csv with quoted String columns (unquoted fields are numbers)."""
+def decode_string_cell(field: str) -> str:
+    """The value :func:`encode_string_cell` wrote (``field`` already unquoted by a CSV reader).
+
+    Raises
+    ------
+    ValueError
+        An escape it does not write.
+    """
+    if field.startswith("'"):
+        field = field[1:]
+    if "\\" not in field:
+        return field
+    out, i, n = [], 0, len(field)
+    while i < n:
+        ch = field[i]
+        if ch != "\\":
+            out.append(ch)
+            i += 1
+            continue
+        nxt = field[i + 1:i + 2]
+        width = {"x": 2, "u": 4}.get(nxt)
+        if nxt in _UNESCAPES:
+            out.append(_UNESCAPES[nxt])
+            i += 2
+        elif width and len(field) >= i + 2 + width:
+            out.append(chr(int(field[i + 2:i + 2 + width], 16)))
+            i += 2 + width
+        else:
+            raise ValueError(f"unknown escape {field[i:i + 2]!r}")
+    return "".join(out)
+
+
+def _header(names: Sequence[str]) -> bytes:
+    return (",".join('"' + c.replace('"', '""') + '"' for c in names) + "\n").encode("utf-8")
+
+
+def _string_lines(times, rows: Sequence[Sequence[str]]) -> bytes:
+    """``strings.csv`` lines: the row's time as :func:`_csv_lines` writes it, then each value encoded."""
+    if not len(rows):
+        return b""
+    return "".join(str(float(t)) + "," + ",".join(encode_string_cell(x) for x in row) + "\n"
+                   for t, row in zip(times, rows)).encode("utf-8")
+
+
+def read_strings_csv(path: str | os.PathLike) -> tuple[list[str], np.ndarray, list[list[str]], int]:
+    """Read a ``strings.csv``: ``(names, times, rows, cut)``; ``names`` without ``time``,
+    ``cut`` 1 when a last line cut by a crash was dropped.
+
+    Raises
+    ------
+    OutputError
+        Unreadable or damaged (the line is named).
+    """
     import csv
-    rows = list(csv.reader([b.decode("utf-8") for b in body], quoting=csv.QUOTE_NONNUMERIC))
-    is_str = [any(isinstance(r[j], str) for r in rows) for j in range(len(names))]
-    data = np.empty(len(rows), dtype=[(n, object if st else np.float64) for n, st in zip(names, is_str)])
-    for j, n in enumerate(names):
-        data[n] = [r[j] for r in rows]
-    return data
+
+    from .outputs import OutputError, check_input_file, path_problem
+
+    p = check_input_file(path, what="a strings.csv")
+    try:
+        raw = p.read_bytes()
+    except OSError as e:
+        raise path_problem(p, "read the file", e) from None
+    lines = raw.split(b"\n")
+    cut = 0
+    if lines and lines[-1] == b"":
+        lines.pop()
+    elif lines:
+        lines.pop()
+        cut = 1
+    if not lines:
+        raise OutputError(p, "is empty (no header line): the run was killed before it wrote anything")
+    try:
+        header = next(csv.reader([lines[0].decode("utf-8")]))
+        if not header or header[0] != "time":
+            raise ValueError("line 1: the first column is not 'time'")
+        times, rows = [], []
+        for i, line in enumerate(lines[1:], start=2):
+            fields = next(csv.reader([line.decode("utf-8")]), [])
+            if len(fields) != len(header):
+                raise ValueError(f"line {i} has {len(fields)} values, expected {len(header)} (the header's)")
+            try:
+                times.append(float(fields[0]))
+                rows.append([decode_string_cell(f) for f in fields[1:]])
+            except ValueError as e:
+                raise ValueError(f"line {i}: {e}") from None
+    except (ValueError, UnicodeDecodeError) as e:
+        raise OutputError(p, f"cannot be read ({e}); the file is damaged") from None
+    return header[1:], np.array(times, dtype=np.float64), rows, cut
 
 
 def describe_run_folder(directory: str | os.PathLike) -> str:
@@ -483,11 +647,6 @@ def read_results_csv(path: str | os.PathLike, *, columns: Sequence[str] | None =
         import csv  # a name may hold a comma (an FMI 3.0 matrix element "a.m[1,2]"): quoted in the header
         names = [n.strip() for n in next(csv.reader([lines[0].decode("utf-8", "replace")]))]
     body = lines[1:]
-    if any(b'"' in line for line in body):
-        try:
-            return _read_rows_with_strings(names, body), cut
-        except (ValueError, IndexError) as e:
-            raise OutputError(p, f"cannot read its String columns ({e}); the file is damaged") from None
     dtype = np.dtype([(n, np.float64) for n in names])
     commas = len(names) - 1
     bad = [i for i, line in enumerate(body) if line.count(b",") != commas]
@@ -540,12 +699,17 @@ def load(directory: str | os.PathLike) -> SimulationResult:
         raise OutputError(rj, "is not a run.json (expected a JSON object)")
     csv_path = d / "results.csv"
     running = meta.get("status") == "running"
+    strs = _string_column_names(meta, rj)
+    numeric = [c for c in (_names(meta.get("columns"), rj, "columns") or ["time"]) if c not in set(strs)]
     if not csv_path.exists():
         if not running:
             raise OutputError(d, "has run.json but no results.csv")
-        data, cut = read_results_csv_or_empty(meta.get("columns") or ["time"]), 0
+        data, cut = read_results_csv_or_empty(numeric), 0
     else:
-        data, cut = read_results_csv(csv_path, columns=meta.get("columns"))
+        data, cut = read_results_csv(csv_path, columns=numeric)
+    if strs:
+        data, scut = _with_strings(d, data, strs, running)
+        cut = cut or scut
     error = meta.get("error")
     partial = bool(meta.get("partial"))
     if running:
@@ -563,3 +727,45 @@ def load(directory: str | os.PathLike) -> SimulationResult:
 
 def read_results_csv_or_empty(columns: Sequence[str]) -> np.ndarray:
     return np.empty(0, dtype=np.dtype([(n, np.float64) for n in columns]))
+
+
+def _names(value, rj: Path, key: str) -> list[str]:
+    from .outputs import OutputError
+
+    if value is None:
+        return []
+    if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+        raise OutputError(rj, f"'{key}' is not a list of column names (edited by hand?)")
+    return value
+
+
+def _string_column_names(meta: dict, rj: Path) -> list[str]:
+    return _names(meta.get("string_columns"), rj, "string_columns")
+
+
+def _with_strings(d: Path, data: np.ndarray, strs: Sequence[str], running: bool) -> tuple[np.ndarray, int]:
+    """``data`` (from results.csv) with the String columns of ``strings.csv`` joined row for row;
+    a crash between the two appends leaves one file a block longer: the common rows are kept."""
+    from .outputs import OutputError
+
+    sp = d / STRINGS_CSV
+    if not sp.exists():
+        if not running:
+            raise OutputError(d, f"run.json names String columns ({', '.join(strs)}) but there is no {STRINGS_CSV}")
+        names, times, rows, cut = list(strs), np.empty(0), [], 0
+    else:
+        names, times, rows, cut = read_strings_csv(sp)
+    if list(names) != list(strs):
+        raise OutputError(sp, f"its columns ({', '.join(names)}) are not the String columns run.json names "
+                              f"({', '.join(strs)}); the file is damaged")
+    n = min(len(data), len(rows))
+    if not np.array_equal(times[:n], data["time"][:n]):
+        raise OutputError(sp, "its times are not those of results.csv; the file is damaged")
+    cut = cut or int(len(data) != len(rows))
+    dtype = np.dtype([(f, data.dtype[f]) for f in data.dtype.names] + [(c, object) for c in strs])
+    out = np.empty(n, dtype=dtype)
+    for f in data.dtype.names:
+        out[f] = data[f][:n]
+    for j, c in enumerate(strs):
+        out[c] = [r[j] for r in rows[:n]]
+    return out, cut

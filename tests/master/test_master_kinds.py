@@ -134,9 +134,10 @@ def test_fmi3_cosimulation_mixed_with_fmi2_every_type_arrays_strings(kinds_dir, 
     assert set(d["a.s_out"]) == {'p:say "hi", x'} and set(d["s.echo"]) == {'L:p:say "hi", x'}
     meta = res.metadata["components"]
     assert meta["a"]["fmiVersion"] == "3.0" and meta["g"]["fmiVersion"] == "2.0"
-    # the CSV quotes strings (RFC 4180: embedded quotes doubled)
-    lines = (tmp_path / "run" / "results.csv").read_text().splitlines()
-    assert lines[1].endswith(',"p:say ""hi"", x","L:p:say ""hi"", x"')
+    # Strings go to strings.csv, quoted (RFC 4180: embedded quotes doubled); results.csv is numbers only
+    lines = (tmp_path / "run" / "strings.csv").read_text().splitlines()
+    assert lines[0] == '"time","a.s_out","s.echo"' and lines[1] == '0.0,"p:say ""hi"", x","L:p:say ""hi"", x"'
+    assert '"' not in "".join((tmp_path / "run" / "results.csv").read_text().splitlines()[1:])
 
 
 def test_fmi3_cosimulation_start_values_and_ranges_are_validated(kinds_dir, write_scenario):

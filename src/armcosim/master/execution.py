@@ -679,7 +679,7 @@ class Execution:
         try:
             if sink is not None:
                 sink.start(["time"] + self._column_names() + self._string_column_names(),
-                           self._metadata(0.0, "running", None))
+                           self._metadata(0.0, "running", None), string_columns=self._string_column_names())
             self._initialize()
             S, Z = self.S, self._Z
             values = S.view()
@@ -748,7 +748,9 @@ class Execution:
             if stop[0]:
                 raise KeyboardInterrupt
             # native FMUs only: event-free stretches run in C (fastloop.py; None -> this loop)
-            fast = None if multirate else FastLoop.create(self._loop_host(), prop, adv, events, rec, every)
+            # (String values are read and recorded by this loop only: the C loop would leave them behind)
+            fast = (None if multirate or str_cols or str_links else
+                    FastLoop.create(self._loop_host(), prop, adv, events, rec, every))
             while k < N:
                 k_end = min(N, k + chunk)
                 while k < k_end:
@@ -779,9 +781,8 @@ class Execution:
                     point(k, t_now)
                     if stop[0]:
                         raise KeyboardInterrupt
-                # (with String columns the rows are written at the end, by the writer's finish)
-                if sink is not None and not str_cols and sink.due(self._nrec - written):
-                    sink.append(rec[written:self._nrec][:, cols])
+                if sink is not None and sink.due(self._nrec - written):
+                    sink.append(rec[written:self._nrec][:, cols], self._srec[written:self._nrec])
                     written = self._nrec
         except _Stop as e:
             stopped = e

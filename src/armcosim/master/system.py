@@ -491,6 +491,9 @@ def check_value(v: VariableInfo, value: Any) -> str | None:
     expected = f"expected {_TYPE_WORD.get(t, t)}{_range_text(v) if t in ('Real', 'Integer', 'Enumeration') else ''}"
     if not ok:
         return f"{expected}, got {value!r}"
+    if t == "String" and "\0" in value:
+        return (f"expected a string without NUL characters (FMI passes a String as a C string: it would "
+                f"arrive cut at the NUL), got {value!r}")
     if t in ("Real", "Integer", "Enumeration"):
         if isinstance(value, int) and t in _INT_RANGE and (v.fmi_type or t) in _INT_RANGE:  # FMI 3.0 ints below
             lo, hi = _INT_RANGE[t]

@@ -5,7 +5,8 @@ before the user runs the FMU's binary. This module is the one place that reads t
 
 - entry names are normalised (``./`` and repeated ``/`` dropped) and the whole archive is
   refused when one is absolute, has a ``..`` part, a drive letter, a backslash or a NUL,
-  or when two names normalise to the same path;
+  or when two names normalise to the same path (unless both are folders or hold the same
+  bytes: the Reference FMUs store ``extra/`` twice);
 - files are written only below the extraction folder, which armcosim creates itself
   (``mkdtemp``, mode 0700), into sub-folders it created, each file opened with
   ``O_CREAT | O_EXCL | O_NOFOLLOW`` and its resolved path checked to be inside the folder
@@ -197,6 +198,27 @@ def _kind(mode: int) -> str:
     return "not a regular file"
 
 
+def _same_entry(zf: zipfile.ZipFile, a: zipfile.ZipInfo, b: zipfile.ZipInfo) -> bool:
+    """Whether two entries of one name are the same: both folders, or files with the same bytes.
+
+    Compared chunk by chunk, at most the stated size of each (the archive's size cap counts it).
+    """
+    if a.is_dir() or b.is_dir():
+        return a.is_dir() and b.is_dir()
+    if a.file_size != b.file_size or a.CRC != b.CRC:
+        return False
+    try:
+        with zf.open(a) as fa, zf.open(b) as fb:
+            while True:
+                x, y = fa.read(_CHUNK), fb.read(_CHUNK)
+                if x != y:
+                    return False
+                if not x:
+                    return True
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, NotImplementedError, EOFError, OSError):
+        return False
+
+
 class SafeArchive:
     """A zip archive whose entry names, entry count and total size have been checked.
 
@@ -215,16 +237,24 @@ class SafeArchive:
             raise ArchiveError(f"{path}: the {what} has {len(infos)} entries, more than the limit of "
                                f"{limits.max_entries} (set ARMCOSIM_MAX_ARCHIVE_ENTRIES to allow more)")
         total = 0
-        seen: dict[str, str] = {}
+        seen: dict[str, zipfile.ZipInfo] = {}
         for info in infos:
             norm = safe_name(info.filename)
             if norm is None:
                 raise ArchiveError(f"{path}: the {what} has an unsafe entry name {info.filename!r} "
                                    f"({_why_unsafe(info.filename)}); refusing the whole archive")
             if norm in seen:
-                raise ArchiveError(f"{path}: the {what} has two entries for {norm!r} "
-                                   f"({seen[norm]!r} and {info.filename!r}); refusing the whole archive")
-            seen[norm] = info.filename
+                first = seen[norm]
+                total += info.file_size       # comparing inflates it: within the cap first
+                if total > limits.max_bytes:
+                    raise ArchiveError(self._too_big(total))
+                if _same_entry(zf, first, info):     # the Reference FMUs store extra/ twice, byte for byte
+                    continue
+                spelt = "" if first.filename == info.filename else \
+                    f" (spelt {first.filename!r} and {info.filename!r})"
+                raise ArchiveError(f"{path}: the {what} has two different entries for {norm!r}{spelt}; "
+                                   "refusing the whole archive")
+            seen[norm] = info
             if info.is_dir():
                 continue
             total += info.file_size

@@ -227,8 +227,31 @@ def test_duplicate_names_are_refused(jail):
     with zipfile.ZipFile(fmu, "w") as z:
         z.writestr("a/b", b"1")
         z.writestr("a//b", b"2")
-    with pytest.raises(ArchiveError, match="two entries"):
+    with pytest.raises(ArchiveError, match="two different entries for 'a/b' \\(spelt 'a/b' and 'a//b'\\)"):
         archive.extract_fmu(fmu, jail / "tmp" / "x")
+
+
+def test_identical_duplicates_are_accepted_differing_ones_named_once(jail):
+    """The Reference FMUs (CMake) store extra/ twice with the same bytes; fmpy runs them, so do we."""
+    import warnings
+    fmu = jail / "work" / "twice.fmu"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # zipfile warns of a duplicate name as it writes
+        with zipfile.ZipFile(fmu, "w") as z:
+            for _ in range(2):
+                z.writestr("extra/", b"")
+                z.writestr("extra/x.csv", b"time,x\n0,1\n")
+    dest = archive.extract_fmu(fmu, jail / "tmp" / "x")
+    assert (dest / "extra" / "x.csv").read_bytes() == b"time,x\n0,1\n"
+    bad = jail / "work" / "differ.fmu"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with zipfile.ZipFile(bad, "w") as z:
+            z.writestr("extra/x.csv", b"1")
+            z.writestr("extra/x.csv", b"2")     # same size: the bytes, not the length, differ
+    with pytest.raises(ArchiveError) as e:
+        archive.extract_fmu(bad, jail / "tmp" / "y")
+    assert str(e.value).count("extra/x.csv") == 1 and "two different entries" in str(e.value)
 
 
 # ---------------------------------------------------------------------------- bombs

@@ -61,7 +61,7 @@ def _run(path, fast: bool, monkeypatch, **kw):
 def _same(a, b) -> bool:
     names = a.data.dtype.names
     return names == b.data.dtype.names and len(a.data) == len(b.data) and \
-        all(np.array_equal(a.data[n], b.data[n], equal_nan=True) for n in names)
+        all(np.array_equal(a.data[n], b.data[n], equal_nan=a.data[n].dtype != object) for n in names)
 
 
 def _compare(path, monkeypatch, **kw):
@@ -249,3 +249,50 @@ def test_model_exchange_and_fmi3_take_the_python_loop(kinds_dir, write_scenario,
     assert r.metadata["stepping_loop"] == "python"
     assert _reason(caplog) == [f"compiled stepping loop not used (Python loop instead): ball is not an FMI 2.0 "
                                f"co-simulation FMU ({why})"]
+
+
+STRINGS = scenario(stop=1.0, step=0.01, components={"a": ("Stopper.fmu", 'stop_time = 10.0, label = "A"'),
+                                                    "b": ("Stopper.fmu", 'stop_time = 10.0, label = "B"'),
+                                                    "src": ("CSource.fmu", "slope = 2.0")},
+                   connections=[("a.echo", "b.note")])
+
+
+@pytest.mark.parametrize("connected", [True, False])
+def test_string_values_are_right_in_every_row(kinds_dir, fmu_dir, write_scenario, monkeypatch, connected):
+    """Issue 24, finding 3: native FMI 2.0 FMUs with a String output (and a String connection).
+
+    Oracle: the Stopper's equation (tools/testfmus/c/stopper.c): echo = label + ":" + note, so
+    a.echo = "A:" and b.echo = "B:" + a.echo = "B:A:" at every point (b.note is "" unconnected).
+    The compiled loop made only the numeric FMI calls and every String column was "" from the
+    first step on, the connection not copied, with exit 0; the master must take the Python loop
+    (it is the one that exchanges Strings) and say why in run.json (``stepping_loop_reason``).
+    """
+    text = STRINGS if connected else STRINGS.replace('to = "b.note"', 'to = "b.stop_time"').replace(
+        'from = "a.echo"', 'from = "src.offset"').split("[[connections]]")[0]
+    monkeypatch.delenv(fastloop.ENV, raising=False)
+    r = run_scenario(write_scenario(text), progress=False)
+    assert len(r.data) == 101
+    assert list(r["a.echo"]) == ["A:"] * 101
+    assert list(r["b.echo"]) == ["B:A:" if connected else "B:"] * 101
+    # the numbers are stepped all the same: y = offset + slope t, the FMU's t a sum of 100 steps of
+    # 0.01 (rounding below 1e-13 s)
+    assert np.allclose(r["src.y"], 2.0 * r["time"], rtol=0, atol=1e-13) and r["time"][-1] == 1.0
+    md = r.metadata
+    assert md["stepping_loop"] == "python"
+    why = md["stepping_loop_reason"]
+    assert ("copies the String connections (a.echo -> b.note)" in why) == connected
+    assert "reads the recorded String variables (a.echo, b.echo)" in why
+    monkeypatch.setenv(fastloop.ENV, "0")
+    slow = run_scenario(write_scenario(text), progress=False)
+    assert _same(r, slow) and list(slow["b.echo"]) == list(r["b.echo"])
+    assert slow.metadata["stepping_loop_reason"] == "ARMCOSIM_FASTLOOP=0"
+
+
+def test_the_reason_is_in_the_run_record(fmu_dir, write_scenario, monkeypatch):
+    """``stepping_loop_reason``: null when the compiled loop stepped, the reason otherwise."""
+    path = write_scenario(chain("jacobi"))
+    monkeypatch.delenv(fastloop.ENV, raising=False)
+    assert run_scenario(path, progress=False).metadata["stepping_loop_reason"] is None
+    with Execution(check_scenario(path), observers=[ValueObserver(["int.y"])], progress=False) as ex:
+        r = ex.run()
+    assert r.metadata["stepping_loop_reason"] == "an observer is notified at every step"

@@ -163,6 +163,7 @@ class Execution:
         self._init_passes = 0
         self._init_converged = True
         self.stepping_loop = "python"   # "compiled" once master/fastloop.py made steps
+        self.stepping_loop_reason: str | None = None   # why the Python loop stepped (run.json)
         self._notified: tuple[Observer, ...] = ()   # the observers of run() (with the progress bar)
         self._tk = c_double(system.experiment.start)  # t_k of fmi2DoStep, shared by the compiled step calls
         self._one = c_int(1)
@@ -640,8 +641,8 @@ class Execution:
         self._rec = rec
         self._nrec = 0
         self._srec: list[tuple[str, ...]] = []
-        str_links = bool(self.system.string_links)
-        str_cols = bool(self.system.string_columns)
+        at_point, at_record = self._point_work()
+        self._python_work = tuple(what for what, _ in at_point + at_record)
         stopped: _Stop | None = None
         self._spent = [0.0] * len(self._comps)
         for c in self._comps:
@@ -729,8 +730,8 @@ class Execution:
                             if post is not None:
                                 post()
                         row[1 + nS:] = E
-                    if str_cols:
-                        self._srec.append(self._string_row(t))
+                    for _what, work in at_record:
+                        work(t)
                     self._nrec = r + 1
                     if rec_ops and E.dot(ZE) != 0.0:    # the row is kept (as fastloop.c keeps it)
                         self._nonfinite(k, t, extra=True)
@@ -747,10 +748,9 @@ class Execution:
             point(0, t_start)
             if stop[0]:
                 raise KeyboardInterrupt
-            # native FMUs only: event-free stretches run in C (fastloop.py; None -> this loop)
-            # (String values are read and recorded by this loop only: the C loop would leave them behind)
-            fast = (None if multirate or str_cols or str_links else
-                    FastLoop.create(self._loop_host(), prop, adv, events, rec, every))
+            # native FMUs only: event-free stretches run in C (fastloop.py; None -> this loop, and why;
+            # String values are read and recorded by this loop only: _point_work, LoopHost.python_work)
+            fast, self.stepping_loop_reason = FastLoop.create(self._loop_host(), prop, adv, events, rec, every)
             while k < N:
                 k_end = min(N, k + chunk)
                 while k < k_end:
@@ -776,8 +776,8 @@ class Execution:
                     if k in events:
                         self._apply_events(events[k], t_now)
                     run_ops(prop, t_now)
-                    if str_links:
-                        self._string_pass(t_now)
+                    for _what, work in at_point:
+                        work(t_now)
                     point(k, t_now)
                     if stop[0]:
                         raise KeyboardInterrupt
@@ -798,6 +798,9 @@ class Execution:
         wall = _time.perf_counter() - wall0
         if fast is not None and fast.used:
             self.stepping_loop = "compiled"
+        elif fast is not None and self.stepping_loop_reason is None:
+            self.stepping_loop_reason = ("every step of the run was the Python loop's (the compiled loop runs only "
+                                         "the stretches between events)" if k else "the run made no step")
         status = "ok" if error is None and not interrupted else ("interrupted" if interrupted else "failed")
         if stopped is not None and status == "ok":
             status = "terminated"
@@ -823,6 +826,25 @@ class Execution:
         if interrupted:
             raise KeyboardInterrupt(msg)
         return result
+
+    def _point_work(self) -> tuple[tuple, tuple]:
+        """The Python loop's work at a communication point that is not an FMI call of the compiled plan.
+
+        ``(at_point, at_record)``: ``(what it does, fn(t))`` pairs run after the propagation of each point
+        and when a row is recorded.  The compiled loop makes only the plan's calls
+        (prop/adv/record ops), so :func:`~armcosim.master.fastloop.why_not` refuses a run that
+        has any of these, naming them (``run.json`` ``stepping_loop_reason``).  Work of the Python
+        loop outside the plan belongs here, never inline in ``run``.
+        """
+        at_point, at_record = [], []
+        if self.system.string_links:
+            links = ", ".join(f"{s[0]}.{s[1]} -> {t[0]}.{t[1]}" for s, t in
+                              ((lk.source, lk.target) for lk in self.system.string_links))
+            at_point.append((f"copies the String connections ({links})", self._string_pass))
+        if self.system.string_columns:
+            at_record.append((f"reads the recorded String variables ({', '.join(self._string_column_names())})",
+                              lambda t: self._srec.append(self._string_row(t))))
+        return tuple(at_point), tuple(at_record)
 
     def _final_row(self, t: float) -> None:
         """After a request to terminate: read every component's outputs and record the row at ``t``."""
@@ -852,7 +874,7 @@ class Execution:
         def set_rows(n: int) -> None:
             self._nrec = n
         return LoopHost(components=tuple(self._comps), store=self.S, extra=self.E, record_ops=tuple(self.record_ops),
-                        observers=self._notified, chunk=self.CHUNK, experiment=self.system.experiment,
+                        python_work=self._python_work, observers=self._notified, chunk=self.CHUNK, experiment=self.system.experiment,
                         spent=self._spent, fail=self._fail, nonfinite=self._nonfinite,
                         rows=lambda: self._nrec, set_rows=set_rows)
 
@@ -928,6 +950,7 @@ class Execution:
                      "advance": [f"{o.kind} {o.component}" for o in self.plan.advance]},
             "initialization": {"passes": self._init_passes, "converged": self._init_converged},
             "stepping_loop": self.stepping_loop,
+            "stepping_loop_reason": self.stepping_loop_reason,
             "wall_time_s": wall,
             "component_time_s": spent,
             "master_time_s": max(0.0, wall - spent),

@@ -21,13 +21,28 @@ logged there and the C loop resumes at the next call), a non-finite value throug
 
 When it is used
 ---------------
-Every component an FMI 2.0 co-simulation FMU that is not a pythonfmu one (no
-``resources/slavemodule.txt``, generationTool not PythonFMU), one rate (no
-``step_multiple``), no Integer/Boolean input set along a connection, no observer notified
-more often than every ``Execution.CHUNK`` points (the progress bar is notified every 256), the
-environment variable ``ARMCOSIM_FASTLOOP`` not ``0``, and a C compiler (``$CC``, ``cc`` or
-``gcc``) that builds ``fastloop.c``.  Otherwise the Python loop runs, and one debug line on
-the ``armcosim.master`` logger says why.
+The compiled loop makes the compiled plan's FMI calls on numbers and nothing else: the
+``fmi2DoStep`` of each component, ``fmi2GetReal`` into the store, ``fmi2GetInteger`` /
+``fmi2GetBoolean`` converted into it, ``fmi2SetReal`` from it, the record-only gets, the
+non-finite checks and the rows.  A run takes it only when that is *all* its Python loop would
+do between events:
+
+- every component an FMI 2.0 co-simulation FMU that is not a pythonfmu one (no
+  ``resources/slavemodule.txt``, generationTool not PythonFMU): no FMI 3.0, no model exchange;
+- one rate (no ``step_multiple``);
+- every op of the plan one the C loop makes (:class:`_NotHandled` otherwise: an Integer,
+  Enumeration or Boolean input set along a connection, for one);
+- no work of the Python loop outside the plan (``LoopHost.python_work``, from
+  ``Execution._point_work``: String connections, recorded String variables);
+- no observer notified more often than every ``Execution.CHUNK`` points (the progress bar is
+  notified every 256);
+- the environment variable ``ARMCOSIM_FASTLOOP`` not ``0``, and a C compiler (``$CC``, ``cc`` or
+  ``gcc``) that builds ``fastloop.c``.
+
+Otherwise the Python loop runs: one debug line on the ``armcosim.master`` logger and
+``run.json``'s ``stepping_loop_reason`` say why.  Events, a request to stop (fmi2Terminated),
+FMU errors and warnings are the Python loop's in every run (the C loop stops before them or
+hands them back).
 
 The library is built once per source version into ``$XDG_CACHE_HOME/armcosim/fastloop``
 (default ``~/.cache/armcosim/fastloop``; ``ARMCOSIM_FASTLOOP_CACHE`` overrides), named by
@@ -102,6 +117,10 @@ class LoopHost:
         The recorded values that are not exchanged (``E``), written by ``record_ops``.
     record_ops : sequence of RecordOp
         The gets made when a row is recorded.
+    python_work : sequence of str
+        What the Python loop does at a communication point besides the compiled plan's calls
+        (``Execution._point_work``: "copies the String connections (a.s -> b.s)", ...); the
+        compiled loop makes only the plan's calls, so a run with any of it is refused.
     observers : sequence of Observer
         The observers notified during the run (their ``interval`` decides whether the
         compiled loop can run).
@@ -127,6 +146,7 @@ class LoopHost:
     store: np.ndarray
     extra: np.ndarray
     record_ops: Sequence[RecordOp]
+    python_work: Sequence[str]
     observers: Sequence[Any]
     chunk: int
     experiment: Any
@@ -210,6 +230,9 @@ def why_not(host: LoopHost) -> str | None:
     """Why the run ``host`` describes cannot use the compiled loop (None: it can)."""
     if os.environ.get(ENV, "1").strip() == "0":
         return f"{ENV}=0"
+    if host.python_work:
+        return ("the compiled loop makes only the plan's FMI calls on numbers, and the Python loop also "
+                + " and ".join(host.python_work))
     intervals = (max(1, int(o.interval)) for o in host.observers)        # as Execution.run reads them
     often = [i for i in intervals if i % host.chunk]
     if often:
@@ -270,18 +293,18 @@ class FastLoop:
 
     @classmethod
     def create(cls, host: LoopHost, prop: Sequence[CompiledOp], adv: Sequence[CompiledOp], events,
-               rec: np.ndarray, every: int) -> "FastLoop | None":
-        """A FastLoop for a run's compiled plan, or None (logged at debug level) if it does not qualify."""
+               rec: np.ndarray, every: int) -> "tuple[FastLoop | None, str | None]":
+        """``(FastLoop, None)`` for a run's compiled plan, or ``(None, why not)`` (also logged at debug level)."""
         why = why_not(host)
         if why is None:
             dll, why = library()
             if dll is not None:
                 try:
-                    return cls(host, dll, prop, adv, events, rec, every)
+                    return cls(host, dll, prop, adv, events, rec, every), None
                 except _NotHandled as e:
                     why = str(e)
         log.debug("compiled stepping loop not used (Python loop instead): %s", why)
-        return None
+        return None, why
 
     def _ops(self, compiled, *, step_ok: bool = False, record: bool = False):
         host = self.host

@@ -20,6 +20,7 @@ import pytest
 from subproc import report
 
 import armcosim
+from armcosim import cli
 from armcosim.errors import ScenarioError, StepError
 
 from ball_oracle import ball
@@ -180,6 +181,7 @@ step = 0.1
 [components.b]
 fmu = "Ball.fmu"
 interface = "co-simulation"
+parameters = { nope = 1.0 }
 [components.c]
 fmu = "CGain.fmu"
 solver = { method = "cvode" }
@@ -191,6 +193,7 @@ solver = { method = "rk4", rtol = -1, tol = 1 }
         armcosim.check_scenario(sc)
     text = str(ei.value)
     assert "Ball.fmu does not offer co-simulation; it offers model-exchange" in text
+    assert "[components.b].parameters.nope" in text      # the wrong interface hides nothing else (issue 27)
     assert "[components.c].solver" in text and "only used for a model-exchange component" in text
     assert "[components.d].solver.method" in text and "[components.d].solver.rtol" in text
     assert "[components.d].solver.tol: unknown key" in text
@@ -313,3 +316,21 @@ def test_model_exchange_fmu_state_round_trip(kinds_dir, write_scenario, fmu):
         again = run(40, 150)
         assert first == again
         assert first[-1][2] == 2 and first[-1][3]  # two impacts and the kick on the way
+
+
+def test_inspect_scheduled_execution_only(kinds_dir, tmp_path, capsys):
+    """An FMI 3.0 FMU for scheduled execution only (as the Reference FMU Clocks): one problem, no contradiction
+    ("does not offer co-simulation; it offers neither ..."), no empty location ("- : ")."""
+    import zipfile
+    src, fmu = kinds_dir / "Ball3.fmu", tmp_path / "Sched.fmu"
+    with zipfile.ZipFile(src) as zi, zipfile.ZipFile(fmu, "w") as zo:
+        for it in zi.infolist():
+            data = zi.read(it.filename)
+            if it.filename == "modelDescription.xml":
+                data = data.replace(b"<ModelExchange", b"<ScheduledExecution")
+                assert b"<CoSimulation" not in data and b"<ScheduledExecution" in data
+            zo.writestr(it, data)
+    assert cli.main(["inspect", str(fmu)]) == 2
+    err = capsys.readouterr().err
+    assert "Sched.fmu offers neither co-simulation nor model exchange (only scheduled execution)" in err, err
+    assert "- : " not in err and "does not offer" not in err, err

@@ -305,11 +305,17 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
     offered = [k for k, x in (("co-simulation", md.coSimulation), ("model-exchange", md.modelExchange)) if x]
     if interface is None:
         interface = offered[0] if offered else "co-simulation"
-    if interface not in offered:
-        other = (f"; it offers {offered[0]} (interface = \"{offered[0]}\")" if offered
-                 else "; it offers neither co-simulation nor model exchange")
-        own.append(f"{where}: {fmu_path.name} does not offer {interface}{other}")
+    if not offered:        # e.g. an FMI 3.0 FMU for scheduled execution only (the Reference FMU Clocks)
+        only = " (only scheduled execution)" if getattr(md, "scheduledExecution", None) else ""
+        own.append(f"{where}: {fmu_path.name} offers neither co-simulation nor model exchange{only}; "
+                   "the master runs only those two interfaces")
         return stop()
+    if interface not in offered:
+        own.append(f"{where}: {fmu_path.name} does not offer {interface}; it offers {offered[0]} "
+                   f"(interface = \"{offered[0]}\")")
+        if problems is None:
+            return stop()
+        interface = offered[0]      # go on with what it offers: its other problems are reported too
     kind = md.coSimulation if interface == "co-simulation" else md.modelExchange
     ident = kind.modelIdentifier
     if v3:

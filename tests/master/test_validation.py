@@ -210,12 +210,13 @@ def test_warnings_unitless_to_unit_and_undeclared_dependencies(fmu_dir, write_sc
     with pytest.warns(ScenarioWarning, match="declares no unit"):
         system = check_scenario(path)
     unit = [w for w in system.warnings if "declares no unit" in w]
+    assert [u.name for u in system.unfed] == ["g.bypass"]       # CGain's Boolean input, nothing feeds it
     assert unit == ["s.toml: line 17: [[connections]] #2 (g.y -> int.u): g.y declares no unit, int.u is in 'm/s'; the value "
                     "is passed unchanged: check that it is in 'm/s'"]
     assert main(["validate", str(path)]) == 0
     captured = capsys.readouterr()
     assert "armcosim validate: warning: s.toml: line 17: [[connections]] #2 (g.y -> int.u): g.y declares no unit" \
-        in captured.err and "1 warning (on stderr)" in captured.out
+        in captured.err and "2 warnings (on stderr)" in captured.out
     # a connected output without declared dependencies
     path2 = write_scenario(BASE.replace('from = "g.y"', 'from = "g2.y"')
                            + '[components.g2]\nfmu = "CGainUndeclared.fmu"\n[[connections]]\nfrom = "src.y"\n'
@@ -224,7 +225,9 @@ def test_warnings_unitless_to_unit_and_undeclared_dependencies(fmu_dir, write_sc
         w2 = check_scenario(path2).warnings
     assert any("[components.g2] (CGainUndeclared.fmu): connected output y declares no dependencies" in w
                for w in w2), w2
-    assert not [w for w in check_scenario(write_scenario(BASE, name="base.toml")).warnings]
+    with pytest.warns(ScenarioWarning, match="input g.bypass is unfed"):
+        base = check_scenario(write_scenario(BASE, name="base.toml"))
+    assert [w for w in base.warnings if "unfed" not in w] == []
 
 
 def test_line_numbers_connection_names_port_lists_and_missing_key_suggestions(fmu_dir, write_scenario):

@@ -8,7 +8,7 @@ from ..scenario import parse_override_value
 
 
 def add_override_arguments(p: argparse.ArgumentParser) -> None:
-    """``--set``, ``--stop``, ``--step``, ``--algorithm``, ``--fmu-path``."""
+    """``--set``, ``--stop``, ``--step``, ``--algorithm``, ``--fmu-path``, ``--strict``."""
     p.add_argument("--set", action="append", default=None, metavar="COMP.VAR=VALUE",
                    help="override a parameter (TOML value: 3.0, true, [1, 2], or a bare word as a string); repeatable")
     p.add_argument("--stop", type=float, default=None, metavar="T", help="override the stop time (s)")
@@ -16,6 +16,9 @@ def add_override_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algorithm", default=None, metavar="NAME", help="override the algorithm: jacobi, gauss-seidel or jacobi-sampled")
     p.add_argument("--fmu-path", action="append", default=None, metavar="DIR",
                    help="extra folder to search for FMUs (repeatable; also $ARMCOSIM_FMU_PATH)")
+    p.add_argument("--strict", action="store_true",
+                   help="an unfed input (no connection feeds it, the scenario sets no value for it) is an error, "
+                        "not a warning")
 
 
 def overrides(args) -> dict:
@@ -31,4 +34,4 @@ def overrides(args) -> dict:
     if problems:
         raise ScenarioError(args.scenario, problems)
     return {"stop": args.stop, "step": args.step, "algorithm": args.algorithm, "set": sets or None,
-            "fmu_path": args.fmu_path}
+            "fmu_path": args.fmu_path, "strict": bool(getattr(args, "strict", False))}

@@ -50,7 +50,7 @@ def run(args) -> int:
     rerun = _run_json(args.scenario)
     if rerun is not None:
         target, name = _rerun_target(rerun, kw), f"{_recorded_stem(rerun)}-rerun"
-        kw = {}
+        kw = {"strict": kw["strict"]}
         changed = _scenario_changed_since(rerun)
         if changed and not args.quiet:
             print(f"armcosim run: note: {changed} has changed since that run; rerunning the scenario text "

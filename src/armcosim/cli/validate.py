@@ -7,7 +7,8 @@ from .options import add_override_arguments, overrides
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("validate", help="check a scenario against its FMUs without running it",
                               description="Check a scenario file and its FMUs' modelDescriptions (nothing is "
-                                          "instantiated). Prints OK or every problem; exit code 0 or 2.")
+                                          "instantiated). Prints OK or every problem; exit code 0 or 2. Inputs that no connection feeds and the "
+                                          "scenario sets no value for are warnings (errors with --strict).")
     p.add_argument("scenario", help="scenario .toml (or .ssp) file")
     add_override_arguments(p)
 
@@ -28,5 +29,7 @@ def run(args) -> int:
         parts.append("step multiples " + ", ".join(f"{k}={v}" for k, v in mult.items()))
     print(f"OK: {sc.path.name}: " + "; ".join(parts))
     if system.warnings:
-        print(f"{len(system.warnings)} warning{'s' if len(system.warnings) > 1 else ''} (on stderr)")
+        n, u = len(system.warnings), len(system.unfed)
+        unfed = f", {u} of them unfed input{'s' if u > 1 else ''} (--strict makes those errors)" if u else ""
+        print(f"{n} warning{'s' if n > 1 else ''} (on stderr){unfed}")
     return 0

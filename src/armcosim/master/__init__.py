@@ -29,10 +29,12 @@ log = logging.getLogger("armcosim.master")
 
 def check_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None = None,
                    step: float | None = None, algorithm: str | None = None, set: Mapping[str, Any] | None = None,
-                   fmu_path: Sequence[str | os.PathLike] | None = None) -> System:
+                   fmu_path: Sequence[str | os.PathLike] | None = None, strict: bool = False) -> System:
     """Load (if given a path), apply overrides and resolve: every check, no FMU instantiated.
 
-    Parameters are those of :func:`run_scenario`.  On a :class:`Scenario` object the
+    Parameters are those of :func:`run_scenario`.  Every warning (``System.warnings``, among
+    them one per unfed input, ``System.unfed``) is issued as a
+    :class:`~armcosim.errors.ScenarioWarning`; with ``strict=True`` unfed inputs are errors.  On a :class:`Scenario` object the
     overrides are applied as :func:`armcosim.api.with_experiment` and
     :func:`armcosim.api.with_parameters` apply them (recorded as overrides, checked alike);
     ``fmu_path`` needs a path (a Scenario's FMUs are already found).
@@ -74,6 +76,12 @@ def check_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None
         # headed by the path as the user gave it, as the file-level problems are
         raise ScenarioError(str(scenario), err.problems, note=err.note, partial=err.partial) from None
     check_limits(system)
+    if strict and system.unfed:
+        fname = system.scenario.path.name
+        raise ScenarioError(str(scenario) if not isinstance(scenario, Scenario) else str(sc.path),
+                            [u.text(fname) for u in system.unfed],
+                            note="strict: an input that no connection feeds and the scenario sets no value for "
+                                 "is an error")
     if system.warnings:
         import warnings
 
@@ -86,7 +94,8 @@ def check_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None
 def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None = None, step: float | None = None,
                  algorithm: str | None = None, set: Mapping[str, Any] | None = None,
                  fmu_path: Sequence[str | os.PathLike] | None = None, out: str | os.PathLike | None = None,
-                 overwrite: bool = False, observers: Sequence[Observer] = (), progress: bool | None = None):
+                 overwrite: bool = False, observers: Sequence[Observer] = (), progress: bool | None = None,
+                 strict: bool = False):
     """Run a scenario file and return its :class:`~armcosim.results.SimulationResult`.
 
     Parameters
@@ -111,6 +120,10 @@ def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None =
     observers : sequence of Observer, optional
     progress : bool or None, optional
         Progress bar: ``None`` = only on a terminal for runs longer than about 2 s.
+    strict : bool
+        Unfed inputs (no connection feeds them, the scenario sets no value for them) are
+        errors (default: one :class:`~armcosim.errors.ScenarioWarning` each, and listed in
+        ``run.json`` as ``unfed_inputs``).
 
     Returns
     -------
@@ -134,7 +147,8 @@ def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None =
     from ..results import RUN_FILES, ResultsWriter, describe_run_folder
     from ..signals import Interrupted, deferred_signals
 
-    system = check_scenario(scenario, stop=stop, step=step, algorithm=algorithm, set=set, fmu_path=fmu_path)
+    system = check_scenario(scenario, stop=stop, step=step, algorithm=algorithm, set=set, fmu_path=fmu_path,
+                            strict=strict)
     lock = writer = None
     if out is not None:
         lock = prepare_output_dir(out, existing=RUN_FILES, overwrite=overwrite, what="run folder",

@@ -963,6 +963,7 @@ class Execution:
             "status": status,
             "error": message,
             "columns": ["time"] + self._column_names() + self._string_column_names(),
+            "unfed_inputs": [u.as_dict() for u in sysm.unfed],
             **_provenance.run_record(sysm),
         }
 

@@ -28,7 +28,7 @@ from ..scenario import Scenario, Setting, Value
 from ..scenario.toml import suggest
 from .algorithms import Algorithm, Plan, get_algorithm
 
-__all__ = ["ComponentInfo", "Link", "ResolvedEvent", "System", "VariableInfo", "expand", "resolve",
+__all__ = ["ComponentInfo", "Link", "ResolvedEvent", "System", "UnfedInput", "VariableInfo", "expand", "resolve",
            "read_component_info"]
 
 #: Types the master exchanges through its float64 store (FMI 3.0 types are mapped onto these:
@@ -153,6 +153,33 @@ class ResolvedEvent:
 
 
 @dataclass(frozen=True)
+class UnfedInput:
+    """An input that no connection feeds and that the scenario gives no value on purpose
+    (no start value in its parameters or overrides, no event): it keeps ``start`` all run."""
+
+    component: str
+    variable: str
+    #: The modelDescription's start value (the value the input keeps), None if it declares none.
+    start: str | None
+    fmu: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.component}.{self.variable}"
+
+    def as_dict(self) -> dict[str, Any]:
+        """What ``run.json`` records of it (``unfed_inputs``)."""
+        return {"input": self.name, "keeps": self.start}
+
+    def text(self, fname: str) -> str:
+        """The one warning line."""
+        keeps = (f"keeps its start value {self.start} from {self.fmu} for the whole run" if self.start is not None
+                 else f"has no start value in {self.fmu}, so its value is undefined")
+        return (f"{fname}: input {self.name} is unfed: no connection feeds it and the scenario sets no value for it; "
+                f"it {keeps} (connect it, or set it on purpose in [components.{self.component}.parameters])")
+
+
+@dataclass(frozen=True)
 class System:
     """A scenario bound to its FMUs, ready for an :class:`~armcosim.master.Execution`.
 
@@ -173,8 +200,11 @@ class System:
         Recorded ``(component, variable)`` in column order.
     warnings : tuple of str
         What is allowed but suspicious (a connection from an output without a unit to an
-        input with one, a connected output that declares no dependencies); logged by
-        :func:`armcosim.master.check_scenario`, printed by ``armcosim validate``.
+        input with one, a connected output that declares no dependencies, an unfed input);
+        logged by :func:`armcosim.master.check_scenario`, printed by ``armcosim validate``.
+    unfed : tuple of UnfedInput
+        Inputs no connection feeds and the scenario sets no value for (one warning each;
+        errors under ``strict``), in component and modelDescription order.
     """
 
     scenario: Scenario
@@ -190,6 +220,7 @@ class System:
     string_columns: tuple[tuple[str, str], ...] = ()
     _by_name: Mapping[str, ComponentInfo] = field(default_factory=dict, repr=False, compare=False)
     warnings: tuple[str, ...] = ()
+    unfed: tuple[UnfedInput, ...] = ()
 
     def component(self, name: str) -> ComponentInfo:
         """The component called ``name``."""
@@ -535,6 +566,30 @@ def _settable_at_init(v: VariableInfo) -> bool:
     return v.initial in ("exact", "approx")
 
 
+def _unfed_inputs(scenario: Scenario, infos: Mapping[str, ComponentInfo], fed: Mapping[tuple[str, str], str],
+                  events: Sequence[tuple[int, float, tuple, str]]) -> list[UnfedInput]:
+    """Inputs that no connection feeds and the scenario gives no value on purpose.
+
+    On purpose is a start value in the component's ``parameters`` (or an override) or a
+    value set by an event; anything else keeps the FMU's start value unnoticed.
+    """
+    by_event = {(c, v.name) for _, _, settings, _ in events for c, v, _ in settings}
+    unfed = []
+    for comp in scenario.components:
+        info = infos.get(comp.name)
+        if info is None:
+            continue
+        given = {v.name for v, _, _ in info.start_values}
+        for name, v in info.variables.items():
+            if v.causality != "input" or v.type not in EXCHANGED_TYPES:
+                continue
+            key = (comp.name, name)
+            if key in fed or name in given or key in by_event:
+                continue
+            unfed.append(UnfedInput(comp.name, name, v.start, info.fmu_path.name))
+    return unfed
+
+
 # --------------------------------------------------------------------------- resolve
 
 
@@ -811,8 +866,15 @@ def resolve(scenario: Scenario) -> System:
                 add(f"[metadata].summary[{j}]", f"{infos[c].fmu_path.name} ({c}) has no variable '{var}'"
                                                 f"{suggest(var, _candidates(infos[c]))}")
 
+    unfed = _unfed_inputs(scenario, infos, fed, events)
+    for u in unfed:
+        if u.start is None:     # nothing says what it holds: refused, not warned
+            add(f"[components.{u.component}]", f"input '{u.variable}' has no start value in {u.fmu} and no "
+                                                "connection feeds it, so its value would be undefined; connect it "
+                                                f"or set it in [components.{u.component}.parameters]")
     if problems:
         raise ScenarioError(str(scenario.path), problems)
+    warnings += [u.text(fname) for u in unfed]
     for c, outs in undeclared.items():
         warnings.append(f"{fname}: [components.{c}] ({infos[c].fmu_path.name}): connected output"
                         f"{'s' if len(outs) > 1 else ''} {', '.join(outs)} declare{'' if len(outs) > 1 else 's'} no "
@@ -828,7 +890,8 @@ def resolve(scenario: Scenario) -> System:
     system = System(scenario=scenario, components=comps, links=tuple(links), algorithm=algorithm,
                     order=tuple(base_order), events=tuple(ResolvedEvent(*e) for e in events),
                     columns=tuple(columns), string_links=string_links, string_columns=tuple(string_columns),
-                    _by_name=MappingProxyType({c.name: c for c in comps}), warnings=tuple(warnings))
+                    _by_name=MappingProxyType({c.name: c for c in comps}), warnings=tuple(warnings),
+                    unfed=tuple(unfed))
     loop_problems = algorithm.check(system)
     if loop_problems:
         raise ScenarioError(str(scenario.path), [f"{fname}: {p}" for p in loop_problems])

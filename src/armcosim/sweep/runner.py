@@ -79,11 +79,12 @@ import os
 import sys
 import time
 import uuid
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..errors import ArmCosimError
+from ..errors import ArmCosimError, ScenarioWarning
 from .design import SweepSpecError, axis_name, design, run_key, split_names, varied_names
 from .table import BASE_COLUMNS, SweepResult, read_table, sort_rows, table_columns, write_table
 from .journal import Journal
@@ -226,9 +227,11 @@ def run_one(task: Mapping[str, Any], *, stop: list | None = None) -> dict[str, A
                            "wall_s": math.nan, "t_end": math.nan}
     result = system = None
     try:
-        system = check_scenario(task["scenario"], stop=task.get("stop"), step=task.get("step"),
-                                algorithm=task.get("algorithm"), set=dict(task["set"]),
-                                fmu_path=task.get("fmu_path"))
+        with warnings.catch_warnings():     # warned once, when the sweep checked its base scenario
+            warnings.simplefilter("ignore", ScenarioWarning)
+            system = check_scenario(task["scenario"], stop=task.get("stop"), step=task.get("step"),
+                                    algorithm=task.get("algorithm"), set=dict(task["set"]),
+                                    fmu_path=task.get("fmu_path"))
         with Execution(system, progress=False, stop=stop) as ex:
             result = ex.run()
     except StepError as e:
@@ -387,24 +390,25 @@ def check_design(system, points: Sequence[Mapping[str, Any]], ties: Sequence[Seq
 
 def plan(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *, seed: int | None = None,
          stop: float | None = None, step: float | None = None, algorithm: str | None = None,
-         set: Mapping[str, Any] | None = None, fmu_path: Sequence[str | os.PathLike] | None = None):
+         set: Mapping[str, Any] | None = None, fmu_path: Sequence[str | os.PathLike] | None = None,
+         strict: bool = False):
     """The design points and the resolved base system, every point checked (what
     ``armcosim sweep --dry-run`` shows and :func:`sweep` runs); ``SweepSpecError`` lists
     every bad name or value before anything runs.  Without ``vary``, the design of the
     scenario file's ``[sweep]`` table."""
     points, base, _, _ = _prepare(scenario, vary, seed, stop, step, algorithm, dict(set or {}),
-                                  _fmu_search_path(fmu_path))
+                                  _fmu_search_path(fmu_path), strict=strict)
     return points, base
 
 
-def _prepare(scenario, vary, seed, stop, step, algorithm, fixed_set, search):
+def _prepare(scenario, vary, seed, stop, step, algorithm, fixed_set, search, *, strict=False):
     """``(points, base system, vary, seed)``: the design (given, or the file's ``[sweep]``),
     the scenario checked with the fixed overrides, every point checked against the FMUs."""
     from ..master import check_scenario
 
     points = design(vary, seed=seed or 0) if vary is not None else None   # cheap problems first
     base = check_scenario(Path(scenario).resolve(), stop=stop, step=step, algorithm=algorithm,
-                          set=fixed_set or None, fmu_path=search)
+                          set=fixed_set or None, fmu_path=search, strict=strict)
     if vary is None:
         vary, seed, points = file_design(base.scenario, seed)
     problems = [f"{', '.join(clash)}: both varied and fixed by set; drop one"
@@ -508,7 +512,8 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *,
           dask: Any = None, metrics: Mapping[str, Any] | None = None, stop: float | None = None,
           step: float | None = None, algorithm: str | None = None, set: Mapping[str, Any] | None = None,
           fmu_path: Sequence[str | os.PathLike] | None = None, per_run_csv: bool = False,
-          retry_failed: bool = False, progress: bool | None = None, overwrite: bool = False) -> SweepResult:
+          retry_failed: bool = False, progress: bool | None = None, overwrite: bool = False,
+          strict: bool = False) -> SweepResult:
     """Run a scenario over a design; return (and write to ``out/sweep.csv``) the results table.
 
     Parameters
@@ -549,6 +554,9 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *,
     overwrite : bool
         Start a new table: remove ``sweep.journal``, ``sweep.csv`` and ``sweep.json`` first
         (default: keep every row they hold; runs already there are skipped).
+    strict : bool
+        Unfed inputs of the scenario (with the fixed overrides) are errors, as for
+        :func:`armcosim.run_scenario` (default: warned once, before the first run).
 
     Returns
     -------
@@ -577,7 +585,8 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *,
         raise SweepSpecError(problems)
     scenario_path = Path(scenario).resolve()
     search = _fmu_search_path(fmu_path)
-    points, base, vary, seed = _prepare(scenario_path, vary, seed, stop, step, algorithm, fixed_set, search)
+    points, base, vary, seed = _prepare(scenario_path, vary, seed, stop, step, algorithm, fixed_set, search,
+                                        strict=strict)
     elements = _element_columns(base, varied_names(vary))
     clash = [m for m in metrics or {} if m in BASE_COLUMNS or any(m in c for c in elements.values())]
     if clash:

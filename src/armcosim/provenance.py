@@ -128,7 +128,9 @@ def run_record(system) -> dict[str, Any]:
     """The ``run.json`` keys that make a run rerunnable and say where it came from."""
     sc = system.scenario
     return {
-        "rerun": {"format": RERUN_FORMAT, "scenario_text": scenario_text(sc), "scenario_path": str(sc.path)},
+        "rerun": {"format": RERUN_FORMAT, "scenario_text": scenario_text(sc), "scenario_path": str(sc.path),
+                  **({"ssp": {**sc.archive, "members": dict(sc.archive["members"])}}
+                     if getattr(sc, "archive", None) else {})},
         "parameters": resolved_parameters(system),
         "units": units(system),
         "argv": list(sys.argv),
@@ -141,48 +143,176 @@ def run_record(system) -> dict[str, Any]:
 # --------------------------------------------------------------------------- rerun
 
 
+#: The largest ``run.json`` a rerun reads (one holds a scenario text and a few tables).
+MAX_RUN_JSON_BYTES = 16 << 20
+
+
 def rerun_scenario(run_json: str | os.PathLike):
     """The scenario a ``run.json`` recorded, with its overrides, bound to the very FMU files
     it ran (checked by hash).
+
+    A rerun never loads a file it did not check in the same read (issue 26):
+
+    - the ``run.json`` is read as a regular file of at most :data:`MAX_RUN_JSON_BYTES`
+      (never a FIFO or a device);
+    - every component of the recorded scenario text must have its FMU and SHA-256 in the
+      record (a record that lists none pins nothing and is refused);
+    - an FMU of a scenario file's run is used where it lay, if no other user can replace it
+      (:func:`armcosim.safeio.unsafe_location`: it and its folders owned by root or you, not
+      writable by others) and its SHA-256 is the recorded one; the master then hashes the
+      bytes it extracts again (``master/fmi/cache.py``);
+    - an SSP's run records the SSP (path, SHA-256, the member of each component): the SSP is
+      copied into a new private folder (0700) while it is hashed, and the members are
+      extracted from that copy, so what is checked is what is loaded.
 
     Raises
     ------
     ScenarioError
         Not a run.json of a rerunnable run (no ``rerun`` block: written before armcosim
-        recorded it), or an FMU is missing or differs from the one that ran.
+        recorded it), or an FMU is missing, differs from the one that ran, or lies where
+        another user could replace it.
     """
     from .errors import ScenarioError
     from .scenario.edit import load_scenario_text
 
     p = Path(run_json)
-    try:
-        meta = json.loads(p.read_text())
-    except OSError as e:
-        raise ScenarioError(str(p), [f"cannot read the file: {e.strerror or e}"]) from None
-    except ValueError as e:
-        raise ScenarioError(str(p), [f"not valid JSON ({e})"]) from None
-    rer = meta.get("rerun") if isinstance(meta, dict) else None
-    if not isinstance(rer, dict) or not rer.get("scenario_text"):
+    meta = _read_run_json(p)
+    rer = meta.get("rerun")
+    if not isinstance(rer, dict) or not isinstance(rer.get("scenario_text"), str) or not rer["scenario_text"]:
         raise ScenarioError(str(p), ["has no scenario text (key 'rerun'): it was written by an armcosim that did "
                                      "not record one; rerun the scenario file instead"])
-    comps = meta.get("components") or {}
-    problems = []
+    comps = meta.get("components")
+    if not isinstance(comps, dict) or not all(isinstance(c, dict) for c in comps.values()):
+        raise ScenarioError(str(p), ["'components': expected a table of {fmu, sha256} per component, got "
+                                     f"{type(comps).__name__}; without it the FMUs that ran are not known"])
+    problems = _components_match(rer["scenario_text"], comps)
+    archive = None
+    if not problems and isinstance(rer.get("ssp"), dict):
+        fmus, archive = _ssp_fmus(p, rer["ssp"], comps, problems)
+    elif not problems:
+        fmus = _pinned_fmus(meta, comps, problems)
+    if problems:
+        raise ScenarioError(str(p), problems)
+    ov = meta.get("overrides") if isinstance(meta.get("overrides"), dict) else {}
+    sc = load_scenario_text(rer["scenario_text"], path=Path(str(rer.get("scenario_path") or p)), fmus=fmus,
+                            stop=ov.get("stop"), step=ov.get("step"), algorithm=ov.get("algorithm"),
+                            set=ov.get("set") if isinstance(ov.get("set"), dict) else None, origin=str(p))
+    if archive is not None:
+        import dataclasses
+        sc = dataclasses.replace(sc, archive=archive)
+    return sc
+
+
+def _read_run_json(p: Path) -> dict:
+    """The ``run.json`` as a dict: a regular file, size-capped, valid JSON (ScenarioError otherwise)."""
+    from .errors import ScenarioError
+    from .safeio import FileRefused, read_regular
+    try:
+        meta = json.loads(read_regular(p, "run.json", max_bytes=MAX_RUN_JSON_BYTES))
+    except FileRefused as e:
+        raise ScenarioError(str(p), [str(e).removeprefix(f"{p}: ")]) from None
+    except ValueError as e:
+        raise ScenarioError(str(p), [f"not valid JSON ({e})"]) from None
+    if not isinstance(meta, dict):
+        raise ScenarioError(str(p), [f"expected a JSON object (a run.json), got {type(meta).__name__}"])
+    return meta
+
+
+def _components_match(text: str, comps: dict) -> list[str]:
+    """Problems unless the components of the scenario text are exactly the recorded ones."""
+    import tomllib
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return []            # load_scenario_text reports it, with its line
+    named = doc.get("components") if isinstance(doc.get("components"), dict) else {}
+    out = [f"component '{n}': the scenario text names it but 'components' records no FMU for it; a rerun "
+           "only runs FMUs pinned by hash" for n in named if n not in comps]
+    out += [f"component '{n}': recorded in 'components' but not in the scenario text" for n in comps
+            if n not in named]
+    return out
+
+
+def _recorded_sha(c: dict) -> str | None:
+    sha = c.get("sha256")
+    return sha if isinstance(sha, str) and len(sha) == 64 else None
+
+
+def _pinned_fmus(meta: dict, comps: dict, problems: list[str]) -> dict[str, str]:
+    """``{component: FMU file}`` of a scenario file's run, each checked where it lies and by hash."""
+    from .safeio import FileRefused, sha256_file, unsafe_location
     fmus: dict[str, str] = {}
     for name, c in comps.items():
         f = Path(str(c.get("fmu", "")))
+        want = _recorded_sha(c)
+        if not f.is_absolute() or want is None:
+            problems.append(f"component '{name}': expected an absolute 'fmu' path and its 'sha256', got "
+                            f"{c.get('fmu')!r} and {c.get('sha256')!r}")
+            continue
         if not f.is_file():
             problems.append(f"component '{name}': the FMU that ran, {f}, no longer exists")
             continue
-        sha = hashlib.sha256(f.read_bytes()).hexdigest()
-        if sha != c.get("sha256"):
+        why = unsafe_location(f)
+        if why:
+            problems.append(f"component '{name}': {f} lies where another user could replace it ({why}); copy it "
+                            "into a folder of your own and rerun the scenario file")
+            continue
+        try:
+            sha = sha256_file(f, "FMU")
+        except FileRefused as e:
+            problems.append(f"component '{name}': {e}")
+            continue
+        if sha != want:
             problems.append(f"component '{name}': {f} has changed since the run (sha256 {sha[:12]}..., the run "
-                            f"used {str(c.get('sha256'))[:12]}...): rebuild it from the recorded commit "
-                            f"{(meta.get('git') or {}).get('commit')} or rerun the scenario file")
+                            f"used {want[:12]}...): rebuild it from the recorded commit "
+                            f"{(meta.get('git') or {}).get('commit') if isinstance(meta.get('git'), dict) else None} "
+                            "or rerun the scenario file")
             continue
         fmus[name] = str(f)
-    if problems:
-        raise ScenarioError(str(p), problems)
-    ov = dict(meta.get("overrides") or {})
-    return load_scenario_text(rer["scenario_text"], path=Path(rer.get("scenario_path") or p), fmus=fmus,
-                              stop=ov.get("stop"), step=ov.get("step"), algorithm=ov.get("algorithm"),
-                              set=ov.get("set"), fmu_path=ov.get("fmu_path"), origin=str(p))
+    return fmus
+
+
+def _ssp_fmus(p: Path, ssp: dict, comps: dict, problems: list[str]) -> tuple[dict[str, str], dict | None]:
+    """``{component: FMU file}`` of an SSP's run: the recorded SSP copied into a new private
+    folder while hashed, the recorded members extracted from that copy and hashed."""
+    from .archive import ArchiveError, make_extraction_dir, open_archive, safe_name
+    from .safeio import FileRefused, copy_hashed, sha256_file
+    path, want, members = ssp.get("path"), ssp.get("sha256"), ssp.get("members")
+    if not isinstance(path, str) or not isinstance(want, str) or not isinstance(members, dict) \
+            or set(members) != set(comps) or not all(isinstance(m, str) and safe_name(m) for m in members.values()):
+        problems.append("'rerun.ssp': expected {path, sha256, members} with one archive member per component")
+        return {}, None
+    folder = make_extraction_dir("armcosim-rerun-")        # 0700, ours, removed at exit
+    copy = folder / "scenario.ssp"
+    try:
+        sha = copy_hashed(path, copy, "SSP")
+    except (FileRefused, OSError) as e:
+        problems.append(f"the SSP that ran: {e}" if str(path) in str(e) else f"the SSP that ran, {path}: {e}")
+        return {}, None
+    if sha != want:
+        problems.append(f"the SSP that ran, {path}, has changed since the run (sha256 {sha[:12]}..., the run used "
+                        f"{want[:12]}...); run the SSP itself to use the changed file")
+        return {}, None
+    fmus: dict[str, str] = {}
+    try:
+        with open_archive(copy, what="SSP") as z:
+            wanted = sorted({safe_name(m) for m in members.values()})
+            missing = [m for m in wanted if m not in z]
+            if missing:
+                problems.append(f"the SSP {path} has no member {missing[0]!r}")
+                return {}, None
+            os.mkdir(folder / "fmus", 0o700)
+            z.extract(folder / "fmus", wanted)
+    except ArchiveError as e:
+        problems.append(str(e))
+        return {}, None
+    finally:
+        copy.unlink(missing_ok=True)
+    for name, member in members.items():
+        f = folder / "fmus" / safe_name(member)
+        got = sha256_file(f, "FMU", max_bytes=0)       # in our private folder: what the master extracts
+        if got != _recorded_sha(comps[name]):
+            problems.append(f"component '{name}': {member} in {path} is not the FMU that ran (sha256 {got[:12]}...)")
+            continue
+        fmus[name] = str(f)
+    return fmus, {"path": path, "sha256": want, "members": dict(members)}

@@ -115,24 +115,36 @@ def _run_json(arg: str) -> Path | None:
     return None
 
 
-def _recorded_stem(run_json: Path) -> str:
+def _recorded(run_json: Path) -> dict:
+    """The run.json's ``scenario`` table, ``{}`` if unreadable (the rerun itself then says why)."""
     import json
-    try:
-        return Path(str(json.loads(run_json.read_text())["scenario"]["path"])).stem
-    except (OSError, ValueError, KeyError, TypeError):
-        return run_json.parent.name or "run"
+
+    from ..provenance import MAX_RUN_JSON_BYTES
+    from ..safeio import FileRefused, read_regular
+    try:       # a regular file, size-capped: never a FIFO (it would hang) nor /dev/zero (issue 26)
+        meta = json.loads(read_regular(run_json, "run.json", max_bytes=MAX_RUN_JSON_BYTES))
+    except (FileRefused, ValueError):
+        return {}
+    rec = meta.get("scenario") if isinstance(meta, dict) else None
+    return rec if isinstance(rec, dict) else {}
+
+
+def _recorded_stem(run_json: Path) -> str:
+    path = _recorded(run_json).get("path")
+    return Path(path).stem if isinstance(path, str) and path else (run_json.parent.name or "run")
 
 
 def _scenario_changed_since(run_json: Path) -> str | None:
     """The scenario file a run recorded if it still exists but its SHA-256 is not the one
     recorded (edited since), else ``None``."""
-    import hashlib
-    import json
-    try:
-        recorded = json.loads(Path(run_json).read_text()).get("scenario") or {}
-        path = Path(recorded["path"])
-        return str(path) if hashlib.sha256(path.read_bytes()).hexdigest() != recorded.get("sha256") else None
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+    from ..safeio import FileRefused, sha256_file
+    recorded = _recorded(run_json)
+    path = recorded.get("path")
+    if not isinstance(path, str) or not path:
+        return None
+    try:     # streamed, regular files only, capped: the path is whatever the run.json says
+        return path if sha256_file(path, "scenario file") != recorded.get("sha256") else None
+    except (FileRefused, OSError):
         return None                          # gone, unreadable or not recorded: nothing to compare
 
 

@@ -217,6 +217,10 @@ class Scenario:
         The TOML text it was read from (``None`` for an SSP or a changed document).
     lines : Mapping or None
         Line of each key in ``text`` (:func:`armcosim.scenario.lines.key_lines`), for messages.
+    archive : Mapping or None
+        The SSP the scenario was read from, ``{"path", "sha256", "members": {component:
+        member}}``, recorded in ``run.json`` so that a rerun re-extracts the very FMUs
+        (:func:`armcosim.provenance.rerun_scenario`).
 
     A scenario is changed with the functions ``with_parameters``, ``with_experiment`` and
     ``with_connections`` of :mod:`armcosim.scenario.edit` (file-level checks) or of
@@ -236,6 +240,7 @@ class Scenario:
     document: Mapping[str, Any] | None = field(default=None, repr=False, compare=False)
     text: str | None = field(default=None, repr=False, compare=False)
     lines: Mapping[str, int] | None = field(default=None, repr=False, compare=False)
+    archive: Mapping[str, Any] | None = field(default=None, repr=False, compare=False)
 
     def component(self, name: str) -> Component:
         """The component called ``name`` (KeyError if there is none)."""

@@ -286,6 +286,11 @@ def load_scenario(path: str | os.PathLike, *, stop: float | None = None, step: f
                             note="(variables, causalities, units and values are checked against the FMUs' "
                                  "modelDescriptions once these are fixed)")
     assert scenario is not None
+    if ssp_dir is not None:       # what a rerun needs to extract these very FMUs again (issue 26)
+        import dataclasses
+        members = {c.name: doc["components"][c.name]["fmu"] for c in scenario.components}
+        scenario = dataclasses.replace(scenario, archive=MappingProxyType(
+            {"path": str(path.resolve()), "sha256": scenario.sha256, "members": MappingProxyType(members)}))
     return scenario
 
 

@@ -5,7 +5,8 @@ before the user runs the FMU's binary. This module is the one place that reads t
 
 - entry names are normalised (``./`` and repeated ``/`` dropped) and the whole archive is
   refused when one is absolute, has a ``..`` part, a drive letter, a backslash or a NUL,
-  or when two names normalise to the same path (unless both are folders or hold the same
+  is nested more than :data:`MAX_DEPTH` folders deep or longer than :data:`MAX_NAME`, or
+  when two names normalise to the same path (unless both are folders or hold the same
   bytes: the Reference FMUs store ``extra/`` twice);
 - files are written only below the extraction folder, which armcosim creates itself
   (``mkdtemp``, mode 0700), into sub-folders it created, each file opened with
@@ -26,6 +27,8 @@ also reaches dask workers started on this machine, or for the process with
     ARMCOSIM_MAX_ARCHIVE_BYTES    total uncompressed size of one archive   1 GiB
     ARMCOSIM_MAX_ARCHIVE_ENTRIES  entries in one archive                    20000
     ARMCOSIM_MAX_TEXT_BYTES       one XML/SSV/scenario/run.json file        128 MiB
+    ARMCOSIM_MAX_XML_ELEMENTS     XML elements of one modelDescription.xml  1000000
+                                  (of one SSP: its SSD and SSVs together)
 
 Values are integers with an optional ``K``, ``M`` or ``G`` suffix (powers of 1024).
 
@@ -84,6 +87,12 @@ def zip_bytes(entries: Mapping[str, bytes]) -> bytes:
 
 _CHUNK = 1 << 20
 
+#: The deepest entry (folders) and the longest entry name an archive may hold. Real FMUs
+#: nest a few folders (``binaries/linux64/x.so``, a bundled package ``resources/...``); an
+#: entry 2100 folders deep made the extraction folder impossible to remove (issue 26).
+MAX_DEPTH = 64
+MAX_NAME = 1024
+
 
 class ArchiveError(ArmCosimError, ValueError):
     """An archive (FMU, SSP) is refused: unsafe entry name, too large, too many entries, unreadable."""
@@ -96,10 +105,11 @@ class Limits:
     max_bytes: int = 1 << 30
     max_entries: int = 20_000
     max_text_bytes: int = 128 << 20
+    max_elements: int = 1_000_000
 
 
 _ENV = {"max_bytes": "ARMCOSIM_MAX_ARCHIVE_BYTES", "max_entries": "ARMCOSIM_MAX_ARCHIVE_ENTRIES",
-        "max_text_bytes": "ARMCOSIM_MAX_TEXT_BYTES"}
+        "max_text_bytes": "ARMCOSIM_MAX_TEXT_BYTES", "max_elements": "ARMCOSIM_MAX_XML_ELEMENTS"}
 _SET: dict[str, int] = {}
 _SUFFIX = {"": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
 
@@ -243,6 +253,10 @@ class SafeArchive:
             if norm is None:
                 raise ArchiveError(f"{path}: the {what} has an unsafe entry name {info.filename!r} "
                                    f"({_why_unsafe(info.filename)}); refusing the whole archive")
+            if norm.count("/") >= MAX_DEPTH or len(norm) > MAX_NAME:
+                raise ArchiveError(f"{path}: the {what} has an entry nested {norm.count('/') + 1} folders deep "
+                                   f"({len(norm)} characters, {norm[:40]!r}...), more than the limit of "
+                                   f"{MAX_DEPTH} folders and {MAX_NAME} characters; refusing the whole archive")
             if norm in seen:
                 first = seen[norm]
                 total += info.file_size       # comparing inflates it: within the cap first
@@ -469,4 +483,32 @@ def check_fmu(fmu_path: str | os.PathLike, *, limits: Limits | None = None) -> l
             raise ArchiveError(f"{a.path}: modelDescription.xml in the FMU is {_size(md.file_size)}, more than the "
                                f"limit of {_size(a.limits.max_text_bytes)} for a text file; refused "
                                "(set ARMCOSIM_MAX_TEXT_BYTES to allow more)")
+        if md is not None:
+            count_elements(a._stream("modelDescription.xml", a.limits.max_text_bytes,
+                                     lambda n: f"{a.path}: modelDescription.xml in the FMU inflates to more than "
+                                               f"the limit of {_size(a.limits.max_text_bytes)} for a text file"),
+                           a.limits.max_elements, f"{a.path}: modelDescription.xml in the FMU")
         return list(a.names)
+
+
+def element_count(data: bytes) -> int:
+    """The number of elements an XML text can hold, counted in C speed: every ``<`` that
+    does not open an end tag, a comment, a declaration or a processing instruction (an upper
+    bound: a ``<`` in a CDATA section counts too)."""
+    return data.count(b"<") - data.count(b"</") - data.count(b"<!") - data.count(b"<?")
+
+
+def count_elements(chunks, limit: int, where: str, *, already: int = 0) -> int:
+    """:func:`element_count` of a document given as byte chunks, plus ``already``;
+    :class:`ArchiveError` as soon as it passes ``limit``.
+
+    A few kilobytes of deflated XML can hold millions of elements, and a tree of them (lxml,
+    ElementTree, then fmpy's objects) takes about a kilobyte each: the count is checked
+    before anything builds one."""
+    n = already
+    for chunk in chunks:
+        n += element_count(chunk)
+        if n > limit:
+            raise ArchiveError(f"{where} has more than {limit} XML elements; refused "
+                               "(set ARMCOSIM_MAX_XML_ELEMENTS to allow more)")
+    return n

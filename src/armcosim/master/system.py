@@ -10,8 +10,8 @@ from ``<ModelStructure><Outputs>``.  All problems are raised together as one
 """
 from __future__ import annotations
 
-import hashlib
 import math
+import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -24,6 +24,7 @@ import numpy as np
 
 from ..archive import ArchiveError, check_fmu
 from ..errors import ScenarioError
+from ..safeio import FileRefused, sha256_file
 from ..scenario import Scenario, Setting, Value
 from ..scenario.toml import suggest
 from .algorithms import Algorithm, Plan, get_algorithm
@@ -281,6 +282,70 @@ def _explain_md_failure(fmu_path: Path, e: Exception) -> str:
     return text
 
 
+#: The most variables (array elements counted one by one) one FMU may declare: far above a
+#: real FMU (ours have a few hundred), far below what a 16 KB file can ask for with one
+#: ``<Dimension start="1000000000"/>`` (issue 26). Settable with ``ARMCOSIM_MAX_VARIABLES``.
+MAX_VARIABLES = 200_000
+
+#: Value references are ``unsigned int`` (32 bits) in FMI 2.0 and 3.0.
+_VR_MAX = (1 << 32) - 1
+
+
+def _max_variables() -> int:
+    text = os.environ.get("ARMCOSIM_MAX_VARIABLES", "").strip()
+    return int(text) if text.isdigit() else MAX_VARIABLES
+
+
+def _refuse_multipliers(md, v3: bool, structural: dict, own: list[str], where: str, fmu_path: Path) -> bool:
+    """Problems (added to ``own``) for what a modelDescription could multiply or truncate:
+    value references outside 32 bits, and more variables (the product of every array's
+    dimensions, summed) than :data:`MAX_VARIABLES`. Checked before anything is expanded."""
+    cap = _max_variables()
+    total = 0
+    bad = False
+    for v in md.modelVariables:
+        if v3 and v.causality == "independent":
+            continue                       # time: not a variable the master exchanges
+        try:
+            vr = int(v.valueReference)
+        except (TypeError, ValueError):
+            vr = -1
+        if not 0 <= vr <= _VR_MAX:
+            own.append(f"{where}: {fmu_path.name}: variable {v.name!r} has valueReference {v.valueReference!r}; "
+                       "expected a whole number from 0 to 4294967295 (32 bits)")
+            bad = True
+            continue
+        size = 1
+        for d in (v.dimensions if v3 else ()):
+            n = d.start
+            if n is None:
+                sv = structural.get(d.valueReference)
+                try:
+                    n = int(float(sv.start)) if sv is not None and sv.start is not None else 0
+                except (TypeError, ValueError):
+                    n = 0
+            if int(n) < 0:
+                own.append(f"{where}: {fmu_path.name}: variable {v.name!r} has a negative dimension ({n})")
+                bad = True
+            size *= max(int(n), 0)
+            if size > cap:
+                break
+        total += size
+        if total > cap:
+            own.append(f"{where}: {fmu_path.name} declares more than {cap} variables (array elements counted "
+                       f"one by one; {v.name!r} has {size if size <= cap else f'more than {cap}'}); refused "
+                       "(set ARMCOSIM_MAX_VARIABLES to allow more)")
+            return True
+    return bad
+
+
+def stop_now(own: list[str], before: int, problems, fmu_path: Path):
+    """``None``, or the ScenarioError of the problems added, when the caller collects none."""
+    if problems is None and len(own) > before:
+        raise ScenarioError(str(fmu_path), own)
+    return None
+
+
 def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None = None,
                         where: str = "", interface: str | None = None) -> ComponentInfo | None:
     """Read one FMU's modelDescription into a :class:`ComponentInfo` (no instantiation).
@@ -317,7 +382,11 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
             raise ScenarioError(str(fmu_path), own) from None
         return None
     try:
-        data = fmu_path.read_bytes()
+        sha256 = sha256_file(fmu_path, "FMU")     # streamed; a file past the archive cap refused by its size
+    except FileRefused as e:
+        own.append(f"{where}: {e}")
+        return stop_now(own, before, problems, fmu_path)
+    try:
         md = read_model_description(str(fmu_path), validate=False)
     except Exception as e:  # noqa: BLE001 - any reader failure is a user-facing problem
         own.append(f"{where}: cannot read modelDescription.xml of {fmu_path}: {_explain_md_failure(fmu_path, e)}")
@@ -366,6 +435,8 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
     by_vr: dict[int, list[str]] = {}  # FMI 3.0: value reference -> element names
     by_md_var: dict[int, list[str]] = {}
     structural = {v.valueReference: v for v in md.modelVariables}
+    if _refuse_multipliers(md, v3, structural, own, where, fmu_path):
+        return stop_now(own, before, problems, fmu_path)
     for v in md.modelVariables:
         dt = v.declaredType
         unit = v.unit or (getattr(dt, "unit", None) if dt is not None else None)
@@ -440,7 +511,7 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
     me = interface == "model-exchange"
     stop()
     return ComponentInfo(
-        name=name, fmu_path=fmu_path.resolve(), sha256=hashlib.sha256(data).hexdigest(), guid=md.guid,
+        name=name, fmu_path=fmu_path.resolve(), sha256=sha256, guid=md.guid,
         model_identifier=ident, model_name=md.modelName, generation_tool=md.generationTool,
         variables=MappingProxyType(variables), outputs=tuple(outputs),
         dependencies=MappingProxyType(deps), declared=MappingProxyType(declared),

@@ -19,7 +19,24 @@ from collections.abc import Mapping
 
 __all__ = ["key_lines", "line_of"]
 
-_HEADER = re.compile(r"^\s*(\[\[?)\s*([^\]]+?)\s*(\]\]?)\s*(#.*)?$")
+
+
+def _header(line: str) -> tuple[str, str] | None:
+    """``("[[" or "[", name)`` of a table header line (``[a.b]``, ``[[events]]``, a comment
+    allowed after it), else ``None``. A scan, linear in the line's length: the regular
+    expression it replaces (``\\s*([^\\]]+?)\\s*`` between the brackets) backtracked at cubic
+    cost, 28 s for one 1.2 KB line (issue 26)."""
+    s = line.strip()
+    if not s.startswith("["):
+        return None
+    opening = "[[" if s.startswith("[[") else "["
+    end = s.find("]", len(opening))
+    name = s[len(opening):end].strip() if end >= 0 else ""
+    if not name:
+        return None
+    rest = s[end + 1:]
+    rest = (rest[1:] if rest.startswith("]") else rest).lstrip()
+    return (opening, name) if not rest or rest.startswith("#") else None
 _KEY = re.compile(r'^\s*("(?:[^"\\]|\\.)*"|\'[^\']*\'|[A-Za-z0-9_\-]+(?:\s*\.\s*[A-Za-z0-9_\-]+)*)\s*=')
 
 
@@ -44,16 +61,16 @@ def key_lines(text: str) -> dict[str, int]:
         stripped = line.strip()
         if not stripped or stripped.startswith("#"):
             continue
-        m = _HEADER.match(line)
+        m = _header(line)
         if m and not _KEY.match(line):
-            name = ".".join(_unquote(p) for p in m.group(2).split("."))
-            if m.group(1) == "[[":
+            name = ".".join(_unquote(p) for p in m[1].split("."))
+            if m[0] == "[[":
                 counts[name] = counts.get(name, 0) + 1
                 table = f"[[{name}]] #{counts[name]}"
             else:
                 table = f"[{name}]"
             out.setdefault(table, no)
-            if "." in name and m.group(1) == "[":
+            if "." in name and m[0] == "[":
                 head, last = name.rsplit(".", 1)
                 out.setdefault(f"[{head}].{last}", no)
             continue

@@ -34,7 +34,7 @@ import shutil
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from ..archive import SafeArchive, check_fmu, make_extraction_dir, open_archive, remove_extraction_dir, safe_name
+from ..archive import SafeArchive, check_fmu, element_count, make_extraction_dir, open_archive, remove_extraction_dir, safe_name
 from ..errors import ScenarioError
 
 NS = {
@@ -70,7 +70,23 @@ def format_value(value) -> str:
 # ---------------------------------------------------------------------------------- import
 
 
-def parse_xml(data: bytes | str) -> tuple[ET.Element, dict[ET.Element, int]]:
+class _Budget:
+    """XML elements one SSP may make armcosim handle: its SSD and SSVs together, an SSV
+    counted again each time another binding uses it (57 KB of SSD naming one large SSV from
+    thousands of bindings once took 2.1 GB, issue 26)."""
+
+    def __init__(self, limit: int, path: Path):
+        self.limit, self.path, self.n = limit, path, 0
+
+    def take(self, k: int) -> None:
+        self.n += k
+        if self.n > self.limit:
+            raise ScenarioError(str(self.path), [
+                f"the SSP has more than {self.limit} XML elements (its SSD and SSVs, an SSV counted once per "
+                "binding that uses it); refused (set ARMCOSIM_MAX_XML_ELEMENTS to allow more)"])
+
+
+def parse_xml(data: bytes | str, *, budget: _Budget | None = None) -> tuple[ET.Element, dict[ET.Element, int]]:
     """An XML document as an ElementTree and the line (1-based) each element starts on.
 
     ``ElementTree.fromstring`` keeps no line numbers; this builds the same tree (``{uri}tag``
@@ -84,6 +100,8 @@ def parse_xml(data: bytes | str) -> tuple[ET.Element, dict[ET.Element, int]]:
     """
     from xml.parsers import expat
 
+    if budget is not None:         # counted before a tree is built (ARMCOSIM_MAX_XML_ELEMENTS)
+        budget.take(element_count(data if isinstance(data, bytes) else data.encode()))
     builder = ET.TreeBuilder()
     lines: dict[ET.Element, int] = {}
     parser = expat.ParserCreate(namespace_separator="}")
@@ -181,6 +199,18 @@ def _prefix(where: str | None) -> str:
     return f"{member}: line {n}: "
 
 
+def _count_ssv_uses(z: SafeArchive, system: ET.Element, budget: _Budget) -> dict[str, bytes]:
+    """The SSVs the components bind (member -> bytes, each read once), after taking from
+    ``budget`` the elements of each SSV once per binding that uses it: refused before any
+    parameter is handled, however often one SSV is bound."""
+    uses = [safe_name(b.get("source")) for b in system.iterfind(
+        "ssd:Elements/ssd:Component/ssd:ParameterBindings/ssd:ParameterBinding", NS) if b.get("source")]
+    data = {m: z.read_text(m) for m in dict.fromkeys(uses) if m and m in z}
+    counts = {m: element_count(d) for m, d in data.items()}
+    budget.take(sum(counts.get(m, 0) for m in uses))
+    return data
+
+
 def load_ssp(path: str | os.PathLike) -> dict:
     """The scenario data of an SSP 1.0 archive.
 
@@ -214,9 +244,11 @@ def load_ssp(path: str | os.PathLike) -> dict:
     src = _Lines()
     at = src.at
     places: dict[str, ET.Element] = {}
+    budget = _Budget(z.limits.max_elements, path)
+    ssvs: dict[str, ET.Element] = {}     # each SSV parsed once
     with z:
         try:
-            root, lines = parse_xml(z.read_text(SSD))
+            root, lines = parse_xml(z.read_text(SSD), budget=budget)
         except KeyError:
             raise ScenarioError(str(path), [f"no {SSD} at the root of the archive"]) from None
         except ET.ParseError as exc:
@@ -238,6 +270,7 @@ def load_ssp(path: str | os.PathLike) -> dict:
         if bindings is not None:
             problems.append(f"{at(bindings)}ssd:System: system-level ParameterBindings are not supported; bind "
                             "parameters on the components")
+        ssv_bytes = _count_ssv_uses(z, system, budget)
         for comp in system.iterfind("ssd:Elements/ssd:Component", NS):
             cname = comp.get("name")
             where = f"ssd:Component {cname!r}"
@@ -261,12 +294,16 @@ def load_ssp(path: str | os.PathLike) -> dict:
                 if mapping is not None:
                     problems.append(f"{at(mapping)}{where}: ssd:ParameterMapping is not supported")
                 sets = []
-                if b.get("source"):
-                    data = _read_member(z, b.get("source"), problems, f"{at(b)}{where}")
+                member = safe_name(b.get("source") or "")
+                if member in ssvs:
+                    sets.append(ssvs[member])
+                elif b.get("source"):
+                    data = ssv_bytes.get(member) or _read_member(z, b.get("source"), problems, f"{at(b)}{where}")
                     if data is not None:
                         try:
                             ssv, ssv_lines = parse_xml(data)
-                            src.add(ssv_lines, safe_name(b.get("source")) or b.get("source"))
+                            src.add(ssv_lines, member or b.get("source"))
+                            ssvs[member] = ssv
                             sets.append(ssv)
                         except ET.ParseError as exc:
                             problems.append(f"{at(b)}{where}: {b.get('source')}: {exc}")

@@ -209,9 +209,10 @@ def _parse_spec(name: str, spec: Any, problems: list[str],
         dist = m.group(1)
         a = _number(m.group(2), f"{where}: {dist} first parameter", problems)
         b = _number(m.group(3), f"{where}: {dist} second parameter", problems)
-        n = int(m.group(4))
-        if n < 1:
-            problems.append(f"{where}: expected at least 1 draw (xN with N >= 1), got x{n}")
+        n = int(m.group(4)) if len(m.group(4)) < 10 else _MAX_POINTS + 1
+        if n < 1 or n > _MAX_POINTS:
+            problems.append(f"{where}: expected 1 to {_MAX_POINTS} draws (xN), got x{m.group(4)}")
+            return None
         if a is None or b is None:
             return None
         if dist == "normal" and not b >= 0:
@@ -311,6 +312,31 @@ def _distribute(names: tuple[str, ...], value: Any) -> dict[str, Any]:
     return {n: value for n in names}
 
 
+#: The most runs one sweep design may have (the product of the grid sizes times the number
+#: of random draws), checked before a point is made: a short ``[sweep]`` table of a few
+#: grids multiplies to more points than memory holds (issue 26). ``ARMCOSIM_MAX_SWEEP_RUNS``
+#: sets another limit.
+MAX_RUNS = 100_000
+
+
+def max_runs() -> int:
+    import os
+    text = os.environ.get("ARMCOSIM_MAX_SWEEP_RUNS", "").strip()
+    return int(text) if text.isdigit() else MAX_RUNS
+
+
+def _size_problems(grids: list[Grid], randoms: list[RandomDraw]) -> list[str]:
+    total = randoms[0].n if randoms else 1
+    for g in grids:
+        total *= len(g)
+    cap = max_runs()
+    if total <= cap:
+        return []
+    sizes = " x ".join([str(len(g)) for g in grids] + ([str(randoms[0].n)] if randoms else []))
+    return [f"the design has {total} runs ({sizes}), more than the limit of {cap}; vary fewer values (or set "
+            "ARMCOSIM_MAX_SWEEP_RUNS to allow more)"]
+
+
 def design(vary: Mapping[Any, Any], *, seed: int = 0) -> list[dict[str, Any]]:
     """The design points: full factorial of the grids times the random draws.
 
@@ -358,6 +384,8 @@ def design(vary: Mapping[Any, Any], *, seed: int = 0) -> list[dict[str, Any]]:
     if len(sizes) > 1:
         problems.append("random variables are drawn together (draw i of each forms sample i), so they need the "
                         "same N; got " + ", ".join(f"{r.name} x{r.n}" for r in randoms))
+    if not problems:
+        problems += _size_problems(grids, randoms)
     if problems:
         raise SweepSpecError(problems)
     n_random = randoms[0].n if randoms else 1

@@ -26,6 +26,11 @@ def run_cli(argv, capsys) -> tuple[int, str, str]:
     return code, cap.out, cap.err
 
 
+def _errors(err: str) -> list[str]:
+    """The lines of stderr that are not warnings (the scenario's unfed input is warned about, issue 24)."""
+    return [line for line in err.strip().splitlines() if ": warning: " not in line]
+
+
 @pytest.fixture
 def scenario(tmp_path, fmu_dir) -> Path:
     work = tmp_path / "work"
@@ -93,7 +98,7 @@ def test_run_does_not_follow_a_planted_symlink(planted, scenario, tmp_path, caps
     victim.write_text("precious\n")
     (out / planted).symlink_to(victim)
     code, _, err = run_cli(["run", scenario, "--out", out, "--no-progress", "--quiet"], capsys)
-    assert code == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err   # kept, not followed
+    assert code == 2 and "Traceback" not in err and len(_errors(err)) == 1, err   # kept, not followed
     assert victim.read_text() == "precious\n"
     code, _, err = run_cli(["run", scenario, "--out", out, "--no-progress", "--quiet", "--overwrite"], capsys)
     assert code == 0, err
@@ -209,5 +214,5 @@ def test_sweep_does_not_follow_a_planted_runs_symlink(scenario, tmp_path, capsys
     code, _, err = run_cli(["sweep", scenario, "--vary", "g.k=1:2:1", "--workers", "0", "--out", out,
                             "--per-run-csv", "--no-progress"], capsys)
     assert code == 2 and "runs: is a symbolic link, not a folder armcosim made" in err, err
-    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err and len(_errors(err)) == 1, err
     assert list((tmp_path / "escape").iterdir()) == []

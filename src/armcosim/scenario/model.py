@@ -187,7 +187,7 @@ class Output:
     interval: int = 1
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Scenario:
     """A loaded and validated scenario: pure data, no FMI.
 
@@ -241,6 +241,18 @@ class Scenario:
     text: str | None = field(default=None, repr=False, compare=False)
     lines: Mapping[str, int] | None = field(default=None, repr=False, compare=False)
     archive: Mapping[str, Any] | None = field(default=None, repr=False, compare=False)
+
+    def __repr__(self) -> str:
+        """One line a notebook can show: file, components and their FMUs, the time grid, the counts
+        of connections, parameters, events and overrides (the whole dataclass is ~6 kB; its fields
+        stay readable one by one)."""
+        comps = ", ".join(f"{c.name}={Path(c.fmu).name}" for c in self.components)
+        e = self.experiment
+        n_par = sum(len(c.parameters) for c in self.components)
+        over = f", overrides={sorted(self.overrides)}" if self.overrides else ""
+        return (f"<Scenario {self.path.name}: {comps}; t = {e.start:g}..{e.stop:g} s step {e.step:g} s "
+                f"({e.n_steps} steps, {e.algorithm}); {len(self.connections)} connections, {n_par} parameters, "
+                f"{len(self.events)} events{over}>")
 
     def component(self, name: str) -> Component:
         """The component called ``name`` (KeyError if there is none)."""

@@ -30,8 +30,11 @@ _NORMS = ("M_hat_norm", "C_hat_norm", "G_hat_norm", "M_norm", "C_norm", "G_norm"
 
 
 def is_ge(columns) -> bool:
-    """True for a Ge 2000 run (contact force, object path, tip on the object, prismatic force)."""
-    return all(find_column(columns, s) for s in ("lambda", "lambda_d", "x_d", "tip_xo", "f2"))
+    """True for a run of the Ge 2000 model-based loop (contact force, object path, tip on the object,
+    prismatic force) and not of the RBF one: figs. 4-6 are the model-based controller's in the paper,
+    an RBF run gets figs. 7-12 (:func:`is_ge_rbf`) only."""
+    return (all(find_column(columns, s) for s in ("lambda", "lambda_d", "x_d", "tip_xo", "f2"))
+            and not is_ge_rbf(columns))
 
 
 def _tracking_force_commands(plt, t, data, f, out: Path, title: str, *, what: str, files, numbers,

@@ -108,6 +108,10 @@ class DesignReport:
         max |omega_lyap − Ω| / max |Ω|.
     problems : list of str
         Why the gain set is not a valid design (empty when valid).
+    system : control.StateSpace or None
+        The error system (15)-(16) itself (:func:`error_statespace`: states ``e[1], de[1], e[2],
+        de[2]``, input ``v``, output ``e_f``), to go on with in python-control
+        (``control.bode(report.system)``, ``control.feedback``, ...); ``A``, ``B``, ``C`` are its matrices.
     """
 
     kp: tuple[float, float]
@@ -127,6 +131,7 @@ class DesignReport:
     omega_lyap: np.ndarray | None
     lyap_relative_error: float | None
     problems: list[str] = field(default_factory=list)
+    system: control.StateSpace | None = field(default=None, repr=False, compare=False)
 
     @property
     def valid(self) -> bool:
@@ -225,7 +230,7 @@ def design_report(kp: float | Sequence[float], kv: float | Sequence[float], *,
         omega_lyap = np.asarray(control.lyap(A.T, r))
         lyap_err = float(np.max(np.abs(omega_lyap - omega)) / np.max(np.abs(omega)))
     return DesignReport(kp2, kv2, psi2, source, A, B, C, omega, r, r_diag, r_eig, o_eig, res19,
-                        res21, omega_lyap, lyap_err, problems)
+                        res21, omega_lyap, lyap_err, problems, system=sys)
 
 
 def _fmt_pair(p: Sequence[float]) -> str:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import control
@@ -75,6 +75,9 @@ class ErrorDynamicsReport:
     settling_time : tuple of float
         Per joint, 2 % settling time (s) of e_j(t) from e_j(0) = 1, ė_j(0) = 0, which is
         1 − the step response of kp/(s² + kv s + kp); see :func:`settling_time`.
+    system : control.StateSpace or None
+        The error system (15)-(16) these numbers are of (``gains.error_statespace``), to go on with in
+        python-control (``control.step_response(report.system)``, ...).
     """
 
     kp: tuple[float, float]
@@ -84,6 +87,7 @@ class ErrorDynamicsReport:
     natural_frequency: np.ndarray
     damping: np.ndarray
     settling_time: tuple[float, float]
+    system: control.StateSpace | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict:
         return {"eigenvalues": [[float(z.real), float(z.imag)] for z in self.eigenvalues],
@@ -109,7 +113,7 @@ def error_dynamics(kp: float | Sequence[float], kv: float | Sequence[float], *,
     order = np.lexsort((poles.imag, poles.real))
     ts = [settling_time(kp2[j], kv2[j]) for j in range(2)]
     return ErrorDynamicsReport(kp2, kv2, psi2, poles[order], np.asarray(wn)[order],
-                               np.asarray(zeta)[order], (ts[0], ts[1]))
+                               np.asarray(zeta)[order], (ts[0], ts[1]), system=sys)
 
 
 def settling_time(kp: float, kv: float, *, threshold: float = 0.02) -> float:
@@ -257,6 +261,9 @@ class LinearizationPoint:
         ẋ at e = 0 (rad/s, rad/s²): [0, ë1, 0, ë2].
     forcing_expected : ndarray
         B M̂⁻¹ W(φ̈) Φ from eq. (15), with the regressor of eq. (42).
+    linearized : control.StateSpace or None
+        What ``control.linearize`` returned, in the loop's own coordinates (states φ, φ̇; inputs the
+        desired φ_d, φ̇_d, φ̈_d; outputs φ, φ̇, τ): ``a`` is its A in error coordinates.
     """
 
     t: float
@@ -268,6 +275,7 @@ class LinearizationPoint:
     eigenvalues_ideal: np.ndarray
     forcing: np.ndarray
     forcing_expected: np.ndarray
+    linearized: control.StateSpace | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict:
         c = lambda z: [[float(v.real), float(v.imag)] for v in z]   # noqa: E731
@@ -327,5 +335,6 @@ def linearize_along(times: Sequence[float], *, arm: tlrm.ArmParameters | None = 
         expected = np.array([0.0, v[0], 0.0, v[1]])
         coupling = float(max(np.max(np.abs(A[0:2, 2:4])), np.max(np.abs(A[2:4, 0:2]))))
         out.append(LinearizationPoint(float(t), A, a_ideal, float(np.max(np.abs(A - a_ideal))), coupling,
-                                      np.sort_complex(np.linalg.eigvals(A)), eig_ideal, forcing, expected))
+                                      np.sort_complex(np.linalg.eigvals(A)), eig_ideal, forcing, expected,
+                                      linearized=lin))
     return out

@@ -51,7 +51,7 @@ import control
 import numpy as np
 
 from ....models import gains as model_gains
-from .gains import as_pair, resolve_psi
+from .gains import as_pair, error_statespace, resolve_psi
 
 __all__ = ["JointSPR", "KYPCheck", "PassivityCheck", "SPRReport", "joint_spr", "kyp_sdp",
            "re_g", "spr_margin", "spr_report"]
@@ -173,6 +173,9 @@ class JointSPR:
     passivity : PassivityCheck or None
     kyp_sdp : KYPCheck or None
     kyp_analytic : KYPCheck
+    G : control.TransferFunction or None
+        G(s) itself, as ``poles`` and ``zeros`` were computed from (``control.bode(j.G)``,
+        ``control.nyquist_response(j.G)``, ...).
     """
 
     joint: int
@@ -195,6 +198,7 @@ class JointSPR:
     passivity: PassivityCheck | None
     kyp_sdp: KYPCheck | None
     kyp_analytic: KYPCheck
+    G: control.TransferFunction | None = field(default=None, repr=False, compare=False)
 
     @property
     def verdict(self) -> str:
@@ -258,11 +262,17 @@ class JointSPR:
 
 @dataclass(frozen=True)
 class SPRReport:
-    """SPR reports of both joints (and the 4-state KYP check of the full system)."""
+    """SPR reports of both joints (and the 4-state KYP check of the full system).
+
+    ``system`` is the 2-input, 2-output error system (15)-(16) as a ``control.StateSpace``
+    (v -> e_f, the G of both joints on its diagonal): ``control.ss2tf(report.system)`` gives back each
+    joint's ``JointSPR.G``.
+    """
 
     joints: list[JointSPR]
     kyp_full: KYPCheck | None = None
     problems: list[str] = field(default_factory=list)
+    system: control.StateSpace | None = field(default=None, repr=False, compare=False)
 
     @property
     def spr(self) -> bool:
@@ -479,7 +489,7 @@ def joint_spr(kp: float, kv: float, psi: float, *, joint: int = 1, ispassive: bo
     return JointSPR(joint, kp, kv, psi, poles, zeros, hurwitz, re0, min_re, w_min, crossover, a,
                     spr_margin(kp, kv, psi), spr,
                     reasons, failing, grid_min, passivity, kyp_sdp(A, B, C) if kyp else None,
-                    _analytic_kyp(kp, kv, psi))
+                    _analytic_kyp(kp, kv, psi), G=G)
 
 
 def spr_report(kp: float | Sequence[float], kv: float | Sequence[float], *,
@@ -491,12 +501,10 @@ def spr_report(kp: float | Sequence[float], kv: float | Sequence[float], *,
     psi2, _ = resolve_psi(kp2, kv2, psi)
     joints = [joint_spr(kp2[j], kv2[j], psi2[j], joint=j + 1, ispassive=ispassive, kyp=kyp)
               for j in range(2)]
-    full = None
-    if kyp:
-        A, B, C = model_gains.error_system(kp2, kv2, psi2)
-        full = kyp_sdp(A, B, C)
+    A, B, C = model_gains.error_system(kp2, kv2, psi2)
+    full = kyp_sdp(A, B, C) if kyp else None
     problems = [f"joint {j.joint}: {r}" for j in joints for r in j.reasons]
-    return SPRReport(joints, full, problems)
+    return SPRReport(joints, full, problems, system=error_statespace(kp2, kv2, psi2))
 
 
 def _json_float(v: float | None):

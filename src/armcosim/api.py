@@ -21,8 +21,8 @@ from typing import Any
 from .scenario import edit as _edit
 from .scenario.edit import scenario_document, toml_dumps
 
-__all__ = ["compare", "load_result", "load_scenario", "load_scenario_text", "overlay", "run_scenario",
-           "scenario_document", "sweep", "with_connections", "with_experiment", "with_parameters"]
+__all__ = ["compare", "load_result", "load_scenario", "load_scenario_text", "overlay", "plot_html", "plot_sweep",
+           "run_scenario", "scenario_document", "sweep", "with_connections", "with_experiment", "with_parameters"]
 
 
 def load_scenario(path, *, check: bool = True, **kw):
@@ -93,16 +93,19 @@ def compare(a, b, names=None):
     return _compare(a, b, names)
 
 
-def overlay(results, names=(), *, out=None, title=None, events=True, overwrite=False, notes=None):
-    """One figure per variable with every result drawn on it (:func:`armcosim.overlay.plot_variables`).
+def overlay(results, names=(), *, out=None, title=None, events=True, overwrite=False, notes=None, tmin=None,
+            tmax=None, baseline=None):
+    """One figure per variable or group of variables with every result drawn on it
+    (:func:`armcosim.overlay.plot_variables`).
 
     Parameters
     ----------
     results : iterable
         ``SimulationResult`` objects or run folders; the legend shows each run's label with
-        its overrides, partial runs marked.
-    names : sequence of str, optional
-        Variables (vector base names expand); default: the runs' main outputs.
+        its overrides (each run its own line style), partial runs marked.
+    names : sequence, optional
+        One figure per entry: a name (``"plant.phi"``, ``"controller.p_hat[1:2]"``) or a list of
+        names drawn together (``["plant.tip_y", "trajectory.y_d"]``); default: the runs' main outputs.
     out : path-like, optional
         A folder to save the PNGs in (PNGs already there are kept unless ``overwrite``).
     title : str, optional
@@ -113,6 +116,10 @@ def overlay(results, names=(), *, out=None, title=None, events=True, overwrite=F
         Replace PNGs already in ``out``.
     notes : list of str, optional
         Receives a line for each run left off a figure.
+    tmin, tmax : float, optional
+        Time window (s).
+    baseline : SimulationResult or path-like, optional
+        Draw each result minus this one (same time grid).
 
     Returns
     -------
@@ -121,7 +128,60 @@ def overlay(results, names=(), *, out=None, title=None, events=True, overwrite=F
     """
     from .overlay import plot_variables
     return plot_variables(list(results), list(names), out=out, title=title, events=events, overwrite=overwrite,
-                          notes=notes)
+                          notes=notes, tmin=tmin, tmax=tmax, baseline=baseline)
+
+
+def plot_sweep(sweep_dir, *, out=None, metrics=None, overwrite=False, notes=None):
+    """PNGs of a sweep folder: each metric against each axis, heat maps over pairs of axes, failed runs marked
+    (:func:`armcosim.sweep.plot.plot_sweep`, ``armcosim plot SWEEP_DIR``).
+
+    Parameters
+    ----------
+    sweep_dir : path-like
+        The ``out`` folder of :func:`sweep` (``sweep.csv``, ``sweep.json``).
+    out : path-like, optional
+        Where to write (default ``sweep_dir/plots``).
+    metrics : sequence of str, optional
+        Only these metric columns.
+    overwrite : bool
+        Replace PNGs already there.
+    notes : list of str, optional
+        Receives a line per failed run.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    from .sweep.plot import plot_sweep as _plot
+    return _plot(sweep_dir, out=out, metrics=metrics, overwrite=overwrite, notes=notes)
+
+
+def plot_html(results, path, *, show=(), tmin=None, tmax=None, overwrite=False, notes=None):
+    """One self-contained interactive HTML file of runs overlaid (:func:`armcosim.interactive.write_html`,
+    ``armcosim plot --html``; needs the ``html`` extra).
+
+    Parameters
+    ----------
+    results : iterable
+        ``SimulationResult`` objects or run folders.
+    path : path-like
+        The ``.html`` file to write.
+    show : sequence, optional
+        The signals drawn when the page opens (as ``names`` of :func:`overlay`); every recorded
+        signal can be picked in the page.
+    tmin, tmax : float, optional
+        Time window (s).
+    overwrite : bool
+        Replace the file if it exists.
+    notes : list of str, optional
+        Receives notes.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from .interactive import write_html
+    return write_html(list(results), path, show=show, tmin=tmin, tmax=tmax, overwrite=overwrite, notes=notes)
 
 
 # --------------------------------------------------------------------------- changed scenarios

@@ -292,13 +292,76 @@ FLUSH_SECONDS = 1.0
 FLUSH_ROWS = 20000
 
 
+def _mat_name(name: str, taken: set) -> str:
+    """A MATLAB identifier for ``name`` (letters, digits, ``_``; a letter first; at most 63
+    characters), unique among ``taken``."""
+    import re
+
+    ident = re.sub(r"[^A-Za-z0-9_]", "_", name)
+    if not ident[:1].isalpha():
+        ident = "x" + ident
+    ident = ident[:63]
+    out, k = ident, 2
+    while out in taken:
+        out = f"{ident[:60]}_{k}"
+        k += 1
+    taken.add(out)
+    return out
+
+
+def mat_signals(result: "SimulationResult") -> dict:
+    """The numeric columns of ``result`` as nested dicts, one per component and signal, for
+    :func:`scipy.io.savemat` (which writes them as MATLAB structs):
+    ``{instance: {variable: {"time", "values", "unit", "name", "columns"}}}``.
+
+    A vector's elements (``phi[1]``, ``phi[2]``) are one signal, its ``values`` an n x k matrix
+    (column j = element j, as ``result["plant.phi"]``); ``name`` is the armcosim name
+    (``plant.phi``), ``columns`` its columns' names; ``unit`` is one char array, or a 1 x k cell
+    array (one per column) where the elements differ (``controller.p_hat``: kg, ..., kg.m2); names
+    that are not MATLAB identifiers are made ones (``a-b`` -> ``a_b``), the original kept in ``name``.
+    """
+    groups: dict[str, dict[str, list[str]]] = {}
+    for c in result.columns[1:]:
+        if result.data.dtype[c].kind != "f":
+            continue
+        inst, _, var = c.partition(".")
+        groups.setdefault(inst, {}).setdefault(var.split("[", 1)[0], []).append(c)
+    units = result.units
+    t = np.asarray(result.data["time"], dtype=float).reshape(-1, 1)
+    out: dict = {}
+    top: set = set()
+    for inst, variables in groups.items():
+        comp: dict = {}
+        taken: set = set()
+        for base, cols in variables.items():
+            values = (np.column_stack([result.data[c] for c in cols]) if len(result.data)
+                      else np.zeros((0, len(cols))))
+            col_units = [units.get(c, "") for c in cols]
+            comp[_mat_name(base, taken)] = {
+                "time": t, "values": values,
+                "unit": col_units[0] if len(set(col_units)) == 1 else np.array(col_units, dtype=object).reshape(1, -1),
+                "name": f"{inst}.{base}" if inst else base,
+                "columns": np.array(cols, dtype=object).reshape(1, -1)}
+        out[_mat_name(inst, top)] = comp
+    return out
+
+
 def write_mat(result: "SimulationResult", path: str | os.PathLike) -> Path:
     """Write ``results.mat`` (MATLAB 5 format, :func:`scipy.io.savemat`), atomically.
 
-    Variables: ``data`` (n x m doubles, ``time`` first, the numeric columns in ``names``
-    order), ``names`` and ``units`` (1 x m cell arrays of char: a column name such as
-    ``plant.phi[1]`` is not a MATLAB identifier, so names are data, not variable names),
-    ``status`` and ``scenario`` (char). String columns are left out (``results.csv`` has them).
+    Variables:
+
+    - ``signals``: a struct of components, each a struct of signals, each a struct with
+      ``time`` (n x 1, s), ``values`` (n x k: a vector's elements side by side), ``unit`` (a cell
+      array where the elements' units differ),
+      ``name`` (``plant.phi``) and ``columns`` (:func:`mat_signals`). In MATLAB:
+      ``r = load('results.mat'); plot(r.signals.plant.phi.time, r.signals.plant.phi.values)``.
+    - ``data`` (n x m doubles, ``time`` first, the numeric columns in ``names`` order),
+      ``names`` and ``units`` (1 x m cell arrays of char): the same numbers as one matrix.
+    - ``status`` and ``scenario`` (char): how the run ended, the scenario's file name (no
+      folder: a results file names no path of the machine it was made on).
+
+    String columns are left out (``results.csv`` has them).
     """
     import io
 
@@ -310,10 +373,11 @@ def write_mat(result: "SimulationResult", path: str | os.PathLike) -> Path:
     units = result.units
     data = np.column_stack([result.data[n] for n in names]) if len(result.data) else np.zeros((0, len(names)))
     cell = lambda xs: np.array([str(x) for x in xs], dtype=object).reshape(1, -1)
+    scenario = str((result.metadata.get("scenario") or {}).get("path", ""))
     buf = io.BytesIO()
-    savemat(buf, {"data": data, "names": cell(names), "units": cell(units.get(n, "") for n in names),
-                  "status": result.status,
-                  "scenario": str((result.metadata.get("scenario") or {}).get("path", ""))},
+    savemat(buf, {"signals": mat_signals(result), "data": data, "names": cell(names),
+                  "units": cell(units.get(n, "") for n in names), "status": result.status,
+                  "scenario": scenario.replace("\\", "/").rsplit("/", 1)[-1]},
             do_compression=True, oned_as="column")
     return atomic_write(Path(path), buf.getvalue())
 
@@ -685,8 +749,13 @@ def load(directory: str | os.PathLike) -> SimulationResult:
         raise OutputError(d, "no such run folder" if not d.exists() else "is not a folder; expected a run folder")
     rj = d / "run.json"
     if not rj.exists():
-        why = ("has results.csv but no run.json: the run was interrupted while starting or being replaced"
-               if (d / "results.csv").exists() else "is not a run folder (no run.json)")
+        if (d / "results.csv").exists():
+            why = "has results.csv but no run.json: the run was interrupted while starting or being replaced"
+        elif (d / "sweep.csv").exists() or (d / "sweep.journal").exists():
+            why = ("is a sweep folder (sweep.csv), not a run folder: 'armcosim plot DIR' alone draws its metrics "
+                   "against its axes; its runs' own folders are DIR/runs/* (sweep --per-run-csv)")
+        else:
+            why = "is not a run folder (no run.json)"
         raise OutputError(d, why)
     check_input_file(rj, what="a run.json")
     try:

@@ -62,7 +62,7 @@ def test_plot_several_runs_with_chosen_variables(fmu_dir, tmp_path, capsys):
     capsys.readouterr()
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert cli.main(["plot", str(tmp_path / "a"), str(tmp_path / "b"), "--vars", "controller.p_hat[2],plant.phi",
+        assert cli.main(["plot", str(tmp_path / "a"), str(tmp_path / "b"), "--vars", "controller.p_hat[2];plant.phi",
                          "--out", str(tmp_path / "ov")]) == 0
     printed = capsys.readouterr().out.split()
     assert [Path(p).name for p in printed] == ["controller.p_hat[2].png", "plant.phi.png"]

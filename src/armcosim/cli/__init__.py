@@ -70,7 +70,8 @@ HELP: dict[str, str] = {
     "run": "run a scenario (or rerun a run from its run.json)",
     "validate": "check a scenario against its FMUs without running it",
     "inspect": "list an FMU's variables and output dependencies",
-    "plot": "write PNG figures of runs: the paper's, or chosen variables of several runs overlaid",
+    "plot": "write figures of runs (the paper's, or chosen signals of several runs overlaid), of a sweep folder, "
+            "or one interactive HTML file",
     "sweep": "run a scenario over a grid / random design, on a process pool or dask",
     "host-env": "print the environment a non-Python host needs for pythonfmu FMUs",
     "export-ssp": "write a scenario as an SSP 1.0 archive with its FMUs",

@@ -17,7 +17,7 @@ from typing import Any
 
 from ..figures import FigureSet
 
-__all__ = ["PAPERS", "Paper", "commands", "figure_sets", "papers", "sweep_metrics"]
+__all__ = ["PAPERS", "Paper", "commands", "figure_sets", "metric_unit", "papers", "sweep_metrics"]
 
 #: The paper subpackages, in the order their offers are tried.
 PAPERS: tuple[str, ...] = ("armcosim.papers.fotouhi1999", "armcosim.papers.ge2000")
@@ -45,6 +45,10 @@ class Paper:
         ``add_parser(subparsers)`` and ``run(args)``.
     sweep_metrics_help : str
         What the metric columns of ``sweep_metrics`` mean (``armcosim sweep --help``).
+    metric_unit : callable or None
+        ``metric_unit(column) -> str or None``: the unit of one of its metric columns where it
+        is not the unit of the variable the column names (``settle5:c.p_hat[1]`` is in s);
+        ``None`` for a column it does not know (``armcosim plot SWEEP_DIR``).
     """
 
     name: str
@@ -54,6 +58,7 @@ class Paper:
     sweep_metrics: Callable[[Any, Any], dict] | None = None
     commands: tuple[tuple[str, str], ...] = ()
     sweep_metrics_help: str = ""
+    metric_unit: Callable[[str], str | None] | None = None
 
 
 def papers() -> tuple[Paper, ...]:
@@ -79,6 +84,22 @@ def sweep_metrics(result, system) -> dict | None:
     for paper in papers():
         if paper.sweep_metrics is not None and paper.recognizes is not None and paper.recognizes(system):
             return paper.sweep_metrics(result, system)
+    return None
+
+
+def metric_unit(column: str) -> str | None:
+    """The unit of a sweep metric column as the first paper that knows it says; ``None`` if none does.
+
+    Parameters
+    ----------
+    column : str
+        A column of ``sweep.csv`` (``settle5:controller.p_hat[1]``, ``max_tip_error_m``).
+    """
+    for paper in papers():
+        if paper.metric_unit is not None:
+            unit = paper.metric_unit(column)
+            if unit is not None:
+                return unit
     return None
 
 

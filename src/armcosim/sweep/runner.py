@@ -605,7 +605,7 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *,
         try:
             return _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, seed, workers, dask,
                                  stop, step, algorithm, per_run_csv, retry_failed, progress, out_dir, table_path,
-                                 journal, w0, flag, elements, dict(metrics or {}))
+                                 journal, w0, flag, elements, dict(metrics or {}), units=_variable_units(base))
         finally:
             if journal is not None:
                 journal.close()
@@ -640,7 +640,7 @@ def _open_folder(out_dir: Path, table_path: Path, overwrite: bool):
 
 def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, seed, workers, dask, stop, step,
                   algorithm, per_run_csv, retry_failed, progress, out_dir, table_path, journal, w0, flag, elements,
-                  metrics):
+                  metrics, *, units):
     from ..signals import Interrupted
 
     existing = list(journal.rows.values()) if journal is not None else []
@@ -671,7 +671,8 @@ def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, se
                                                                             for k, v in vary.items()},
             "seed": seed, "fixed": fixed, "design_size": len(points), "combination":
                 "full factorial of the grids x the random draws (draw i of every random variable is sample i)",
-            "backend": _backend_name(workers, dask), "argv": sys.argv}, indent=2, default=str) + "\n")
+            "backend": _backend_name(workers, dask), "argv": sys.argv,
+            "units": units}, indent=2, default=str) + "\n")
     last_write = [time.perf_counter()]
     ran = [0]
 
@@ -715,6 +716,13 @@ def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, se
     return SweepResult(rows=ordered, columns=table_columns(ordered, varied), path=table_path, ran=ran[0],
                        skipped=skipped, failed=sum(1 for r in ordered if r.get("status") != "ok"),
                        wall_s=time.perf_counter() - w0, design_size=len(points), notes=notes)
+
+
+def _variable_units(system) -> dict[str, str]:
+    """``{instance.variable: unit}`` of every variable of the system that declares a unit (what
+    ``sweep.json`` records for the axes and metrics of ``armcosim plot SWEEP_DIR``)."""
+    return {f"{info.name}.{v.name}": v.unit for info in system.components for v in info.variables.values()
+            if v.unit}
 
 
 def _false_failure(row: Mapping[str, Any]) -> bool:

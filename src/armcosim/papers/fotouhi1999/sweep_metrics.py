@@ -16,7 +16,8 @@ from typing import Any
 
 from .metrics import fotouhi_summary, true_values
 
-__all__ = ["CONTROLLERS", "PLANTS", "SLOT_TO_PLANT", "SWEEP_METRICS_HELP", "TRAJECTORIES", "recognizes", "sweep_metrics"]
+__all__ = ["CONTROLLERS", "PLANTS", "SLOT_TO_PLANT", "SWEEP_METRICS_HELP", "TRAJECTORIES", "metric_unit", "recognizes",
+           "sweep_metrics"]
 
 #: Estimated-parameter slots of the controller (tlrm.LINEAR_PARAMETERS) -> plant parameter.
 SLOT_TO_PLANT = ("m_a", "m_b", "m1", "m2", "I1", "I2", "fv[1]", "fv[2]", "fc[1]", "fc[2]")
@@ -37,6 +38,18 @@ AdaptiveComputedTorque or their C twins):
   max_tip_error_m                                 max distance tip - desired point (m)
   max_path_deviation_m                            max distance of the tip to the ellipse (m)
   resets                                          number of estimate resets (eqs. 32-33)"""
+
+
+def metric_unit(column: str) -> str | None:
+    """The unit of one of :func:`sweep_metrics`' columns where it is not that of the variable it
+    names: settling times in s, the tip distances in m, ``resets`` a count (``None`` otherwise)."""
+    if column.startswith(("settle5:", "settle2:")):
+        return "s"
+    if column in ("max_tip_error_m", "max_path_deviation_m"):
+        return "m"
+    if column == "resets":
+        return "1"
+    return None
 
 
 def _start_value(info, name: str):

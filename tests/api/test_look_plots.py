@@ -102,7 +102,7 @@ def test_diff_against_a_baseline(two_runs, tmp_path, monkeypatch, capsys):
     assert cli.main(["plot", b, c, "--vars", "controller.p_hat[2]", "--diff", a, "--out", str(tmp_path / "d")]) == 0
     err = capsys.readouterr().err
     fig = kept["controller.p_hat[2].png"]
-    assert fig.axes[0].get_ylabel() == "p_hat - baseline [kg]"
+    assert fig.axes[0].get_ylabel() == "p_hat[2] - baseline [kg]"
     lines = {ln.get_label().split(":")[0]: np.asarray(ln.get_ydata()) for ln in fig.axes[0].get_lines()}
     ra, rc = load(a), load(c)
     assert np.all(lines["b"] == 0.0)                                    # bit-identical to the baseline

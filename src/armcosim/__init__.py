@@ -20,6 +20,7 @@ _LAZY = {
     "compare": ("armcosim.results", "compare"),
     "rerun_scenario": ("armcosim.provenance", "rerun_scenario"),
     "with_parameters": ("armcosim.api", "with_parameters"),
+    "with_inputs": ("armcosim.api", "with_inputs"),
     "with_experiment": ("armcosim.api", "with_experiment"),
     "with_connections": ("armcosim.api", "with_connections"),
     "overlay": ("armcosim.api", "overlay"),

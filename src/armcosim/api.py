@@ -22,7 +22,8 @@ from .scenario import edit as _edit
 from .scenario.edit import scenario_document, toml_dumps
 
 __all__ = ["compare", "load_result", "load_scenario", "load_scenario_text", "overlay", "plot_html", "plot_sweep",
-           "run_scenario", "scenario_document", "sweep", "with_connections", "with_experiment", "with_parameters"]
+           "run_scenario", "scenario_document", "sweep", "with_connections", "with_experiment", "with_inputs",
+           "with_parameters"]
 
 
 def load_scenario(path, *, check: bool = True, **kw):
@@ -217,6 +218,27 @@ def load_scenario_text(text: str | None = None, *, path: str | os.PathLike, docu
     sc = _edit.load_scenario_text(text, path=path, document=document, fmus=fmus, stop=stop, step=step,
                                   algorithm=algorithm, set=set, fmu_path=fmu_path, origin=origin)
     return _checked(sc, check)
+
+
+def with_inputs(scenario, inputs: Mapping[str, Any], *, interpolation: str = "linear", check: bool = True):
+    """A copy of ``scenario`` whose components' inputs are driven by signal tables.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    inputs : mapping
+        ``{component: CSV path, numpy structured array (time first) or {name: array}}``;
+        see :func:`armcosim.scenario.edit.with_inputs`.
+    interpolation : {"linear", "hold"}
+        Real inputs between rows (Integer, Boolean, Enumeration always hold).
+    check : bool
+        Read the tables and check them against the FMUs now (default True).
+
+    Returns
+    -------
+    Scenario
+    """
+    return _checked(_edit.with_inputs(scenario, inputs, interpolation=interpolation), check)
 
 
 def with_parameters(scenario, values: Mapping[str, Any], *, check: bool = True):

@@ -16,11 +16,20 @@ def add_parser(subparsers) -> None:
                                           "point; partial results kept).")
     p.add_argument("scenario", help="scenario .toml (or .ssp) file, or a run's run.json (or its folder) to rerun "
                                     "that run: its recorded scenario text, overrides and FMU files (checked by "
-                                    "hash); options given here are applied on top")
+                                    "hash); options given here are applied on top; or one .fmu to run alone "
+                                    "(with --input, --outputs; stop and step default to its DefaultExperiment)")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: runs/<scenario name>); "
                    "a folder that holds a run is refused unless --overwrite")
     p.add_argument("--overwrite", action="store_true", help="replace the run the output folder holds")
     add_override_arguments(p)
+    p.add_argument("--input", action="append", default=None, metavar="[COMP=]FILE",
+                   help="a CSV signal table (time first, one column per input) driving COMP's inputs, linearly "
+                        "interpolated (Real) or held (Integer, Boolean); COMP may be left out for one FMU or a "
+                        "scenario of one component; repeatable")
+    p.add_argument("--interpolation", choices=("linear", "hold"), default="linear",
+                   help="how --input tables are read between rows (default linear; hold: the last row)")
+    p.add_argument("--outputs", default=None, metavar="NAMES",
+                   help="one FMU run: the variables to record, comma-separated (default: every output)")
     p.add_argument("--mat", action="store_true", help="also write DIR/results.mat (MATLAB: data, names, units)")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
@@ -55,6 +64,8 @@ def run(args) -> int:
         if changed and not args.quiet:
             print(f"armcosim run: note: {changed} has changed since that run; rerunning the scenario text "
                   f"{rerun} recorded (run {changed} itself to use the changed file)", file=sys.stderr)
+    if rerun is None and (Path(args.scenario).suffix.lower() == ".fmu" or args.input or args.outputs):
+        target, kw = _with_inputs(args, kw)
     out = Path(args.out) if args.out else Path("runs") / name
     try:
         result = run_scenario(target, out=out, overwrite=args.overwrite,
@@ -103,6 +114,75 @@ def run(args) -> int:
                 print(f"  {name:<{w}} = {x!r}" if isinstance(x, str) else f"  {name:<{w}} = {float(x):.6g}")
         print(f"results: {out}/results.csv, {out}/run.json" + (f", {out}/results.mat" if args.mat else ""))
     return 0
+
+
+def _with_inputs(args, kw: dict):
+    """The scenario (or the one FMU, as a scenario of one component) with the --input tables, and what is left of
+    the overrides (applied here)."""
+    from ..api import load_scenario, load_scenario_text, with_inputs
+    from ..errors import ScenarioError
+
+    one_fmu = Path(args.scenario).suffix.lower() == ".fmu"
+    if args.outputs and not one_fmu:
+        raise ScenarioError(args.scenario, ["--outputs is for a run of one FMU; a scenario records what its "
+                                            "[output].variables names"])
+    if one_fmu:
+        sc = load_scenario_text(document=_one_fmu_document(args, kw), path=_one_fmu_path(args).with_suffix(".toml"),
+                                set=kw.get("set"), algorithm=kw.get("algorithm"), fmu_path=kw.get("fmu_path"),
+                                check=not args.input)
+    else:
+        sc = load_scenario(args.scenario, check=False, **kw)
+    tables, problems = {}, []
+    for text in args.input or ():
+        comp, sep, file = text.partition("=")
+        if not sep:
+            comp, file = None, text
+        if comp is None:
+            if len(sc.components) != 1:
+                problems.append(f"--input {text!r}: the scenario has {len(sc.components)} components "
+                                f"({', '.join(sc.component_names)}); expected COMP=FILE")
+                continue
+            comp = sc.components[0].name
+        tables[comp.strip()] = Path(file)
+    if problems:
+        raise ScenarioError(args.scenario, problems)
+    if tables:
+        sc = with_inputs(sc, tables, interpolation=args.interpolation)
+    return sc, {}
+
+
+def _one_fmu_path(args) -> Path:
+    from ..errors import ScenarioError
+    from ..scenario import find_fmu, fmu_search_path
+
+    path = find_fmu(args.scenario, [Path.cwd()] + fmu_search_path(Path.cwd(), extra=args.fmu_path))
+    if path is None:
+        raise ScenarioError(args.scenario, [f"file {args.scenario!r} not found (looked in the current folder, "
+                                            "--fmu-path, $ARMCOSIM_FMU_PATH and build/fmus/)"])
+    return path.absolute()
+
+
+def _one_fmu_document(args, kw: dict) -> dict:
+    """A scenario document running one FMU: its DefaultExperiment (fmpy's defaults where it has none:
+    start 0, stop 1, 500 steps) unless --stop/--step, instance named after the file."""
+    import re
+
+    from ..master.system import read_component_info
+    from fmpy import read_model_description
+
+    path = _one_fmu_path(args)
+    read_component_info("fmu", path)           # an untrusted archive: checked before fmpy reads it
+    de = read_model_description(str(path), validate=False).defaultExperiment
+    start = float(de.startTime) if de is not None and de.startTime is not None else 0.0
+    stop = kw.get("stop") or (float(de.stopTime) if de is not None and de.stopTime is not None else start + 1.0)
+    step = kw.get("step") or (float(de.stepSize) if de is not None and de.stepSize is not None
+                              else (stop - start) / 500)
+    name = re.sub(r"[^A-Za-z0-9_-]", "_", path.stem) or "fmu"
+    doc: dict = {"experiment": {"start": start, "stop": stop, "step": step},
+                 "components": {name: {"fmu": path.name}}}
+    if args.outputs:
+        doc["output"] = {"variables": [f"{name}.{v.strip()}" for v in args.outputs.split(",") if v.strip()]}
+    return doc
 
 
 def _run_json(arg: str) -> Path | None:

@@ -588,6 +588,8 @@ class Execution:
             exact = [(v, x) for v, x, _ in c.info.start_values if v.initial != "approx"]
             if exact:
                 self._set_values(c, exact, t0, "parameters and start values")
+        for _what, feed in self._feed_work():      # signal tables: their values at t0, in initialization mode
+            feed(0, t0)
         order = self.system.component_order
         self._exchange_until_consistent(order, t0, "in initialization mode")
         for c in self._comps:
@@ -642,7 +644,8 @@ class Execution:
         self._nrec = 0
         self._srec: list[tuple[str, ...]] = []
         at_point, at_record = self._point_work()
-        self._python_work = tuple(what for what, _ in at_point + at_record)
+        feeds = self._feed_work()
+        self._python_work = tuple(what for what, _ in feeds + at_point + at_record)
         stopped: _Stop | None = None
         self._spent = [0.0] * len(self._comps)
         for c in self._comps:
@@ -743,6 +746,8 @@ class Execution:
             # ---- t_0 (its String values were exchanged by the initialisation)
             if 0 in events:
                 self._apply_events(events[0], t_start)
+            for _what, feed in feeds:
+                feed(0, t_start)
             prop, adv = plan_for(0)
             run_ops(prop, t_start)
             point(0, t_start)
@@ -775,6 +780,8 @@ class Execution:
                         prop, adv = plan_for(k)
                     if k in events:
                         self._apply_events(events[k], t_now)
+                    for _what, feed in feeds:
+                        feed(k, t_now)
                     run_ops(prop, t_now)
                     for _what, work in at_point:
                         work(t_now)
@@ -845,6 +852,62 @@ class Execution:
             at_record.append((f"reads the recorded String variables ({', '.join(self._string_column_names())})",
                               lambda t: self._srec.append(self._string_row(t))))
         return tuple(at_point), tuple(at_record)
+
+    #: Communication points whose signal-table values are computed at once (numpy), per table.
+    FEED_BLOCK = 4096
+
+    def _feed_work(self) -> tuple:
+        """``(what, fn(k, t))`` per signal table: sets its component's inputs at point ``k`` (before the
+        propagation, as an event is applied), in blocks of :attr:`FEED_BLOCK` points sampled at once."""
+        from ..scenario.signal_table import sample
+
+        exp = self.system.experiment
+        tol = 1e-9 * exp.step
+        out = []
+        for ri in self.system.inputs:
+            c = self._by_name[ri.component]
+            what = f"sets {ri.component}'s inputs from {Path(ri.source).name} at every step"
+            out.append((what, self._feeder(c, ri, exp, tol, sample)))
+        return tuple(out)
+
+    def _feeder(self, c: _Comp, ri, exp, tol: float, sample):
+        block = {"k0": 0, "k1": 0, "rows": None}
+        variables = ri.variables
+        if c.adapter is None:        # FMI 2.0 co-simulation: one fmi2Set<Type> call per type, buffers reused
+            groups = []
+            for typ in dict.fromkeys(TYPE_FUN[v.type] for v in variables):
+                idx = np.array([j for j, v in enumerate(variables) if TYPE_FUN[v.type] == typ], dtype=np.intp)
+                n = len(idx)
+                ctype = c_double if typ == "Real" else c_int
+                buf = (ctype * n)()
+                vr = (c_uint * n)(*[variables[j].vr for j in idx])
+                groups.append((c.fn[f"fmi2Set{typ}"], vr, c_size_t(n), buf, np.ctypeslib.as_array(buf), idx,
+                               f"fmi2Set{typ} of {ri.origin}", [variables[j].name for j in idx]))
+
+        def rows_at(k: int):
+            if not block["k0"] <= k < block["k1"]:
+                k1 = min(exp.n_steps + 1, k + self.FEED_BLOCK)
+                block["rows"] = sample(ri.table, ri.linear, exp.start + np.arange(k, k1) * exp.step, tol)
+                block["k0"], block["k1"] = k, k1
+            return block["rows"][k - block["k0"]]
+
+        if c.adapter is None:
+            cc, check = c.cc, self._check
+
+            def feed(k: int, t: float) -> None:
+                row = rows_at(k)
+                for fn, vr, n, buf, view, idx, label, names in groups:
+                    view[:] = row[idx]
+                    st = fn(cc, vr, n, buf)
+                    if st:
+                        check(st, c.index, label, t, names)
+        else:
+            kinds = [float if v.type == "Real" else (bool if v.type == "Boolean" else int) for v in variables]
+
+            def feed(k: int, t: float) -> None:
+                row = rows_at(k)
+                self._set_values(c, [(v, f(x)) for v, f, x in zip(variables, kinds, row.tolist())], t, ri.origin)
+        return feed
 
     def _final_row(self, t: float) -> None:
         """After a request to terminate: read every component's outputs and record the row at ``t``."""

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..archive import ArchiveError, check_fmu
-from ..errors import ScenarioError
+from ..errors import ArmCosimError, ScenarioError
 from ..safeio import FileRefused, sha256_file
 from ..scenario import Scenario, Setting, Value
 from ..scenario.toml import suggest
@@ -181,6 +181,22 @@ class UnfedInput:
 
 
 @dataclass(frozen=True)
+class ResolvedInputs:
+    """A component's signal table bound to its variables (``[components.NAME].inputs``).
+
+    ``table`` (:class:`~armcosim.scenario.signal_table.SignalTable`) has one column per entry of
+    ``variables``; ``linear`` says which are interpolated linearly (the others hold).
+    """
+
+    component: str
+    variables: tuple[VariableInfo, ...]
+    table: Any = field(repr=False, compare=False)
+    linear: Any = field(repr=False, compare=False)
+    origin: str = ""
+    source: str = ""
+
+
+@dataclass(frozen=True)
 class System:
     """A scenario bound to its FMUs, ready for an :class:`~armcosim.master.Execution`.
 
@@ -219,6 +235,7 @@ class System:
     string_links: tuple[Link, ...] = ()
     #: Recorded String variables ``(component, variable)``.
     string_columns: tuple[tuple[str, str], ...] = ()
+    inputs: tuple["ResolvedInputs", ...] = ()
     _by_name: Mapping[str, ComponentInfo] = field(default_factory=dict, repr=False, compare=False)
     warnings: tuple[str, ...] = ()
     unfed: tuple[UnfedInput, ...] = ()
@@ -679,6 +696,93 @@ def _is_override(origin: str) -> bool:
     return origin.startswith("override")
 
 
+def _resolve_input_tables(scenario: Scenario, infos: Mapping[str, ComponentInfo], fed: dict, add,
+                          warnings: list[str]) -> list["ResolvedInputs"]:
+    """Read each component's signal table and bind its columns to inputs no connection feeds.
+
+    Each column must name an input of the component (Real, Integer, Enumeration or Boolean) in the
+    FMU's unit when the header gives one, with values within its type and min/max; the inputs it
+    feeds are entered in ``fed`` (so a connection, a start value or an event on them is refused).
+    """
+    import numpy as np
+
+    out = []
+    for comp in scenario.components:
+        spec = getattr(comp, "inputs", None)
+        info = infos.get(comp.name)
+        if spec is None or info is None:
+            continue
+        try:
+            table = spec.read()
+        except ValueError as e:
+            for line in str(e).splitlines():
+                add(spec.origin, line)
+            continue
+        except ArmCosimError as e:       # refused file (missing, not regular, too large)
+            add(spec.origin, str(e))
+            continue
+        variables, linear = [], []
+        ok = True
+        for j, (name, unit) in enumerate(zip(table.columns, table.units)):
+            v = info.variables.get(name)
+            col = f"{spec.label}: column {name!r}"
+            if v is None:
+                add(spec.origin, f"{col}: {info.fmu_path.name} ({comp.name}) has no variable '{name}'"
+                                 f"{_suggest_or_list(name, info, 'input', lambda x: x.causality == 'input')}")
+                ok = False
+                continue
+            if v.causality != "input":
+                add(spec.origin, f"{col}: {comp.name}.{name} has causality '{v.causality}'; expected an input")
+                ok = False
+                continue
+            if v.type not in NUMERIC_TYPES:
+                add(spec.origin, f"{col}: {comp.name}.{name} is {_type_text(v)}; a signal table drives Real, "
+                                 "Integer, Enumeration and Boolean inputs")
+                ok = False
+                continue
+            if unit is not None and unit != (v.unit or ""):
+                add(spec.origin, f"{col}: in '{unit}', but {comp.name}.{name} is in '{v.unit or '(no unit)'}'")
+                ok = False
+                continue
+            x = table.values[:, j]
+            for value in (float(x.min()), float(x.max())):
+                if v.type == "Real":
+                    problem = check_value(v, value)
+                elif v.type == "Boolean":
+                    bad = x[(x != 0.0) & (x != 1.0)]
+                    problem = f"{float(bad[0])!r} for a Boolean; expected 0 or 1" if bad.size else None
+                else:
+                    problem = check_value(v, int(value)) if value.is_integer() else None   # (whole: below)
+                if problem:
+                    add(spec.origin, f"{col}: {problem}")
+                    ok = False
+                    break
+            if v.type in ("Integer", "Enumeration") and not np.array_equal(x, np.round(x)):
+                r = int(np.flatnonzero(x != np.round(x))[0])
+                add(spec.origin, f"{col}: row {r + 1} has {float(x[r])!r} for {_type_text(v)} {comp.name}.{name}; "
+                                 "expected whole numbers")
+                ok = False
+            key = (comp.name, name)
+            if key in fed:
+                add(spec.origin, f"{col}: input {comp.name}.{name} is already fed by {fed[key]}; an input "
+                                 "takes one source (a connection or a signal table)")
+                ok = False
+                continue
+            fed[key] = f"{spec.origin} ({spec.label})"
+            variables.append(v)
+            linear.append(spec.interpolation == "linear" and v.type == "Real" and v.variability != "discrete")
+        if not ok:
+            continue
+        exp = scenario.experiment
+        t = table.time
+        if t[0] > exp.start + 1e-9 * exp.step or t[-1] < exp.stop - 1e-9 * exp.step:
+            warnings.append(f"{scenario.path.name}: {spec.origin}: {spec.label} covers t = {t[0]:g} .. {t[-1]:g} s, "
+                            f"the run {exp.start:g} .. {exp.stop:g} s: the first and last rows are held outside it")
+        out.append(ResolvedInputs(component=comp.name, variables=tuple(variables), table=table,
+                                  linear=np.array(linear, dtype=bool), origin=spec.origin, source=spec.label))
+    return out
+
+
 def apply_vector_rule(info: ComponentInfo, settings, add) -> list:
     """The one vector rule, for parameters, overrides and events.
 
@@ -857,6 +961,7 @@ def resolve(scenario: Scenario) -> System:
                 continue
             fed[key] = f"{conn.origin} (from {sc}.{s})"
             links.append(Link((sc, s), (tc, t), vs.type, conn.origin))
+    inputs = _resolve_input_tables(scenario, infos, fed, add, warnings)
     for key, by in fed.items():
         info = infos.get(key[0])
         if info is None:
@@ -961,6 +1066,7 @@ def resolve(scenario: Scenario) -> System:
     system = System(scenario=scenario, components=comps, links=tuple(links), algorithm=algorithm,
                     order=tuple(base_order), events=tuple(ResolvedEvent(*e) for e in events),
                     columns=tuple(columns), string_links=string_links, string_columns=tuple(string_columns),
+                    inputs=tuple(inputs),
                     _by_name=MappingProxyType({c.name: c for c in comps}), warnings=tuple(warnings),
                     unfed=tuple(unfed))
     loop_problems = algorithm.check(system)

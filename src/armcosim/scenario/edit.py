@@ -29,7 +29,7 @@ from .model import Scenario
 from .toml import Checker, build_scenario, ssp_document
 
 __all__ = ["load_scenario_text", "scenario_document", "toml_dumps", "with_connections", "with_experiment",
-           "with_parameters"]
+           "with_inputs", "with_parameters"]
 
 
 def _toml_key(key: str) -> str:
@@ -319,3 +319,49 @@ def with_connections(scenario: Scenario, *, add: Iterable[Any] = (), remove: Ite
         conns.append({"from": a, "to": b})
     doc["connections"] = conns
     return _rebuild(scenario, document=doc)
+
+
+def with_inputs(scenario: Scenario, inputs: Mapping[str, Any], *, interpolation: str = "linear") -> Scenario:
+    """A copy of ``scenario`` whose components get signal tables (``[components.NAME].inputs``).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    inputs : mapping
+        ``{component: table}``; a table is a CSV file (path), a numpy structured array with
+        ``time`` first (what ``fmpy.simulate_fmu(input=...)`` takes) or a mapping of names to 1-D
+        arrays (``{"time": t, "u": u}``). Columns name the component's inputs
+        (:mod:`armcosim.scenario.signal_table`). A table given here replaces the file's.
+    interpolation : {"linear", "hold"}
+
+    Returns
+    -------
+    Scenario
+        Tables are read and checked against the FMUs by ``armcosim.master.check_scenario``
+        (``armcosim.api.with_inputs`` does it). Apply this last: ``with_parameters`` and the other
+        edits rebuild a scenario from its document, which holds only tables given in the file.
+    """
+    from dataclasses import replace
+
+    from .signal_table import INTERPOLATIONS, InputTable
+    from .toml import suggest
+
+    problems = []
+    if interpolation not in INTERPOLATIONS:
+        problems.append(f"interpolation: expected one of {', '.join(map(repr, INTERPOLATIONS))}, got {interpolation!r}")
+    names = scenario.component_names
+    for comp in inputs:
+        if comp not in names:
+            problems.append(f"inputs: no component {comp!r}{suggest(comp, names)}; the scenario has {', '.join(names)}")
+    if problems:
+        raise ScenarioError(str(scenario.path), problems)
+    comps = []
+    for c in scenario.components:
+        if c.name in inputs:
+            table = inputs[c.name]
+            spec = (InputTable(component=c.name, origin=f"inputs[{c.name!r}]", file=Path(table).absolute(),
+                               interpolation=interpolation) if isinstance(table, (str, os.PathLike)) else
+                    InputTable(component=c.name, origin=f"inputs[{c.name!r}]", data=table, interpolation=interpolation))
+            c = replace(c, inputs=spec)
+        comps.append(c)
+    return replace(scenario, components=tuple(comps))

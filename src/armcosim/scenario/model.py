@@ -76,6 +76,9 @@ class Component:
         "co-simulation", "model-exchange" or None (co-simulation when the FMU offers it).
     solver : Mapping
         Model exchange: ``method`` (cvode, scipy-RK45, ...), ``rtol``, ``atol``, ``max_step``.
+    inputs : InputTable or None
+        A signal table driving inputs of this component (``[components.NAME].inputs``), read when
+        the scenario is resolved against the FMUs (:mod:`armcosim.scenario.signal_table`).
     """
 
     name: str
@@ -85,6 +88,7 @@ class Component:
     step_multiple: int = 1
     interface: str | None = None
     solver: Mapping[str, Any] = field(default_factory=dict)
+    inputs: Any = None
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,8 @@ __all__ = ["integer_ratio", "load_scenario", "parse_override_value", "suggest"]
 #: ``sweep`` is the default design of ``armcosim sweep``, checked there (armcosim.sweep.runner.file_design).
 _TOP_KEYS = ("description", "metadata", "experiment", "components", "connections", "events", "output", "sweep")
 _EXPERIMENT_KEYS = ("start", "stop", "step", "algorithm", "order")
-_COMPONENT_KEYS = ("fmu", "parameters", "step_multiple", "interface", "solver")
+_COMPONENT_KEYS = ("fmu", "parameters", "step_multiple", "interface", "solver", "inputs")
+_INPUTS_KEYS = ("file", "interpolation")
 _INTERFACES = ("co-simulation", "model-exchange")
 _SOLVER_KEYS = ("method", "rtol", "atol", "max_step")
 #: Integrators for model-exchange components (see armcosim.master.fmi.kinds).
@@ -309,6 +310,37 @@ def ssp_document(path: Path, sha: str) -> tuple[dict, Path]:
     return copy.deepcopy(hit[0]), hit[1]
 
 
+def _input_table(name: str, raw, where: str, path: Path, ssp_dir, chk: "Checker"):
+    """``[components.NAME].inputs = { file = "x_in.csv", interpolation = "linear" }`` (file relative to the scenario)."""
+    from .signal_table import INTERPOLATIONS, InputTable
+
+    if raw is None:
+        return None
+    at = f"{where}.inputs"
+    if isinstance(raw, str):
+        chk.add(at, f"expected a table, e.g. inputs = {{ file = {raw!r} }} (and interpolation = \"linear\" or "
+                    "\"hold\"), got a string")
+        return None
+    raw = chk.table(raw, at)
+    if raw is None:
+        return None
+    chk.unknown_keys(raw, _INPUTS_KEYS, at, required=("file",))
+    file = raw.get("file")
+    interp = raw.get("interpolation", "linear")
+    ok = True
+    if not isinstance(file, str) or not file:
+        chk.add(f"{at}.file", "missing (required): expected the CSV file of the signals (time first), e.g. "
+                              "file = \"m_in.csv\"" if file is None else f"expected a file name, got {_show(file)}")
+        ok = False
+    if interp not in INTERPOLATIONS:
+        chk.add(f"{at}.interpolation", f"expected one of {', '.join(map(repr, INTERPOLATIONS))}, got {_show(interp)}")
+        ok = False
+    if not ok:
+        return None
+    base = ssp_dir if ssp_dir is not None else path.parent
+    return InputTable(component=name, origin=at, file=(base / file).absolute(), interpolation=interp)
+
+
 def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step, algorithm, set_, fmu_path,
            overrides: dict, ssp_dir: Path | None = None, text: str | None = None) -> Scenario | None:
     document = MappingProxyType(_freeze(copy.deepcopy(doc)))   # as read, before overrides (Scenario.document)
@@ -451,6 +483,7 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
                 if interface == "co-simulation":
                     chk.add(f"{where}.solver", "a solver is used only with interface = \"model-exchange\" "
                                                "(a co-simulation FMU steps itself)")
+        inputs = _input_table(name, craw.get("inputs"), where, path, ssp_dir, chk)
         params_raw = craw.get("parameters", {})
         settings: list[Setting] = []
         if not isinstance(params_raw, dict):
@@ -459,7 +492,8 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
             for pname, pval in params_raw.items():
                 settings += _expand_value(name, pname, pval, f"{where}.parameters.{pname}", chk)
         components.append(Component(name=name, fmu=fmu, fmu_path=fmu_found, parameters=tuple(settings),
-                                    step_multiple=mult, interface=interface, solver=MappingProxyType(solver)))
+                                    step_multiple=mult, interface=interface, solver=MappingProxyType(solver),
+                                    inputs=inputs))
 
     # ---- overrides of parameters
     if set_:

@@ -431,20 +431,29 @@ def extract_fmu(fmu_path: str | os.PathLike, dest: Path | None = None, *, limits
 
     ``dest`` is created (it must not exist yet); on any failure it is removed again.
     """
+    from .outputs import os_reason
+
     fresh = dest is None
-    if fresh:
-        dest = make_extraction_dir("armcosim-fmu-")
-    else:
-        dest = Path(dest)
-        os.mkdir(dest, 0o700)
+    try:
+        if fresh:
+            dest = make_extraction_dir("armcosim-fmu-")
+        else:
+            dest = Path(dest)
+            os.mkdir(dest, 0o700)
+    except OSError as e:
+        raise ArchiveError(f"{fmu_path}: cannot extract the FMU: cannot create a folder in the temporary folder "
+                           f"{tempfile.gettempdir()}: {os_reason(e)} (set TMPDIR to another folder)") from None
     try:
         with open_archive(fmu_path, what="FMU", limits=limits) as a:
             a.extract(dest)
-    except BaseException:
+    except BaseException as e:
         if fresh:
             remove_extraction_dir(dest)
         else:
             shutil.rmtree(dest, ignore_errors=True)
+        if isinstance(e, OSError):
+            raise ArchiveError(f"{fmu_path}: cannot extract the FMU into the temporary folder {dest.parent}: "
+                               f"{os_reason(e)} (free some space or set TMPDIR to another folder)") from None
         raise
     return dest
 

@@ -70,14 +70,20 @@ class OutputError(ArmCosimError, ValueError):
         super().__init__(f"{self.path}: {reason}")
 
 
+def os_reason(err: OSError) -> str:
+    """An ``OSError``'s reason in words (no errno number, no Python repr)."""
+    reasons = {errno.ENOSPC: "no space left on the device",
+               errno.EDQUOT: "the disk quota is exceeded",
+               errno.EFBIG: "the file would be larger than the file-size limit (ulimit -f)",
+               errno.ENAMETOOLONG: "a name in the path is longer than the file system allows (255 bytes)",
+               errno.ELOOP: "it is a symbolic link (not followed)",
+               errno.EROFS: "the file system is read-only"}
+    return reasons.get(err.errno) or err.strerror or str(err) or type(err).__name__
+
+
 def path_problem(path: str | os.PathLike, action: str, err: OSError, *, during_run: bool = False) -> OutputError:
     """``OutputError("<path>: cannot <action>: <reason>")`` for an ``OSError``."""
-    reason = err.strerror or str(err) or type(err).__name__
-    if err.errno == errno.ENOSPC:
-        reason = "no space left on the device"
-    elif err.errno == errno.ELOOP:
-        reason = "it is a symbolic link (not followed)"
-    return OutputError(path, f"cannot {action}: {reason}", during_run=during_run)
+    return OutputError(path, f"cannot {action}: {os_reason(err)}", during_run=during_run)
 
 
 # --------------------------------------------------------------------------- writing
@@ -133,12 +139,14 @@ def atomic_write(path: str | os.PathLike, data: str | bytes, *, durable: bool = 
         finally:
             os.close(fd)
         os.replace(tmp, p)
-    except OSError as e:
+    except BaseException as e:              # an OSError, or a signal raised while writing
         try:
             os.unlink(tmp)
         except OSError:
             pass
-        raise path_problem(p, "write the file", e, during_run=True) from None
+        if isinstance(e, OSError):
+            raise path_problem(p, "write the file", e, during_run=True) from None
+        raise
     if durable:
         _fsync_dir(p.parent)
     return p

@@ -420,6 +420,8 @@ class ResultsWriter:
         self.sfd: int | None = None
         self._last = 0.0
         self._meta: dict = {}
+        #: True once the final run.json is written (by :meth:`finish` or :meth:`abandon`).
+        self.done = False
 
     def start(self, columns: Sequence[str], meta: dict, *, string_columns: Sequence[str] = ()) -> None:
         """Write ``run.json`` (status ``running``) and the CSV header(s).
@@ -506,10 +508,12 @@ class ResultsWriter:
         meta["rows"] = len(data)
         if write_error is not None:
             said = str(write_error)
-            meta.update(status="failed", partial=True, rows=self.rows_written,
+            meta.pop("rows")        # the rows on disk: those whole lines the failed write left (load counts them)
+            meta.update(status="failed", partial=True,
                         error=result.error if said in (result.error or "") else
                         (f"{result.error}; then {said}" if result.error else said))
         write_run_json(self.directory, meta)
+        self.done = True
         if write_error is not None:
             raise write_error
 
@@ -520,12 +524,13 @@ class ResultsWriter:
         from .outputs import OutputError
 
         self.close()
-        if not self._meta:
+        if not self._meta or self.done:
             return
         meta = {k: v for k, v in self._meta.items() if k != "writer"}
         meta.update(status=status, partial=True, error=message, rows=self.rows_written)
         try:
             write_run_json(self.directory, meta)
+            self.done = True
         except OutputError:
             pass
 

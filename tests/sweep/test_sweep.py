@@ -171,11 +171,15 @@ def test_resume_runs_only_the_missing_rows(fmu_dir, scenarios_dir, tmp_path):
     again = sw.sweep(scenarios_dir / CASE1, vary, **kw)
     assert (again.ran, again.skipped) == (2, 1)
     assert _comparable(again.rows)[1:] == _comparable(full.rows)[1:]
-    # a different stop time is a different run (the key includes the fixed overrides)
-    other = sw.sweep(scenarios_dir / CASE1, vary, **{**kw, "stop": 0.1})
+    # a different stop time is a different run (the key includes the fixed overrides): another
+    # sweep, refused in this folder unless merged (issue 25), and then no row is skipped
+    from armcosim.outputs import OutputError
+    with pytest.raises(OutputError, match=r"different sweep: its design differs \(fixed\)"):
+        sw.sweep(scenarios_dir / CASE1, vary, **{**kw, "stop": 0.1})
+    other = sw.sweep(scenarios_dir / CASE1, vary, **{**kw, "stop": 0.1}, merge=True)
     assert (other.ran, other.skipped, len(other)) == (3, 0, 6)
     # and so is a different step: the runs changed, resume must not skip them
-    finer = sw.sweep(scenarios_dir / CASE1, vary, **{**kw, "stop": 0.1, "step": 5e-4})
+    finer = sw.sweep(scenarios_dir / CASE1, vary, **{**kw, "stop": 0.1, "step": 5e-4}, merge=True)
     assert (finer.ran, finer.skipped, len(finer)) == (3, 0, 9)
     assert sorted({r["t_end"] for r in finer.rows}) == [0.1, 0.2]
 

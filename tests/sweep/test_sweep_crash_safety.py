@@ -182,11 +182,30 @@ def test_second_sweep_into_a_busy_folder_is_refused(c_scenario, tmp_path):
     assert not (out / "sweep.csv").exists()
 
 
-def test_a_different_sweep_merges_and_overwrite_starts_afresh(c_scenario, tmp_path):
+def test_a_different_sweep_is_refused_merge_adds_it_overwrite_starts_afresh(c_scenario, tmp_path, capsys):
+    """Issue 25: a different design, or the scenario file edited, merged into the table without a word
+    (run numbers repeated, nothing told the scenario versions apart, sweep.json described only the last)."""
+    from armcosim.cli import main
+
     out = tmp_path / "merge"
     a = sw.sweep(c_scenario, {"src.slope": "[1, 2]"}, out=out, workers=0, progress=False)
-    b = sw.sweep(c_scenario, {"src.slope": "[2, 3]"}, out=out, workers=0, progress=False)
+    with pytest.raises(OutputError, match="holds the runs of a different sweep: its design differs \\(vary\\)"):
+        sw.sweep(c_scenario, {"src.slope": "[2, 3]"}, out=out, workers=0, progress=False)
+    edited = c_scenario.parent / "edited.toml"                      # beside its FMUs
+    edited.write_text(c_scenario.read_text() + "\n# edited\n")
+    code = main(["sweep", str(edited), "--out", str(out), "--vary", "src.slope=[1, 2]", "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1, err
+    assert "the scenario file has changed since" in err and "--merge" in err and "--overwrite" in err
+    assert len(_journal_keys(out)) == 2                              # nothing ran
+    b = sw.sweep(c_scenario, {"src.slope": "[2, 3]"}, out=out, workers=0, progress=False, merge=True)
     assert (a.ran, b.ran, b.skipped, len(b)) == (2, 1, 1, 3)        # no row of either sweep lost
+    assert {(r["design"], r["src.slope"]) for r in b.rows} == {(0, 1.0), (0, 2.0), (1, 3.0)}
+    meta = json.loads((out / "sweep.json").read_text())
+    assert all(r["scenario_sha256"] == meta["designs"][r["design"]]["scenario_sha256"] for r in b.rows)
+    assert [d["vary"] for d in meta["designs"]] == [{"src.slope": "[1, 2]"}, {"src.slope": "[2, 3]"}]
+    again = sw.sweep(c_scenario, {"src.slope": "[1, 2]"}, out=out, workers=0, progress=False)   # a known design
+    assert (again.ran, again.skipped) == (0, 2)
     c = sw.sweep(c_scenario, {"src.slope": "[5]"}, out=out, workers=0, progress=False, overwrite=True)
     assert (c.ran, len(c)) == (1, 1) and len(_journal_keys(out)) == 1
 
@@ -239,3 +258,27 @@ summary = ["py.y"]
     status = {r["run"]: r["status"] for r in res.rows}
     assert status == {0: "ok", 1: "ok", 2: "failed", 3: "ok"}
     assert "worker process died" in next(r["message"] for r in res.rows if r["run"] == 2)
+
+
+def test_killed_pool_workers_leave_no_extraction_folder(c_scenario, reference, tmp_path):
+    """Issue 25: every interrupted pool sweep left each killed worker's FMU extraction folder in TMPDIR.
+
+    The workers' TMPDIR is a folder of the parent's, which it removes once the pool is down.
+    SIGTERM is sent once the parent and both workers exist and a run is in the journal.
+    """
+    tag = uuid.uuid4().hex
+    out = tmp_path / "pool"
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(c_scenario), str(out), "2"],
+                            env={**_env(tag), "TMPDIR": str(tmp)}, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    t_end = time.monotonic() + 120
+    while proc.poll() is None and time.monotonic() < t_end and not (
+            len(_processes_with_tag(tag)) >= 3 and (out / JOURNAL_NAME).exists() and _journal_keys(out)):
+        time.sleep(0.01)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert list(tmp.iterdir()) == [], "extraction folders left behind by the killed workers"

@@ -6,8 +6,9 @@ A module that cannot be imported still gets a subcommand, which says it is not
 available and why.  Errors: without ``--debug``, an
 :class:`~armcosim.errors.ArmCosimError` prints its message to stderr, no
 traceback; exit code 2 for invalid input (scenario, overrides, usage), 1 for a
-failed run (also a write error during the run), 130/143 for a run stopped by
-SIGINT/SIGTERM (:mod:`armcosim.signals`).  ``--debug`` (anywhere on the line) shows tracebacks and debug logs.
+failed run (also a write error during the run), ``128 + signal`` for a command stopped by
+SIGINT, SIGTERM, SIGHUP or SIGQUIT (130, 143, 129, 131; :mod:`armcosim.signals`), with one line,
+at any moment of the command.  ``--debug`` (anywhere on the line) shows tracebacks and debug logs.
 """
 from __future__ import annotations
 
@@ -119,10 +120,24 @@ def _command_of(argv: Sequence[str]) -> str | None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``armcosim``; returns the exit code."""
+    """Entry point of ``armcosim``; returns the exit code.
+
+    SIGINT, SIGTERM, SIGHUP and SIGQUIT end the command with one line and ``128 + signal``
+    at any moment (:func:`armcosim.signals.command_signals`); as the program
+    (``argv`` None) the signals are ignored once the command is done, while the process
+    exits; called with an ``argv`` the handlers found are restored.
+    """
+    from ..signals import command_signals
+
+    program = argv is None
+    argv = list(sys.argv[1:] if argv is None else argv)
+    with command_signals(ignore_after=program):
+        return _main(argv)
+
+
+def _main(argv: list[str]) -> int:
     from ..errors import ArmCosimError
 
-    argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     argv = [a for a in argv if a != "--debug"]
     logging.basicConfig(level=logging.DEBUG if debug else logging.WARNING,
@@ -149,14 +164,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as e:
         if debug:
             raise
-        from ..signals import exit_code_for
-        print(f"armcosim {args.command}: {e or 'interrupted'}", file=sys.stderr)
+        from ..signals import exit_code_for, signal_name
+        print(f"armcosim {args.command}: {e or 'interrupted by ' + signal_name(exit_code_for(e) - 128)}",
+              file=sys.stderr)
         return exit_code_for(e)
     except BrokenPipeError:
         # the reader of our output went away (``armcosim run ... | head``): not an error of ours
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+    except OSError as e:
+        # a user's path or the temporary folder that a check of ours did not turn into one line yet
+        if debug:
+            raise
+        import errno
+
+        from ..outputs import os_reason
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"armcosim {args.command}: error: {where}{os_reason(e)}", file=sys.stderr)
+        unusable = {errno.ENAMETOOLONG, errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.EACCES, errno.EPERM,
+                    errno.ELOOP}
+        return EXIT_INVALID if e.errno in unusable else EXIT_FAILED
 
 
 def _show_warnings_as_lines(command: str) -> None:

@@ -71,14 +71,23 @@ def run(args) -> int:
         result = run_scenario(target, out=out, overwrite=args.overwrite,
                               progress=False if args.no_progress else None, **kw)
     except KeyboardInterrupt as e:
-        from ..signals import exit_code_for
+        from ..signals import exit_code_for, signal_name
         res = getattr(e, "result", None)
         if args.debug:
             raise
-        print(f"armcosim run: {e}", file=sys.stderr)
-        if res is not None:
-            print(f"armcosim run: partial results ({len(res.data)} rows) written to {out}/ (status interrupted)",
-                  file=sys.stderr)
+        said = str(e) or f"interrupted by {signal_name(exit_code_for(e) - 128)}"
+        if res is not None and res.status in ("ok", "terminated"):      # the signal came as it was written
+            if args.mat:
+                _write_mat(res, out)
+            said += f" ({out}/{', also results.mat' if args.mat else ''})"
+        elif res is not None:
+            if args.mat:
+                _write_mat(res, out)
+            said += (f"; partial results ({len(res.data)} rows) written to {out}/"
+                     f"{' (also results.mat)' if args.mat else ''} (status interrupted)")
+        elif args.mat:
+            said += "; results.mat not written: nothing was recorded"
+        print(f"armcosim run: {said}", file=sys.stderr)     # one line
         return exit_code_for(e)
     except StepError as e:
         res = e.result
@@ -92,6 +101,21 @@ def run(args) -> int:
             print(f"armcosim run: partial results ({len(res.data)} rows, last t = {t_last}) written to {out}/",
                   file=sys.stderr)
         return 1
+    try:
+        return _after_the_run(args, result, name, out)
+    except KeyboardInterrupt as e:
+        from ..signals import exit_code_for, signal_name
+        if args.debug:
+            raise
+        print(f"armcosim run: interrupted by {signal_name(exit_code_for(e) - 128)} after the run finished: "
+              f"its results in {out}/ are complete (status {result.status})"
+              f"{'' if not args.mat or (out / 'results.mat').exists() else '; results.mat not written'}",
+              file=sys.stderr)
+        return exit_code_for(e)
+
+
+def _after_the_run(args, result, name: str, out: Path) -> int:
+    """--mat and the summary of a run that finished."""
     if args.mat:
         _write_mat(result, out)
     if not args.quiet:

@@ -67,6 +67,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--retry-failed", action="store_true", help="rerun the runs sweep.csv records as failed")
     p.add_argument("--overwrite", action="store_true",
                    help="start a new table in DIR (default: keep its rows; runs already there are skipped)")
+    p.add_argument("--merge", action="store_true",
+                   help="add these runs to a folder holding a different design or scenario text (refused "
+                        "otherwise); its rows then carry design and scenario_sha256")
     p.add_argument("--dry-run", action="store_true", help="print the design and exit")
     p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     add_override_arguments(p)
@@ -99,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     dask = args.dask_local if args.dask_local is not None else args.scheduler
     res = sweep(args.scenario, vary, out=args.out, seed=args.seed, workers=args.workers, dask=dask,
-                per_run_csv=args.per_run_csv, retry_failed=args.retry_failed, overwrite=args.overwrite,
+                per_run_csv=args.per_run_csv, retry_failed=args.retry_failed, overwrite=args.overwrite, merge=args.merge,
                 progress=False if args.no_progress else None, **kw)
     for note in res.notes:
         print(f"armcosim sweep: note: {note}", file=sys.stderr)

@@ -140,12 +140,12 @@ def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None =
         The run failed; ``err.result`` holds the partial result (saved to ``out``
         when given).
     Interrupted
-        SIGINT or SIGTERM (a ``KeyboardInterrupt``): the run stopped at the next
-        communication point; ``err.result`` holds what was recorded (saved to ``out``).
+        SIGINT, SIGTERM, SIGHUP or SIGQUIT (a ``KeyboardInterrupt``): the run stopped at the
+        next communication point; ``err.result`` holds what was recorded (saved to ``out``).
     """
     from ..outputs import OutputError, check_free_space, prepare_output_dir
     from ..results import RUN_FILES, ResultsWriter, describe_run_folder
-    from ..signals import Interrupted, deferred_signals
+    from ..signals import Interrupted, deferred_signals, signal_name
 
     system = check_scenario(scenario, stop=stop, step=step, algorithm=algorithm, set=set, fmu_path=fmu_path,
                             strict=strict)
@@ -161,8 +161,9 @@ def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None =
             lock.release()
             raise
         writer = ResultsWriter(out)
+    flag = [0]
     try:
-        with deferred_signals() as flag:
+        with deferred_signals(flag):
             ex = Execution(system, observers=observers, progress=progress, sink=writer, stop=flag)
             try:
                 with ex:
@@ -170,14 +171,36 @@ def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None =
             except (StepError, OutputError) as e:
                 _finish(writer, e.result, e)
                 raise
-            except KeyboardInterrupt:
+            except KeyboardInterrupt as e:
                 res = ex.result
                 _finish(writer, res, None)
-                err = Interrupted(flag[0], res.error if res is not None else "")
+                err = Interrupted(flag[0] or getattr(e, "signum", 0),
+                                  res.error if res is not None else str(e))
                 err.result = res
                 raise err from None
             _finish(writer, result, None)
+        if flag[0]:
+            # the signal came after the last step, while the run was written: delivered now
+            err = Interrupted(flag[0], f"interrupted by {signal_name(flag[0])} after the run finished: its results "
+                                       f"are complete (status {result.status})")
+            err.result = result
+            raise err
         return result
+    except BaseException as e:
+        if writer is None or writer.done:
+            raise
+        # ended before its final run.json (a second Ctrl-C while it was written, an error outside the
+        # stepping loop): run.json must not go on saying 'running'
+        stopped = isinstance(e, (KeyboardInterrupt, SystemExit))
+        said = (str(e) or f"interrupted by {signal_name(getattr(e, 'signum', 2))}" if isinstance(e, KeyboardInterrupt)
+                else "interrupted by a signal" if stopped else f"{type(e).__name__}: {e}")
+        kept = f"the {writer.rows_written} rows written to {writer.directory}/ before are kept"
+        writer.abandon("interrupted" if stopped else "failed", f"{said}; {kept}")
+        if isinstance(e, KeyboardInterrupt):
+            err = Interrupted(getattr(e, "signum", 0) or flag[0], f"{said}; {kept}")
+            err.result = None
+            raise err from None
+        raise
     finally:
         if writer is not None:
             writer.close()
@@ -196,4 +219,5 @@ def _finish(writer, result, error) -> None:
     except OutputError as e:
         if error is None:
             raise
-        log.error("%s (while saving the partial results of a failed run)", e)
+        if str(e) not in str(error):      # the same write error again is said once, by the caller
+            log.error("%s (while saving the partial results of a failed run)", e)

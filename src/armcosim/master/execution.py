@@ -47,6 +47,7 @@ import numpy as np
 from .. import provenance as _provenance
 from ..errors import StepError
 from ..outputs import OutputError
+from ..signals import signal_name
 from .algorithms import Op, Plan
 from .fastloop import FastLoop, LoopHost
 from .fmi import log as fmu_log
@@ -802,6 +803,9 @@ class Execution:
             error = e
         except KeyboardInterrupt:
             interrupted = True
+        hard = len(stop) > 1                    # a second Ctrl-C raised at once (signals.deferred_signals)
+        if hard and isinstance(error, StepError):
+            error, interrupted = None, True     # it landed inside a slave's step, which then reported failure
         wall = _time.perf_counter() - wall0
         if fast is not None and fast.used:
             self.stepping_loop = "compiled"
@@ -818,8 +822,10 @@ class Execution:
         for o in observers:
             o.finished(status)
         if interrupted:
-            why = {2: "SIGINT (Ctrl-C)", 15: "SIGTERM"}.get(stop[0], "the user (KeyboardInterrupt)")
-            msg = f"interrupted by {why} at t = {t_now:.9g} s"
+            why = signal_name(stop[0]) if stop[0] else "the user (KeyboardInterrupt)"
+            msg = (f"interrupted by a second SIGINT (Ctrl-C) near t = {t_now:.9g} s, inside a step (it did not "
+                   f"wait for the next communication point); the rows recorded before are kept" if hard else
+                   f"interrupted by {why} at t = {t_now:.9g} s")
         else:
             msg = None if error is None else str(error)
         result = SimulationResult.from_recording(

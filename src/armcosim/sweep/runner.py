@@ -263,14 +263,23 @@ def _failed_row(task: Mapping[str, Any], message: str) -> dict[str, Any]:
             "wall_s": math.nan, "t_end": math.nan}
 
 
-def _pool_worker_init() -> None:
-    """Pool workers: quiet logs; SIGINT/SIGTERM are the parent's to handle (it kills the workers); a worker
-    whose parent dies (even by SIGKILL) is killed by the kernel (Linux ``PR_SET_PDEATHSIG``)."""
+def _pool_worker_init(scratch: str | None = None) -> None:
+    """Pool workers: quiet logs; SIGINT/SIGTERM/SIGHUP/SIGQUIT are the parent's to handle (it kills the
+    workers); a worker whose parent dies (even by SIGKILL) is killed by the kernel (Linux
+    ``PR_SET_PDEATHSIG``).  ``scratch``: the parent's folder for the workers' temporary files (FMU
+    extraction): a worker killed mid-run cannot remove its own, the parent removes them all."""
     import signal
+    import tempfile
+
+    from ..signals import HANDLED
 
     logging.getLogger("armcosim").setLevel(logging.CRITICAL)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)     # a terminal's Ctrl-C reaches the whole group
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)    # so does `kill -TERM -PGID`: the parent decides
+    for sig in HANDLED:
+        signal.signal(sig, signal.SIG_IGN)           # a terminal's Ctrl-C reaches the whole group, and so
+                                                     # does `kill -TERM -PGID`: the parent decides
+    if scratch is not None:
+        os.environ["TMPDIR"] = scratch
+        tempfile.tempdir = scratch
     _die_with_parent()
 
 
@@ -513,7 +522,7 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *,
           step: float | None = None, algorithm: str | None = None, set: Mapping[str, Any] | None = None,
           fmu_path: Sequence[str | os.PathLike] | None = None, per_run_csv: bool = False,
           retry_failed: bool = False, progress: bool | None = None, overwrite: bool = False,
-          strict: bool = False) -> SweepResult:
+          strict: bool = False, merge: bool = False) -> SweepResult:
     """Run a scenario over a design; return (and write to ``out/sweep.csv``) the results table.
 
     Parameters
@@ -557,6 +566,12 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *,
     strict : bool
         Unfed inputs of the scenario (with the fixed overrides) are errors, as for
         :func:`armcosim.run_scenario` (default: warned once, before the first run).
+    merge : bool
+        Add this sweep's runs to a folder that holds a *different* design (another
+        ``vary``, seed or fixed overrides, or the scenario file edited since), which is
+        refused otherwise: a folder holds one design of one scenario text.  Merged rows
+        carry ``design`` (its number in ``sweep.json``'s ``designs``) and
+        ``scenario_sha256``.
 
     Returns
     -------
@@ -603,14 +618,56 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *,
         if out_dir is not None:
             lock, journal = _open_folder(out_dir, table_path, overwrite)
         try:
+            designs = _designs(out_dir, journal, _design_of(sha, vary, seed, fixed, len(points)), merge)
             return _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, seed, workers, dask,
                                  stop, step, algorithm, per_run_csv, retry_failed, progress, out_dir, table_path,
-                                 journal, w0, flag, elements, dict(metrics or {}), units=_variable_units(base))
+                                 journal, w0, flag, elements, dict(metrics or {}), designs,
+                                 units=_variable_units(base))
         finally:
             if journal is not None:
                 journal.close()
             if lock is not None:
                 lock.release()
+
+
+def _design_of(sha: str, vary, seed, fixed, size: int) -> dict:
+    """What makes a sweep this sweep: the scenario text (its hash), the design and the fixed overrides."""
+    vary_text = {axis_name(k): (v if isinstance(v, str) else list(v)) for k, v in vary.items()}
+    return json.loads(json.dumps({"scenario_sha256": sha, "vary": vary_text, "seed": seed, "fixed": fixed,
+                                  "design_size": size}, default=str))
+
+
+def _same_design(a: Mapping, b: Mapping) -> bool:
+    return all(a.get(k) == b.get(k) for k in ("scenario_sha256", "vary", "seed", "fixed"))
+
+
+def _designs(out_dir: Path | None, journal, design: dict, merge: bool) -> tuple[list[dict], int]:
+    """``(designs, index)``: the designs the folder's ``sweep.json`` records with this one, and this
+    one's number.  A folder holding runs of a different design is refused unless ``merge``."""
+    if out_dir is None or journal is None or not journal.rows:
+        return [design], 0
+    try:
+        known = json.loads((out_dir / "sweep.json").read_text())
+    except (OSError, ValueError):
+        return [design], 0                  # rows without a readable sweep.json (an older armcosim): resume
+    if not isinstance(known, dict):
+        return [design], 0
+    earlier = known.get("designs") if isinstance(known.get("designs"), list) else [
+        {k: known.get(k) for k in ("scenario_sha256", "vary", "seed", "fixed", "design_size")}]
+    for i, d in enumerate(earlier):
+        if isinstance(d, Mapping) and _same_design(d, design):
+            return [*earlier[:i], design, *earlier[i + 1:]], i
+    if not merge:
+        from ..outputs import OutputError
+        last = earlier[-1] if earlier and isinstance(earlier[-1], Mapping) else {}
+        what = ("the scenario file has changed since (its text hashes differently)"
+                if last.get("scenario_sha256") != design["scenario_sha256"] else
+                "its design differs (" + ", ".join(k for k in ("vary", "seed", "fixed")
+                                                   if last.get(k) != design[k]) + ")")
+        raise OutputError(out_dir, f"holds the runs of a different sweep: {what}; a sweep folder holds one design of "
+                                   f"one scenario text. Choose another --out for a new folder, give --overwrite to "
+                                   f"start this one afresh, or --merge (Python: merge=True) to add these runs to it")
+    return [*earlier, design], len(earlier)
 
 
 def _open_folder(out_dir: Path, table_path: Path, overwrite: bool):
@@ -640,8 +697,11 @@ def _open_folder(out_dir: Path, table_path: Path, overwrite: bool):
 
 def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, seed, workers, dask, stop, step,
                   algorithm, per_run_csv, retry_failed, progress, out_dir, table_path, journal, w0, flag, elements,
-                  metrics, *, units):
+                  metrics, designs=None, *, units):
     from ..signals import Interrupted
+
+    designs, this = designs or ([_design_of(sha, vary, seed, fixed, len(points))], 0)
+    merged = len(designs) > 1
 
     existing = list(journal.rows.values()) if journal is not None else []
     done = {r["key"]: r for r in existing if r.get("key")}
@@ -662,8 +722,15 @@ def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, se
         tasks.append({"index": i, "key": key, "scenario": str(scenario_path), "set": {**fixed_set, **p},
                       "stop": stop, "step": step, "algorithm": algorithm, "fmu_path": search,
                       "per_run_dir": str(out_dir / "runs" / f"{i:05d}-{key}") if per_run_csv else None,
-                      "quiet_logs": True, "metrics": metrics or None, "_values": _row_values(p, elements)})
+                      "quiet_logs": True, "metrics": metrics or None,
+                      "_values": {**({"design": this, "scenario_sha256": sha} if merged else {}),
+                                  **_row_values(p, elements)}})
     rows = {r["key"]: r for r in existing if r.get("key")}
+    if merged:      # the rows of the first design, from before the merge, say which they are
+        first = designs[0].get("scenario_sha256")
+        for k, r in rows.items():
+            if "design" not in r or r.get("design") in ("", None):
+                rows[k] = {**r, "design": 0, "scenario_sha256": first}
     varied = [c for n in varied_names(vary) for c in elements[n]]
     if out_dir is not None:
         atomic_write(out_dir / "sweep.json", json.dumps({
@@ -672,7 +739,8 @@ def _sweep_locked(points, scenario_path, search, sha, fixed, fixed_set, vary, se
             "seed": seed, "fixed": fixed, "design_size": len(points), "combination":
                 "full factorial of the grids x the random draws (draw i of every random variable is sample i)",
             "backend": _backend_name(workers, dask), "argv": sys.argv,
-            "units": units}, indent=2, default=str) + "\n")
+            "units": units, **({"designs": designs, "design": this} if merged else {})}, indent=2,
+            default=str) + "\n")
     last_write = [time.perf_counter()]
     ran = [0]
 
@@ -774,10 +842,21 @@ def _run_pool(tasks, n_workers: int, record, bar, flag) -> None:
     so only the run that kills its worker when alone is recorded as failed (a run that merely
     shared a broken pool is never blamed)."""
     import multiprocessing
+    import shutil
+    import tempfile
+
+    ctx = multiprocessing.get_context("spawn")
+    scratch = tempfile.mkdtemp(prefix="armcosim-sweep-workers-")     # the workers' TMPDIR, removed here
+    try:
+        _pool_batches(ctx, tasks, n_workers, record, bar, flag, scratch)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _pool_batches(ctx, tasks, n_workers: int, record, bar, flag, scratch: str) -> None:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    ctx = multiprocessing.get_context("spawn")
     pending = list(tasks)
     suspect: set[str] = set()
     while pending:
@@ -785,7 +864,7 @@ def _run_pool(tasks, n_workers: int, record, bar, flag) -> None:
         batch = [alone] if alone is not None else pending
         pending = [t for t in pending if t is not alone] if alone is not None else []
         pool = ProcessPoolExecutor(max_workers=min(n_workers, len(batch)), mp_context=ctx,
-                                   initializer=_pool_worker_init)
+                                   initializer=_pool_worker_init, initargs=(scratch,))
         try:
             futs = {pool.submit(run_one, _task_for_worker(t)): t for t in batch}
             remaining = set(futs)

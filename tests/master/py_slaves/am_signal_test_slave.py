@@ -1,7 +1,7 @@
 """A pythonfmu slave for the signal tests: sends its own process a signal from inside do_step.
 
-At the first step with ``t >= signal_at`` it calls ``os.kill(os.getpid(), signum)`` and keeps
-computing for ``busy_s`` seconds, so Python runs the signal handler while the slave's
+At the first step with ``t >= signal_at`` it calls ``os.kill(os.getpid(), signum)`` (``repeat``
+times) and keeps computing for ``busy_s`` seconds after each, so Python runs the signal handler while the slave's
 ``do_step`` is on the stack (exactly where a Ctrl-C from the terminal usually lands).
 """
 import os
@@ -20,6 +20,7 @@ class AmSignalTestSlave(Fmi2Slave):
         self.signum = 2
         self.busy_s = 0.05
         self.abort_at = 1e300
+        self.repeat = 1
         self.sent = False
         self.register_variable(Real("y", causality=Fmi2Causality.output))
         self.register_variable(Real("signal_at", causality=Fmi2Causality.parameter,
@@ -30,15 +31,18 @@ class AmSignalTestSlave(Fmi2Slave):
                                     variability=Fmi2Variability.tunable))
         self.register_variable(Real("abort_at", causality=Fmi2Causality.parameter,
                                     variability=Fmi2Variability.tunable))
+        self.register_variable(Integer("repeat", causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.tunable))
 
     def do_step(self, current_time, step_size):
         if current_time >= self.abort_at:
             os.abort()                        # an FMU that crashes the process (SIGABRT)
         if current_time >= self.signal_at and not self.sent:
             self.sent = True
-            os.kill(os.getpid(), int(self.signum))
-            t_end = time.monotonic() + self.busy_s
-            while time.monotonic() < t_end:   # Python code: the handler runs in here
-                pass
+            for _ in range(max(1, int(self.repeat))):     # repeat = 2: Ctrl-C twice inside one step
+                os.kill(os.getpid(), int(self.signum))
+                t_end = time.monotonic() + self.busy_s
+                while time.monotonic() < t_end:   # Python code: the handler runs in here
+                    pass
         self.y = current_time + step_size
         return True

@@ -102,8 +102,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     dask = args.dask_local if args.dask_local is not None else args.scheduler
     res = sweep(args.scenario, vary, out=args.out, seed=args.seed, workers=args.workers, dask=dask,
-                per_run_csv=args.per_run_csv, retry_failed=args.retry_failed, overwrite=args.overwrite, merge=args.merge,
-                progress=False if args.no_progress else None, **kw)
+                per_run_csv=args.per_run_csv, retry_failed=args.retry_failed, overwrite=args.overwrite,
+                merge=args.merge, progress=False if args.no_progress else None, **kw)
     for note in res.notes:
         print(f"armcosim sweep: note: {note}", file=sys.stderr)
     ok = len(res) - res.failed

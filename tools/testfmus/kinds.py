@@ -9,6 +9,10 @@ kind               FMI        type   what it tests
 ``alltypes3clock`` 3.0        CS     the same binary with a Clock input declared (unsupported)
 ``ball``           2.0        ME     bouncing ball: state event (h = 0) and time event (t_kick)
 ``ball3``          3.0        ME     the same ball in FMI 3.0
+``badball``        2.0        ME     the ball compiled with -DFAULTS: parameter ``fault`` makes the event
+                                     iteration never converge (1), der(v) NaN (2) or the derivatives
+                                     call fail (3) from ``t_fault`` on
+``badball3``       3.0        ME     the same in FMI 3.0
 ``stopper``        2.0        CS     fmi2Discard + fmi2Terminated at ``stop_time``; String ports
 =================  =========  =====  =========================================================
 
@@ -97,6 +101,10 @@ _BALL_PARAMS = [("g", 5, "9.81", "m/s2", "gravity"), ("e", 6, "0.7", "1", "coeff
                 ("h0", 7, "1", "m", "initial height"), ("v0", 8, "0", "m/s", "initial velocity"),
                 ("t_kick", 9, "1.2", "s", "time of the kick (time event)"),
                 ("dv_kick", 10, "3", "m/s", "velocity added by the kick")]
+#: the parameters of the faulty ball (ball.c compiled with -DFAULTS)
+_FAULT_PARAMS = [("fault", 14, "0", "1", "0 none, 1 event iteration never converges, 2 der(v) NaN, "
+                  "3 derivatives call fails (2, 3 from t_fault on)"),
+                 ("t_fault", 15, "0.5", "s", "time from which faults 2 and 3 act")]
 
 
 # the ball's units, log categories and default experiment, the same in 2.0 and 3.0
@@ -112,16 +120,22 @@ _BALL_HEAD = """  <UnitDefinitions>
 """
 
 
-def _ball2(name: str) -> str:
+def _ball2(name: str, *, faults: bool = False) -> str:
     params = "\n".join(
         f'    <ScalarVariable name="{n}" valueReference="{vr}" causality="parameter" variability="fixed" '
         f'initial="exact" description="{d}"><Real start="{s}" unit="{u}"/></ScalarVariable>'
         for n, vr, s, u, d in _BALL_PARAMS)
+    # (after the outputs, so the ModelStructure indices stay those of the ball)
+    extra = "".join(
+        f'\n    <ScalarVariable name="{n}" valueReference="{vr}" causality="parameter" variability="fixed" '
+        f'initial="exact" description="{d}"><Real start="{s}" unit="{u}"/></ScalarVariable>'
+        for n, vr, s, u, d in (_FAULT_PARAMS if faults else []))
+    guid, ident = ("d2", "BadBall") if faults else ("b2", "Ball")
     return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="{name}" guid="{{a1b2c3d4-0000-4000-8000-0000000000b2}}"
+<fmiModelDescription fmiVersion="2.0" modelName="{name}" guid="{{a1b2c3d4-0000-4000-8000-0000000000{guid}}}"
   description="bouncing ball (model exchange only): state event at h = 0, time event at t_kick" {_GEN}
   variableNamingConvention="structured" numberOfEventIndicators="1">
-  <ModelExchange modelIdentifier="Ball" canGetAndSetFMUstate="true"/>
+  <ModelExchange modelIdentifier="{ident}" canGetAndSetFMUstate="true"/>
 {_BALL_HEAD}  <ModelVariables>
     <ScalarVariable name="h" valueReference="1" causality="output" variability="continuous" initial="calculated" description="height"><Real unit="m"/></ScalarVariable>
     <ScalarVariable name="der(h)" valueReference="2" causality="local" variability="continuous" initial="calculated"><Real unit="m/s" derivative="1"/></ScalarVariable>
@@ -129,7 +143,7 @@ def _ball2(name: str) -> str:
     <ScalarVariable name="der(v)" valueReference="4" causality="local" variability="continuous" initial="calculated"><Real unit="m/s2" derivative="3"/></ScalarVariable>
 {params}
     <ScalarVariable name="bounces" valueReference="11" causality="output" variability="discrete" initial="calculated" description="number of bounces"><Integer/></ScalarVariable>
-    <ScalarVariable name="kicked" valueReference="12" causality="output" variability="discrete" initial="calculated" description="the kick happened"><Boolean/></ScalarVariable>
+    <ScalarVariable name="kicked" valueReference="12" causality="output" variability="discrete" initial="calculated" description="the kick happened"><Boolean/></ScalarVariable>{extra}
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -155,15 +169,16 @@ def _ball2(name: str) -> str:
 """
 
 
-def _ball3(name: str) -> str:
+def _ball3(name: str, *, faults: bool = False) -> str:
     params = "\n".join(
         f'    <Float64 name="{n}" valueReference="{vr}" causality="parameter" variability="fixed" start="{s}" '
-        f'unit="{u}" description="{d}"/>' for n, vr, s, u, d in _BALL_PARAMS)
+        f'unit="{u}" description="{d}"/>' for n, vr, s, u, d in _BALL_PARAMS + (_FAULT_PARAMS if faults else []))
+    guid, ident = ("d3", "BadBall3") if faults else ("b3", "Ball3")
     return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="{name}" instantiationToken="{{a1b2c3d4-0000-4000-8000-0000000000b3}}"
+<fmiModelDescription fmiVersion="3.0" modelName="{name}" instantiationToken="{{a1b2c3d4-0000-4000-8000-0000000000{guid}}}"
   description="bouncing ball (model exchange only, FMI 3.0): state event at h = 0, time event at t_kick" {_GEN}
   variableNamingConvention="structured">
-  <ModelExchange modelIdentifier="Ball3" canGetAndSetFMUState="true"/>
+  <ModelExchange modelIdentifier="{ident}" canGetAndSetFMUState="true"/>
 {_BALL_HEAD}  <ModelVariables>
     <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
     <Float64 name="h" valueReference="1" causality="output" variability="continuous" initial="calculated" unit="m" description="height"/>
@@ -234,6 +249,8 @@ KINDS = {
     "alltypes3clock": ("alltypes3.c", "AllTypes3", 3, (), lambda n: _alltypes3(n, clock=True), "AllTypes3Clock"),
     "ball": ("ball.c", "Ball", 2, (), _ball2, "Ball"),
     "ball3": ("ball.c", "Ball3", 3, ("FMI3",), _ball3, "Ball3"),
+    "badball": ("ball.c", "BadBall", 2, ("FAULTS",), lambda n: _ball2(n, faults=True), "BadBall"),
+    "badball3": ("ball.c", "BadBall3", 3, ("FMI3", "FAULTS"), lambda n: _ball3(n, faults=True), "BadBall3"),
     "stopper": ("stopper.c", "Stopper", 2, (), _stopper, "Stopper"),
 }
 

@@ -122,12 +122,14 @@ def _after_the_run(args, result, name: str, out: Path) -> int:
         md = result.metadata
         exp = md["experiment"]
         wall = md["wall_time_s"]
-        n = exp["n_steps"]
+        n_all = exp["n_steps"]
+        n = md.get("steps_taken", n_all)        # the steps that really ran (fewer after a request to stop)
         stopped = md.get("terminated")
         state = (f"ended at t = {stopped['time']:.9g} s: {stopped['component']} asked to terminate"
                  if stopped else "ok")
-        print(f"{name}: {state}, {n} steps of {exp['step']:g} s ({exp['algorithm']}) in {wall:.3g} s "
-              f"wall ({1e6 * wall / max(n, 1):.1f} µs/step; components {md['component_time_s']:.3g} s, "
+        steps = f"{n} steps" if n == n_all else f"{n} of {n_all} steps"
+        print(f"{name}: {state}, {steps} of {exp['step']:g} s ({exp['algorithm']}) in {wall:.3g} s "
+              f"wall ({f'{1e6 * wall / n:.1f} µs/step; ' if n else ''}components {md['component_time_s']:.3g} s, "
               f"master {md['master_time_s']:.3g} s)")
         names = _summary_names(result, md.get("metadata", {}))
         if names:

@@ -273,6 +273,7 @@ class Execution:
         c.fmu = fmu
         c.state = "instantiated"
         c.adapter = make_adapter(info, fmu)
+        c.adapter.stop_flag = self.stop      # read inside the solvers and event loops (a signal ends a long step)
         c.fn = dict(c.adapter.fn)
         c.cc = None
 
@@ -336,6 +337,14 @@ class Execution:
             c.log.logger.warning("%s returned warning at t = %g s: %s", call, t, c.log.last(2))
             return
         name = STATUS_NAMES[status] if 0 <= status < 6 else f"illegal status {status}"
+        failure = c.adapter.failure if c.adapter is not None else None
+        if failure is not None and status >= 2:
+            # model exchange: the FMI call that really failed (fmi2GetDerivatives, ...), or NaN
+            # derivatives, or a bound reached, at the time it happened: not the fmi2DoStep it ran in
+            c.adapter.failure = None
+            c.state = "fatal" if status == 4 else "failed"
+            raise StepError(self._message(c, failure.what, failure.time, hint=failure.hint), component=c.name,
+                            time=failure.time, status=name, variable=failure.variable)
         hint = ""
         if status == 2 and call.startswith("fmi2DoStep"):
             t_stop = self._terminated_at(c, t)
@@ -807,6 +816,7 @@ class Execution:
         if hard and isinstance(error, StepError):
             error, interrupted = None, True     # it landed inside a slave's step, which then reported failure
         wall = _time.perf_counter() - wall0
+        self._reached = self._what_ran(k, t_now, error, stopped, interrupted)
         if fast is not None and fast.used:
             self.stepping_loop = "compiled"
         elif fast is not None and self.stepping_loop_reason is None:
@@ -914,6 +924,22 @@ class Execution:
                 row = rows_at(k)
                 self._set_values(c, [(v, f(x)) for v, f, x in zip(variables, kinds, row.tolist())], t, ri.origin)
         return feed
+
+    def _what_ran(self, k: int, t_now: float, error, stopped, interrupted: bool) -> dict:
+        """``steps_taken`` (complete communication steps) and ``time_reached`` (s) of the run that ended.
+
+        ``k`` is the loop's count; after a failure in the compiled loop it may lag, so the last
+        recorded row (always a complete communication point) is taken when it is later."""
+        exp = self.system.experiment
+        if self._nrec:
+            k = max(k, int(round((self._rec[self._nrec - 1, 0] - exp.start) / exp.step)))
+        k = min(k, exp.n_steps)
+        t = exp.start + k * exp.step
+        if stopped is not None:
+            t = stopped.time
+        elif error is not None and getattr(error, "time", None) is not None:
+            t = max(t, float(error.time))
+        return {"steps_taken": k, "time_reached": t}
 
     def _final_row(self, t: float) -> None:
         """After a request to terminate: read every component's outputs and record the row at ``t``."""
@@ -1025,6 +1051,7 @@ class Execution:
             "master_time_s": max(0.0, wall - spent),
             "events_applied": self._events_applied,
             "terminated": getattr(self, "_terminated", None),
+            **getattr(self, "_reached", {"steps_taken": 0, "time_reached": exp.start}),
             "model_exchange": {c.name: {"method": c.adapter.method, "rtol": c.adapter.rtol, "atol": c.adapter.atol,
                                         "max_step": c.adapter.max_step, **c.adapter.stats}
                                for c in self._comps if c.adapter is not None and c.info.interface == "me"},

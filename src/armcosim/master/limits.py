@@ -11,7 +11,7 @@ import os
 
 from ..errors import ScenarioError
 
-__all__ = ["available_memory", "check_limits", "recording_bytes", "MEMORY_FRACTION"]
+__all__ = ["available_memory", "check_limits", "recording_bytes", "MAX_SOLVER_STEPS", "MEMORY_FRACTION"]
 
 #: A recording may use at most this fraction of the memory available when the run starts.
 MEMORY_FRACTION = 0.5
@@ -19,6 +19,9 @@ MEMORY_FRACTION = 0.5
 _BYTES_PER_VALUE = 16
 #: Largest step count for which ``start + k*step`` is exact in ``k`` (float64 integers).
 MAX_STEPS = 2 ** 53
+#: Most solver steps a model-exchange ``max_step`` may imply over the run: beyond it the run cannot
+#: finish in any useful time (a solver step costs microseconds to milliseconds: 1e9 steps are hours).
+MAX_SOLVER_STEPS = 1e9
 
 
 def available_memory() -> int | None:
@@ -64,6 +67,7 @@ def check_limits(system, *, memory: int | None = None) -> None:
     if span > 0 and h < 8 * math.ulp(span):
         problems.append(f"[experiment].step: {h:g} s is below the resolution of float64 time near t = {span:g} s "
                         f"({math.ulp(span):.3g} s): each t_k = start + k*step would be rounded by more than 1/8 of a step")
+    problems += _solver_limits(system)
     # columns: time, the exchanged outputs (each link's source) and the recorded variables
     exchanged = {lk.source for lk in system.links}
     n_cols = 1 + len(exchanged | set(system.columns))
@@ -77,3 +81,20 @@ def check_limits(system, *, memory: int | None = None) -> None:
             f"{sc.output.interval})")
     if problems:
         raise ScenarioError(str(sc.path), problems)
+
+
+def _solver_limits(system) -> list[str]:
+    """A model-exchange ``max_step`` that implies more than :data:`MAX_SOLVER_STEPS` steps."""
+    exp = system.experiment
+    span = exp.stop - exp.start
+    out = []
+    for info in system.components:
+        max_step = (info.solver or {}).get("max_step") if info.interface == "me" else None
+        if max_step is None or span <= 0:
+            continue
+        n = span / max_step
+        if n > MAX_SOLVER_STEPS:
+            out.append(f"[components.{info.name}.solver].max_step: {max_step:g} s over the {span:g} s of the run means "
+                       f"at least {n:.3g} solver steps, more than {MAX_SOLVER_STEPS:.0e}: the run would not finish; "
+                       f"use a max_step of at least {span / MAX_SOLVER_STEPS:.3g} s, or none (the solver chooses)")
+    return out

@@ -117,6 +117,8 @@ class ComponentInfo:
     #: reference, offset in the array, array size) (see :mod:`armcosim.master.fmi.kinds`).
     elements: Mapping[int, tuple[str, int, int, int]] = field(default_factory=dict)
     n_states: int = 0
+    #: Model exchange: the continuous states' names, in the order of the state vector.
+    state_names: tuple[str, ...] = ()
     n_event_indicators: int = 0
     needs_completed_integrator_step: bool = True
     can_get_set_state: bool = False
@@ -535,6 +537,8 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
         fmi_version="3.0" if v3 else "2.0", interface="me" if me else "cs",
         elements=MappingProxyType(elements),
         n_states=md.numberOfContinuousStates if me else 0,
+        state_names=tuple(d.variable.derivative.name if d.variable.derivative is not None else d.variable.name
+                          for d in md.derivatives) if me else (),
         n_event_indicators=(md.numberOfEventIndicators or 0) if me else 0,
         needs_completed_integrator_step=bool(getattr(kind, "needsCompletedIntegratorStep", True)) if me else False,
         can_get_set_state=bool(getattr(kind, "canGetAndSetFMUstate", False)),

@@ -43,7 +43,7 @@ _EXPERIMENT_KEYS = ("start", "stop", "step", "algorithm", "order")
 _COMPONENT_KEYS = ("fmu", "parameters", "step_multiple", "interface", "solver", "inputs")
 _INPUTS_KEYS = ("file", "interpolation")
 _INTERFACES = ("co-simulation", "model-exchange")
-_SOLVER_KEYS = ("method", "rtol", "atol", "max_step")
+_SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "max_event_iterations", "max_events_per_step")
 #: Integrators for model-exchange components (see armcosim.master.fmi.kinds).
 SOLVER_METHODS = ("cvode", "scipy-RK45", "scipy-DOP853", "scipy-Radau", "scipy-BDF", "scipy-LSODA")
 _CONNECTION_KEYS = ("from", "to")
@@ -480,6 +480,13 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
                             chk.add(f"{where}.solver.{key}", f"expected a float > 0, got {_show(x)}")
                         else:
                             solver[key] = float(x)
+                for key in ("max_event_iterations", "max_events_per_step"):
+                    if key in sraw:
+                        x = sraw[key]
+                        if isinstance(x, bool) or not isinstance(x, int) or x < 1:
+                            chk.add(f"{where}.solver.{key}", f"expected an integer >= 1, got {_show(x)}")
+                        else:
+                            solver[key] = x
                 if interface == "co-simulation":
                     chk.add(f"{where}.solver", "a solver is used only with interface = \"model-exchange\" "
                                                "(a co-simulation FMU steps itself)")

@@ -11,6 +11,12 @@
  *   0 time (FMI 3.0 only)  1 h  2 der(h)  3 v  4 der(v)  5 g  6 e  7 h0  8 v0  9 t_kick  10 dv_kick
  *   11 bounces  12 kicked  13 z (FMI 3.0: the event indicator variable, = h)
  * FMU state: get/set (a copy of the data).
+ *
+ * Compiled with -DFAULTS (BadBall, BadBall3): the same ball plus two parameters that make it misbehave,
+ * for the master's tests of broken model-exchange FMUs:
+ *   14 fault (0: none, 1: newDiscreteStatesNeeded stays true in every event update,
+ *             2: der(v) is NaN for t >= t_fault, 3: the derivatives call fails for t >= t_fault)
+ *   15 t_fault (0.5 s)
  */
 #include <math.h>
 #include <stdarg.h>
@@ -19,15 +25,23 @@
 #include <string.h>
 #ifdef FMI3
 #include "fmi3Functions.h"
+#ifdef FAULTS
+#define TOKEN "{a1b2c3d4-0000-4000-8000-0000000000d3}"
+#else
 #define TOKEN "{a1b2c3d4-0000-4000-8000-0000000000b3}"
+#endif
 #else
 #include "fmi2Functions.h"
+#ifdef FAULTS
+#define TOKEN "{a1b2c3d4-0000-4000-8000-0000000000d2}"
+#else
 #define TOKEN "{a1b2c3d4-0000-4000-8000-0000000000b2}"
+#endif
 #endif
 #include "fmi_test_stubs.h"
 
 typedef struct {
-    double time, h, v, g, e, h0, v0, t_kick, dv_kick;
+    double time, h, v, g, e, h0, v0, t_kick, dv_kick, fault, t_fault;
     int bounces, kicked, initialized;
 } Data;
 
@@ -59,6 +73,7 @@ static void say(Inst *s, int status, const char *fmt, ...) {
 static void defaults(Data *d) {
     memset(d, 0, sizeof *d);
     d->g = 9.81; d->e = 0.7; d->h0 = 1.0; d->v0 = 0.0; d->t_kick = 1.2; d->dv_kick = 3.0;
+    d->fault = 0.0; d->t_fault = 0.5;
 }
 
 static Inst *create(const char *name) {
@@ -99,6 +114,9 @@ static double real_of(Data *d, unsigned vr, int *ok) {
     case 5: return d->g; case 6: return d->e; case 7: return d->h0; case 8: return d->v0;
     case 9: return d->t_kick; case 10: return d->dv_kick;
     case 13: return d->initialized ? d->h : d->h0;  /* event indicator z = h (FMI 3.0) */
+#ifdef FAULTS
+    case 14: return d->fault; case 15: return d->t_fault;
+#endif
     }
     *ok = 0;
     return 0;
@@ -108,9 +126,20 @@ static int set_real(Data *d, unsigned vr, double x) {
     switch (vr) {
     case 5: d->g = x; return 1; case 6: d->e = x; return 1; case 7: d->h0 = x; return 1;
     case 8: d->v0 = x; return 1; case 9: d->t_kick = x; return 1; case 10: d->dv_kick = x; return 1;
+#ifdef FAULTS
+    case 14: d->fault = x; return 1; case 15: d->t_fault = x; return 1;
+#endif
     }
     return 0;
 }
+
+#ifdef FAULTS
+#define FAULTY(d, k) ((d)->fault == (k) && (d)->time >= (d)->t_fault)
+#define STUCK(d) ((d)->fault == 1)
+#else
+#define FAULTY(d, k) 0
+#define STUCK(d) 0
+#endif
 
 /* Continuous-time mode, the same in FMI 2.0 and 3.0: states x = (h, v), derivatives (v, -g),
  * event indicator z = h. P is the prefix (fmi2, fmi3); INSTANCE, REAL and DERIVATIVES the names
@@ -126,8 +155,10 @@ P##Status P##SetContinuousStates(P##INSTANCE c, const P##REAL x[], size_t n) { \
     ((Inst *)c)->d.h = x[0]; ((Inst *)c)->d.v = x[1]; return P##OK; \
 } \
 P##Status P##DERIVATIVES(P##INSTANCE c, P##REAL dx[], size_t n) { \
+    Data *d = &((Inst *)c)->d; \
     if (n != 2) return P##Error; \
-    dx[0] = ((Inst *)c)->d.v; dx[1] = -((Inst *)c)->d.g; return P##OK; \
+    if (FAULTY(d, 3)) { say((Inst *)c, 3, "derivatives unavailable at t = %.9g s (fault 3)", d->time); return P##Error; } \
+    dx[0] = d->v; dx[1] = FAULTY(d, 2) ? NAN : -d->g; return P##OK; \
 } \
 P##Status P##GetEventIndicators(P##INSTANCE c, P##REAL z[], size_t n) { \
     if (n != 1) return P##Error; \
@@ -217,7 +248,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *needUpdate, fmi
                                     fmi3Boolean *nominalsChanged, fmi3Boolean *valuesChanged,
                                     fmi3Boolean *nextDefined, fmi3Float64 *next) {
     double te = update((Inst *)c);
-    *needUpdate = fmi3False; *terminate = fmi3False; *nominalsChanged = fmi3False;
+    *needUpdate = STUCK(&((Inst *)c)->d) ? fmi3True : fmi3False; *terminate = fmi3False; *nominalsChanged = fmi3False;
     *valuesChanged = fmi3True;
     *nextDefined = te >= 0 ? fmi3True : fmi3False;
     *next = te;
@@ -286,7 +317,7 @@ FMI2_NO_SERIALIZATION_NO_DERIVATIVES
 fmi2Status fmi2EnterEventMode(fmi2Component c) { return fmi2OK; }
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *ei) {
     double te = update((Inst *)c);
-    ei->newDiscreteStatesNeeded = fmi2False;
+    ei->newDiscreteStatesNeeded = STUCK(&((Inst *)c)->d) ? fmi2True : fmi2False;
     ei->terminateSimulation = fmi2False;
     ei->nominalsOfContinuousStatesChanged = fmi2False;
     ei->valuesOfContinuousStatesChanged = fmi2True;

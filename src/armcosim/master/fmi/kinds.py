@@ -18,6 +18,19 @@ signatures:
     FMU's next event time), state events (sign changes of the event indicators) and step
     events (``completedIntegratorStep``), as :func:`fmpy.simulation.simulateME` does.
 
+A model-exchange integration is bounded (``[components.NAME.solver]``, docs/scenario-format.md):
+at most ``max_event_iterations`` discrete-state updates per event (default
+:data:`MAX_EVENT_ITERATIONS`), at most ``max_events_per_step`` events in one communication step
+(default :data:`MAX_EVENTS_PER_STEP`: Zeno behaviour stops the run), CVode's
+:data:`CVODE_MAX_STEPS` internal steps per interval, and 100 events in a row without time
+advancing.  Every solver callback and event loop reads the master's stop flag
+(:attr:`Adapter.stop_flag`, set by SIGINT/SIGTERM, :mod:`armcosim.signals`) and raises
+``KeyboardInterrupt`` outside the solver when it is set, so a signal ends even a run stuck
+inside one communication step.  A failure inside the integration is a :class:`SolverFailure`
+naming the FMI call that failed (``fmi2GetDerivatives``, ...) or the non-finite derivatives
+and their states; exceptions in CVode's callbacks are caught there, CVode is stopped (its
+callback returns -1) and the exception is raised again outside it.
+
 Both report a request to terminate (FMI 3.0 ``terminateSimulation``, ME
 ``terminateSimulation`` in an event update or completed step) as status 2 (discard) from
 ``fmi2DoStep`` with :attr:`Adapter.terminated_at` set; the master then ends the run cleanly.
@@ -36,7 +49,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Adapter", "Fmi3CoSimulation", "ModelExchange", "SOLVERS", "make_adapter"]
+__all__ = ["Adapter", "CVODE_MAX_STEPS", "Fmi3CoSimulation", "MAX_EVENTS_PER_STEP", "MAX_EVENT_ITERATIONS",
+           "ModelExchange", "SOLVERS", "SolverFailure", "make_adapter"]
 
 #: Solver names accepted in ``[components.X.solver] method``.
 SOLVERS = ("cvode", "scipy-RK45", "scipy-DOP853", "scipy-Radau", "scipy-BDF", "scipy-LSODA")
@@ -50,6 +64,41 @@ _F2_GET = {"Real": "getReal", "Integer": "getInteger", "Enumeration": "getIntege
            "String": "getString"}
 _F2_SET = {k: "s" + v[1:] for k, v in _F2_GET.items()}
 _FLOATS = ("Real", "Float64", "Float32")
+_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+#: Default bound on the discrete-state updates of one event (``max_event_iterations``).
+MAX_EVENT_ITERATIONS = 1000
+#: Default bound on the events of one communication step (``max_events_per_step``).
+MAX_EVENTS_PER_STEP = 1000
+#: CVode's internal steps per interval before it gives up (its ``mxstep``).
+CVODE_MAX_STEPS = 100000
+#: Right-hand sides with non-finite derivatives CVode may retry (with a smaller step) in one interval.
+NONFINITE_RETRIES = 50
+#: Events in a row without time advancing before the run stops.
+MAX_EVENTS_WITHOUT_PROGRESS = 100
+
+
+class SolverFailure(Exception):
+    """A model-exchange integration failed inside one communication step.
+
+    Parameters
+    ----------
+    what : str
+        What failed, as the start of the master's message (``"fmi2GetDerivatives returned
+        error"``, ``"NaN in the derivatives of v"``).
+    time : float
+        Simulation time (s) of the failing call.
+    status : int
+        FMI status for the master (3 error, 4 fatal).
+    variable : str or None
+        The state(s) concerned.
+    hint : str
+        What to do, or more of what happened.
+    """
+
+    def __init__(self, what: str, *, time: float, status: int = 3, variable: str | None = None, hint: str = ""):
+        super().__init__(what)
+        self.what, self.time, self.status, self.variable, self.hint = what, float(time), status, variable, hint
 
 
 def _status_of(exc: BaseException) -> int:
@@ -90,6 +139,15 @@ class Adapter:
             "fmi2ExitInitializationMode": self._exit_init, "fmi2DoStep": self._do_step,
         }
         self.last_error: str | None = None
+        #: A failure with more to say than a status (model exchange): read and cleared by the master.
+        self.failure: SolverFailure | None = None
+        #: The master's stop flag (``stop[0] != 0``: SIGINT/SIGTERM received), read inside long loops.
+        self.stop_flag: list = [0]
+
+    def check_stop(self) -> None:
+        """Raise ``KeyboardInterrupt`` when the master's stop flag is set."""
+        if self.stop_flag[0]:
+            raise KeyboardInterrupt
 
     # ---------------------------------------------------------------- typed access
     def get(self, typ: str, vrs: Sequence[int], n: int) -> list:
@@ -284,7 +342,8 @@ class ModelExchange(Adapter):
     ----------
     info : ComponentInfo
         ``info.solver`` holds ``method`` (one of :data:`SOLVERS`), ``rtol``, ``atol``
-        (absolute tolerance, scaled by the states' nominal values), ``max_step`` (s).
+        (absolute tolerance, scaled by the states' nominal values), ``max_step`` (s),
+        ``max_event_iterations`` and ``max_events_per_step`` (the bounds, module docstring).
     fmu : fmpy FMU2Model or FMU3Model (instantiated)
     """
 
@@ -295,9 +354,13 @@ class ModelExchange(Adapter):
         self.rtol = float(s.get("rtol", 1e-6))
         self.atol = s.get("atol")
         self.max_step = float(s.get("max_step", math.inf))
+        self.max_event_iterations = int(s.get("max_event_iterations", MAX_EVENT_ITERATIONS))
+        self.max_events_per_step = int(s.get("max_events_per_step", MAX_EVENTS_PER_STEP))
         self.tolerance = self.rtol
         self.nx = info.n_states
         self.nz = info.n_event_indicators
+        self.state_names = tuple(info.state_names) or tuple(f"x[{i + 1}]" for i in range(self.nx))
+        self.derivatives_call = "fmi3GetContinuousStateDerivatives" if self.v3 else "fmi2GetDerivatives"
         self.needs_completed = info.needs_completed_integrator_step
         self.time = 0.0
         self.next_event: float | None = None
@@ -309,6 +372,58 @@ class ModelExchange(Adapter):
         self.stats = {"events": 0, "state_events": 0, "time_events": 0, "step_events": 0, "resets": 0}
         self.event_times: list[tuple[float, str]] = []
         self._initialized = False
+        #: (time, indices, values) of the last non-finite derivatives seen in the current interval
+        self.nonfinite: tuple[float, list[int], list[float]] | None = None
+
+    # -------------------------------------------------------------- failures
+    def solver_name(self) -> str:
+        return "CVode" if self.method == "cvode" else f"scipy solve_ivp ({self.method.split('-', 1)[1]})"
+
+    def as_failure(self, e: BaseException, t: float) -> SolverFailure:
+        """``e`` (an fmpy ``FMICallException`` names its FMI function) as a :class:`SolverFailure` at ``t``."""
+        if isinstance(e, SolverFailure):
+            return e
+        fn = getattr(e, "function", None)
+        if fn:
+            st = _status_of(e)
+            return SolverFailure(f"{fn} returned {_STATUS[st] if st < len(_STATUS) else st}", time=t, status=st)
+        return SolverFailure(f"model exchange failed ({type(e).__name__}: {e})", time=t)
+
+    def check_derivatives(self, t: float, dx: Sequence[float]) -> bool:
+        """Whether the derivatives ``dx`` at ``t`` are finite; the last non-finite ones are noted."""
+        total = sum(dx)
+        if total == total and abs(total) != math.inf:
+            return True
+        bad = [i for i, x in enumerate(dx) if not math.isfinite(x)]
+        if not bad:                    # finite values whose sum overflowed
+            return True
+        if self.nonfinite is None:     # the first in the interval (later ones may follow from it)
+            self.nonfinite = (t, bad, [dx[i] for i in bad])
+        return False
+
+    def nonfinite_failure(self, why: str) -> SolverFailure:
+        """The failure "NaN in the derivatives of v" from :attr:`nonfinite` (the solver then gave up: ``why``)."""
+        t, bad, vals = self.nonfinite
+        kinds = sorted({"NaN" if x != x else "inf" for x in vals}, reverse=True)
+        names = ", ".join(self.state_names[i] if i < len(self.state_names) else f"x[{i + 1}]" for i in bad)
+        got = ", ".join(f"{self.state_names[i] if i < len(self.state_names) else i}' = {x!r}"
+                        for i, x in zip(bad, vals))
+        return SolverFailure(f"{' and '.join(kinds)} in the derivatives of {names}", time=t, variable=names,
+                             hint=f"{self.derivatives_call} returned {got}; {why}.")
+
+    def _fail_with(self, e: BaseException, t_from: float, t_to: float | None) -> int:
+        """Keep ``e`` as :attr:`failure` (with where the integration was) and return its status.
+
+        ``t_to`` None: in the initialisation (its event iteration)."""
+        f = self.as_failure(e, self.time)
+        reached = f", reached t = {self.time:.9g} s" if self.time > t_from else ""
+        where = (f"(In the initial event iteration of {self.info.name}, {self.info.fmu_path.name}.)" if t_to is None
+                 else f"(The master was integrating {self.info.name}, {self.info.fmu_path.name}, with "
+                      f"{self.solver_name()} from t = {t_from:.9g} s to {t_to:.9g} s{reached}.)")
+        f.hint = f"{f.hint} {where}".strip()
+        self.failure = f
+        self.last_error = None
+        return f.status
 
     # -------------------------------------------------------------- lifecycle
     def _exit_init(self, cc) -> int:
@@ -321,11 +436,11 @@ class ModelExchange(Adapter):
         except _Terminated:
             self.terminated_at = self.time
         except Exception as e:  # noqa: BLE001
-            return self._error(e)
+            return self._fail_with(e, self.t0, None)
         return 0
 
     def _event_iteration(self, *, initial: bool = False) -> None:
-        """Discrete-state update loop (FMI 2.0 newDiscreteStates, FMI 3.0 updateDiscreteStates)."""
+        """Discrete-state update loop (FMI 2.0 newDiscreteStates, FMI 3.0 updateDiscreteStates), bounded."""
         fmu = self.fmu
         if not initial:
             fmu.enterEventMode()
@@ -334,7 +449,18 @@ class ModelExchange(Adapter):
             self._discrete_pending = []
             self.write(list(ks), list(vals))
         again, terminate = True, False
+        n = 0
         while again and not terminate:
+            if n == self.max_event_iterations:
+                call, flag = (("fmi3UpdateDiscreteStates", "discreteStatesNeedUpdate") if self.v3 else
+                              ("fmi2NewDiscreteStates", "newDiscreteStatesNeeded"))
+                raise SolverFailure(
+                    f"the event iteration did not converge: {call} still returned {flag} = true after {n} "
+                    "iterations", time=self.time,
+                    hint=f"Raise [components.{self.info.name}.solver].max_event_iterations (now {n}) if the FMU "
+                         "needs more; otherwise the FMU's discrete equations have no fixed point at this time.")
+            self.check_stop()
+            n += 1
             if self.v3:
                 again, terminate, _, _, defined, t_next = fmu.updateDiscreteStates()
             else:
@@ -348,12 +474,11 @@ class ModelExchange(Adapter):
         fmu = self.fmu
         get_dx = fmu.getContinuousStateDerivatives if self.v3 else fmu.getDerivatives
         if self.method == "cvode":
-            from fmpy.sundials import CVodeSolver
-            self.solver = CVodeSolver(nx=self.nx, nz=self.nz, get_x=fmu.getContinuousStates,
-                                      set_x=fmu.setContinuousStates, get_dx=get_dx, get_z=fmu.getEventIndicators,
-                                      get_nominals=fmu.getNominalsOfContinuousStates, set_time=fmu.setTime,
-                                      input=_NoInput(), startTime=self.time, maxStep=self.max_step,
-                                      relativeTolerance=self.rtol, maxNumSteps=100000)
+            self.solver = _cvode_solver(self, nx=self.nx, nz=self.nz, get_x=fmu.getContinuousStates,
+                                        set_x=fmu.setContinuousStates, get_dx=get_dx, get_z=fmu.getEventIndicators,
+                                        get_nominals=fmu.getNominalsOfContinuousStates, set_time=fmu.setTime,
+                                        input=_NoInput(), startTime=self.time, maxStep=self.max_step,
+                                        relativeTolerance=self.rtol, maxNumSteps=CVODE_MAX_STEPS)
             if self.atol is not None and self.nx:
                 from fmpy.sundials import CVodeSVtolerances
                 self.solver.npabstol[:] = self.solver.npabstol / self.rtol * float(self.atol)
@@ -387,7 +512,8 @@ class ModelExchange(Adapter):
     def _do_step(self, cc, t, h, flag) -> int:
         if self.terminated_at is not None:
             return 2
-        t_end = float(t.value) + float(h.value)
+        t_from = float(t.value)
+        t_end = t_from + float(h.value)
         try:
             if self._discrete_pending:
                 self._event_iteration()
@@ -401,7 +527,7 @@ class ModelExchange(Adapter):
             self.terminated_at = self.time
             return 2
         except Exception as e:  # noqa: BLE001
-            return self._error(e)
+            return self._fail_with(e, t_from, t_end)
         return 0
 
     def get_state(self):
@@ -432,10 +558,25 @@ class ModelExchange(Adapter):
         if len(self.event_times) > 10000:
             del self.event_times[:5000]
 
+    def _zeno(self, t_from: float, t_end: float, n: int) -> SolverFailure:
+        """The failure for more than ``max_events_per_step`` events in one communication step."""
+        last = [t for t, _ in self.event_times[-10:]]
+        span = last[-1] - last[0] if len(last) > 1 else 0.0
+        return SolverFailure(
+            f"{n} events in one communication step (t = {t_from:.9g} to {t_end:.9g} s), the last {len(last)} of "
+            f"them within {span:.3g} s: events accumulate (Zeno behaviour, such as a bouncing ball coming to rest), "
+            "and the integration cannot pass that point", time=self.time,
+            hint=f"The run stops here rather than go on with a wrong state. Model the accumulation point in the FMU "
+                 f"(e.g. a resting state), or raise [components.{self.info.name}.solver].max_events_per_step "
+                 f"(now {self.max_events_per_step}) if the events are real.")
+
     def _integrate_to(self, t_end: float) -> None:
         fmu = self.fmu
         stuck = 0
+        events = 0
+        t_from = self.time
         while self.time < t_end and not _close(self.time, t_end):
+            self.check_stop()
             t_before = self.time
             t_next = t_end
             time_event = False
@@ -466,14 +607,96 @@ class ModelExchange(Adapter):
                 self._event_iteration()
                 self._note_event(kind)
                 self._reset()
+                events += 1
+                if events > self.max_events_per_step:
+                    raise self._zeno(t_from, t_end, events)
             stuck = stuck + 1 if self.time <= t_before else 0
-            if stuck > 100:
-                raise RuntimeError(f"model exchange: more than 100 events at t = {self.time:.9g} s without time "
-                                   "advancing (chattering or a Zeno point)")
+            if stuck > MAX_EVENTS_WITHOUT_PROGRESS:
+                raise SolverFailure(f"more than {MAX_EVENTS_WITHOUT_PROGRESS} events at t = {self.time:.9g} s "
+                                    "without time advancing (chattering or a Zeno point)", time=self.time)
 
 
 def _close(a: float, b: float) -> bool:
     return abs(a - b) <= 1e-12 * max(1.0, abs(a), abs(b))
+
+
+_CVODE_CLASS = None
+
+
+def _cvode_solver(me: ModelExchange, **kwargs):
+    """fmpy's :class:`~fmpy.sundials.CVodeSolver` with guarded callbacks (built once, on first use).
+
+    The right-hand side and root callbacks run inside CVode (C): an exception there would
+    only be printed by ctypes and CVode would go on with garbage.  Here each callback reads
+    the stop flag, checks the derivatives, and catches everything: it returns -1 (CVode
+    stops: unrecoverable) for an exception or a stop, 1 (recoverable: CVode retries with a
+    smaller step) for non-finite derivatives, -1 after :data:`NONFINITE_RETRIES` of those, and :meth:`step`
+    raises the kept exception outside CVode.  SUNDIALS' own printing to stderr is replaced by
+    the message in the error.
+    """
+    global _CVODE_CLASS
+    if _CVODE_CLASS is None:
+        from ctypes import c_int, c_void_p
+
+        from fmpy.sundials import CVodeSolver, NV_DATA_S
+        from fmpy.sundials.libraries import sundials_core, sundials_cvode
+        from fmpy.sundials.sundials_context import SUNContext_PushErrHandler
+
+        clear = sundials_core.SUNContext_ClearErrHandlers
+        clear.argtypes, clear.restype = [c_void_p], c_int
+        hnil = sundials_cvode.CVodeSetMaxHnilWarns
+        hnil.argtypes, hnil.restype = [c_void_p, c_int], c_int
+
+        class _GuardedCVode(CVodeSolver):
+            def __init__(self, me, **kw):
+                self.me = me
+                self.exc: BaseException | None = None
+                super().__init__(**kw)
+                clear(self.sunctx)                    # no printing to stderr: the error says it
+                SUNContext_PushErrHandler(self.sunctx, self.ehfun_, None)
+                hnil(self.cvode_mem, -1)              # no "t + h = t" warnings on stderr
+
+            def f(self, t, y, ydot, user_data):
+                try:
+                    self.me.check_stop()
+                    super().f(t, y, ydot, user_data)
+                    if not self.discrete and not self.me.check_derivatives(t, NV_DATA_S(ydot)[:self.nx]):
+                        self.retries += 1
+                        return 1 if self.retries <= NONFINITE_RETRIES else -1
+                except BaseException as e:  # noqa: BLE001 - nothing may escape into C
+                    if self.exc is None:
+                        self.exc = e if isinstance(e, KeyboardInterrupt) else self.me.as_failure(e, t)
+                    return -1
+                return 0
+
+            def g(self, t, y, gout, user_data):
+                try:
+                    self.me.check_stop()
+                    return super().g(t, y, gout, user_data)
+                except BaseException as e:  # noqa: BLE001
+                    if self.exc is None:
+                        self.exc = e if isinstance(e, KeyboardInterrupt) else self.me.as_failure(e, t)
+                    return -1
+
+            def step(self, t, tNext):
+                self.exc = None
+                self.retries = 0
+                self.me.nonfinite = None
+                try:
+                    return super().step(t, tNext)
+                except RuntimeError as e:
+                    if self.exc is not None:
+                        raise self.exc from None
+                    why = (self.error_info[3] if self.error_info else str(e)).strip().rstrip(".")
+                    if self.me.nonfinite is not None:
+                        raise self.me.nonfinite_failure(f"CVode gave up: {why}") from None
+                    raise SolverFailure(f"CVode failed: {why}", time=self.me.time,
+                                        hint=f"CVode stops after {CVODE_MAX_STEPS} internal steps in one interval "
+                                             "(mxstep): a max_step too small, a stiff model, or a discontinuity "
+                                             "without an event indicator?") from None
+
+        _CVODE_CLASS = _GuardedCVode
+    return _CVODE_CLASS(me, **kwargs)
 
 
 class _ScipySolver:
@@ -498,16 +721,27 @@ class _ScipySolver:
             fmu.setContinuousStates(yy.ctypes.data_as(POINTER(c_double)), self.nx)
 
     def _rhs(self, t, y):
-        self._set(t, y)
+        me = self.me
+        me.check_stop()
+        try:
+            self._set(t, y)
+            if self.nx:
+                get = me.fmu.getContinuousStateDerivatives if me.v3 else me.fmu.getDerivatives
+                get(self.dx.ctypes.data_as(POINTER(c_double)), self.nx)
+        except Exception as e:  # noqa: BLE001
+            raise me.as_failure(e, t) from None
         if self.nx:
-            get = self.me.fmu.getContinuousStateDerivatives if self.me.v3 else self.me.fmu.getDerivatives
-            get(self.dx.ctypes.data_as(POINTER(c_double)), self.nx)
+            me.check_derivatives(t, self.dx.tolist())
         return self.dx.copy()
 
     def _indicator(self, i: int):
         def g(t, y):
-            self._set(t, y)
-            self.me.fmu.getEventIndicators(self.z.ctypes.data_as(POINTER(c_double)), self.nz)
+            self.me.check_stop()
+            try:
+                self._set(t, y)
+                self.me.fmu.getEventIndicators(self.z.ctypes.data_as(POINTER(c_double)), self.nz)
+            except Exception as e:  # noqa: BLE001
+                raise self.me.as_failure(e, t) from None
             return float(self.z[i])
         g.terminal = True
         return g
@@ -515,6 +749,7 @@ class _ScipySolver:
     def step(self, t: float, t_next: float):
         from scipy.integrate import solve_ivp
         fmu = self.me.fmu
+        self.me.nonfinite = None
         if self.nx:
             fmu.getContinuousStates(self.x.ctypes.data_as(POINTER(c_double)), self.nx)
         y0 = self.x.copy()
@@ -536,7 +771,10 @@ class _ScipySolver:
         sol = solve_ivp(rhs, (t, t_next), y0, method=self.method, rtol=self.me.rtol, atol=atol,
                         max_step=self.me.max_step, events=events or None, dense_output=bool(events))
         if sol.status < 0:
-            raise RuntimeError(f"scipy solve_ivp ({self.method}) failed at t = {sol.t[-1]:.9g} s: {sol.message}")
+            why = f"scipy solve_ivp ({self.method}) failed at t = {sol.t[-1]:.9g} s: {sol.message.rstrip('.')}"
+            if self.me.nonfinite is not None:
+                raise self.me.nonfinite_failure(why)
+            raise SolverFailure(why, time=float(sol.t[-1]))
         t_end = float(sol.t[-1])
         y_end = sol.y[:, -1]
         state_event = sol.status == 1

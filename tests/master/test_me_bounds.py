@@ -241,3 +241,15 @@ parameters = { stop_time = 0.0 }
                                   name="f.toml"))
     md = ei.value.result.metadata
     assert md["steps_taken"] == 49 and md["time_reached"] == pytest.approx(0.5, abs=1e-12)
+    # a run that asked to terminate at 0.55 s, in the step from 0.5 s: 5 of 10 complete steps
+    done = _cli("run", str(write_scenario("""
+[experiment]
+stop = 1.0
+step = 0.1
+[components.s]
+fmu = "Stopper.fmu"
+parameters = { stop_time = 0.55 }
+""", name="t.toml")), "--out", str(tmp_path / "t"))
+    assert "ended at t = 0.55 s: s asked to terminate, 5 of 10 steps of 0.1 s" in done.stdout, done.stdout
+    meta = json.loads((tmp_path / "t" / "run.json").read_text())
+    assert meta["steps_taken"] == 5 and meta["time_reached"] == 0.55

@@ -33,6 +33,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import logging
+import math
 import platform as _platform
 import sys
 import time as _time
@@ -932,7 +933,8 @@ class Execution:
         recorded row (always a complete communication point) is taken when it is later."""
         exp = self.system.experiment
         if self._nrec:
-            k = max(k, int(round((self._rec[self._nrec - 1, 0] - exp.start) / exp.step)))
+            # (a terminated run's last row is at its last successful time, inside a step: not counted)
+            k = max(k, int(math.floor((self._rec[self._nrec - 1, 0] - exp.start) / exp.step + 1e-9)))
         k = min(k, exp.n_steps)
         t = exp.start + k * exp.step
         if stopped is not None:

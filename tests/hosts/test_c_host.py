@@ -124,3 +124,85 @@ def test_pythonfmu_library_is_kept_beside_the_loader(fmu_dir):
     assert {"binaries/linux64/TwoLinkArm.so", "binaries/linux64/libpythonfmu-export.so",
             "resources/armcosim_python.txt"} <= names
     assert shutil.which("gcc"), "gcc builds the loader"
+
+
+# ------------------------------------------------------------- who can steer the loader (issue 26)
+
+_PLANT = "import os\nos.close(os.open({marker!r}, os.O_CREAT | os.O_WRONLY, 0o600))\nraise ImportError('planted')\n"
+
+
+def _plant_numpy(folder: Path, marker: Path) -> Path:
+    """A ``numpy`` package in ``folder`` that leaves ``marker`` when imported (and fails)."""
+    (folder / "numpy").mkdir(parents=True)
+    (folder / "numpy" / "__init__.py").write_text(_PLANT.format(marker=str(marker)))
+    return folder
+
+
+def _record(plant: Plant) -> dict[str, str]:
+    text = (plant.dir / "resources" / "armcosim_python.txt").read_text()
+    return dict(line.split("=", 1) for line in text.splitlines() if "=" in line and not line.startswith("#"))
+
+
+def _write_record(plant: Plant, **fields: str) -> None:
+    (plant.dir / "resources" / "armcosim_python.txt").write_text("".join(f"{k}={v}\n" for k, v in fields.items()))
+
+
+def test_a_numpy_in_the_hosts_working_folder_never_runs(c_host, plants, tmp_path):
+    """The host runs in a folder holding a planted ``numpy/``. Before: the loader asked
+    ``'<exe>' -c QUERY`` through /bin/sh, ``-c`` put the working folder first on sys.path and
+    the planted numpy ran in the query and then in the host. Now the query runs ``-I``."""
+    py, c = plants
+    _break_record(py)
+    marker = tmp_path / "ran"
+    work = _plant_numpy(tmp_path / "work", marker)
+    cmd = [str(c_host), str(py.library), str(py.dir), py.guid, "1", "100", str(py.phi1), str(py.tau1), "0.5"]
+    proc = subprocess.run(cmd, env={"ARMCOSIM_FMU_PYTHON": sys.executable}, cwd=work, capture_output=True,
+                          text=True, timeout=300)
+    assert not marker.exists(), "the planted numpy ran"
+    assert abs(_value(proc) - _value(c.run(c_host, 1, 100, env={}))) <= 1e-12
+
+
+def test_a_quote_in_the_override_is_not_a_shell_command(c_host, plants, tmp_path):
+    py, _ = plants
+    _break_record(py)
+    marker = tmp_path / "injected"
+    proc = py.run(c_host, 1, 1, env={"PATH": "/nonexistent",
+                                      "ARMCOSIM_FMU_PYTHON": f"/nonexistent/python3'; echo x > '{marker}'; '"})
+    assert proc.returncode == 5 and not marker.exists(), (proc.stdout, proc.stderr)
+    assert "did not run" in proc.stdout
+
+
+def test_a_relative_override_is_refused(c_host, plants):
+    py, _ = plants
+    _break_record(py)
+    proc = py.run(c_host, 1, 1, env={"PATH": "/nonexistent", "ARMCOSIM_FMU_PYTHON": "python3"})
+    assert proc.returncode == 5 and "python3: not an absolute path; refused" in proc.stdout, proc.stdout
+
+
+@pytest.mark.parametrize("how", ["world-writable", "relative", "other user"])
+def test_a_recorded_path_others_can_change_is_not_trusted(how, c_host, plants, tmp_path):
+    """The record's ``path=`` names a folder another user could fill (the build venv under /tmp
+    on another machine, recreated by someone else): its planted numpy must not run, and the
+    one-line message says why the record was refused."""
+    import os
+    py, _ = plants
+    rec = _record(py)
+    marker = tmp_path / "ran"
+    evil = _plant_numpy(tmp_path / "evil", marker)
+    if how == "world-writable":
+        os.chmod(evil, 0o777)
+        path, why = str(evil), "can be written by other users (mode 777)"
+    elif how == "relative":
+        path, why = os.path.relpath(evil, py.dir), "not an absolute path"
+    else:
+        if os.geteuid() != 0:
+            pytest.skip("making a folder another user's needs root")
+        os.chown(evil, 65534, 65534)
+        path, why = str(evil), "belongs to another user (uid 65534)"
+    _write_record(py, libpython=rec["libpython"], home=rec["home"], path=path)
+    cmd = [str(c_host), str(py.library), str(py.dir), py.guid, "1", "1", str(py.phi1), str(py.tau1), "0.5"]
+    proc = subprocess.run(cmd, env={"PATH": "/nonexistent"}, cwd=py.dir, capture_output=True, text=True,
+                          timeout=300)
+    assert not marker.exists(), "the planted numpy ran"
+    assert proc.returncode == 5, (proc.returncode, proc.stdout, proc.stderr)
+    assert why in proc.stdout and "the build's Python" in proc.stdout, proc.stdout

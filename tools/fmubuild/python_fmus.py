@@ -216,10 +216,23 @@ def compile_loader(work: Path) -> bytes:
 
 
 def python_record() -> bytes:
-    """``resources/armcosim_python.txt``: this interpreter's libpython, prefix and packages."""
+    """``resources/armcosim_python.txt``: this interpreter's libpython, prefix and packages.
+
+    Kept (issue 26) because on the build machine it is the only way a host with an empty
+    environment (a C host, ``env -i ecos``) finds a Python with numpy: the system
+    ``python3`` often has none. The loader trusts it only where no other user can change it
+    (owned by root or the user, not writable by others), so on another machine a recreated
+    build folder is refused. It shows the build's folders to whoever has the FMU:
+    ``ARMCOSIM_FMU_RECORD_PYTHON=0`` at build time leaves the paths out (for FMUs you ship;
+    the loader then uses ``$ARMCOSIM_FMU_PYTHON`` or ``python3`` on PATH).
+    """
+    import os
     import subprocess
-    done = subprocess.run([sys.executable, "-c", _QUERY], capture_output=True, text=True)
-    lib, home, path = (done.stdout.splitlines() + ["", "", ""])[:3] if done.returncode == 0 else ("", "", "")
+    if os.environ.get("ARMCOSIM_FMU_RECORD_PYTHON", "").strip() == "0":
+        lib = home = path = ""
+    else:
+        done = subprocess.run([sys.executable, "-I", "-c", _QUERY], capture_output=True, text=True)
+        lib, home, path = (done.stdout.splitlines() + ["", "", ""])[:3] if done.returncode == 0 else ("", "", "")
     return ("# The Python 3 this FMU was built with: where the FMU's loader (binaries/linux64/<model>.so)\n"
             "# looks for an interpreter when the host has none, after $ARMCOSIM_FMU_PYTHON and before\n"
             "# python3 on PATH. Used only if the libpython exists and numpy is in one of the path folders.\n"

@@ -8,11 +8,15 @@
  *
  *   0. one already in the process (a Python host, or LD_PRELOAD from `armcosim host-env`)
  *      is used as it is;
- *   1. else $ARMCOSIM_FMU_PYTHON (a python3 executable) is asked for its libpython,
- *      prefix and site-packages;
+ *   1. else $ARMCOSIM_FMU_PYTHON (the absolute path of a python3 executable) is asked for its
+ *      libpython, prefix and site-packages: `exe -I -c QUERY`, run with fork/execv (no shell),
+ *      isolated (-I: neither the working folder nor PYTHON* variables reach its sys.path);
  *   2. else the Python recorded at build time (resources/armcosim_python.txt);
- *   3. else `python3` on PATH, asked the same way.
- * A candidate is used only if it has a shared libpython and imports numpy. Its libpython is
+ *   3. else `python3` in the absolute folders of PATH, asked the same way.
+ * A candidate is used only if it has a shared libpython and imports numpy, and only if its
+ * libpython, its home and each folder of its path are absolute and trusted (see trusted():
+ * owned by root or this user up to /, not writable by others); relative and working-folder
+ * entries are left out. Its libpython is
  * loaded RTLD_GLOBAL (so pythonfmu's library resolves its Py* symbols) and initialised with
  * PYTHONHOME and PYTHONPATH set for the duration of Py_InitializeEx(0) (no signal handlers:
  * the host keeps its own), then restored. When no candidate works, fmi2Instantiate logs one
@@ -26,12 +30,17 @@
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <limits.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "fmi2Functions.h"
 
@@ -118,29 +127,91 @@ static const char *own_directory(void) {
 }
 
 static void initialise(void);
+typedef struct Candidate Candidate;
+static int start_candidate(const Candidate *c, const char *label);
 
 /* ---- a Python candidate ---- */
-typedef struct {
+struct Candidate {
     char libpython[4096], home[4096], path[16384];
-} Candidate;
+};
 
 static int is_file(const char *p) { struct stat st; return p[0] && stat(p, &st) == 0 && S_ISREG(st.st_mode); }
 static int is_dir(const char *p) { struct stat st; return p[0] && stat(p, &st) == 0 && S_ISDIR(st.st_mode); }
 
 static void chomp(char *s) { size_t n = strlen(s); while (n && (s[n - 1] == '\n' || s[n - 1] == '\r')) s[--n] = '\0'; }
 
-/* numpy importable from one of the ':'-separated folders of ``path`` */
-static int path_has_numpy(const char *path) {
-    char buf[16384], probe[4200];
-    snprintf(buf, sizeof buf, "%s", path);
-    for (char *save = NULL, *d = strtok_r(buf, ":", &save); d; d = strtok_r(NULL, ":", &save)) {
-        snprintf(probe, sizeof probe, "%s/numpy/__init__.py", d);
-        if (is_file(probe)) return 1;
+/* ---- trust (issue 26) ----
+ * A file or folder the loader hands to the dynamic linker or to Python (libpython, PYTHONHOME,
+ * each PYTHONPATH folder) must be one no other local user can change: the canonical path
+ * (realpath: no symlink left to swap), it and every folder above it owned by root or by this
+ * user, no folder writable by group or others unless sticky (/tmp: then others cannot rename
+ * what is ours in it, and the next part down is checked to be ours), the leaf not writable by
+ * group or others. The canonical path is what is used afterwards, so what was checked is what
+ * is loaded. Why a path is refused goes into the one-line message. */
+static int trusted(const char *path, char *canon, size_t size, const char *label) {
+    char real[PATH_MAX];
+    if (path[0] != '/') { note("%s: %s is not an absolute path; refused", label, path[0] ? path : "(empty)"); return 0; }
+    if (!realpath(path, real)) { note("%s: no %s", label, path); return 0; }
+    uid_t me = geteuid();
+    char part[PATH_MAX];
+    snprintf(part, sizeof part, "%s", real);
+    for (int leaf = 1;; leaf = 0) {
+        struct stat st;
+        if (lstat(part, &st) != 0) { note("%s: cannot stat %s", label, part); return 0; }
+        if (st.st_uid != 0 && st.st_uid != me) {
+            note("%s: %s belongs to another user (uid %u); refused", label, part, (unsigned)st.st_uid);
+            return 0;
+        }
+        int sticky_folder = !leaf && S_ISDIR(st.st_mode) && (st.st_mode & S_ISVTX);
+        if ((st.st_mode & (S_IWGRP | S_IWOTH)) && !sticky_folder) {
+            note("%s: %s can be written by other users (mode %o); refused", label, part, (unsigned)(st.st_mode & 07777));
+            return 0;
+        }
+        char *slash = strrchr(part, '/');
+        if (!slash || part[1] == '\0') break;
+        if (slash == part) slash[1] = '\0'; else *slash = '\0';
     }
-    return 0;
+    if (canon) snprintf(canon, size, "%s", real);
+    return 1;
 }
 
-/* Ask the interpreter ``exe`` (run through /bin/sh) for its libpython, prefix and packages. */
+/* The ':'-separated absolute, trusted folders of ``in`` (canonical), working folder and relative
+ * entries dropped; 1 if numpy is importable from one of them. */
+static int trusted_path(const char *in, char *out, size_t size, const char *label) {
+    char buf[16384], cwd[PATH_MAX], canon[PATH_MAX], probe[PATH_MAX + 32];
+    int numpy = 0;
+    if (!getcwd(cwd, sizeof cwd)) cwd[0] = '\0';
+    snprintf(buf, sizeof buf, "%s", in);
+    out[0] = '\0';
+    for (char *save = NULL, *d = strtok_r(buf, ":", &save); d; d = strtok_r(NULL, ":", &save)) {
+        if (!is_dir(d) || !trusted(d, canon, sizeof canon, label)) continue;
+        if (cwd[0] && !strcmp(canon, cwd)) { note("%s: %s is the working folder; left out", label, canon); continue; }
+        size_t used = strlen(out);
+        if (used + strlen(canon) + 2 > size) break;
+        snprintf(out + used, size - used, "%s%s", used ? ":" : "", canon);
+        snprintf(probe, sizeof probe, "%s/numpy/__init__.py", canon);
+        if (is_file(probe)) numpy = 1;
+    }
+    return numpy;
+}
+
+/* Check a candidate's three answers and replace them by their canonical paths; 1 if usable. */
+static int trust_candidate(Candidate *c, const char *label) {
+    char lib[PATH_MAX], home[PATH_MAX], path[16384];
+    if (!c->libpython[0]) { note("%s: no shared libpython", label); return 0; }
+    if (!trusted(c->libpython, lib, sizeof lib, label) || !is_file(lib)) return 0;
+    if (!trusted(c->home, home, sizeof home, label) || !is_dir(home)) return 0;
+    if (!trusted_path(c->path, path, sizeof path, label)) { note("%s: no numpy in a trusted folder of %s", label, c->path); return 0; }
+    snprintf(c->libpython, sizeof c->libpython, "%s", lib);
+    snprintf(c->home, sizeof c->home, "%s", home);
+    snprintf(c->path, sizeof c->path, "%s", path);
+    return 1;
+}
+
+/* Ask the interpreter ``exe`` for its libpython, prefix and packages: ``exe -I -c QUERY`` run
+ * directly (fork and execv: no shell, the argv is not a command string), isolated (-I: no
+ * working folder or script folder on sys.path, no PYTHON* variables, no user site), its
+ * standard error discarded. */
 static const char QUERY[] =
     "import os, sys, sysconfig\n"
     "c = sysconfig.get_config_var\n"
@@ -153,26 +224,60 @@ static const char QUERY[] =
     "print(lib)\nprint(sys.base_prefix)\n"
     "print(':'.join(dict.fromkeys([home] + [p for p in sys.path if '-packages' in p and os.path.isdir(p)])))\n";
 
-static int query_interpreter(const char *exe, Candidate *c, const char *label) {
-    char cmd[8192];
-    /* the script goes through a quoted heredoc-free argument: it has no single quotes */
-    snprintf(cmd, sizeof cmd, "'%s' -c \"$ARMCOSIM_LOADER_QUERY\" 2>/dev/null", exe);
-    setenv("ARMCOSIM_LOADER_QUERY", QUERY, 1);
-    FILE *p = popen(cmd, "r");
-    int ok = 0;
-    if (p) {
-        ok = fgets(c->libpython, sizeof c->libpython, p) && fgets(c->home, sizeof c->home, p)
-             && fgets(c->path, sizeof c->path, p);
-        ok = (pclose(p) == 0) && ok;
+static int run_query(const char *exe, Candidate *c) {
+    int fds[2];
+    if (pipe(fds) != 0) return 0;
+    pid_t pid = fork();
+    if (pid < 0) { close(fds[0]); close(fds[1]); return 0; }
+    if (pid == 0) {
+        int null = open("/dev/null", O_RDWR);
+        dup2(fds[1], 1);
+        if (null >= 0) { dup2(null, 0); dup2(null, 2); }
+        close(fds[0]);
+        char *const argv[] = {(char *)exe, "-I", "-c", (char *)QUERY, NULL};
+        execv(exe, argv);
+        _exit(127);
     }
-    unsetenv("ARMCOSIM_LOADER_QUERY");
-    if (!ok) { note("%s %s: did not run", label, exe); return 0; }
-    chomp(c->libpython); chomp(c->home); chomp(c->path);
-    if (strcmp(c->libpython, "NONUMPY") == 0) { note("%s %s: has no numpy", label, exe); return 0; }
-    if (!is_file(c->libpython)) { note("%s %s: has no shared libpython", label, exe); return 0; }
-    return 1;
+    close(fds[1]);
+    FILE *p = fdopen(fds[0], "r");
+    int ok = p && fgets(c->libpython, sizeof c->libpython, p) && fgets(c->home, sizeof c->home, p)
+             && fgets(c->path, sizeof c->path, p);
+    if (p) fclose(p); else close(fds[0]);
+    int status = 0;
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
+    return ok && WIFEXITED(status) && WEXITSTATUS(status) == 0;
 }
 
+static int query_interpreter(const char *exe, Candidate *c, const char *label) {
+    if (exe[0] != '/') { note("%s %s: not an absolute path; refused", label, exe); return 0; }
+    c->libpython[0] = c->home[0] = c->path[0] = '\0';
+    if (!run_query(exe, c)) { note("%s %s: did not run", label, exe); return 0; }
+    chomp(c->libpython); chomp(c->home); chomp(c->path);
+    if (strcmp(c->libpython, "NONUMPY") == 0) { note("%s %s: has no numpy", label, exe); return 0; }
+    return trust_candidate(c, label);
+}
+
+/* ``python3`` in the absolute folders of $PATH (the default path when it is unset); empty and
+ * relative entries (the working folder) are skipped. */
+static int path_interpreter(Candidate *c) {
+    const char *env = getenv("PATH");
+    char buf[8192], exe[PATH_MAX + 16];
+    snprintf(buf, sizeof buf, "%s", env ? env : "/usr/local/bin:/usr/bin:/bin");
+    int tried = 0;
+    for (char *save = NULL, *d = strtok_r(buf, ":", &save); d; d = strtok_r(NULL, ":", &save)) {
+        if (d[0] != '/') continue;
+        snprintf(exe, sizeof exe, "%s/python3", d);
+        if (access(exe, X_OK) != 0) continue;
+        tried = 1;
+        if (query_interpreter(exe, c, "python3 on PATH") && start_candidate(c, "python3 on PATH")) return 1;
+    }
+    if (!tried) note("python3 on PATH: none in %s", env ? env : "(no PATH)");
+    return 0;
+}
+
+/* resources/armcosim_python.txt: the Python the FMU was built with. Trusted like the others:
+ * on another machine its folders may not exist, or may be another user's (a build venv under
+ * /tmp recreated by someone else), and then it is refused. */
 static int recorded_interpreter(const char *resources, Candidate *c) {
     char file[4200], line[16500];
     snprintf(file, sizeof file, "%s/%s", resources, PYTHON_RECORD);
@@ -186,10 +291,8 @@ static int recorded_interpreter(const char *resources, Candidate *c) {
         else if (!strncmp(line, "path=", 5)) snprintf(c->path, sizeof c->path, "%s", line + 5);
     }
     fclose(f);
-    if (!is_file(c->libpython)) { note("the build's Python: no %s", c->libpython[0] ? c->libpython : "libpython recorded"); return 0; }
-    if (!is_dir(c->home)) { note("the build's Python: no folder %s", c->home); return 0; }
-    if (!path_has_numpy(c->path)) { note("the build's Python: no numpy in %s", c->path); return 0; }
-    return 1;
+    if (!c->libpython[0]) { note("the build's Python: none recorded"); return 0; }
+    return trust_candidate(c, "the build's Python");
 }
 
 /* Load and initialise the candidate's libpython; 1 on success. */
@@ -267,7 +370,7 @@ static int ensure_python(const char *resources) {
         else
             note("$" OVERRIDE_VAR " not set");
         if (!ok) ok = recorded_interpreter(resources, &c) && start_candidate(&c, "the build's Python");
-        if (!ok) ok = query_interpreter("python3", &c, "python3 on PATH") && start_candidate(&c, "python3 on PATH");
+        if (!ok) ok = path_interpreter(&c);
         if (!ok) return 0;
     }
     if (main_ts) {

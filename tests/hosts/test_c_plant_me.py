@@ -45,3 +45,35 @@ def test_model_exchange_matches_the_co_simulation_interface(fmu_dir):
                       output_interval=1e-3, start_values=start, output=names)
     for n in names:
         assert me[n][-1] == pytest.approx(cs[n][-1], abs=1e-7), n
+
+
+@pytest.mark.parametrize("interface", ["co-simulation", "model-exchange"])
+def test_a_signal_table_drives_the_plant_as_events_do(fmu_dir, tmp_path, interface):
+    """Issue 27: a held signal table of the torques (CS and ME) gives bit for bit what the same changes
+    written as [[events]] give (the master's older, separately tested way of setting inputs)."""
+    import armcosim
+    times = [0.0, 0.05, 0.1, 0.15]
+    taus = [(1.0, -0.5), (-2.0, 0.25), (0.5, 1.5), (0.0, -1.0)]
+    (tmp_path / "tau.csv").write_text("time,tau[1] [N.m],tau[2] [N.m]\n"
+                                      + "".join(f"{t!r},{a!r},{b!r}\n" for t, (a, b) in zip(times, taus)))
+    head = f"""[experiment]
+stop = 0.2
+step = 0.01
+[components.plant]
+fmu = "{fmu_dir / 'TwoLinkArmC.fmu'}"
+interface = "{interface}"
+[output]
+variables = ["plant.phi", "plant.dphi"]
+"""
+    table = tmp_path / "table.toml"
+    table.write_text(head.replace(f'interface = "{interface}"',
+                                  f'interface = "{interface}"\ninputs = {{ file = "tau.csv", interpolation = "hold" }}'))
+    events = tmp_path / "events.toml"
+    events.write_text(head.replace("[output]", "parameters = { tau = [1.0, -0.5] }\n[output]") + "".join(
+        f'[[events]]\ntime = {t!r}\nset = {{ "plant.tau[1]" = {a!r}, "plant.tau[2]" = {b!r} }}\n'
+        for t, (a, b) in zip(times[1:], taus[1:])))
+    a = armcosim.run_scenario(table, progress=False)
+    b = armcosim.run_scenario(events, progress=False)
+    assert np.ptp(a["plant.phi[1]"]) > 1e-3          # the torques move the arm
+    for n in ("plant.phi[1]", "plant.phi[2]", "plant.dphi[1]", "plant.dphi[2]"):
+        assert a[n].tobytes() == b[n].tobytes(), n

@@ -173,7 +173,7 @@ def _with_inputs(args, kw: dict):
     if problems:
         raise ScenarioError(args.scenario, problems)
     if tables:
-        sc = with_inputs(sc, tables, interpolation=args.interpolation)
+        sc = with_inputs(sc, tables, interpolation=args.interpolation, check=False)   # run_scenario checks
     return sc, {}
 
 

@@ -910,6 +910,17 @@ class Execution:
 
         if c.adapter is None:
             cc, check = c.cc, self._check
+            if len(groups) == 1:             # the common case, in as few Python operations as it takes
+                fn, vr, n, buf, view, idx, label, names = groups[0]
+                whole = len(idx) == len(variables)
+
+                def feed(k: int, t: float) -> None:
+                    row = rows_at(k)
+                    view[:] = row if whole else row[idx]
+                    st = fn(cc, vr, n, buf)
+                    if st:
+                        check(st, c.index, label, t, names)
+                return feed
 
             def feed(k: int, t: float) -> None:
                 row = rows_at(k)

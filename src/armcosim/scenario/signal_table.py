@@ -68,12 +68,30 @@ class InputTable:
         return str(self.file) if self.file is not None else "the array given"
 
     def read(self) -> "SignalTable":
-        """The table, read and checked (:class:`ValueError` with one line per problem otherwise)."""
-        if self.file is not None:
-            names, values = _read_csv(self.file)
-        else:
+        """The table, read and checked (:class:`ValueError` with one line per problem otherwise).
+
+        A file is read once per process while its size and modification time stay the same (a scenario
+        is checked when loaded and again when run).
+        """
+        if self.file is None:
             names, values = _from_python(self.data)
-        return SignalTable.checked(names, values, where=self.label)
+            return SignalTable.checked(names, values, where=self.label)
+        try:
+            st = self.file.stat()
+            key = (str(self.file), st.st_size, st.st_mtime_ns)
+        except OSError:
+            key = None
+        hit = _CACHE.get(key) if key else None
+        if hit is None:
+            names, values = _read_csv(self.file)
+            hit = SignalTable.checked(names, values, where=self.label)
+            if key:
+                _CACHE.clear()           # one table kept: enough for load-then-run, never a growing cache
+                _CACHE[key] = hit
+        return hit
+
+
+_CACHE: dict[tuple, "SignalTable"] = {}
 
 
 @dataclass(frozen=True)
@@ -117,8 +135,9 @@ class SignalTable:
                                 "times that never decrease (a time given twice is a step)")
         if problems:
             raise ValueError("\n".join(problems))
-        return cls(time=np.ascontiguousarray(values[:, 0]), columns=tuple(cols), units=tuple(units),
-                   values=np.ascontiguousarray(values[:, 1:]))
+        time, vals = np.ascontiguousarray(values[:, 0]), np.ascontiguousarray(values[:, 1:])
+        time.flags.writeable = vals.flags.writeable = False        # shared by every run of the scenario
+        return cls(time=time, columns=tuple(cols), units=tuple(units), values=vals)
 
 
 def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:

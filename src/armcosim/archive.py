@@ -426,13 +426,16 @@ def remove_extraction_dir(path: str | os.PathLike) -> None:
     shutil.rmtree(path, ignore_errors=True)
 
 
-def extract_fmu(fmu_path: str | os.PathLike, dest: Path | None = None, *, limits: Limits | None = None) -> Path:
+def extract_fmu(fmu_path: str | os.PathLike, dest: Path | None = None, *, limits: Limits | None = None,
+                name: str | os.PathLike | None = None) -> Path:
     """Extract an FMU into ``dest`` (default: a new :func:`make_extraction_dir`).
 
     ``dest`` is created (it must not exist yet); on any failure it is removed again.
+    ``name``: the FMU as the user knows it, for messages (default ``fmu_path``).
     """
     from .outputs import os_reason
 
+    shown = fmu_path if name is None else name
     fresh = dest is None
     try:
         if fresh:
@@ -441,7 +444,7 @@ def extract_fmu(fmu_path: str | os.PathLike, dest: Path | None = None, *, limits
             dest = Path(dest)
             os.mkdir(dest, 0o700)
     except OSError as e:
-        raise ArchiveError(f"{fmu_path}: cannot extract the FMU: cannot create a folder in the temporary folder "
+        raise ArchiveError(f"{shown}: cannot extract the FMU: cannot create a folder in the temporary folder "
                            f"{tempfile.gettempdir()}: {os_reason(e)} (set TMPDIR to another folder)") from None
     try:
         with open_archive(fmu_path, what="FMU", limits=limits) as a:
@@ -452,7 +455,7 @@ def extract_fmu(fmu_path: str | os.PathLike, dest: Path | None = None, *, limits
         else:
             shutil.rmtree(dest, ignore_errors=True)
         if isinstance(e, OSError):
-            raise ArchiveError(f"{fmu_path}: cannot extract the FMU into the temporary folder {dest.parent}: "
+            raise ArchiveError(f"{shown}: cannot extract the FMU into the temporary folder {dest.parent}: "
                                f"{os_reason(e)} (free some space or set TMPDIR to another folder)") from None
         raise
     return dest

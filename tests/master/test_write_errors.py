@@ -41,6 +41,11 @@ def _chain(write_scenario, *, stop: float) -> Path:
                                    connections=[("src.y", "int.u"), ("int.y", "gain.u")]))
 
 
+def _said(stderr: str) -> list[str]:
+    """The lines of stderr besides warnings (the chain's unfed gain.bypass is warned about)."""
+    return [line for line in stderr.splitlines() if ": warning: " not in line]
+
+
 def _child(limit: int, args, tmp: Path) -> subprocess.CompletedProcess:
     tmp.mkdir(exist_ok=True)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), "TMPDIR": str(tmp)}
@@ -53,7 +58,7 @@ def test_file_size_limit_mid_run_finalises_run_json_as_failed(fmu_dir, write_sce
     out = tmp_path / "limited"
     done = _child(300_000, ["run", str(path), "--out", str(out), "--no-progress"], tmp_path / "tmp")
     assert done.returncode == 1, done.stderr
-    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr, done.stderr
+    assert len(_said(done.stderr)) == 1 and "Traceback" not in done.stderr, done.stderr
     assert "results.csv: cannot append to the file: the file would be larger than the file-size limit" in done.stderr
     meta = json.loads((out / "run.json").read_text())
     assert meta["status"] == "failed" and "file-size limit" in meta["error"]
@@ -73,7 +78,7 @@ def test_fmu_extraction_over_the_file_size_limit_is_one_line(fmu_dir, write_scen
     out = tmp_path / "efbig"
     done = _child(100_000, ["run", str(path), "--out", str(out), "--no-progress"], tmp_path / "tmp")
     assert done.returncode in (1, 2) and "Traceback" not in done.stderr, done.stderr
-    assert done.stderr.count("\n") == 1, done.stderr
+    assert len(_said(done.stderr)) == 1, done.stderr
     assert "AmSignalTestSlave.fmu: cannot extract the FMU" in done.stderr and "file-size limit" in done.stderr
     assert list((tmp_path / "tmp").iterdir()) == []
 
@@ -89,4 +94,4 @@ def test_a_name_over_255_bytes_is_one_line(fmu_dir, write_scenario, tmp_path, ca
         code = main(args)
         err = capsys.readouterr().err
         assert code == 2, (args[0], err)
-        assert err.count("\n") == 1 and "longer than the file system allows" in err, (args[0], err)
+        assert len(_said(err)) == 1 and "longer than the file system allows" in err, (args[0], err)

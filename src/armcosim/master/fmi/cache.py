@@ -36,9 +36,13 @@ def extract(fmu_path: Path, sha256: str) -> Path:
             if got != sha256:
                 raise ArchiveError(f"{fmu_path}: the FMU changed after it was checked (sha256 {got[:12]}..., "
                                    f"checked {sha256[:12]}...); refusing to load it")
-            dest = extract_fmu(copy, _EXTRACT_ROOT / sha256[:16])   # untrusted archive: checked names, caps
+            dest = extract_fmu(copy, _EXTRACT_ROOT / sha256[:16], name=fmu_path)   # untrusted: checked names, caps
         except FileRefused as e:
             raise ArchiveError(str(e)) from None
+        except OSError as e:            # the temporary folder is full, over the file-size limit ...
+            from ...outputs import os_reason
+            raise ArchiveError(f"{fmu_path}: cannot extract the FMU into the temporary folder {_EXTRACT_ROOT}: "
+                               f"{os_reason(e)} (free some space or set TMPDIR to another folder)") from None
         finally:
             copy.unlink(missing_ok=True)
         _EXTRACTED[sha256] = dest

@@ -108,20 +108,26 @@ def _zeno_time(t_before: float) -> float:
     return tk + 2 * state_at(tk)[1] / (G * (1 - E))
 
 
-def test_zeno_ball_stops_with_a_message_at_the_accumulation_point(kinds_dir, write_scenario):
-    """Old code: 10 424 state events in the step [4.18, 4.19] s, then exit 0 with the ball at -166 m at 10 s.
+@pytest.mark.parametrize("fmu", ["Ball.fmu", "Ball3.fmu"])
+@pytest.mark.parametrize("method,before,after", [("cvode", 1e-3, 0.0), ("scipy-DOP853", 1e-8, 1e-8)])
+def test_zeno_ball_stops_with_a_message_at_the_accumulation_point(kinds_dir, write_scenario, fmu, method,
+                                                                 before, after):
+    """Old code: 10 424 state events in the step [4.18, 4.19] s (CVode; scipy missed the second impact of a
+    step), then exit 0 with the ball at -166 m at 10 s.
 
-    With rtol = atol = 1e-10 the master follows the closed form to 2e-9 m / 1e-7 m/s up to 0.05 s before
-    t* (tolerance 1e-6, as in test_master_kinds), and stops within 1e-3 s before t* (measured 5e-5 s)."""
+    With rtol = atol = 1e-10 the master follows the closed form to 2e-9 m / 1e-7 m/s (CVode; scipy 1e-13)
+    up to 0.05 s before t* (tolerance 1e-6, as in test_master_kinds), and stops at t*: CVode within 1e-3 s
+    before it (measured 5.4e-5 s: its located impacts drift), scipy within 1e-8 s (measured 3e-11 s after,
+    as it steps just past each root)."""
     t_star = _zeno_time(4.0)
     assert 4.18 < t_star < 4.19
-    sc = _sc(write_scenario, fmu="Ball.fmu", stop=10.0, solver="rtol = 1e-10\natol = 1e-10")
+    sc = _sc(write_scenario, fmu=fmu, stop=10.0, method=method, solver="rtol = 1e-10\natol = 1e-10")
     with pytest.raises(StepError) as ei:
         armcosim.run_scenario(sc)
     e = ei.value
     assert "1001 events in one communication step (t = 4.18 to 4.19 s)" in str(e)
     assert "Zeno behaviour" in str(e) and "max_events_per_step (now 1000)" in str(e)
-    assert t_star - 1e-3 < e.time <= t_star
+    assert t_star - before < e.time <= t_star + after
     d = e.result.data
     assert e.result.partial and d["time"][-1] == pytest.approx(4.18, abs=1e-12)
     _, state_at = ball(t_star - 0.02)

@@ -734,7 +734,7 @@ class _ScipySolver:
             me.check_derivatives(t, self.dx.tolist())
         return self.dx.copy()
 
-    def _indicator(self, i: int):
+    def _indicator(self, i: int, direction: float = 0.0):
         def g(t, y):
             self.me.check_stop()
             try:
@@ -744,7 +744,18 @@ class _ScipySolver:
                 raise self.me.as_failure(e, t) from None
             return float(self.z[i])
         g.terminal = True
+        g.direction = direction
         return g
+
+    def _departure(self, t: float, y0: np.ndarray, t_next: float) -> np.ndarray:
+        """Signs the event indicators take just after ``t`` (an explicit Euler probe a tiny step ahead)."""
+        fmu = self.me.fmu
+        dt = 1e-9 * max(t_next - t, 1e-300)
+        yp = y0 + dt * self._rhs(t, y0) if self.nx else y0
+        self._set(t + dt, yp)
+        zp = np.zeros(self.nz)
+        fmu.getEventIndicators(zp.ctypes.data_as(POINTER(c_double)), self.nz)
+        return np.sign(zp)
 
     def step(self, t: float, t_next: float):
         from scipy.integrate import solve_ivp
@@ -755,13 +766,22 @@ class _ScipySolver:
         y0 = self.x.copy()
         atol = (self.me.atol if self.me.atol is not None else self.me.rtol) * self.nominal
         # an indicator that is (numerically) zero at the start of the interval has just been
-        # handled by an event; scipy would report it again at once, so it is left out of this
-        # interval (a crossing of it within the rest of this communication step is then missed)
+        # handled by an event; scipy would report it again at once (a sign change from 0), so it
+        # takes part with a direction only: the crossing back from the side it leaves zero to
+        # (found by a probe a tiny step ahead); one that stays zero there is left out. (Left
+        # out altogether, a bouncing ball's next impact in the same communication step was
+        # missed and the ball fell through the floor.)
         z0 = np.zeros(self.nz)
+        signs = np.zeros(self.nz)
         if self.nz:
             self._set(t, y0)
             fmu.getEventIndicators(z0.ctypes.data_as(POINTER(c_double)), self.nz)
-        events = [self._indicator(i) for i in range(self.nz) if abs(z0[i]) > 1e-12]
+            signs = np.where(np.abs(z0) > 1e-12, np.sign(z0), 0.0)
+            if not signs.all():
+                away = self._departure(t, y0, t_next)
+                signs = np.where(signs != 0, signs, away)
+        events = [self._indicator(i) if abs(z0[i]) > 1e-12 else self._indicator(i, -signs[i])
+                  for i in range(self.nz) if signs[i] != 0]
         if self.nx == 0:
             y0 = np.zeros(1)
             rhs = lambda t, y: np.zeros(1)  # noqa: E731
@@ -782,7 +802,6 @@ class _ScipySolver:
             # scipy's root may lie on either side of the crossing; the FMU's event update needs
             # the indicator's new sign (as CVode returns it), so step just past the root
             te = min(float(x[0]) for x in sol.t_events if len(x))
-            signs = np.sign(z0)
             dt = 1e-15 * max(1.0, abs(te))
             while True:  # (the dense output extrapolates the last step over these few ulps)
                 tc = min(te + dt, t_next)

@@ -35,13 +35,15 @@ from collections import Counter
 from dataclasses import dataclass
 
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
-from armcosim.errors import ScenarioError, StepError
-from armcosim.master import Execution, check_scenario
-from armcosim.master import fastloop
-from armcosim.master.observers import Observer
+pytest.importorskip("hypothesis", reason="the differential test needs hypothesis (pip install -e '.[test]')")
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from armcosim.errors import ScenarioError, StepError  # noqa: E402
+from armcosim.master import Execution, check_scenario  # noqa: E402
+from armcosim.master import fastloop  # noqa: E402
+from armcosim.master.observers import Observer  # noqa: E402
 
 pytestmark = [pytest.mark.integration,
               # the generated systems join unit-less outputs to inputs with units: said once per connection

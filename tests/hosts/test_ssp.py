@@ -55,7 +55,13 @@ def test_fmpy_reads_and_validates_the_export(exported, fmu_dir):
     doc = tomllib.loads(LAG.read_text())
     assert float(plant["phi0[2]"].value) == doc["components"]["plant"]["parameters"]["phi0"][1]
     assert plant["phi0[2]"].unit == "rad"
-    assert len(ssd.system.connections) == 2 * len(doc["connections"])   # vectors of 2, expanded
+    # signal connections: vectors of 2, expanded; a parameter connection (plant.m_b -> controller.p_true[2])
+    # is exported as the value it gives (the controller's parameter binding), not as a connection
+    signals = [c for c in doc["connections"] if ".p_true[" not in c["to"]]
+    assert len(signals) == len(doc["connections"]) - 2
+    assert len(ssd.system.connections) == 2 * len(signals)
+    ctrl = {p.name: p for p in comps["controller"].parameterBindings[0].parameterValues[0].parameters}
+    assert float(ctrl["p_true[2]"].value) == doc["components"]["plant"]["parameters"]["m_b"]
     kinds = {c.name: c.kind for c in comps["plant"].connectors}
     assert kinds["tau[1]"] == "input" and kinds["ddphi_lag[1]"] == "output" and kinds["m_a"] == "parameter"
     with zipfile.ZipFile(exported) as z:

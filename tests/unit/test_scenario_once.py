@@ -42,7 +42,7 @@ def test_setup_from_a_file_and_from_the_scenario_are_the_same(fmu_dir, scenarios
     assert (a.start, a.stop, a.step) == (0.0, 7.0, 0.001)
     # case 4a: m_b 2 -> 2 at 6.283 s (the events after the overridden stop are not applied, as
     # in the co-simulation); defaults the file does not set come from the modelDescription
-    assert a.events == [(6.283, "plant", "m_b", 2.0), (6.283, "controller", "p_true[2]", 2.0)]
+    assert a.events == [(6.283, "plant", "m_b", 2.0)]     # the controller follows by its parameter connection
     assert a.plant["fv[1]"] == 0.0 and a.controller["kp[1]"] == 225.0
     with pytest.raises(TypeError, match="scenario file"):
         reference.load_setup(armcosim.load_scenario(path, fmu_path=[fmu_dir]), stop=1.0)

@@ -21,7 +21,8 @@ def run(args) -> int:
     exp = sc.experiment
     mult = {c.name: c.step_multiple for c in system.components if c.step_multiple > 1}
     parts = [f"{len(system.components)} components ({', '.join(c.name for c in system.components)})",
-             f"{len(sc.connections)} connections ({len(system.links)} scalar)",
+             f"{len(sc.connections)} connections ({len(system.links) + len(system.string_links)} scalar"
+             + (f", {len(system.parameter_links)} parameter to parameter" if system.parameter_links else "") + ")",
              f"{exp.algorithm}, t = {exp.start:g} .. {exp.stop:g} s, step {exp.step:g} s ({exp.n_steps} steps)",
              f"{len(system.events)} event{'s' if len(system.events) != 1 else ''}",
              f"{len(system.columns)} recorded columns"]

@@ -1073,6 +1073,8 @@ class Execution:
             "error": message,
             "columns": ["time"] + self._column_names() + self._string_column_names(),
             "unfed_inputs": [u.as_dict() for u in sysm.unfed],
+            "parameter_connections": [{"from": ".".join(lk.source), "to": ".".join(lk.target)}
+                                      for lk in sysm.parameter_links],
             **_provenance.run_record(sysm),
         }
 

@@ -241,6 +241,9 @@ class System:
     _by_name: Mapping[str, ComponentInfo] = field(default_factory=dict, repr=False, compare=False)
     warnings: tuple[str, ...] = ()
     unfed: tuple[UnfedInput, ...] = ()
+    #: Connections from a parameter to a parameter: the target starts with the source's value
+    #: and every event that sets the source sets the target too (one truth, in the source).
+    parameter_links: tuple[Link, ...] = ()
 
     def component(self, name: str) -> ComponentInfo:
         """The component called ``name``."""
@@ -682,6 +685,94 @@ def _unfed_inputs(scenario: Scenario, infos: Mapping[str, ComponentInfo], fed: M
     return unfed
 
 
+def typed_start(v: VariableInfo) -> Value | None:
+    """The modelDescription start value of ``v`` as the Python value a scenario would give."""
+    text = v.start
+    if text is None:
+        return None
+    if v.type == "Boolean":
+        return str(text).strip().lower() in ("true", "1")
+    if v.type in ("Integer", "Enumeration"):
+        return int(text)
+    if v.type == "Real":
+        return float(text)
+    return str(text)
+
+
+def _parameter_links(conn, si: ComponentInfo, ti: ComponentInfo, srcs, tgts, bound, fed, add) -> list[Link]:
+    """Check a connection from parameters of ``si`` to parameters of ``ti`` (one truth: the
+    target takes the source's value); the links made, ``bound`` updated."""
+    sc, tc = si.name, ti.name
+    out = []
+    for s, t in zip(srcs, tgts):
+        vs, vt = si.variables[s], ti.variables[t]
+        if vt.causality != "parameter":
+            add(f"{conn.origin}.to", f"{tc}.{t} has causality '{vt.causality}'; a connection from a parameter "
+                                     f"({sc}.{s}) goes to a parameter, whose value it gives")
+            continue
+        if vs.type != vt.type:
+            add(conn.origin, f"type mismatch: {sc}.{s} is {_type_text(vs)}, {tc}.{t} is {_type_text(vt)}; expected "
+                             "the same type on both sides")
+            continue
+        if vs.unit and vt.unit and vs.unit != vt.unit:
+            add(conn.origin, f"unit mismatch: {sc}.{s} is in '{vs.unit}', {tc}.{t} expects '{vt.unit}'")
+            continue
+        key = (tc, t)
+        if key in bound or key in fed:
+            by = bound[key].origin if key in bound else fed[key]
+            add(conn.origin, f"{tc}.{t} already takes its value from {by}; one source only")
+            continue
+        lk = Link((sc, s), key, vs.type, conn.origin)
+        bound[key] = lk
+        out.append(lk)
+    return out
+
+
+def _bind_start_values(infos: dict[str, ComponentInfo], bindings: Sequence[Link], add) -> dict[str, ComponentInfo]:
+    """Each bound parameter starts with its source's value (the scenario's, else the FMU's
+    start); setting it in the scenario too would state the value twice: refused."""
+    extra: dict[str, list] = {}
+    for lk in bindings:
+        si, ti = infos[lk.source[0]], infos[lk.target[0]]
+        vs, vt = si.variables[lk.source[1]], ti.variables[lk.target[1]]
+        own = [origin for v, _, origin in ti.start_values if v.name == vt.name]
+        if own:
+            add(own[0], f"{ti.name}.{vt.name} takes its value from {si.name}.{vs.name} ({lk.origin}); set "
+                        f"{si.name}.{vs.name} instead (one value in one place)")
+            continue
+        given = [value for v, value, _ in si.start_values if v.name == vs.name]
+        value = given[0] if given else typed_start(vs)
+        if value is None:
+            add(lk.origin, f"{si.name}.{vs.name} has no value (no start value in {si.fmu_path.name}, none in the "
+                           f"scenario) to give to {ti.name}.{vt.name}")
+            continue
+        problem = check_value(vt, value)
+        if problem:
+            add(lk.origin, f"{ti.name}.{vt.name} cannot take the value of {si.name}.{vs.name}: {problem}")
+            continue
+        extra.setdefault(ti.name, []).append((vt, value, f"{lk.origin} (from {si.name}.{vs.name})"))
+    return {name: (replace(info, start_values=info.start_values + tuple(extra[name])) if name in extra else info)
+            for name, info in infos.items()}
+
+
+def _bound_event_settings(settings, bindings: Sequence[Link], infos, ev, add) -> list:
+    """An event that sets a bound parameter's source sets the parameter too (same value, same time)."""
+    out = []
+    for c, v, value in settings:
+        for lk in bindings:
+            if lk.source != (c, v.name):
+                continue
+            ti = infos[lk.target[0]]
+            vt = ti.variables[lk.target[1]]
+            if not (vt.causality == "parameter" and vt.variability == "tunable"):
+                add(ev.origin, f"{c}.{v.name} changes at t = {ev.time:g} s but {ti.name}.{vt.name}, which takes its "
+                               f"value ({lk.origin}), is not tunable (variability '{vt.variability}'): it could not "
+                               "follow")
+                continue
+            out.append((ti.name, vt, value))
+    return out
+
+
 # --------------------------------------------------------------------------- resolve
 
 
@@ -902,6 +993,8 @@ def resolve(scenario: Scenario) -> System:
     # ---- connections
     links: list[Link] = []
     fed: dict[tuple[str, str], str] = {}
+    bindings: list[Link] = []                   # parameter -> parameter: the target takes the source's value
+    bound: dict[tuple[str, str], Link] = {}
     warnings: list[str] = []
     undeclared: dict[str, list[str]] = {}
     for conn in scenario.connections:
@@ -927,11 +1020,14 @@ def resolve(scenario: Scenario) -> System:
                              f"has {len(tgts)} ({', '.join(tgts)}); expected the same number")
             continue
         unit_warned = False
+        if all(si.variables[s].causality == "parameter" for s in srcs):
+            bindings += _parameter_links(conn, si, ti, srcs, tgts, bound, fed, add)
+            continue
         for s, t in zip(srcs, tgts):
             vs, vt = si.variables[s], ti.variables[t]
             if vs.causality != "output":
-                add(f"{conn.origin}.from", f"{sc}.{s} has causality '{vs.causality}'; expected an output as a "
-                                           "connection source")
+                add(f"{conn.origin}.from", f"{sc}.{s} has causality '{vs.causality}'; expected an output (or a "
+                                           "parameter, to a parameter) as a connection source")
                 ok = False
             if vt.causality != "input":
                 add(f"{conn.origin}.to", f"{tc}.{t} has causality '{vt.causality}'; expected an input as a "
@@ -959,6 +1055,9 @@ def resolve(scenario: Scenario) -> System:
                 if s not in lst:
                     lst.append(s)
             key = (tc, t)
+            if key in bound:
+                add(conn.origin, f"{tc}.{t} takes its value from {bound[key].origin}; one source only")
+                continue
             if key in fed:
                 add(conn.origin, f"input {tc}.{t} is already fed by {fed[key]}; an input takes exactly one "
                                  "connection")
@@ -974,6 +1073,8 @@ def resolve(scenario: Scenario) -> System:
             if v.name == key[1]:
                 add(origin, f"{key[0]}.{key[1]} is fed by {by}, so a start value here would be overwritten; "
                             "remove one of them")
+
+    infos = _bind_start_values(infos, bindings, add)
 
     # ---- events
     events: list[tuple[int, float, tuple, str]] = []
@@ -998,6 +1099,11 @@ def resolve(scenario: Scenario) -> System:
                 add(s.origin, f"{s.component}.{v.name} is also set at t = {ev.time:g} s by {first}; two "
                               "events at one time on one variable would apply in file order: merge them")
                 continue
+            if (s.component, v.name) in bound:
+                lk = bound[(s.component, v.name)]
+                add(s.origin, f"{s.component}.{v.name} takes its value from {lk.source[0]}.{lk.source[1]} "
+                              f"({lk.origin}); set that instead (the event then changes both)")
+                continue
             tunable = v.causality == "parameter" and v.variability == "tunable"
             free_input = v.causality == "input" and (s.component, v.name) not in fed
             refusal = None
@@ -1008,6 +1114,7 @@ def resolve(scenario: Scenario) -> System:
                            "parameter or an input that no connection feeds")
             if accepted(s, v, refusal):
                 settings.append((s.component, v, s.value))
+        settings += _bound_event_settings(settings, bindings, infos, ev, add)
         events.append((ev.index, ev.time, tuple(settings), ev.origin))
 
     # ---- recorded columns
@@ -1072,7 +1179,7 @@ def resolve(scenario: Scenario) -> System:
                     columns=tuple(columns), string_links=string_links, string_columns=tuple(string_columns),
                     inputs=tuple(inputs),
                     _by_name=MappingProxyType({c.name: c for c in comps}), warnings=tuple(warnings),
-                    unfed=tuple(unfed))
+                    unfed=tuple(unfed), parameter_links=tuple(bindings))
     loop_problems = algorithm.check(system)
     if loop_problems:
         raise ScenarioError(str(scenario.path), [f"{fname}: {p}" for p in loop_problems])

@@ -57,7 +57,7 @@ def _units(run_dir: Path | None) -> dict:
 
 
 def _fotouhi(data, columns, out: Path, title: str, true_values: dict, *,
-             estimates_figure: int = 3, units: dict | None = None) -> list[Path]:
+             estimates_figure: int = 3, units: dict | None = None, ephi_note: str | None = None) -> list[Path]:
     """The paper's figures, neutral file names (``estimates.png`` ...), the paper's figure
     number in the title where the paper shows this case; a figure none of whose columns was
     recorded is not drawn."""
@@ -139,9 +139,12 @@ def _fotouhi(data, columns, out: Path, title: str, true_values: dict, *,
         made.append(save_figure(fig, out, "tip_path.png"))
 
     norms = [(c, lab) for c, lab in ((f("e_x"), "e_x = x' Omega x"), (f("e_Phi"), "e_Phi = Phi' Gamma^-1 Phi"))
-             if c is not None]
+             if c is not None and not (ephi_note and lab.startswith("e_Phi"))]
     if norms:
         fig, ax = plt.subplots(figsize=(7, 4))
+        if ephi_note:           # not the plant's truth: left out, and said so on the figure
+            ax.text(0.01, 0.01, f"e_Phi left out: {ephi_note}", transform=ax.transAxes, fontsize=6,
+                    va="bottom", wrap=True)
         for c, lab in norms:
             yv = data[c]
             floor = 1e-9 * max(float(np.max(yv)), 1e-300)   # e_x(0) = 0 when starting on the path
@@ -208,11 +211,30 @@ def _true_value_curves(run_dir: Path, columns) -> dict:
     return curves
 
 
+def _ephi_note(run_dir: Path | None, columns) -> str | None:
+    """Why the run's e_Phi is not measured against the plant's truth (``sweep_metrics.ephi_unavailable``),
+    from its run.json; None when it is, or for a run recorded before parameter connections."""
+    from .sweep_metrics import ephi_unavailable
+
+    col = next((c for c in columns if c.endswith(".e_Phi")), None)
+    if run_dir is None or col is None:
+        return None
+    try:
+        meta = json.loads(read_regular(Path(run_dir) / "run.json", "run.json"))
+        links = meta["parameter_connections"]
+        c = col[:-len(".e_Phi")]
+        params = meta["parameters"][c]
+        est = [k for k in range(1, 11) if params.get(f"estimate[{k}]") is True]
+        return ephi_unavailable(c, est, [lk["to"] for lk in links])
+    except (ArmCosimError, OSError, ValueError, TypeError, KeyError):
+        return None
+
+
 def fotouhi_figures(data, columns, out_dir: Path, title: str, run_dir: Path) -> list[Path]:
     """Write the paper's figures of a run; returns the PNG paths."""
     return _fotouhi(data, columns, out_dir, title, _true_value_curves(run_dir, columns),
                     estimates_figure=_scenario_metadata(run_dir).get("estimates_figure", 3),
-                    units=_units(run_dir))
+                    units=_units(run_dir), ephi_note=_ephi_note(run_dir, columns))
 
 
 FIGURES = (FigureSet("fotouhi1999", is_fotouhi, fotouhi_figures),)

@@ -97,6 +97,9 @@ class ClosedLoop:
                                       m_a=P["m_a"], m_b=P["m_b"], g=P["g"],
                                       fv1=P["fv[1]"], fv2=P["fv[2]"], fc1=P["fc[1]"], fc2=P["fc[2]"])
         self.p = tlrm.base_parameters(self.arm)
+        #: the true values of the linear parameters for e_Phi: the plant's (its parameters and
+        #: events), never the controller's p_true, so e_Phi here is an oracle of the one truth
+        self.truth = self.arm.linear_values()
         self.fr = tlrm.friction_of(self.arm)
         self.traj = (T["y0"], T["z0"], T["a"], T["b"], T["theta"], T["omega"], T["l1"], T["l2"],
                      int(T["elbow"]))
@@ -245,9 +248,8 @@ def _sample(grid, segments, setup, resets):
         out["phi_d"].append(q[:2]); out["tau"].append(tau); out["p_hat"].append(y[4:])
         out["e"].append(e[:2]); out["de"].append(e[2:])
         out["e_x"].append(gains.tracking_norm(e[:2], e[2:], loop.kp, loop.kv, loop.psi))
-        C = loop.s.controller
         out["e_Phi"].append(adaptive.estimation_norm(
-            [C[f"p_true[{i + 1}]"] for i in loop.est], list(y[4:]), [gm[i] for i in loop.est]))
+            [loop.truth[i] for i in loop.est], list(y[4:]), [gm[i] for i in loop.est]))
         out["tip"].append(kinematics.forward_kinematics(y[0], y[1], loop.arm.l1, loop.arm.l2))
         out["tip_d"].append(q[6:8])
     res = {k: np.asarray(v, dtype=float) for k, v in out.items()}

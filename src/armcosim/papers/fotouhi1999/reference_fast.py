@@ -49,7 +49,7 @@ class _Loop:
         self.gam_est = [base.gam[i] for i in self.est]
         self.gm_const = (None if self.alpha != 0.0 else
                          [adaptive.gamma_at(0.0, g0, r1, 0.0, gm) for g0, r1, gm in self.gam_est])
-        self.p_true = [s.controller[f"p_true[{i + 1}]"] for i in self.est]
+        self.p_true = [base.truth[i] for i in self.est]      # the plant's values (one truth)
 
     def rhs(self, t, y):
         x0, x1, x2, x3, *ps = y.tolist()

@@ -74,6 +74,24 @@ def _role(system, models: Sequence[str]):
     return None
 
 
+def ephi_unavailable(controller: str, estimated, bound_targets) -> str | None:
+    """Why the controller's e_Phi does not measure against the plant's truth, or None.
+
+    e_Phi (eq. 17) compares the estimates with ``p_true[k]``; the truth lives in the plant
+    (its parameters and events), which gives it to the controller by a connection from a
+    parameter to a parameter (``plant.m_b -> controller.p_true[2]``). An estimated slot
+    whose ``p_true`` no such connection sets holds a value of its own (the FMU's default or
+    one typed into the scenario), which the plant's ``--set``/events do not follow: e_Phi
+    is then unavailable (a foreign plant that has no such parameter, say).
+    """
+    bound = set(bound_targets)
+    missing = [f"{controller}.p_true[{k}]" for k in estimated if f"{controller}.p_true[{k}]" not in bound]
+    if not missing:
+        return None
+    return (f"{', '.join(missing)} not connected to the plant's parameters (e.g. plant.m_b -> "
+            f"{controller}.p_true[2]): e_Phi is not measured against the plant's truth")
+
+
 def recognizes(system) -> bool:
     """True if ``system`` has this paper's adaptive computed-torque controller."""
     return _role(system, CONTROLLERS) is not None
@@ -121,6 +139,9 @@ def sweep_metrics(result, system) -> dict[str, Any] | None:
     for v in ("e_x", "e_Phi"):
         if f"{c}.{v}" in names:
             out[f"final:{c}.{v}"] = float(data[f"{c}.{v}"][-1])
+    if f"final:{c}.e_Phi" in out and ephi_unavailable(
+            c, est, [".".join(lk.target) for lk in getattr(system, "parameter_links", ())]):
+        out[f"final:{c}.e_Phi"] = math.nan       # not the plant's truth: unavailable, not wrong
     for kind, label in (("settling_5pct", "settle5"), ("settling_2pct", "settle2")):
         for slot, values in s[kind].items():
             if len(values) == 1:

@@ -1026,8 +1026,8 @@ def resolve(scenario: Scenario) -> System:
         for s, t in zip(srcs, tgts):
             vs, vt = si.variables[s], ti.variables[t]
             if vs.causality != "output":
-                add(f"{conn.origin}.from", f"{sc}.{s} has causality '{vs.causality}'; expected an output (or a "
-                                           "parameter, to a parameter) as a connection source")
+                add(f"{conn.origin}.from", f"{sc}.{s} has causality '{vs.causality}'; expected an output as a "
+                                           "connection source")
                 ok = False
             if vt.causality != "input":
                 add(f"{conn.origin}.to", f"{tc}.{t} has causality '{vt.causality}'; expected an input as a "

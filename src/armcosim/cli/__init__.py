@@ -33,6 +33,7 @@ COMMANDS: list[tuple[str, str]] = [
     ("sweep", "armcosim.cli.sweep"),
     ("host-env", "armcosim.cli.host_env"),
     ("export-ssp", "armcosim.cli.export_ssp"),
+    ("crosscheck", "armcosim.cli.crosscheck"),
 ]
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -76,6 +77,7 @@ HELP: dict[str, str] = {
     "sweep": "run a scenario over a grid / random design, on a process pool or dask",
     "host-env": "print the environment a non-Python host needs for pythonfmu FMUs",
     "export-ssp": "write a scenario as an SSP 1.0 archive with its FMUs",
+    "crosscheck": "run FMUs in the FMI Cross-Check layout and judge them with fmpy's rule",
     "analyze": "linear analysis: gains, SPR/KYP, Appendix-1 Gamma, SPR map",
 }
 

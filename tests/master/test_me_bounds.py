@@ -208,6 +208,20 @@ def test_failing_derivatives_call_is_named_without_a_traceback(kinds_dir, write_
     assert ei.value.time >= 0.5 and ei.value.status == "error"
 
 
+INDICATORS = {"BadBall.fmu": "fmi2GetEventIndicators", "BadBall3.fmu": "fmi3GetEventIndicators"}
+
+
+@pytest.mark.parametrize("method", ["cvode", "scipy-RK45"])
+@pytest.mark.parametrize("fmu", sorted(INDICATORS))
+def test_failing_event_indicators_call_is_named(kinds_dir, write_scenario, tmp_path, fmu, method):
+    """The root function of CVode (C calls Python) fails: named, no traceback, CVode stopped."""
+    sc = _sc(write_scenario, fmu=fmu, params="parameters = { fault = 4 }", method=method)
+    done = _cli("run", str(sc), "--out", str(tmp_path / "r"))
+    assert done.returncode == 1 and "Traceback" not in done.stderr and "[ERROR]" not in done.stderr, done.stderr
+    assert f"ball: {INDICATORS[fmu]} returned error at t = " in done.stderr and "DoStep" not in done.stderr
+    assert "event indicators unavailable" in done.stderr
+
+
 @pytest.mark.parametrize("method", ["cvode", "scipy-RK45", "scipy-Radau"])
 @pytest.mark.parametrize("fmu", sorted(DERIVATIVES))
 def test_nan_derivatives_are_named_with_the_state(kinds_dir, write_scenario, fmu, method):

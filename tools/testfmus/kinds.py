@@ -10,8 +10,8 @@ kind               FMI        type   what it tests
 ``ball``           2.0        ME     bouncing ball: state event (h = 0) and time event (t_kick)
 ``ball3``          3.0        ME     the same ball in FMI 3.0
 ``badball``        2.0        ME     the ball compiled with -DFAULTS: parameter ``fault`` makes the event
-                                     iteration never converge (1), der(v) NaN (2) or the derivatives
-                                     call fail (3) from ``t_fault`` on
+                                     iteration never converge (1), der(v) NaN (2), the derivatives
+                                     call (3) or the event indicators call (4) fail from ``t_fault`` on
 ``badball3``       3.0        ME     the same in FMI 3.0
 ``stopper``        2.0        CS     fmi2Discard + fmi2Terminated at ``stop_time``; String ports
 =================  =========  =====  =========================================================
@@ -103,8 +103,8 @@ _BALL_PARAMS = [("g", 5, "9.81", "m/s2", "gravity"), ("e", 6, "0.7", "1", "coeff
                 ("dv_kick", 10, "3", "m/s", "velocity added by the kick")]
 #: the parameters of the faulty ball (ball.c compiled with -DFAULTS)
 _FAULT_PARAMS = [("fault", 14, "0", "1", "0 none, 1 event iteration never converges, 2 der(v) NaN, "
-                  "3 derivatives call fails (2, 3 from t_fault on)"),
-                 ("t_fault", 15, "0.5", "s", "time from which faults 2 and 3 act")]
+                  "3 derivatives call fails, 4 event indicators call fails (2-4 from t_fault on)"),
+                 ("t_fault", 15, "0.5", "s", "time from which faults 2-4 act")]
 
 
 # the ball's units, log categories and default experiment, the same in 2.0 and 3.0

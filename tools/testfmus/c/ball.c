@@ -15,7 +15,8 @@
  * Compiled with -DFAULTS (BadBall, BadBall3): the same ball plus two parameters that make it misbehave,
  * for the master's tests of broken model-exchange FMUs:
  *   14 fault (0: none, 1: newDiscreteStatesNeeded stays true in every event update,
- *             2: der(v) is NaN for t >= t_fault, 3: the derivatives call fails for t >= t_fault)
+ *             2: der(v) is NaN for t >= t_fault, 3: the derivatives call fails for t >= t_fault,
+ *             4: the event indicators call fails for t >= t_fault)
  *   15 t_fault (0.5 s)
  */
 #include <math.h>
@@ -162,6 +163,10 @@ P##Status P##DERIVATIVES(P##INSTANCE c, P##REAL dx[], size_t n) { \
 } \
 P##Status P##GetEventIndicators(P##INSTANCE c, P##REAL z[], size_t n) { \
     if (n != 1) return P##Error; \
+    if (FAULTY(&((Inst *)c)->d, 4)) { \
+        say((Inst *)c, 3, "event indicators unavailable at t = %.9g s (fault 4)", ((Inst *)c)->d.time); \
+        return P##Error; \
+    } \
     z[0] = ((Inst *)c)->d.h; return P##OK; \
 } \
 P##Status P##GetContinuousStates(P##INSTANCE c, P##REAL x[], size_t n) { \

@@ -321,6 +321,13 @@ class SafeArchive:
         except (zipfile.BadZipFile, zipfile.LargeZipFile, NotImplementedError, EOFError, OSError) as e:
             raise ArchiveError(f"{self.path}: entry {name!r} of the {self.what} cannot be read: {e}") from None
 
+    def text_chunks(self, name: str):
+        """The bytes of a text entry in chunks (at most ``max_text_bytes`` in all), never whole in memory."""
+        limit = self.limits.max_text_bytes
+        return self._stream(name, limit, lambda n: f"{self.path}: {name} in the {self.what} is larger than the "
+                                                   f"limit of {_size(limit)} for a text file; refused (set "
+                                                   "ARMCOSIM_MAX_TEXT_BYTES to allow more)")
+
     def read_text(self, name: str) -> bytes:
         """The bytes of a text entry (XML, SSV), at most ``max_text_bytes``."""
         if name not in self.names:
@@ -496,9 +503,7 @@ def check_fmu(fmu_path: str | os.PathLike, *, limits: Limits | None = None) -> l
                                f"limit of {_size(a.limits.max_text_bytes)} for a text file; refused "
                                "(set ARMCOSIM_MAX_TEXT_BYTES to allow more)")
         if md is not None:
-            count_elements(a._stream("modelDescription.xml", a.limits.max_text_bytes,
-                                     lambda n: f"{a.path}: modelDescription.xml in the FMU inflates to more than "
-                                               f"the limit of {_size(a.limits.max_text_bytes)} for a text file"),
+            count_elements(a.text_chunks("modelDescription.xml"),
                            a.limits.max_elements, f"{a.path}: modelDescription.xml in the FMU")
         return list(a.names)
 

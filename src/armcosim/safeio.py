@@ -185,7 +185,8 @@ def unsafe_location(path: str | os.PathLike) -> str | None:
 
 def private_dir(path: str | os.PathLike, what: str = "folder") -> Path:
     """The folder ``path``, made (mode 0700, parents as needed) if missing, checked if present:
-    a real folder (not a symlink) owned by this user with no access for group or others.
+    a real folder (not a symlink) owned by this user that neither group nor others can write
+    (one they can only read, made by an older armcosim, is set to 0700).
 
     Raises :class:`FileRefused` when it exists and is not private (another user made it, or
     a umask of 000 did): then nothing armcosim writes or loads goes there.
@@ -204,9 +205,12 @@ def private_dir(path: str | os.PathLike, what: str = "folder") -> Path:
     if os.name == "posix":
         if st.st_uid != os.geteuid():
             raise FileRefused(f"{path}: the {what} belongs to another user (uid {st.st_uid}); refusing to use it")
-        if st.st_mode & 0o077:
-            raise FileRefused(f"{path}: the {what} is open to other users (mode {stat.S_IMODE(st.st_mode):o}); "
-                              "expected mode 0700 (remove it, or chmod 700 it if it is yours)")
+        if st.st_mode & 0o022:
+            raise FileRefused(f"{path}: the {what} is open to other users (mode {stat.S_IMODE(st.st_mode):o}): "
+                              "anyone could have put files in it; refusing to use it (remove it, it is remade "
+                              "with mode 0700)")
+        if st.st_mode & 0o077:        # ours, and no one else could write: only readable by others
+            os.chmod(path, 0o700)
     return path
 
 

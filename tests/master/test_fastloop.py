@@ -236,7 +236,7 @@ def test_no_compiler_falls_back_and_the_cache_is_keyed_by_the_source(fmu_dir, wr
     monkeypatch.setenv("ARMCOSIM_FASTLOOP_CACHE", str(cache))
     f, _ = _run(path, True, monkeypatch)
     assert f.metadata["stepping_loop"] == "compiled" and _same(f, r)
-    libs = sorted(os.listdir(cache))
+    libs = sorted(n for n in os.listdir(cache) if n.endswith(".so"))
     assert len(libs) == 1 and libs[0].startswith("fastloop-") and libs[0].endswith(".so"), libs
 
 

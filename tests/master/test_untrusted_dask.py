@@ -85,6 +85,32 @@ def test_local_cluster_is_loopback_only_and_closed_afterwards():
     assert set(listening()) <= before
 
 
+def test_dask_scratch_is_private_even_when_another_user_made_the_shared_one(tmp_path, fmu_dir, monkeypatch):
+    """Another user made ``$TMPDIR/dask-scratch-space`` first, open to all, with a lock-file
+    name linked to a victim file. Before: dask used it and truncated the victim to 0 bytes.
+    Now the workers' scratch space is a new 0700 folder of the sweep's own: the planted
+    folder is never entered and the victim keeps its content."""
+    import os
+    for n in ("CSource.fmu", "CGain.fmu"):
+        (tmp_path / n).write_bytes((fmu_dir / n).read_bytes())
+    (tmp_path / "s.toml").write_text(SCENARIO)
+    tmp = tmp_path / "tmp"
+    planted = tmp / "dask-scratch-space"
+    planted.mkdir(parents=True)
+    os.chmod(planted, 0o1777)
+    victim = tmp_path / "victim"
+    victim.write_text("keep me")
+    for i in range(8):
+        (planted / f"worker-{i}.dirlock").symlink_to(victim)
+    (planted / "global.lock").symlink_to(victim)
+    monkeypatch.setenv("TMPDIR", str(tmp))
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
+    res = sw.sweep(tmp_path / "s.toml", {"g.k": "1:2:1"}, out=tmp_path / "out", dask=2, progress=False)
+    assert (res.ran, res.failed) == (2, 0)
+    assert victim.read_text() == "keep me"
+    assert sorted(p.name for p in planted.iterdir()) == ["global.lock"] + [f"worker-{i}.dirlock" for i in range(8)]
+
+
 def test_dask_sweep_leaves_no_port_and_no_extraction(tmp_path, fmu_dir, monkeypatch):
     for n in ("CSource.fmu", "CGain.fmu"):
         (tmp_path / n).write_bytes((fmu_dir / n).read_bytes())
@@ -104,6 +130,5 @@ def test_dask_sweep_leaves_no_port_and_no_extraction(tmp_path, fmu_dir, monkeypa
     # of the SSP until it exits (tested with SIGTERM in test_untrusted_archives)
     ours = [p.name for p in tmp.iterdir() if p.name.startswith("armcosim")]
     assert len(ours) == 1 and ours[0].startswith("armcosim-ssp-"), ours
-    # dask's own scratch folder stays (distributed's choice), with no file left in it
-    files = [p for p in tmp.rglob("*") if p.is_file() and "dask-scratch-space" in p.parts]
-    assert not [f for f in files if not f.name.endswith(".lock")], files
+    # dask's scratch folder was a private one of this sweep's (issue 26), removed with the cluster
+    assert not (tmp / "dask-scratch-space").exists()

@@ -46,7 +46,9 @@ hands them back).
 
 The library is built once per source version into ``$XDG_CACHE_HOME/armcosim/fastloop``
 (default ``~/.cache/armcosim/fastloop``; ``ARMCOSIM_FASTLOOP_CACHE`` overrides), named by
-the source's SHA-256 and written atomically, so concurrent first uses are safe.
+the source's SHA-256 and written atomically, so concurrent first uses are safe. The folder
+must be private (0700, this user's), and a cached library is loaded only if the record
+beside it (``.json``: source key, compiler, the library's SHA-256) matches (issue 26).
 """
 from __future__ import annotations
 
@@ -171,36 +173,92 @@ def _compiler() -> str | None:
     return None
 
 
+def _compiler_id(cc: str) -> str:
+    """Which compiler ``cc`` is: its resolved path and the first line of ``--version``."""
+    path = shutil.which(cc) or cc
+    try:
+        done = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
+        first = (done.stdout or done.stderr).strip().splitlines()[:1]
+    except (OSError, subprocess.SubprocessError):
+        first = []
+    return f"{os.path.realpath(path)} {first[0] if first else ''}".strip()
+
+
+def _sha256(path: Path) -> str:
+    from ..safeio import sha256_file
+    return sha256_file(path, "compiled loop library", max_bytes=64 << 20)
+
+
+def _record_ok(lib: Path, key: str, cc_id: str | None) -> bool:
+    """The record beside ``lib`` (``lib.json``) says it was built here from this source and
+    flags (``key``), by this compiler (when one is present), and the library's bytes are
+    the ones it recorded. A library with no record, or another's, is never loaded."""
+    import json
+
+    from ..safeio import FileRefused, read_regular
+    try:
+        rec = json.loads(read_regular(lib.with_suffix(".json"), "record", max_bytes=1 << 16))
+        return (isinstance(rec, dict) and rec.get("source") == key and rec.get("library") == _sha256(lib)
+                and (cc_id is None or rec.get("compiler") == cc_id))
+    except (FileRefused, ValueError, OSError):
+        return False
+
+
+def _build(lib: Path, key: str, cc: str, cc_id: str) -> str:
+    """Compile the library into ``lib`` with its record beside it; ``""`` or why not."""
+    import json
+
+    from ..outputs import OutputError, atomic_write
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".fastloop-", suffix=".so", dir=lib.parent)
+        os.close(fd)
+    except OSError as e:
+        return f"cannot write the cache {lib.parent}: {e}"
+    try:
+        done = subprocess.run([cc, *_CFLAGS, str(SOURCE), "-o", tmp, "-lm"], capture_output=True,
+                              text=True, timeout=120)
+        if done.returncode != 0:
+            return f"{cc} failed on {SOURCE.name}: {(done.stderr or done.stdout).strip()[:400]}"
+        record = {"source": key, "compiler": cc_id, "library": _sha256(Path(tmp))}
+        os.replace(tmp, lib)
+        atomic_write(lib.with_suffix(".json"), json.dumps(record) + "\n")
+    except (OSError, subprocess.SubprocessError, OutputError) as e:
+        return f"{cc} failed on {SOURCE.name}: {e}"
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return ""
+
+
 @functools.lru_cache(maxsize=None)
 def _load(cache: str) -> tuple[ctypes.CDLL | None, str]:
-    """Build (if not cached) and load the loop library: ``(dll, "")`` or ``(None, why not)``."""
+    """Build (if not cached) and load the loop library: ``(dll, "")`` or ``(None, why not)``.
+
+    The cache folder must be private (:func:`armcosim.safeio.private_dir`: made 0700, or
+    refused when another user made it or it is open to others), and a cached library is
+    loaded only if the record beside it names this source, this compiler and the library's
+    own SHA-256 (issue 26: a ``.so`` with the predictable name, planted in a shared cache,
+    was loaded silently); otherwise it is rebuilt.
+    """
+    from ..safeio import FileRefused, private_dir
     try:
         src = SOURCE.read_bytes()
     except OSError as e:
         return None, f"cannot read {SOURCE}: {e}"
     key = hashlib.sha256(src + " ".join(_CFLAGS).encode()).hexdigest()[:20]
-    lib = Path(cache) / f"fastloop-{key}-{platform.machine()}.so"
-    if not lib.is_file():
-        cc = _compiler()
+    try:
+        folder = private_dir(cache, "compiled-loop cache")
+    except FileRefused as e:
+        return None, str(e)
+    lib = folder / f"fastloop-{key}-{platform.machine()}.so"
+    cc = _compiler()
+    cc_id = _compiler_id(cc) if cc else None
+    if not (lib.is_file() and _record_ok(lib, key, cc_id)):
         if cc is None:
             return None, "no C compiler found ($CC, cc, gcc)"
-        try:
-            lib.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=".fastloop-", suffix=".so", dir=lib.parent)
-            os.close(fd)
-        except OSError as e:
-            return None, f"cannot write the cache {lib.parent}: {e}"
-        try:
-            done = subprocess.run([cc, *_CFLAGS, str(SOURCE), "-o", tmp, "-lm"], capture_output=True,
-                                  text=True, timeout=120)
-            if done.returncode != 0:
-                return None, f"{cc} failed on {SOURCE.name}: {(done.stderr or done.stdout).strip()[:400]}"
-            os.replace(tmp, lib)
-        except (OSError, subprocess.SubprocessError) as e:
-            return None, f"{cc} failed on {SOURCE.name}: {e}"
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        why = _build(lib, key, cc, cc_id)
+        if why:
+            return None, why
     try:
         dll = ctypes.CDLL(str(lib))
         fun = dll.fastloop_run

@@ -906,17 +906,26 @@ def _kill_pool(pool) -> None:
         p.join(5)
 
 
-def _local_cluster(LocalCluster, n: int):
+def _local_cluster(LocalCluster, n: int, *, scratch=None):
     """A LocalCluster that only this process can use: every port (scheduler, workers, their HTTP
     servers) bound to 127.0.0.1, the dashboard off, and TLS with temporary credentials made
-    for this cluster (``security=True``), so another local process cannot attach a client.
+    for this cluster (``security=True``), so another local process cannot attach a client;
+    the workers' scratch folder a new private one.
     """
     try:
         import cryptography  # noqa: F401 - distributed makes the temporary certificates with it
     except ImportError as e:  # pragma: no cover - a dependency of the sweep extra
         raise SweepSpecError([f"dask: a local cluster needs 'cryptography' for its TLS credentials ({e})"]) from None
+    from ..archive import make_extraction_dir
+    # the workers' scratch space (dask-scratch-space, its lock files) in a new private folder
+    # (0700, removed with the cluster or at exit): not $TMPDIR/dask-scratch-space, which
+    # another user can make first and fill with symlinks (issue 26)
+    if scratch is None:
+        scratch = make_extraction_dir("armcosim-dask-")
     return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                        dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
+                        local_directory=str(scratch),
+                        dashboard_address="127.0.0.1:0",
+                        scheduler_kwargs={"dashboard": False, "local_directory": str(scratch)},
                         worker_dashboard_address="127.0.0.1:0", security=True, silence_logs=logging.ERROR)
 
 
@@ -925,7 +934,7 @@ def _run_dask(tasks, dask, record, bar, flag) -> None:
         from distributed import Client, LocalCluster, as_completed
     except ImportError as e:  # pragma: no cover - depends on the environment
         raise SweepSpecError([f"dask needs the 'sweep' extra: pip install 'armcosim[sweep]' ({e})"]) from None
-    cluster = client = None
+    cluster = client = scratch = None
     own = False
     if isinstance(dask, bool) or not (isinstance(dask, (int, str)) or isinstance(dask, Client)):
         raise SweepSpecError([f"dask: expected a number of local workers, a scheduler address or a Client, "
@@ -937,7 +946,9 @@ def _run_dask(tasks, dask, record, bar, flag) -> None:
             raise SweepSpecError([f"dask: expected at least 1 local worker, got {dask}"])
         for lg in quiet:                    # the scheduler runs in this process: keep its INFO lines quiet
             lg.setLevel(logging.WARNING)
-        cluster = _local_cluster(LocalCluster, dask)
+        from ..archive import make_extraction_dir
+        scratch = make_extraction_dir("armcosim-dask-")
+        cluster = _local_cluster(LocalCluster, dask, scratch=scratch)
         client, own = Client(cluster, security=cluster.security), True
     elif isinstance(dask, str):
         client, own = Client(dask), True
@@ -965,5 +976,8 @@ def _run_dask(tasks, dask, record, bar, flag) -> None:
             client.close()
         if cluster is not None:
             cluster.close()
+        if scratch is not None:
+            from ..archive import remove_extraction_dir
+            remove_extraction_dir(scratch)
         for lg, level in zip(quiet, levels):
             lg.setLevel(level)

@@ -215,7 +215,8 @@ def ecos_executable(folder: str | os.PathLike | None = None) -> Path:
 
     The wheel installs it without the execute bit, so it is copied to ``folder`` (default:
     ``$XDG_CACHE_HOME/armcosim/ecospy-<version>``, i.e. ``~/.cache/...``) and made executable
-    there. An up-to-date copy is reused.
+    there. An up-to-date copy is reused. The folder is made 0700, and refused (HostEnvError)
+    when it exists but another user made it or others can open it: it goes first on PATH.
     """
     spec = importlib.util.find_spec("ecospy")
     if spec is None or not spec.origin:
@@ -226,7 +227,11 @@ def ecos_executable(folder: str | os.PathLike | None = None) -> Path:
     if folder is None:
         cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
         folder = cache / "armcosim" / f"ecospy-{importlib.metadata.version('ecospy')}"
-    dest = Path(folder) / "ecos"
+    from ...safeio import FileRefused, private_dir
+    try:        # it goes first on PATH: only this user may write there (issue 26)
+        dest = private_dir(folder, "folder of the ecos copy") / "ecos"
+    except FileRefused as e:
+        raise HostEnvError(str(e)) from None
     if not (dest.is_file() and dest.stat().st_size == src.stat().st_size
             and dest.stat().st_mtime >= src.stat().st_mtime and os.access(dest, os.X_OK)):
         dest.parent.mkdir(parents=True, exist_ok=True)

@@ -19,7 +19,7 @@ import pytest
 
 import armcosim
 from armcosim import api
-from armcosim.errors import ScenarioError
+from armcosim.errors import ScenarioError, ScenarioWarning
 from armcosim.master import check_scenario
 from armcosim.papers.fotouhi1999 import reference
 from armcosim.papers.fotouhi1999.sweep_metrics import sweep_metrics
@@ -105,7 +105,9 @@ def test_without_the_connection_e_phi_is_unavailable_not_wrong(fmu_dir, tmp_path
         text = text.replace(f'[[connections]]\nfrom = "plant.{src}"\nto = "controller.p_true[{k}]"\n', "")
     path = tmp_path / "foreign.toml"
     path.write_text(text)
-    system = check_scenario(path, stop=0.05)
+    with pytest.warns(ScenarioWarning, match=r"controller\.p_true\[1\], controller\.p_true\[2\] not connected "
+                                             r"to the plant's parameters .* e_Phi is unavailable"):
+        system = check_scenario(path, stop=0.05)
     assert system.parameter_links == ()
     res = armcosim.run_scenario(path, stop=0.05, out=tmp_path / "run", progress=False)
     metrics = sweep_metrics(res, system)

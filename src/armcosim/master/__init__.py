@@ -76,6 +76,11 @@ def check_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None
         # headed by the path as the user gave it, as the file-level problems are
         raise ScenarioError(str(scenario), err.problems, note=err.note, partial=err.partial) from None
     check_limits(system)
+    from .. import papers
+    extra = papers.warnings(system)        # a paper's word on a system it recognises
+    if extra:
+        from dataclasses import replace
+        system = replace(system, warnings=system.warnings + tuple(extra))
     if strict and system.unfed:
         fname = system.scenario.path.name
         raise ScenarioError(str(scenario) if not isinstance(scenario, Scenario) else str(sc.path),

@@ -49,6 +49,9 @@ class Paper:
         ``metric_unit(column) -> str or None``: the unit of one of its metric columns where it
         is not the unit of the variable the column names (``settle5:c.p_hat[1]`` is in s);
         ``None`` for a column it does not know (``armcosim plot SWEEP_DIR``).
+    warnings : callable or None
+        ``warnings(system) -> list of str``: what is allowed but makes one of its outputs
+        meaningless for a recognised system (issued by ``check_scenario`` with the master's own).
     """
 
     name: str
@@ -59,6 +62,7 @@ class Paper:
     commands: tuple[tuple[str, str], ...] = ()
     sweep_metrics_help: str = ""
     metric_unit: Callable[[str], str | None] | None = None
+    warnings: Callable[[Any], list] | None = None
 
 
 def papers() -> tuple[Paper, ...]:
@@ -85,6 +89,12 @@ def sweep_metrics(result, system) -> dict | None:
         if paper.sweep_metrics is not None and paper.recognizes is not None and paper.recognizes(system):
             return paper.sweep_metrics(result, system)
     return None
+
+
+def warnings(system) -> list[str]:
+    """The warnings of the papers that recognise ``system`` (their ``warnings`` hooks)."""
+    return [w for paper in papers() if paper.warnings is not None and paper.recognizes is not None
+            and paper.recognizes(system) for w in paper.warnings(system)]
 
 
 def metric_unit(column: str) -> str | None:

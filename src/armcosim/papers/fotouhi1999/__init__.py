@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from .. import Paper
 from .figures import FIGURES
-from .sweep_metrics import SWEEP_METRICS_HELP, metric_unit, recognizes, sweep_metrics
+from .sweep_metrics import SWEEP_METRICS_HELP, metric_unit, recognizes, sweep_metrics, truth_warnings
 
 __all__ = ["PAPER"]
 
@@ -20,4 +20,5 @@ PAPER = Paper(name="fotouhi1999",
                     "following of a two-link rigid manipulator",
               figures=FIGURES, recognizes=recognizes, sweep_metrics=sweep_metrics,
               commands=(("analyze", "armcosim.papers.fotouhi1999.analysis.cli"),),
-              sweep_metrics_help=SWEEP_METRICS_HELP, metric_unit=metric_unit)
+              sweep_metrics_help=SWEEP_METRICS_HELP, metric_unit=metric_unit,
+              warnings=truth_warnings)

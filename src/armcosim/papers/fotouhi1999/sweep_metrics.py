@@ -92,6 +92,20 @@ def ephi_unavailable(controller: str, estimated, bound_targets) -> str | None:
             f"{controller}.p_true[2]): e_Phi is not measured against the plant's truth")
 
 
+def truth_warnings(system) -> list[str]:
+    """One warning when the controller's e_Phi is not measured against the plant's truth
+    (:func:`ephi_unavailable`): what ``armcosim validate``/``run`` print for such a scenario."""
+    ctrl = _role(system, CONTROLLERS)
+    if ctrl is None:
+        return []
+    est = [k for k in range(1, len(SLOT_TO_PLANT) + 1) if _start_value(ctrl, f"estimate[{k}]")]
+    why = ephi_unavailable(ctrl.name, est, [".".join(lk.target) for lk in getattr(system, "parameter_links", ())])
+    if why is None:
+        return []
+    return [f"{system.scenario.path.name}: {why}; its e_Phi is unavailable in the sweep metrics and figures "
+            f"(docs/scenario-format.md, \"Parameter connections\")"]
+
+
 def recognizes(system) -> bool:
     """True if ``system`` has this paper's adaptive computed-torque controller."""
     return _role(system, CONTROLLERS) is not None

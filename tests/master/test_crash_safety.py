@@ -378,11 +378,17 @@ def test_sigkill_at_random_moments_leaves_a_loadable_or_never_finished_folder(fm
     _wait_until(lambda: b'"status": "ok"' in _read(calib / "run.json") or proc.poll() is not None)
     run_s = time.monotonic() - t0
     assert proc.wait(timeout=120) == 0 and b'"status": "ok"' in _read(calib / "run.json")
+    full_size = (calib / "results.csv").stat().st_size
     rng = random.Random(15)
-    # half while stepping, half around the end (writing the last rows, fsync, run.json)
-    delays = [rng.uniform(0, run_s) for _ in range(10)] + [rng.uniform(0.8 * run_s, 1.3 * run_s) for _ in range(10)]
+    # half while stepping, placed by the rows the child has written: results.csv grows only while it
+    # steps (FLUSH_ROWS or FLUSH_SECONDS at a time; a target under 70 % is reached before its last rows),
+    # so a size target lands mid-run however slow a loaded machine makes the child (a delay did not:
+    # under load 14 of 20 kills came after the end); half around the end by time (writing the last
+    # rows, fsync, run.json), measured on the child's own run above
+    sizes = [rng.uniform(0.05, 0.7) * full_size for _ in range(10)] + [None] * 10
+    delays = [0.0] * 10 + [rng.uniform(0.8 * run_s, 1.3 * run_s) for _ in range(10)]
     outcomes = {"complete": 0, "never finished": 0, "no run.json": 0, "old run intact": 0}
-    for i, delay in enumerate(delays):
+    for i in range(20):
         out = tmp_path / f"k{i}"
         out.mkdir()
         for n in ("run.json", "results.csv"):                       # an older, different run is there
@@ -396,9 +402,9 @@ def test_sigkill_at_random_moments_leaves_a_loadable_or_never_finished_folder(fm
         _wait_until(lambda: b'"pid": %d' % proc.pid in _read(out / ".armcosim.lock") or proc.poll() is not None)
         if i not in (0, 10):
             _wait_until(lambda: b'"running"' in _read(out / "run.json") or proc.poll() is not None)
-        else:
-            delay = 0.0
-        time.sleep(delay)
+            if sizes[i] is not None:
+                _wait_until(lambda: _size(out / "results.csv") >= sizes[i] or proc.poll() is not None)
+            time.sleep(delays[i])
         proc.kill()
         proc.wait()
         try:
@@ -447,6 +453,13 @@ def _wait_until(cond, timeout: float = 60.0) -> None:
         if time.monotonic() > t_end:
             raise AssertionError("timed out")
         time.sleep(0.001)
+
+
+def _size(path: Path) -> int:
+    try:
+        return path.stat().st_size
+    except OSError:
+        return 0
 
 
 def _csv_is_old(out: Path, ref_old) -> bool:

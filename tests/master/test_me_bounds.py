@@ -99,6 +99,30 @@ def test_absurd_max_step_is_refused_at_validate(kinds_dir, write_scenario, metho
     assert ok.returncode == 0, ok.stderr
 
 
+def test_no_progress_at_run_time_is_a_clear_error(kinds_dir, write_scenario, monkeypatch):
+    """A max_step that passes validate but cannot get through one communication step: CVode stops after its
+    100 000 internal steps (mxstep), scipy after SCIPY_MAX_EVALUATIONS evaluations (lowered here to 20 000 so
+    the test is short; the default is 1.2e6), each with a message that says so (old code: scipy never
+    returned; CVode said "fmi2DoStep(t=0, h=1) returned error ... CVode error (code -1) in module CVode,
+    function /home/runner/...")."""
+    from armcosim.master.fmi import kinds
+    monkeypatch.setattr(kinds, "SCIPY_MAX_EVALUATIONS", 20000)
+    with pytest.raises(StepError) as ei:
+        armcosim.run_scenario(_sc(write_scenario, fmu="Ball3.fmu", step=1.0, method="scipy-RK45",
+                                  solver="max_step = 1e-8"))
+    msg = str(ei.value)
+    assert msg.startswith("ball: scipy solve_ivp (RK45) made 20000 evaluations of the derivatives in one interval "
+                          "and reached only t = ") and "no progress" in msg and "DoStep" not in msg
+    # RK45: 6 evaluations a step of 1e-8 s (and the first step is chosen smaller)
+    assert 0 < ei.value.time < 20000 / 6 * 1e-8 + 1e-12
+    with pytest.raises(StepError) as ei:
+        armcosim.run_scenario(_sc(write_scenario, fmu="Ball.fmu", step=1.0, solver="max_step = 1e-8",
+                                  name="c.toml"))
+    msg = str(ei.value)
+    assert msg.startswith("ball: CVode failed: At t = ") and "mxstep steps taken before reaching tout" in msg
+    assert "100000 internal steps" in msg and "DoStep" not in msg and "/home/runner" not in msg
+
+
 # ---------------------------------------------------------------- finding 4: Zeno
 
 def _zeno_time(t_before: float) -> float:

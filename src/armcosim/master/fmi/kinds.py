@@ -22,8 +22,8 @@ A model-exchange integration is bounded (``[components.NAME.solver]``, docs/scen
 at most ``max_event_iterations`` discrete-state updates per event (default
 :data:`MAX_EVENT_ITERATIONS`), at most ``max_events_per_step`` events in one communication step
 (default :data:`MAX_EVENTS_PER_STEP`: Zeno behaviour stops the run), CVode's
-:data:`CVODE_MAX_STEPS` internal steps per interval, and 100 events in a row without time
-advancing.  Every solver callback and event loop reads the master's stop flag
+:data:`CVODE_MAX_STEPS` internal steps per interval (scipy: :data:`SCIPY_MAX_EVALUATIONS`
+evaluations of the derivatives), and 100 events in a row without time advancing.  Every solver callback and event loop reads the master's stop flag
 (:attr:`Adapter.stop_flag`, set by SIGINT/SIGTERM, :mod:`armcosim.signals`) and raises
 ``KeyboardInterrupt`` outside the solver when it is set, so a signal ends even a run stuck
 inside one communication step.  A failure inside the integration is a :class:`SolverFailure`
@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["Adapter", "CVODE_MAX_STEPS", "Fmi3CoSimulation", "MAX_EVENTS_PER_STEP", "MAX_EVENT_ITERATIONS",
-           "ModelExchange", "SOLVERS", "SolverFailure", "make_adapter"]
+           "ModelExchange", "SCIPY_MAX_EVALUATIONS", "SOLVERS", "SolverFailure", "make_adapter"]
 
 #: Solver names accepted in ``[components.X.solver] method``.
 SOLVERS = ("cvode", "scipy-RK45", "scipy-DOP853", "scipy-Radau", "scipy-BDF", "scipy-LSODA")
@@ -72,6 +72,9 @@ MAX_EVENT_ITERATIONS = 1000
 MAX_EVENTS_PER_STEP = 1000
 #: CVode's internal steps per interval before it gives up (its ``mxstep``).
 CVODE_MAX_STEPS = 100000
+#: Evaluations of the derivatives a scipy method may make in one interval (CVode's bound, times the
+#: 12 stages of DOP853) before the run stops for want of progress.
+SCIPY_MAX_EVALUATIONS = 12 * CVODE_MAX_STEPS
 #: Right-hand sides with non-finite derivatives CVode may retry (with a smaller step) in one interval.
 NONFINITE_RETRIES = 50
 #: Events in a row without time advancing before the run stops.
@@ -710,6 +713,7 @@ class _ScipySolver:
         self.dx = np.zeros(self.nx)
         self.z = np.zeros(self.nz)
         self.nominal = np.ones(self.nx)
+        self.evaluations = 0
         if self.nx:
             me.fmu.getNominalsOfContinuousStates(self.nominal.ctypes.data_as(POINTER(c_double)), self.nx)
 
@@ -723,6 +727,12 @@ class _ScipySolver:
     def _rhs(self, t, y):
         me = self.me
         me.check_stop()
+        self.evaluations += 1
+        if self.evaluations > SCIPY_MAX_EVALUATIONS:
+            raise SolverFailure(
+                f"scipy solve_ivp ({self.method}) made {SCIPY_MAX_EVALUATIONS} evaluations of the derivatives "
+                f"in one interval and reached only t = {t:.9g} s: no progress", time=t,
+                hint="A max_step too small, or a stiff model (try method \"cvode\" or \"scipy-Radau\")?")
         try:
             self._set(t, y)
             if self.nx:
@@ -761,6 +771,7 @@ class _ScipySolver:
         from scipy.integrate import solve_ivp
         fmu = self.me.fmu
         self.me.nonfinite = None
+        self.evaluations = 0
         if self.nx:
             fmu.getContinuousStates(self.x.ctypes.data_as(POINTER(c_double)), self.nx)
         y0 = self.x.copy()

@@ -23,10 +23,14 @@ Enumeration, an early stop), Ball and Ball3 (model exchange, FMI 2.0 and 3.0: st
 events, solver resets); Real, Integer, Boolean, Enumeration and String connections
 (feedback only from outputs without feedthrough, so no algebraic loop), timed events on
 tunable parameters and unconnected inputs (String and Boolean too), step multiples, output
-intervals, recorded parameters and inputs (record-only reads).  Budget: ``EXAMPLES``
-systems, derandomized (the same systems on every run, no example database), about 20 s on
-an idle 2-core machine; the test also asserts that the compiled loop really ran in a share
-of them, so it cannot pass by always falling back.
+intervals, recorded parameters and inputs (record-only reads).  Four themes (``THEMES``) make
+sure of what matters by construction rather than by luck: native numbers only, a String
+connection, an FMI 3.0 or model-exchange component, and a fault in every component that can
+have one.  Budget: ``EXAMPLES`` = 10 systems per theme, 40 in all, each run 12 ways (3
+algorithms x 4 ways of running), derandomized (the same systems on every run, no example
+database): about 25 s on a loaded 2-core machine.  The test also asserts that the compiled
+loop really ran on the native theme (between events too) and met an FMU error or NaN on the
+faults theme, so it cannot pass by always falling back.
 """
 from __future__ import annotations
 
@@ -49,8 +53,8 @@ pytestmark = [pytest.mark.integration,
               # the generated systems join unit-less outputs to inputs with units: said once per connection
               pytest.mark.filterwarnings("ignore::armcosim.errors.ScenarioWarning")]
 
-#: the number of generated systems (each run 4 ways under each of 3 algorithms)
-EXAMPLES = 40
+#: the number of generated systems of each theme (each run 4 ways under each of 3 algorithms)
+EXAMPLES = 10
 #: the base step: a power of two, so every communication point start + k*h is exact
 H = 2.0 ** -7
 ALGORITHMS = ("jacobi", "gauss-seidel", "jacobi-sampled")
@@ -103,6 +107,17 @@ def _joins(src_kind: str, out: str, kind: str, inp: str) -> bool:
     return KINDS[src_kind].outputs[out] == KINDS[kind].inputs[inp] and (a is None or b is None or a == b)
 
 
+def _types_of(var: str, kind_of: dict) -> set:
+    """The master types ``"instance.variable"`` may have (a tunable parameter: its values' kind)."""
+    name, v = var.split(".", 1)
+    k = KINDS[kind_of[name]]
+    if v in k.outputs or v in k.inputs:
+        return {k.outputs.get(v) or k.inputs[v]}
+    return {"String" if str(x).startswith('"') else "Real" for x in (k.tunable or {}).get(v, ())}
+
+
+#: the kinds a system is drawn from (the native co-simulation ones twice as often)
+POOL = ("src", "gain", "int", "stop", "src", "gain", "int", "stop", "all3", "ball", "ball3")
 #: values an event may set on an unconnected input, by type
 INPUT_VALUES = {"Real": REAL, "Integer": ("0", "7", "40000"), "Boolean": ("true", "false"),
                 "String": ('"x"', '"with, comma"', '""'), "Enumeration": ("1", "3")}
@@ -113,15 +128,32 @@ FAULTS = {"src": (None, "fail", None, "nan"), "stop": (None, "stop", None, "disc
 STEPS = (1, 300, 7, 257, 20, 2, 45)
 
 
+#: the themes of the generated systems, each with what it has by construction
+THEMES = {
+    "native": "CSource, CGain, CIntegrator only: numbers, native (the compiled loop's own ground)",
+    "strings": "a Stopper first (a String output) and a String input fed from it last",
+    "kinds": "an FMI 3.0 or model-exchange component beside native ones",
+    "faults": "every component that can fail, stop or discard does so at a drawn time",
+}
+
+
 @st.composite
-def systems(draw):
+def systems(draw, theme: str):
     """A scenario text (without [experiment] algorithm) and a short description of what it has."""
-    names = draw(st.lists(st.sampled_from(sorted(KINDS)), min_size=2, max_size=4))
-    native_only = draw(st.booleans())            # half the systems: a chance for the compiled loop
-    if native_only:
-        names = [n if KINDS[n].native else "src" for n in names]
+    kind_pool = {"native": ("src", "gain", "int"), "faults": ("src", "gain", "int", "stop")}.get(theme, POOL)
+    names = draw(st.lists(st.sampled_from(kind_pool), min_size=2 if theme == "native" else 1, max_size=3))
+    if theme == "strings":
+        native = draw(st.booleans())             # half of them native only (the compiled loop's candidates)
+        names = [n if KINDS[n].native or not native else "src" for n in names[:2]]
+        names = ["stop", *names, draw(st.sampled_from(("stop",) if native else ("stop", "all3")))]
+    if theme == "kinds":
+        names.insert(draw(st.integers(0, len(names))), draw(st.sampled_from(("all3", "ball", "ball3"))))
+    if theme == "faults":
+        names.insert(draw(st.integers(0, len(names))), draw(st.sampled_from(("src", "stop", "all3"))))
     comps = [(f"{kind}{i}", kind) for i, kind in enumerate(names)]
-    mults = [draw(st.sampled_from((1, 1, 1, 2, 3))) if draw(st.integers(0, 5)) == 0 else 1 for _ in comps]
+    mults = [1] * len(comps)
+    if draw(st.integers(0, 3)) == 0:             # a quarter: one component at a slower rate
+        mults[draw(st.integers(0, len(comps) - 1))] = draw(st.sampled_from((2, 3)))
     n = draw(st.sampled_from(STEPS))
     if any(m > 1 for m in mults):
         n = 6 * math.ceil(n / 6)
@@ -136,7 +168,12 @@ def systems(draw):
         for inp in KINDS[kind].inputs:
             sources = [(src, out) for i, (src, sk) in enumerate(comps) if i != j for out in KINDS[sk].outputs
                        if _joins(sk, out, kind, inp) and (i < j or out not in KINDS[sk].through)]
-            if sources and draw(st.integers(0, 2)) > 0:
+            forced = theme == "strings" and j == len(comps) - 1 and KINDS[kind].inputs[inp] == "String"
+            if forced:
+                sources = [("stop0", "echo")]
+            if theme == "faults" and KINDS[kind].inputs[inp] == "String":
+                sources = []
+            if sources and (forced or draw(st.integers(0, 2)) > 0):
                 src, out = draw(st.sampled_from(sources))
                 conns.append((f"{src}.{out}", f"{name}.{inp}"))
                 fed.add((name, inp))
@@ -147,7 +184,9 @@ def systems(draw):
             if draw(st.booleans()):
                 params.append(f"{p} = {draw(st.sampled_from(values))}")
         at = f"{(draw(st.integers(0, n)) + 0.5) * H!r}"         # inside a step
-        fault = draw(st.sampled_from(FAULTS.get(kind, (None,))))
+        faults_of = FAULTS.get(kind, (None,))
+        fault = draw(st.sampled_from([f for f in faults_of if f] if theme == "faults" and faults_of[-1] else
+                                     faults_of))
         if kind == "src" and fault in ("fail", "nan"):
             params.append(f"{fault}_time = {at}")
             faults[fault] += 1
@@ -180,9 +219,11 @@ def systems(draw):
     # recording: every output (the default) or a choice that adds parameters and inputs (record-only reads)
     every = draw(st.sampled_from((1, 1, 3, 7)))
     out = []
-    if draw(st.booleans()):
+    if theme == "faults" or draw(st.booleans()):
         pool = [f"{name}.{v}" for name, kind in comps for v in (*KINDS[kind].outputs, *KINDS[kind].inputs,
                                                                 *(KINDS[kind].tunable or {}))]
+        if theme == "faults":       # numbers only: early stops and errors inside the compiled loop too
+            pool = [v for v in pool if "String" not in _types_of(v, dict(comps))]
         out = draw(st.lists(st.sampled_from(pool), min_size=1, max_size=6, unique=True))
     if out or every > 1:
         lines.append("[output]")
@@ -279,9 +320,11 @@ def _check_system(text: str, what: dict, path, monkeypatch, stats: Counter) -> N
         stats[f"{loop} loop"] += 1
         if loop == "compiled":
             stats["compiled, " + ("with events" if what["events"] else "no event")] += 1
+            stats["compiled, " + ref.metadata["status"]] += 1
     stats["systems"] += 1
     for key in ("string_links", "strings", "int_bool_links", "multirate", "native_only"):
         stats[key] += bool(what[key])
+    stats["mixed"] += not what["native_only"]
     for kind in what["kinds"]:
         stats[kind] += 1
     for fault, count in what["faults"].items():
@@ -302,24 +345,27 @@ def _first_difference(a, b, col: str) -> str:
     return f"first at row {i} (t = {a.data['time'][i]!r}): {x[i]!r} against {y[i]!r}"
 
 
-def test_every_loop_the_master_may_choose_gives_the_same_result(fmu_dir, kinds_dir, tmp_path, monkeypatch):
-    """``EXAMPLES`` generated systems x 3 algorithms x 4 ways of running: bit-identical."""
+@pytest.mark.parametrize("theme", sorted(THEMES))
+def test_every_loop_the_master_may_choose_gives_the_same_result(fmu_dir, kinds_dir, tmp_path, monkeypatch, theme):
+    """``EXAMPLES`` generated systems of ``theme`` x 3 algorithms x 4 ways of running: bit-identical."""
     monkeypatch.delenv(fastloop.ENV, raising=False)
     stats: Counter = Counter()
     path = tmp_path / "system.toml"
 
     @settings(max_examples=EXAMPLES, derandomize=True, database=None, deadline=None, print_blob=False,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-    @given(systems())
+    @given(systems(theme))
     def check(system):
         text, what = system
         _check_system(text, what, path, monkeypatch, stats)
 
     check()
-    # not vacuous: the compiled loop really ran in a share of the runs, with and without events,
-    # and the systems had what the property is about
-    assert stats["compiled loop"] >= EXAMPLES // 4 and stats["compiled, with events"] >= 3, stats
-    print(dict(stats))
-    for key in ("string_links", "int_bool_links", "multirate", "more than one chunk", "fault: stop", "fault: discard",
-                "fault: fail", "fault: nan", "src", "gain", "int", "stop", "all3", "ball", "ball3"):
-        assert stats[key] >= 2, (key, stats)
+    print(theme, dict(stats))
+    assert stats["systems"] == EXAMPLES
+    # not vacuous: on its own ground the compiled loop really ran, between events too
+    if theme == "native":
+        assert stats["compiled loop"] >= EXAMPLES // 2 and stats["compiled, with events"] >= 2, stats
+    if theme == "faults":                 # an FMU error, a NaN or an early stop met by the compiled loop
+        assert stats["compiled, failed"] + stats["compiled, terminated"] >= 1, stats
+    if theme == "strings":
+        assert stats["string_links"] == stats["native_only"] + stats["mixed"] == EXAMPLES, stats

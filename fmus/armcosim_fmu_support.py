@@ -59,6 +59,22 @@ def _fmi_entry(fn):
     return method
 
 
+def _ends_initialisation(fn):
+    """``exit_initialization_mode`` that sets ``self.initialized`` once it has succeeded (no
+    exception, not False), for every slave: fixed parameters refuse from then on."""
+    if getattr(fn, "__armcosim_ends_init__", False):
+        return fn
+
+    @functools.wraps(fn)
+    def method(self, *args, **kwargs):
+        result = fn(self, *args, **kwargs)
+        if result is not False:
+            self.initialized = True
+        return result
+    method.__armcosim_ends_init__ = True
+    return method
+
+
 class DeclaringSlave(Fmi2Slave):
     """Fmi2Slave with declarative variables and a whole-state FMU state."""
 
@@ -67,6 +83,8 @@ class DeclaringSlave(Fmi2Slave):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
+        if "exit_initialization_mode" in cls.__dict__:
+            cls.exit_initialization_mode = _ends_initialisation(cls.__dict__["exit_initialization_mode"])
         for name in FMI_METHODS:
             if name in cls.__dict__:
                 setattr(cls, name, _fmi_entry(cls.__dict__[name]))
@@ -97,10 +115,28 @@ class DeclaringSlave(Fmi2Slave):
 
     def parameter(self, name, getter, setter, *, unit, description, tunable=False,
                   type_name="Real", minimum=None, maximum=None):
-        """Declare a parameter (fixed unless ``tunable``)."""
+        """Declare a parameter (fixed unless ``tunable``).
+
+        A fixed parameter's setter refuses once initialisation has ended (``self.initialized``,
+        set when ``exit_initialization_mode`` succeeds): the value is kept, the FMU logs the
+        refusal and the call fails, as its modelDescription (variability "fixed") and FMI 2.0
+        say (pythonfmu 0.7 turns the exception into fmi2Fatal; the instance stays safe to free)."""
+        if not tunable and setter is not None:
+            setter = self._fixed_setter(name, setter)
         self._declare(name, Fmi2Causality.parameter,
                       Fmi2Variability.tunable if tunable else Fmi2Variability.fixed,
                       getter, setter, unit, description, type_name, None, minimum, maximum)
+
+    def _fixed_setter(self, name, setter):
+        """``setter`` refusing after initialisation (see :meth:`parameter`)."""
+        def set_value(value):
+            if self.initialized:
+                msg = (f"{type(self).__name__}: parameter {name} is fixed and cannot be set after "
+                       f"initialisation")
+                self.fail(msg)
+                raise ValueError(msg)
+            setter(value)
+        return set_value
 
     def vector_parameter(self, name, n, *, attr=None, first=0, unit, description, **options):
         """Declare the parameters ``name[1]`` .. ``name[n]``: elements ``first`` .. ``first + n - 1``

@@ -120,13 +120,36 @@ static int joint_trajectory(double t, const ModelData *d, double *q, char *err, 
     return 0;
 }
 
-/* kinematics.check_ellipse_reachable (samples 4096, margin 1e-6 m) */
+/* kinematics._golden_extremum of sign * distance: where sign * r(t) is largest on [a, b] */
+static double golden_extremum(const double *p, double sign, double a, double b)
+{
+    const double g = (sqrt(5.0) - 1.0) / 2.0;
+    double c = b - g * (b - a), dd = a + g * (b - a), fc, fd, e[6];
+    int it;
+    ellipse(c, p, e); fc = sign * hypot(e[0], e[1]);
+    ellipse(dd, p, e); fd = sign * hypot(e[0], e[1]);
+    for (it = 0; it < 60; it++) {
+        if (fc >= fd) {
+            b = dd; dd = c; fd = fc;
+            c = b - g * (b - a);
+            ellipse(c, p, e); fc = sign * hypot(e[0], e[1]);
+        } else {
+            a = c; c = dd; fc = fd;
+            dd = a + g * (b - a);
+            ellipse(dd, p, e); fd = sign * hypot(e[0], e[1]);
+        }
+    }
+    return fc >= fd ? c : dd;
+}
+
+/* kinematics.check_ellipse_reachable (samples 4096, margin 1e-6 m, the extremes between
+   the samples refined) */
 static int check_reachable(const ModelData *d, double omega, char *err, size_t nerr)
 {
-    const int samples = 4096;
+    enum { samples = 4096 };
     const double margin = 1e-6;
     double l1 = d->p[6], l2 = d->p[7], lo = fabs(l1 - l2), hi = l1 + l2;
-    double p[8], period, e[6], r, t;
+    double p[8], period, e[6], r, t, reach_between, rs[samples];
     int i, n;
     memcpy(p, d->p, sizeof p);
     p[5] = omega;
@@ -140,11 +163,34 @@ static int check_reachable(const ModelData *d, double omega, char *err, size_t n
         t = (period * (double)i) / (double)n;
         ellipse(t, p, e);
         r = hypot(e[0], e[1]);
+        rs[i] = r;
         if (r < lo + margin || r > hi - margin) {
             snprintf(err, nerr, "the ellipse leaves the workspace at t = %.6g s: point (y, z) = "
                      "(%.6g, %.6g) m is at distance %.6g m from the shoulder, outside the reach "
                      "[%.6g, %.6g] m (margin %g m)", t, e[0], e[1], r, lo, hi, margin);
             return -1;
+        }
+    }
+    /* the extremes between the samples, as the Python check: each sampled local extremum within
+       max(a, b) 4 pi / n of a boundary refined by golden section over its two intervals */
+    reach_between = (p[2] > p[3] ? p[2] : p[3]) * 4.0 * PI / (double)n;
+    for (i = 0; n > 2 && i < n; i++) {
+        double prev = rs[(i + n - 1) % n], here = rs[i], nxt = rs[(i + 1) % n];
+        int k;
+        for (k = 0; k < 2; k++) {
+            double sign = k == 0 ? 1.0 : -1.0, bound = k == 0 ? hi - margin : lo + margin;
+            if (sign * here >= sign * prev && sign * here >= sign * nxt && fabs(bound - here) <= reach_between) {
+                t = fmod(golden_extremum(p, sign, (period * (double)(i - 1)) / (double)n,
+                                         (period * (double)(i + 1)) / (double)n) + period, period);
+                ellipse(t, p, e);
+                r = hypot(e[0], e[1]);
+                if (r < lo + margin || r > hi - margin) {
+                    snprintf(err, nerr, "the ellipse leaves the workspace at t = %.6g s: point (y, z) = "
+                             "(%.6g, %.6g) m is at distance %.6g m from the shoulder, outside the reach "
+                             "[%.6g, %.6g] m (margin %g m)", t, e[0], e[1], r, lo, hi, margin);
+                    return -1;
+                }
+            }
         }
     }
     return 0;

@@ -136,7 +136,8 @@ def check_ellipse_reachable(y0: float, z0: float, a: float, b: float, theta: flo
     """Raise ModelDomainError naming the first sampled point of the ellipse outside the reach.
 
     The distance of the ellipse from the shoulder is checked at ``samples`` points of one
-    period (plus the exact extremes of r² found by refining the sampled extrema), with
+    period, plus the extremes between them (each sampled local extremum near a boundary refined
+    by golden-section search to ~1e-12 of a sample interval), with
     ``margin`` (m) kept from both workspace boundaries so joint rates stay finite.
     The reported time uses ``omega`` (rad/s).
     """
@@ -145,12 +146,51 @@ def check_ellipse_reachable(y0: float, z0: float, a: float, b: float, theta: flo
         raise ModelDomainError(f"ellipse semi-axes must be >= 0, got a = {a}, b = {b}")
     period = 2.0 * math.pi / omega if omega != 0.0 else 0.0
     n = samples if omega != 0.0 else 1
-    for i in range(n):
-        t = period * i / n
+
+    def distance(t):
         y, z = ellipse(t, y0, z0, a, b, theta, omega)[:2]
-        r = math.hypot(y, z)
+        return math.hypot(y, z), y, z
+
+    def check(t, r, y, z):
         if r < lo + margin or r > hi - margin:
             raise ModelDomainError(
                 f"the ellipse leaves the workspace at t = {t:.6g} s: point (y, z) = "
                 f"({y:.6g}, {z:.6g}) m is at distance {r:.6g} m from the shoulder, outside the "
                 f"reach [{lo:.6g}, {hi:.6g}] m (margin {margin:g} m)")
+
+    rs = []
+    for i in range(n):
+        t = period * i / n
+        r, y, z = distance(t)
+        check(t, r, y, z)
+        rs.append(r)
+    # the extremes between the samples: each sampled local extremum of r close enough to a
+    # boundary for the gap to matter is refined over its two neighbouring intervals (golden
+    # section). |dr/dt| <= max(a, b) |omega|, so over those intervals r moves by at most
+    # max(a, b) 4 pi / n from the sample: farther from the band than that, nothing to refine
+    reach_between = max(a, b) * 4.0 * math.pi / n
+    for i in range(n if n > 2 else 0):
+        prev, here, nxt = rs[i - 1], rs[i], rs[(i + 1) % n]
+        for sign, bound in ((1.0, hi - margin), (-1.0, lo + margin)):
+            if (sign * here >= sign * prev and sign * here >= sign * nxt
+                    and abs(bound - here) <= reach_between):
+                t = _golden_extremum(lambda t, sign=sign: sign * distance(t)[0],
+                                     period * (i - 1) / n, period * (i + 1) / n) % period
+                check(t, *distance(t))
+
+
+def _golden_extremum(f, a: float, b: float, iterations: int = 60) -> float:
+    """Where ``f`` is largest on [a, b] (golden-section search, ``f`` unimodal there)."""
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = f(c), f(d)
+    for _ in range(iterations):
+        if fc >= fd:
+            b, d, fd = d, c, fc
+            c = b - g * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + g * (b - a)
+            fd = f(d)
+    return c if fc >= fd else d

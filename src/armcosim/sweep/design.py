@@ -179,7 +179,9 @@ def parse_grid(text: str, where: str, problems: list[str], *, bare_step: bool = 
         return None
     if all(isinstance(x, int) for x in (a, b, s)):
         return tuple(a + k * s for k in range(n))
-    return tuple(_clean(a + k * s) for k in range(n))
+    # a point within 1e-9 steps of 0 is 0 (0.3 - 3*0.1 is -5.6e-17, which no rounding to
+    # significant digits removes); the others to 12 significant digits
+    return tuple(0.0 if abs(a + k * s) < 1e-9 * abs(s) else _clean(a + k * s) for k in range(n))
 
 
 def _scalar_or_vector(v: Any) -> bool:

@@ -55,7 +55,7 @@ from .fmi import log as fmu_log
 from .fmi.binding import TYPE_FUN, CompiledOp, RecordOp, raw_function
 from .fmi.cache import extract
 from .fmi.log import STATUS_NAMES, FmuLog, make_callbacks
-from .fmi.pythonfmu import capture_exceptions, take_exception
+from .fmi.pythonfmu import capture_exceptions, release_state_at_exit, take_exception
 from .observers import Observer, ProgressObserver
 from .system import System
 
@@ -226,6 +226,8 @@ class Execution:
             c.fn[name] = raw_function(c.fmu, name)
         if (info.generation_tool or "").startswith("PythonFMU"):
             c.python = capture_exceptions(c.unzip)
+            if c.python is True:            # a foreign pythonfmu binary: no loader of ours resets its state
+                release_state_at_exit(c.fmu.dll._name)
             # pythonfmu prepends its resources folder to sys.path on every instantiation
             added = [p for p in sys.path if p not in sys_path_before]
             for p in added:

@@ -16,7 +16,7 @@ import sys
 import traceback
 from pathlib import Path
 
-__all__ = ["TESTED_VERSIONS", "capture_exceptions", "take_exception"]
+__all__ = ["TESTED_VERSIONS", "capture_exceptions", "release_state_at_exit", "take_exception"]
 
 #: pythonfmu version prefixes whose slave classes the wrapping was checked against.
 TESTED_VERSIONS = ("0.7.",)
@@ -106,3 +106,38 @@ def _wrap_method(fn):
 def take_exception(instance_name: str) -> str | None:
     """The text of the last exception a slave instance raised (once; ``None`` if none)."""
     return _PY_EXC.pop(instance_name, None)
+
+
+_RELEASED: dict[str, object] = {}
+
+
+def release_state_at_exit(library_path: str) -> bool:
+    """Reset pythonfmu's ``PyState`` of a foreign pythonfmu binary before the process exits.
+
+    pythonfmu 0.7 keeps its ``PyState`` in a namespace-scope ``std::shared_ptr`` and resets it
+    again from its library destructor (``onLibraryUnload``): at exit the C++ static destructor
+    frees it first, the second reset then writes into freed memory, which glibc reports now
+    and then as "corrupted double-linked list" (exit code 134) after everything else finished
+    (docs/pythonfmu-notes.md, row 8). Our own FMUs' loader calls pythonfmu's exported
+    ``finalizePythonInterpreter()`` itself before either runs; an FMU built by plain
+    ``pythonfmu build`` has no loader, so the master does it: from a Python ``atexit`` handler
+    (it runs in ``Py_FinalizeEx``, before the C library's exit handlers and destructors), once
+    per library, with the library pinned (one more ``dlopen``) so it is still mapped then. In
+    a Python host the ``PyState`` owns nothing (the host's interpreter was running already),
+    so the reset only joins pythonfmu's idle worker thread. Returns whether it was registered
+    (False when the binary exports no such function)."""
+    if library_path in _RELEASED:
+        return True
+    import atexit
+    import ctypes
+    try:
+        lib = ctypes.CDLL(library_path)
+        reset = lib.finalizePythonInterpreter
+    except (OSError, AttributeError):
+        return False
+    reset.restype = None
+    reset.argtypes = []
+    _RELEASED[library_path] = lib            # pinned for the life of the process
+    atexit.register(reset)
+    return True
+

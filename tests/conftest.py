@@ -23,6 +23,15 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+
+try:    # property-based tests: the same examples on every run (determinism), no example database
+    from hypothesis import settings as _hypothesis_settings
+
+    _hypothesis_settings.register_profile("armcosim", derandomize=True, database=None, deadline=None,
+                                          print_blob=False)
+    _hypothesis_settings.load_profile("armcosim")
+except ImportError:        # the test extra is not installed; tests that need hypothesis say so
+    pass
 SCENARIOS = ROOT / "scenarios"
 
 #: Set (to anything but "" or "0") by .ci/run: a skip for a missing package is a failure.

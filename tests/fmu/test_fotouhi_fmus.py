@@ -323,3 +323,27 @@ def test_outputs_in_initialisation_mode_are_the_initial_values(drivers):
     expected = kinematics.ellipse_joint_trajectory(0.0, 0.5, 0.5, 0.4, 0.23, math.pi / 4, 0.5, 1.0, 1.0, 1)
     assert np.allclose(t.get("phi_d[1]", "phi_d[2]", "dphi_d[1]", "dphi_d[2]", "ddphi_d[1]", "ddphi_d[2]",
                              "y_d", "z_d"), expected, rtol=1e-15, atol=1e-15)
+
+
+@pytest.mark.parametrize("psi", [(0.4, 0.0), (0.0, 0.25), (0.4, 0.25)])
+def test_controller_filtered_error_uses_each_joints_own_psi(drivers, psi):
+    """e_f,j = ė_j + ψ_j e_j (eq. 14) with ψ_j the given one, or kv_j/(1 + kp_j) (eq. 29)
+    where none is given (0), joint by joint; the joints get different gains too, so a mix-up
+    of the joints shows. Oracle: the two equations typed here. e_x (eq. 17, Ω of eq. 30) is
+    checked with the same ψ: (kp + ψ kv) e² + 2ψ e ė + ė² summed over the joints.
+    Tolerance 1e-14 relative: a handful of roundings."""
+    kp, kv = (225.0, 150.0), (30.0, 22.0)
+    d = drivers("AdaptiveComputedTorque")
+    d.setv({"kp[1]": kp[0], "kp[2]": kp[1], "kv[1]": kv[0], "kv[2]": kv[1], "psi[1]": psi[0], "psi[2]": psi[1]})
+    d.fmu.exitInitializationMode()
+    u = {"phi[1]": 0.1, "phi[2]": 1.7, "dphi[1]": 0.2, "dphi[2]": -0.1, "phi_d[1]": 0.13, "phi_d[2]": 1.66,
+         "dphi_d[1]": 0.25, "dphi_d[2]": -0.16}
+    d.setv(u)
+    e = (u["phi_d[1]"] - u["phi[1]"], u["phi_d[2]"] - u["phi[2]"])
+    de = (u["dphi_d[1]"] - u["dphi[1]"], u["dphi_d[2]"] - u["dphi[2]"])
+    used = [psi[j] if psi[j] > 0.0 else kv[j] / (1.0 + kp[j]) for j in (0, 1)]
+    ef = d.get("e_f[1]", "e_f[2]")
+    for j in (0, 1):
+        assert ef[j] == pytest.approx(de[j] + used[j] * e[j], rel=1e-14), f"joint {j + 1}"
+    ex = sum((kp[j] + used[j] * kv[j]) * e[j] ** 2 + 2 * used[j] * e[j] * de[j] + de[j] ** 2 for j in (0, 1))
+    assert d.get("e_x")[0] == pytest.approx(ex, rel=1e-13)

@@ -15,6 +15,7 @@ output. Any slip in operation order shows up here as a difference of an ulp or m
 """
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import zipfile
@@ -332,3 +333,79 @@ def test_native_case1_runs_in_the_ecos_binary_without_python(fmu_dir, tmp_path):
         m = min(len(run[nm]), len(ref[nm]))
         assert m > 12000
         assert float(np.max(np.abs(run[nm][:m] - ref[nm][:m]))) <= 1e-6, nm
+
+
+CONTROLLER_INPUTS = [f"{n}[{j}]" for n in ("phi", "dphi", "ddphi", "phi_d", "dphi_d", "ddphi_d") for j in (1, 2)]
+
+
+@pytest.mark.parametrize("when", ["initialisation mode", "after a step"])
+def test_controller_outputs_follow_every_single_input_change(fmu_dir, tmp_path, when):
+    """The C controller caches its outputs between calls. After every possible single input
+    change (each of the 12 inputs alone, the others held) the outputs read must be those of
+    a fresh evaluation: the Python block (no shared code with the C cache) is the oracle, and
+    each change also must move the outputs it feeds (so a stale cache cannot pass by the
+    values happening to agree). A step after each change checks the update law saw it too."""
+    p = Pair(fmu_dir, "AdaptiveComputedTorque", tmp_path)
+    base = dict(zip(CONTROLLER_INPUTS, [-0.12, 1.83, 0.09, -0.04, 0.3, -0.2,
+                                        -0.10, 1.86, 0.11, -0.02, 0.05, 0.07]))
+    try:
+        p.set_named({"psi[2]": 0.3})                   # both joints' psi differ: a mix-up shows
+        p.each(lambda s: s.setupExperiment(startTime=0.0))
+        p.each(lambda s: s.enterInitializationMode())
+        p.set_named(base)
+        if when == "after a step":
+            p.each(lambda s: s.exitInitializationMode())
+            p.each(lambda s: s.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3))
+        t = 1e-3 if when == "after a step" else 0.0
+        for name in CONTROLLER_INPUTS:
+            before, _ = p.get()                        # fills the C block's cache
+            p.set_named({name: base[name] + 0.0625})
+            a, b = p.get()
+            _assert_same(a, b, p.outputs, f"{when}: after setting only {name}")
+            if not name.startswith("ddphi["):          # the measured acceleration feeds only the update
+                assert not np.array_equal(a, before), f"{name} changed nothing"
+            if when == "after a step":
+                p.each(lambda s: s.doStep(currentCommunicationPoint=t, communicationStepSize=1e-3))
+                t += 1e-3
+                a, b = p.get()
+                _assert_same(a, b, p.outputs, f"step after setting only {name}")
+            p.set_named({name: base[name]})
+    finally:
+        p.close()
+
+
+def _band_circle(delta: float, between: bool) -> dict:
+    """A circle (a = b = 0.6 m) centred 1.2 m from the shoulder, so its largest distance from
+    the shoulder is exactly 1.8 m, at the angle beta = 0.7 rad of its centre; the reach
+    l1 + l2 is set to 1.8 m + 1e-6 m - delta, i.e. the circle comes delta into the 1e-6 m margin
+    band (delta < 0: it stays outside the band). ``between``: the circle's phase puts the
+    farthest point half-way between two of the 4096 samples of the check (there the sampled
+    distance is 1.2e-7 m short of the true maximum: |c| R (pi/4096)^2 / (2 r))."""
+    beta = 0.7
+    return {"y0": 1.2 * math.cos(beta), "z0": 1.2 * math.sin(beta), "a": 0.6, "b": 0.6,
+            "theta": beta - (math.pi / 4096 if between else 0.0), "omega": 1.0,
+            "l1": 1.0, "l2": 0.8 + 1e-6 - delta}
+
+
+@pytest.mark.parametrize("delta, between, refused", [
+    (0.5e-6, False, True),      # a sampled point 0.5 um inside the band
+    (5e-8, True, True),         # only the point between two samples is in the band (by 50 nm)
+    (-5e-8, True, False),       # 50 nm short of the band: reachable
+])
+def test_trajectory_margin_band_is_refused_by_both_twins(fmu_dir, tmp_path, delta, between, refused):
+    """The reachability check keeps 1e-6 m from the workspace boundary, also between its
+    samples (the extremes are refined). Oracle: the circle's closed-form largest distance,
+    |c| + R = 1.8 m (see _band_circle), against the reach written into l2."""
+    p = Pair(fmu_dir, "EllipseTrajectory", tmp_path)
+    try:
+        p.set_named(_band_circle(delta, between))
+        p.each(lambda s: s.setupExperiment(startTime=0.0))
+        p.each(lambda s: s.enterInitializationMode())
+        for s in p.slaves:
+            if refused:
+                with pytest.raises(FMICallException):
+                    s.exitInitializationMode()
+            else:
+                s.exitInitializationMode()
+    finally:
+        p.close()

@@ -280,3 +280,105 @@ def test_export_ssp_command(fmu_dir, tmp_path, capsys):
     read_ssd(str(tmp_path / "c.ssp"))
     args = ap.parse_args(["export-ssp", str(tmp_path / "missing.toml"), "-o", str(tmp_path / "d.ssp")])
     assert args.func(args) == 2 and "missing.toml" in capsys.readouterr().err
+
+
+# --- every value form and type through SSP (the scenario file and the SSP standard are the oracles)
+
+def _flat_parameters(text: str) -> dict[tuple[str, str], object]:
+    """(component, variable) -> value of a scenario's [components.*.parameters], vectors by element."""
+    out = {}
+    for comp, spec in tomllib.loads(text)["components"].items():
+        for name, value in spec.get("parameters", {}).items():
+            if isinstance(value, list):
+                out.update({(comp, f"{name}[{i}]"): v for i, v in enumerate(value, start=1)})
+            else:
+                out[(comp, name)] = value
+    return out
+
+
+@pytest.mark.parametrize("ssv", [False, True])
+def test_export_carries_every_parameter_with_its_type(fmu_dir, tmp_path, ssv):
+    """Every parameter the scenario sets, of every type, comes back from the exported SSP with
+    its value and type (Integer as int, Boolean as bool); values unlike the FMUs' defaults
+    (n_substeps = 3, elbow = -1, estimate[3] = true) so a dropped one cannot pass as the default."""
+    text = (LAG.read_text().replace("n_substeps = 1", "n_substeps = 3").replace("elbow = 1", "elbow = -1")
+            .replace('"estimate[2]" = true ', '"estimate[2]" = true\n"estimate[3]" = true\n"p_hat0[3]" = 0.5\n'
+                     '"p_high[3]" = 2.0\n"gamma0[3]" = 20.0 '))
+    scenario = tmp_path / "typed.toml"
+    scenario.write_text(text)
+    path = export_ssp(scenario, tmp_path / "typed.ssp", fmu_path=[fmu_dir], ssv=ssv)
+    data = load_ssp(path)
+    expected = _flat_parameters(text)
+    assert {type(v) for v in expected.values()} == {float, int, bool}
+    got = {(c, n): v for c, comp in data["components"].items() for n, (v, _) in comp["parameters"].items()}
+    missing = sorted(set(expected) - set(got))
+    assert not missing, f"parameters lost in the export: {missing}"
+    for key, value in expected.items():
+        want = float(value) if isinstance(value, float) else value
+        assert got[key] == want and type(got[key]) is type(want), (key, got[key], value)
+
+
+@pytest.mark.parametrize("form, value", [("true", True), ("1", True), ("false", False), ("0", False)])
+def test_import_reads_every_boolean_form_the_standard_allows(fmu_dir, tmp_path, form, value):
+    """xs:boolean (the type of ssv:Boolean/@value) is one of true, false, 1, 0 (XML Schema part 2,
+    3.2.2); each is read as what it means, whatever the FMU's default."""
+    controller = HAND_CONTROLLER_SSV.replace('<ssv:Boolean value="true"/>', f'<ssv:Boolean value="{form}"/>')
+    assert f'<ssv:Boolean value="{form}"/>' in controller
+    path = _hand_written_with(fmu_dir, tmp_path / "bool.ssp", controller_ssv=controller)
+    data = load_ssp(path)
+    assert data["components"]["controller"]["parameters"]["estimate[1]"] == (value, None)
+    assert type(data["components"]["controller"]["parameters"]["estimate[1]"][0]) is bool
+
+
+@pytest.mark.parametrize("form", ["yes", "True", "2", ""])
+def test_import_refuses_a_boolean_the_standard_does_not_allow(fmu_dir, tmp_path, form):
+    controller = HAND_CONTROLLER_SSV.replace('<ssv:Boolean value="true"/>', f'<ssv:Boolean value="{form}"/>')
+    path = _hand_written_with(fmu_dir, tmp_path / "bad.ssp", controller_ssv=controller)
+    with pytest.raises(ScenarioError, match=f"expected a Boolean value, got '{form}'"):
+        load_ssp(path)
+
+
+def _hand_written_with(fmu_dir: Path, path: Path, *, controller_ssv: str = HAND_CONTROLLER_SSV,
+                       steps: dict[str, str] | None = None) -> Path:
+    """The hand-written SSP with another controller SSV and/or FMUs whose DefaultExperiment
+    stepSize is changed (``{"arm": "0.004", ...}``, by the names in the SSP's resources/)."""
+    conns = "\n".join(
+        f'      <ssd:Connection startElement="{a}" startConnector="{av}[{j}]" endElement="{b}" endConnector="{bv}[{j}]"/>'
+        for a, av, b, bv in HAND_LINKS for j in (1, 2))
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("SystemStructure.ssd", HAND_SSD.format(connections=conns, stop=STOP))
+        z.writestr("resources/plant.ssv", HAND_PLANT_SSV)
+        z.writestr("resources/controller.ssv", controller_ssv)
+        for name, fmu in (("arm", "TwoLinkArm"), ("ellipse", "EllipseTrajectory"),
+                          ("controller", "AdaptiveComputedTorque")):
+            data = (fmu_dir / f"{fmu}.fmu").read_bytes()
+            if steps and name in steps:
+                data = _with_step_size(data, steps[name])
+            z.writestr(f"resources/{name}.fmu", data)
+    return path
+
+
+def _with_step_size(fmu: bytes, step: str) -> bytes:
+    """The FMU archive with its DefaultExperiment/@stepSize replaced."""
+    import io
+    src, out = zipfile.ZipFile(io.BytesIO(fmu)), io.BytesIO()
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "modelDescription.xml":
+                text = data.decode()
+                assert text.count('stepSize="0.001"') == 1
+                data = text.replace('stepSize="0.001"', f'stepSize="{step}"').encode()
+            dst.writestr(info, data)
+    return out.getvalue()
+
+
+@pytest.mark.parametrize("steps, expected", [({"arm": "0.004", "controller": "0.0005"}, 0.0005),
+                                             ({"ellipse": "0.002"}, 0.001),
+                                             ({"arm": "0.01", "ellipse": "0.002", "controller": "0.004"}, 0.002)])
+def test_import_takes_the_smallest_default_step_of_the_fmus(fmu_dir, tmp_path, steps, expected):
+    """Without the armcosim annotation, the step is the smallest DefaultExperiment stepSize of
+    the FMUs (the one every FMU accepts as fine enough; oracle: min of the values written)."""
+    path = _hand_written_with(fmu_dir, tmp_path / "steps.ssp", steps=steps)
+    doc, _ = scenario_document_from_ssp(path, extract_to=tmp_path / "x")
+    assert doc["experiment"]["step"] == expected

@@ -70,3 +70,27 @@ def test_two_events_at_one_time_on_one_variable_are_an_error(case1):
         check_scenario(path)
     assert "plant.m_b is also set at t = 1 s by [[events]] #1" in str(err.value)
     assert "merge them" in str(err.value)
+
+
+@pytest.mark.parametrize("source, target, n_src, n_tgt", [
+    ("controller.p_hat", "plant.tau", 10, 2),       # a longer source vector
+    ("plant.tip_y", "controller.phi", 1, 2),        # a shorter one (a scalar into a 2-vector)
+    ("controller.tau", "plant.tau[1]", 2, 1),       # a vector into one element
+])
+def test_a_connection_of_vectors_of_different_lengths_is_an_error(case1, source, target, n_src, n_tgt):
+    """Either direction is refused with both counts named: a longer source is never cut to the
+    target's length (p_hat[1..2] into tau[1..2] would run, silently wrong)."""
+    extra = f'\n[[connections]]\nfrom = "{source}"\nto = "{target}"\n'
+    with pytest.raises(ScenarioError) as err:
+        check_scenario(case1(extra=extra))
+    text = str(err.value)
+    assert f"'{source}' has {n_src} element(s)" in text and f"has {n_tgt} (" in text
+    assert "expected the same number" in text
+
+
+@pytest.mark.parametrize("values", [[100.0], [100.0, 100.0, 100.0]])
+def test_a_list_longer_or_shorter_than_the_vector_is_an_error(case1, values):
+    with pytest.raises(ScenarioError) as err:
+        check_scenario(case1(), set={"controller.kp": values})
+    assert (f"override controller.kp: a list of {len(values)} value{'s' if len(values) > 1 else ''} for 'kp', "
+            "which has 2 elements in AdaptiveComputedTorque.fmu (kp[1], kp[2]); expected 2 values") in str(err.value)

@@ -211,3 +211,41 @@ def test_sampled_jacobi_delays_feedthrough_by_one_step(fmu_dir, write_scenario):
     np.testing.assert_allclose(r["int.y"], x, rtol=1e-11)
     # and it is not the resolved Jacobi answer
     assert abs(r.final("int.y") - (1 - a * h) ** N) > 1e-6
+
+
+@pytest.mark.parametrize("order, expected", [
+    (["src", "int"], lambda h, N: h * h * N * (N + 1) / 2),   # source first: the integrator sees t_k+1
+    (["int", "src"], lambda h, N: h * h * N * (N - 1) / 2),   # integrator first: it sees t_k
+])
+def test_gauss_seidel_follows_the_given_order_as_predicted(fmu_dir, write_scenario, order, expected):
+    """A two-block system with a known answer for each order: CSource (y = t) into CIntegrator
+    under Gauss-Seidel. Stepped in the given order, the integrator's input is the source's
+    latest output: y(t_k+1) when the source goes first, y(t_k) when the integrator does, so the
+    right or the left Riemann sum of t (closed forms; the default order is the first)."""
+    path = write_scenario(scenario(stop=1.0, step=0.01, algorithm="gauss-seidel", order=order,
+                                   components={"src": "CSource.fmu", "int": "CIntegrator.fmu"},
+                                   connections=[("src.y", "int.u")]))
+    r = run_scenario(path)
+    h, N = 0.01, 100
+    assert r.metadata["experiment"]["order"] == order
+    np.testing.assert_allclose(r["int.y"], [expected(h, n) for n in range(N + 1)], rtol=RTOL, atol=1e-15)
+
+
+@pytest.mark.parametrize("names", [("a", "b", "c"), ("c", "a", "b"), ("b", "c", "a"), ("c", "b", "a")])
+@pytest.mark.parametrize("algo", ["jacobi", "gauss-seidel"])
+def test_ties_in_the_component_order_follow_the_file(fmu_dir, write_scenario, names, algo):
+    """Independent components (no connection between them) are a tie of the topological
+    order: they keep the order of the scenario file, whatever their names, and so does each
+    one's source placed before it; the plan and run.json follow it."""
+    comps = {}
+    conns = []
+    for n in names:                       # each: its own source feeding an integrator
+        comps[f"s{n}"] = "CSource.fmu"
+        comps[n] = "CIntegrator.fmu"
+        conns.append((f"s{n}.y", f"{n}.u"))
+    system = check_scenario(write_scenario(scenario(stop=0.1, step=0.1, algorithm=algo, components=comps,
+                                                    connections=conns)))
+    expected = tuple(x for n in names for x in (f"s{n}", n))
+    assert system.component_order == expected
+    steps = [op for op in ops_summary(system.plan.advance).split(", ") if op.startswith("step")]
+    assert steps == [f"step {c}" for c in expected]

@@ -296,3 +296,22 @@ def test_the_reason_is_in_the_run_record(fmu_dir, write_scenario, monkeypatch):
     with Execution(check_scenario(path), observers=[ValueObserver(["int.y"])], progress=False) as ex:
         r = ex.run()
     assert r.metadata["stepping_loop_reason"] == "an observer is notified at every step"
+
+@pytest.mark.parametrize("bad", range(4))
+def test_a_non_finite_value_in_any_store_slot_stops_both_loops(fmu_dir, write_scenario, monkeypatch, bad):
+    """Four sources, each feeding its own gain; source ``bad`` alone turns NaN at 0.5005 s.
+    Whichever exchanged output holds the NaN (the first, a middle or the last slot of the
+    value store), both loops stop with the same StepError naming that source at t = 0.501 s,
+    and the run is partial (oracle: the Python loop, and the source chosen). Only the sources'
+    outputs are recorded, so no record-only read can catch it instead."""
+    comps, conns = {}, []
+    for i in range(4):
+        comps[f"s{i}"] = ("CSource.fmu", f"offset = {i + 1}.0, slope = 0.5" + (", nan_time = 0.5005" if i == bad else ""))
+        comps[f"g{i}"] = ("CGain.fmu", "k = 2.0")
+        conns.append((f"s{i}.y", f"g{i}.u"))
+    out = '\n[output]\nvariables = ["s0.y", "s1.y", "s2.y", "s3.y"]\n'
+    text = scenario(stop=1.0, step=0.001, algorithm="jacobi", components=comps, connections=conns) + out
+    r, e = _compare(write_scenario(text), monkeypatch)
+    assert e is not None and (e.component, e.variable, e.status) == (f"s{bad}", "y", "non-finite")
+    assert str(e).startswith(f"s{bad}: output y is nan (non-finite) at t = 0.501 s.")
+    assert r.partial and r["time"][-1] == pytest.approx(0.501)

@@ -47,3 +47,53 @@ def test_wraps_only_tested_versions(tmp_path, monkeypatch, caplog, version, wrap
         assert text.startswith("ValueError: boom (in ") and "do_step" in text
     else:
         assert text is None
+
+
+_EXIT_PROBE = """
+import sys
+from armcosim import run_scenario
+r = run_scenario(sys.argv[1], fmu_path=[sys.argv[2]], progress=False)
+print("run done", r.metadata["status"])
+"""
+
+
+@pytest.mark.integration
+def test_a_foreign_pythonfmu_fmu_leaves_no_use_after_free_at_exit(fmu_dir, tmp_path):
+    """A pythonfmu FMU built by plain ``pythonfmu build`` (no loader of ours) run by the master:
+    at exit, pythonfmu 0.7 resets its freed PyState again (docs/pythonfmu-notes.md, row 8), the
+    "corrupted double-linked list" abort (exit 134) seen now and then after tests/master. The
+    master resets it first (fmi.pythonfmu.release_state_at_exit). Oracle: valgrind, which sees
+    the write into freed memory every time: no invalid access whose stack passes through the
+    FMU's binary (glibc's own strncmp on the loader's rpath is not FMU code and not counted)."""
+    import os
+    import shutil
+    import subprocess
+
+    from subproc import report
+
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed (it is on this project's machine image)")
+    (tmp_path / "s.toml").write_text('[experiment]\nstop = 0.05\nstep = 0.01\n'
+                                     '[components.py]\nfmu = "AmMasterTestSlave.fmu"\n')
+    (tmp_path / "probe.py").write_text(_EXIT_PROBE)
+    out = subprocess.run([valgrind, "-q", "--num-callers=30", sys.executable, str(tmp_path / "probe.py"),
+                          str(tmp_path / "s.toml"), str(fmu_dir)],
+                         capture_output=True, text=True, cwd=tmp_path, timeout=600,
+                         env={**os.environ, "PYTHONMALLOC": "malloc"})
+    assert out.returncode == 0, report(out)
+    assert "run done ok" in out.stdout
+    # valgrind's records: lines "==pid== text", one record up to the next "==pid== " line
+    import re
+    records, current = [], []
+    for line in out.stderr.splitlines():
+        text = re.sub(r"^==\d+== ?", "", line)
+        if not text.strip():
+            if current:
+                records.append("\n".join(current))
+            current = []
+        else:
+            current.append(text)
+    records.append("\n".join(current))
+    bad = [r for r in records if r.startswith("Invalid") and "AmMasterTestSlave.so" in r]
+    assert not bad, "\n\n".join(bad)

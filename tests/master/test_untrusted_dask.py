@@ -79,7 +79,7 @@ def test_local_cluster_is_loopback_only_and_closed_afterwards():
         with pytest.raises(Exception):
             Client(cluster.scheduler_address, security=Security.temporary(), timeout=3)
         with Client(cluster, security=cluster.security) as c:    # the sweep's own client works
-            assert c.submit(pow, 2, 10).result() == 1024
+            assert c.submit(pow, 2, 10).result(timeout=120) == 1024
     finally:
         cluster.close()
     assert set(listening()) <= before

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from .. import Paper
 from .figures import FIGURES
+from .truth import recognizes, truth_warnings
 
 __all__ = ["PAPER"]
 
@@ -15,4 +16,4 @@ __all__ = ["PAPER"]
 PAPER = Paper(name="ge2000",
               title="Ge, Huang & Lee 2000: model-based and neural-network-based adaptive control of two robotic "
                     "arms manipulating an object with relative motion",
-              figures=FIGURES)
+              figures=FIGURES, recognizes=recognizes, warnings=truth_warnings)

@@ -23,7 +23,8 @@ at most ``max_event_iterations`` discrete-state updates per event (default
 :data:`MAX_EVENT_ITERATIONS`), at most ``max_events_per_step`` events in one communication step
 (default :data:`MAX_EVENTS_PER_STEP`: Zeno behaviour stops the run), CVode's
 :data:`CVODE_MAX_STEPS` internal steps per interval (scipy: :data:`SCIPY_MAX_EVALUATIONS`
-evaluations of the derivatives), and 100 events in a row without time advancing.  Every solver callback and event loop reads the master's stop flag
+evaluations of the derivatives), and 100 events in a row without time advancing.  Every
+solver callback and event loop reads the master's stop flag
 (:attr:`Adapter.stop_flag`, set by SIGINT/SIGTERM, :mod:`armcosim.signals`) and raises
 ``KeyboardInterrupt`` outside the solver when it is set, so a signal ends even a run stuck
 inside one communication step.  A failure inside the integration is a :class:`SolverFailure`

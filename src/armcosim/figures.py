@@ -180,8 +180,8 @@ def generic_figures(data, columns, out: Path, title: str, units: Mapping[str, st
                                  sharex=True, squeeze=False)
         for ax, (unit, group) in zip(axes[:, 0], by_unit.items()):
             for c in group:
-                ax.plot(t, data[c], label=c.split(".", 1)[1], lw=1)
-            bases = {c.split(".", 1)[1].split("[", 1)[0] for c in group}
+                ax.plot(t, data[c], label=c.split(".", 1)[-1], lw=1)     # a column without a '.' as it is
+            bases = {c.split(".", 1)[-1].split("[", 1)[0] for c in group}
             ax.set_ylabel(axis_label(bases.pop() if len(bases) == 1 else "value", unit))
             ax.grid(True, alpha=0.3)
             ax.legend(fontsize=7, ncol=2)

@@ -685,6 +685,22 @@ def describe_run_folder(directory: str | os.PathLike) -> str:
     return "never finished" if st == "running" else f"status {st}"
 
 
+def _check_header(p: Path, names: Sequence[str]) -> None:
+    """OutputError unless the header starts with ``time`` and its names are non-empty and
+    each given once (issue 26: a duplicate column was a ValueError traceback from numpy)."""
+    from .outputs import OutputError
+    if names and names[0] != "time":
+        raise OutputError(p, f"the first column is {names[0]!r}, expected 'time'; the file is damaged")
+    seen: dict[str, int] = {}
+    for j, n in enumerate(names, start=1):
+        if not n:
+            raise OutputError(p, f"column {j} of the header has no name; the file is damaged")
+        if n in seen:
+            raise OutputError(p, f"the header names column {n!r} twice (columns {seen[n]} and {j}); "
+                                 "the file is damaged")
+        seen[n] = j
+
+
 def read_results_csv(path: str | os.PathLike, *, columns: Sequence[str] | None = None) -> tuple[np.ndarray, int]:
     """Read a ``results.csv``; return ``(data, cut)``: the complete rows, and 1 if a last line
     cut mid-row (a run killed while writing) was dropped, else 0.
@@ -716,6 +732,7 @@ def read_results_csv(path: str | os.PathLike, *, columns: Sequence[str] | None =
         import csv  # a name may hold a comma (an FMI 3.0 matrix element "a.m[1,2]"): quoted in the header
         names = [n.strip() for n in next(csv.reader([lines[0].decode("utf-8", "replace")]))]
     body = lines[1:]
+    _check_header(p, names)
     dtype = np.dtype([(n, np.float64) for n in names])
     commas = len(names) - 1
     bad = [i for i, line in enumerate(body) if line.count(b",") != commas]

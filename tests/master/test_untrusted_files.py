@@ -216,3 +216,36 @@ def test_sweep_does_not_follow_a_planted_runs_symlink(scenario, tmp_path, capsys
     assert code == 2 and "runs: is a symbolic link, not a folder armcosim made" in err, err
     assert "Traceback" not in err and len(_errors(err)) == 1, err
     assert list((tmp_path / "escape").iterdir()) == []
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("header, word", [
+    ('"time","src.y","src.steps","src.odd","src.y"', "names column 'src.y' twice (columns 2 and 5)"),
+    ('"time","src.y","src.steps","src.odd",""', "column 5 of the header has no name"),
+    ('"tim","src.y","src.steps","src.odd","g.y"', "the first column is 'tim', expected 'time'"),
+])
+def test_plot_refuses_a_damaged_header_in_one_line(header, word, scenario, tmp_path, capsys):
+    """Issue 26: a duplicate column was a numpy ValueError traceback."""
+    out = tmp_path / "out"
+    assert run_cli(["run", scenario, "--out", out, "--no-progress", "--quiet"], capsys)[0] == 0
+    csv = out / "results.csv"
+    lines = csv.read_text().splitlines()
+    csv.write_text("\n".join([header, *lines[1:]]) + "\n")
+    code, _, err = run_cli(["plot", out], capsys)
+    assert code == 2 and word in err and "Traceback" not in err and len(_errors(err)) == 1, err
+
+
+@pytest.mark.integration
+def test_plot_draws_a_column_without_a_dot(scenario, tmp_path, capsys):
+    """Issue 26: a column name without a '.' (not instance.variable) was an IndexError traceback;
+    it is drawn in a figure of its own name."""
+    out = tmp_path / "out"
+    assert run_cli(["run", scenario, "--out", out, "--no-progress", "--quiet"], capsys)[0] == 0
+    csv = out / "results.csv"
+    text = csv.read_text()
+    csv.write_text(text.replace('"g.y"', '"gy"', 1))
+    meta = (out / "run.json").read_text()
+    (out / "run.json").write_text(meta.replace('"g.y"', '"gy"'))
+    code, stdout, err = run_cli(["plot", out], capsys)
+    assert code == 0 and "Traceback" not in err, err
+    assert (out / "plots" / "gy.png").is_file() and (out / "plots" / "src.png").is_file(), stdout

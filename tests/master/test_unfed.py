@@ -126,3 +126,15 @@ def test_shipped_scenarios_are_fully_fed_and_warn_nothing(path, fmu_dir):
         warnings.simplefilter("error", ScenarioWarning)       # no warning at all, unfed or other
         system = check_scenario(path, strict=True)
     assert system.unfed == ()
+
+
+def test_an_input_a_signal_table_drives_is_fed(case1_without, tmp_path, capsys):
+    # armcosim run FILE --input COMP=TABLE (and --strict): the table feeds controller.ddphi
+    path = case1_without("plant.ddphi", "controller.ddphi")
+    table = tmp_path / "ddphi.csv"
+    table.write_text("time,ddphi[1],ddphi[2]\n0,0,0\n1,0,0\n")
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--input", f"controller={table}", "--stop", "0.01", "--strict",
+                 "--out", str(out), "--no-progress", "--quiet"]) == 0
+    assert "unfed" not in capsys.readouterr().err
+    assert json.loads((out / "run.json").read_text())["unfed_inputs"] == []

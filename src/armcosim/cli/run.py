@@ -65,7 +65,9 @@ def run(args) -> int:
             print(f"armcosim run: note: {changed} has changed since that run; rerunning the scenario text "
                   f"{rerun} recorded (run {changed} itself to use the changed file)", file=sys.stderr)
     if rerun is None and (Path(args.scenario).suffix.lower() == ".fmu" or args.input or args.outputs):
+        strict = kw.pop("strict")
         target, kw = _with_inputs(args, kw)
+        kw["strict"] = strict
     out = Path(args.out) if args.out else Path("runs") / name
     try:
         result = run_scenario(target, out=out, overwrite=args.overwrite,

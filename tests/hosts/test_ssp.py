@@ -75,7 +75,7 @@ def test_export_has_the_annotations_omsimulator_needs(fmu_dir, tmp_path):
     # annotations inside ssd:DefaultExperiment, where ours now is. Read back through load_ssp.
     from xml.etree import ElementTree as ET
     from armcosim.scenario.ssp import NS
-    exported = export_ssp(LAG, tmp_path / "oms.ssp", fmu_path=[fmu_dir], omsimulator=True)
+    exported = export_ssp(LAG, tmp_path / "oms.ssp", fmu_path=[fmu_dir])        # the default export (issue 27)
     read_ssd(str(exported), validate=True)
     with zipfile.ZipFile(exported) as z:
         root = ET.fromstring(z.read("SystemStructure.ssd"))
@@ -87,6 +87,9 @@ def test_export_has_the_annotations_omsimulator_needs(fmu_dir, tmp_path):
     step = tomllib.loads(LAG.read_text())["experiment"]["step"]
     assert master is not None and float(master.get("stepSize")) == step
     assert load_ssp(exported)["experiment"]["step"] == step
+    bare = export_ssp(LAG, tmp_path / "bare.ssp", fmu_path=[fmu_dir], omsimulator=False)
+    with zipfile.ZipFile(bare) as z:
+        assert b"org.openmodelica" not in z.read("SystemStructure.ssd")
 
 
 def test_ssv_variant_validates(fmu_dir, tmp_path):
@@ -382,3 +385,35 @@ def test_import_takes_the_smallest_default_step_of_the_fmus(fmu_dir, tmp_path, s
     path = _hand_written_with(fmu_dir, tmp_path / "steps.ssp", steps=steps)
     doc, _ = scenario_document_from_ssp(path, extract_to=tmp_path / "x")
     assert doc["experiment"]["step"] == expected
+
+
+def test_fmpy_simulate_ssp_runs_the_default_export_with_our_parameters(tmp_path):
+    """fmpy's simulate_ssp (issue 27) applies only the parameter set it is given: the export carries every
+    parameter once more in resources/parameters.system.ssv for it. Its loop is sampled Jacobi with every
+    connector 0 before the first step, so the system is one whose outputs start at 0 (CSource offset 0 ->
+    CGain -> CIntegrator): our jacobi-sampled, one row later (fmpy labels a row with the step's start),
+    agrees to 1e-12 (fmpy accumulates time, t += h). Without the parameters (slope 2, k 3, x0 0.5 instead of
+    the FMUs' defaults) it would not. CGain's input bypass is connected to nothing: the export leaves it out,
+    since fmpy 0.3.32 wires such a connector to the last connection's source (src.y: bypass became true)."""
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssv
+    from armcosim.master.ssp_export import FMPY_PARAMETERS
+    from testfmus import build_c_fmu, gcc_available
+    from testfmus.scenarios import scenario
+    if not gcc_available():
+        pytest.skip("gcc is needed to build the C test FMUs")
+    for kind in ("source", "gain", "integrator"):
+        build_c_fmu(kind, tmp_path)
+    path = tmp_path / "chain.toml"
+    path.write_text(scenario(stop=1.0, step=0.01, algorithm="jacobi-sampled",
+                             components={"src": ("CSource.fmu", "offset = 0.0, slope = 2.0"),
+                                         "g": ("CGain.fmu", "k = 3.0"), "i": ("CIntegrator.fmu", "x0 = 0.5")},
+                             connections=[("src.y", "g.u"), ("g.y", "i.u")]))
+    ours = armcosim.run_scenario(path, progress=False)
+    ssp = export_ssp(path, tmp_path / "chain.ssp")
+    fm = simulate_ssp(str(ssp), stop_time=1.0, step_size=0.01, parameter_set=read_ssv(str(ssp), FMPY_PARAMETERS))
+    assert len(fm) == 100 and fm["i.y"][-1] > 1.0
+    np.testing.assert_allclose(fm["i.y"], ours["i.y"][1:], rtol=1e-12, atol=0)
+    np.testing.assert_allclose(fm["g.y"], ours["g.y"][1:], rtol=1e-12, atol=0)
+    bare = simulate_ssp(str(ssp), stop_time=1.0, step_size=0.01)        # what fmpy does with our SSP alone
+    assert not np.allclose(bare["i.y"], fm["i.y"])

@@ -21,7 +21,10 @@ def add_parser(subparsers):
                    help="extra folder to look for FMUs in (repeatable)")
     p.add_argument("--ssv", action="store_true", help="parameters in resources/<component>.ssv files")
     p.add_argument("--omsimulator", action="store_true",
-                   help="add the org.openmodelica fixed-step master annotation OMSimulator needs")
+                   help="(the default now; kept so older commands run) the org.openmodelica fixed-step master "
+                        "annotation OMSimulator needs")
+    p.add_argument("--no-omsimulator", action="store_true",
+                   help="leave out the org.openmodelica annotation (OMSimulator then cannot load the SSP)")
     p.set_defaults(func=run)
     return p
 
@@ -30,7 +33,7 @@ def run(args) -> int:
     """``armcosim export-ssp``: 0 on success, 2 with the problems on stderr otherwise."""
     try:
         out = export_ssp(args.scenario, args.output, fmu_path=args.fmu_path, ssv=args.ssv,
-                         omsimulator=args.omsimulator)
+                         omsimulator=not args.no_omsimulator)
     except ScenarioError as exc:
         print(exc, file=sys.stderr)
         return 2

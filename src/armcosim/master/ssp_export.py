@@ -18,7 +18,11 @@ from ..archive import open_archive, zip_bytes
 from ..errors import ScenarioError
 from ..scenario.ssp import ANNOTATION_TYPE, FMU_MIME, format_value, qname
 
-__all__ = ["build_ssd", "export_ssp"]
+__all__ = ["FMPY_PARAMETERS", "build_ssd", "export_ssp"]
+
+#: Every component's parameters in one SSV with "component.variable" names, bound to nothing: what
+#: ``fmpy.ssp.simulation.simulate_ssp(path, parameter_set=read_ssv(path, FMPY_PARAMETERS))`` applies.
+FMPY_PARAMETERS = "resources/parameters.system.ssv"      # a dot: no component (letters, digits, _ -) has it
 
 
 def _unit_definitions(fmu_paths: Sequence[Path]) -> dict[str, dict[str, str]]:
@@ -36,7 +40,7 @@ def _unit_definitions(fmu_paths: Sequence[Path]) -> dict[str, dict[str, str]]:
 
 
 def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
-              parameter_set: str = "initialValues", omsimulator: bool = False) -> tuple[bytes, dict[str, bytes]]:
+              parameter_set: str = "initialValues", omsimulator: bool = True) -> tuple[bytes, dict[str, bytes]]:
     """The ``SystemStructure.ssd`` of a resolved :class:`~armcosim.master.System`.
 
     Parameters
@@ -51,12 +55,13 @@ def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
         ``ecos simulate --parameterSet NAME`` (``EcosSimulation.init(parameter_set=NAME)``), so
         all components use one name.
     omsimulator : bool
-        Also write OMSimulator's ``org.openmodelica`` fixed-step master annotation on the system.
+        Write OMSimulator's ``org.openmodelica`` fixed-step master annotation on the system
+        (default True: without it OMSimulator aborts on import).
 
     Returns
     -------
     (bytes, dict)
-        The SSD and the extra archive entries (the SSV files).
+        The SSD and the extra archive entries (the SSV files, and :data:`FMPY_PARAMETERS`).
     """
     sc = system.scenario
     exp = system.experiment
@@ -75,7 +80,9 @@ def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
         conns = ET.SubElement(comp, qname("ssd", "Connectors"))
         bound = {v.name: (v, value) for v, value, _ in info.start_values}
         for v in info.variables.values():
-            if v.causality in ("input", "output") or v.name in bound or (info.name, v.name) in connected:
+            # an input neither connected nor given a value is left out: fmpy's simulate_ssp (0.3.32,
+            # ssd.get_connections) wires such a connector to the source of the connection it found last
+            if v.causality == "output" or v.name in bound or (info.name, v.name) in connected:
                 kind = v.causality if v.causality in ("input", "output", "parameter",
                                                       "calculatedParameter") else "unspecified"
                 c = ET.SubElement(conns, qname("ssd", "Connector"), {"name": v.name, "kind": kind})
@@ -107,7 +114,7 @@ def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
             "startElement": lk.source[0], "startConnector": lk.source[1],
             "endElement": lk.target[0], "endConnector": lk.target[1]})
     defs = _unit_definitions([c.fmu_path for c in system.components])
-    units = ET.SubElement(root, qname("ssd", "Units"))
+    units = ET.SubElement(root, qname("ssd", "Units")) if used_units else None    # the schema wants one Unit at least
     for u in sorted(used_units):
         ue = ET.SubElement(units, qname("ssc", "Unit"), {"name": u})
         ET.SubElement(ue, qname("ssc", "BaseUnit"), defs.get(u, {}))
@@ -120,13 +127,27 @@ def build_ssd(system, *, fmu_names: dict[str, str], ssv: bool = False,
     ET.SubElement(ann, qname("armcosim", "Experiment"),
                   {"stepSize": repr(float(exp.step)), "algorithm": system.algorithm.name})
     if omsimulator:
-        # OMSimulator learns the system's type only from this: a weakly coupled system stepped
-        # by its fixed-step master at our step. Opt-in: with it, ecospy (in process) corrupted
-        # the heap at process exit in 3 of 24 test runs (0 of 8 without).
+        # OMSimulator learns the system's type only from this (without it: "[NewSystem] internal
+        # error", then an uncaught std::logic_error): a weakly coupled system stepped by its
+        # fixed-step master at our step. SSP 1.0 allows vendor annotations on a system; fmpy's
+        # schema validation, Ecos and our reader accept it.
         oms = ET.SubElement(ET.SubElement(sysel, qname("ssd", "Annotations")), qname("ssc", "Annotation"),
                             {"type": "org.openmodelica"})
         info = ET.SubElement(ET.SubElement(oms, qname("oms", "Annotations")), qname("oms", "SimulationInformation"))
         ET.SubElement(info, qname("oms", "FixedStepMaster"), {"description": "oms-ma", "stepSize": repr(float(exp.step))})
+    # fmpy's simulate_ssp applies only the parameter set it is given (never an SSP's bindings), with
+    # names "component.variable": the same values once more, bound to nothing, for
+    # simulate_ssp(path, parameter_set=read_ssv(path, "resources/parameters.system.ssv"))
+    pset = ET.Element(qname("ssv", "ParameterSet"), {"version": "1.0", "name": parameter_set})
+    params = ET.SubElement(pset, qname("ssv", "Parameters"))
+    for info in system.components:
+        for v, value, _ in info.start_values:
+            p = ET.SubElement(params, qname("ssv", "Parameter"), {"name": f"{info.name}.{v.name}"})
+            attrs = {"value": format_value(float(value) if v.type == "Real" else value)}
+            if v.type == "Real" and v.unit:
+                attrs["unit"] = v.unit
+            ET.SubElement(p, qname("ssv", v.type if v.type != "Enumeration" else "Integer"), attrs)
+    extra[FMPY_PARAMETERS] = _pretty(pset)
     return _pretty(root), extra
 
 
@@ -136,7 +157,7 @@ def _pretty(element: ET.Element) -> bytes:
 
 def export_ssp(scenario_path: str | os.PathLike, out_path: str | os.PathLike, *,
                fmu_path: Sequence[str | os.PathLike] | None = None, ssv: bool = False,
-               parameter_set: str = "initialValues", omsimulator: bool = False) -> Path:
+               parameter_set: str = "initialValues", omsimulator: bool = True) -> Path:
     """Write the scenario as an SSP 1.0 archive with its FMUs inside.
 
     Parameters
@@ -150,7 +171,8 @@ def export_ssp(scenario_path: str | os.PathLike, out_path: str | os.PathLike, *,
     ssv : bool
         Put each component's parameters in ``resources/<component>.ssv`` instead of inline.
     omsimulator : bool
-        Also write the ``org.openmodelica`` fixed-step master annotation OMSimulator needs.
+        Write the ``org.openmodelica`` fixed-step master annotation OMSimulator needs (default True;
+        False leaves it out).
     parameter_set : str
         Name of the parameter sets (see :func:`build_ssd`): run it in Ecos with
         ``ecos simulate --path system.ssp --parameterSet initialValues --stepSize 0.001``.

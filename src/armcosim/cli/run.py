@@ -30,7 +30,9 @@ def add_parser(subparsers) -> None:
                    help="how --input tables are read between rows (default linear; hold: the last row)")
     p.add_argument("--outputs", default=None, metavar="NAMES",
                    help="one FMU run: the variables to record, comma-separated (default: every output)")
-    p.add_argument("--mat", action="store_true", help="also write DIR/results.mat (MATLAB: data, names, units)")
+    p.add_argument("--mat", action="store_true",
+                   help="also write DIR/results.mat (MATLAB: a struct per signal, r.signals.plant.phi.time, "
+                        ".values, .unit; also data, names, units as one matrix)")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.add_argument("--no-progress", action="store_true", help="never show a progress bar")
 

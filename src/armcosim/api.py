@@ -18,6 +18,8 @@ import os
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
+from ._args import need_mapping, need_names, need_path, need_result, need_scenario
+from .errors import ArgumentError
 from .scenario import edit as _edit
 from .scenario.edit import scenario_document, toml_dumps
 
@@ -53,6 +55,7 @@ def load_scenario(path, *, check: bool = True, **kw):
         Every problem found, the file's and (with ``check``) the FMUs' at once.
     """
     from .scenario import load_scenario as _load
+    need_path("load_scenario", "path", path)
     return _checked(_load(path, **kw), check)
 
 
@@ -91,7 +94,7 @@ def compare(a, b, names=None):
         ``{column: {"max_abs": float, "t": float, "rms": float}}``.
     """
     from .results import compare as _compare
-    return _compare(a, b, names)
+    return _compare(a, b, names)    # (checks its arguments)
 
 
 def overlay(results, names=(), *, out=None, title=None, events=True, overwrite=False, notes=None, tmin=None,
@@ -128,7 +131,19 @@ def overlay(results, names=(), *, out=None, title=None, events=True, overwrite=F
         The matplotlib figures, or with ``out`` the PNG paths written.
     """
     from .overlay import plot_variables
-    return plot_variables(list(results), list(names), out=out, title=title, events=events, overwrite=overwrite,
+    from .results import SimulationResult
+    if isinstance(results, (SimulationResult, str, os.PathLike)):
+        raise ArgumentError(
+            f"overlay: results: expected a list of results or run folders, got one ({type(results).__name__}); "
+            f"write [result]")
+    try:
+        results = list(results)
+    except TypeError:
+        need_result("overlay", "results", results)
+    for r in results:
+        need_result("overlay", "results", r, folder_too=True)
+    need_names("overlay", "names", names)
+    return plot_variables(results, list(names), out=out, title=title, events=events, overwrite=overwrite,
                           notes=notes, tmin=tmin, tmax=tmax, baseline=baseline)
 
 
@@ -238,6 +253,8 @@ def with_inputs(scenario, inputs: Mapping[str, Any], *, interpolation: str = "li
     -------
     Scenario
     """
+    need_scenario("with_inputs", scenario)
+    need_mapping("with_inputs", "inputs", inputs, example='{"plant.tau[1]": "table.csv"}', optional=False)
     return _checked(_edit.with_inputs(scenario, inputs, interpolation=interpolation), check)
 
 
@@ -257,6 +274,8 @@ def with_parameters(scenario, values: Mapping[str, Any], *, check: bool = True):
     -------
     Scenario
     """
+    need_scenario("with_parameters", scenario)
+    need_mapping("with_parameters", "values", values, example='{"plant.m_b": 3.0}', optional=False)
     return _checked(_edit.with_parameters(scenario, values), check)
 
 
@@ -279,6 +298,7 @@ def with_experiment(scenario, *, check: bool = True, start: float | None = None,
     -------
     Scenario
     """
+    need_scenario("with_experiment", scenario)
     return _checked(_edit.with_experiment(scenario, start=start, stop=stop, step=step, algorithm=algorithm,
                                           order=order, output_interval=output_interval), check)
 
@@ -299,4 +319,5 @@ def with_connections(scenario, *, add: Iterable[Any] = (), remove: Iterable[Any]
     -------
     Scenario
     """
+    need_scenario("with_connections", scenario)
     return _checked(_edit.with_connections(scenario, add=add, remove=remove), check)

@@ -8,11 +8,17 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["ArmCosimError", "ScenarioError", "ScenarioWarning", "StepError"]
+__all__ = ["ArgumentError", "ArmCosimError", "ScenarioError", "ScenarioWarning", "StepError"]
 
 
 class ArmCosimError(Exception):
     """Base class of every error raised on purpose by armcosim."""
+
+
+class ArgumentError(ArmCosimError, TypeError):
+    """A Python API function was given an argument of the wrong kind: the message names the
+    function, the argument, what it takes and what it got (``with_parameters(scenario, values):
+    values: expected a mapping {"instance.variable": value}, got a str 'plant.m_b=2'``)."""
 
 
 class ScenarioError(ArmCosimError, ValueError):

@@ -267,6 +267,11 @@ def compare(a: "SimulationResult", b: "SimulationResult", names: Sequence[str] |
     ValueError
         The time grids differ (interpolating would hide a grid difference).
     """
+    from ._args import need_names, need_result
+
+    need_result("compare", "a", a)
+    need_result("compare", "b", b)
+    need_names("compare", "names", names)
     if len(a.data) != len(b.data) or not np.array_equal(a.time, b.time):
         raise ValueError(f"the runs have different time grids ({len(a.data)} and {len(b.data)} rows, "
                          f"t_end {a.time[-1] if len(a.data) else None} and {b.time[-1] if len(b.data) else None}); "

@@ -29,7 +29,8 @@ log = logging.getLogger("armcosim.master")
 
 def check_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None = None,
                    step: float | None = None, algorithm: str | None = None, set: Mapping[str, Any] | None = None,
-                   fmu_path: Sequence[str | os.PathLike] | None = None, strict: bool = False) -> System:
+                   fmu_path: Sequence[str | os.PathLike] | None = None, strict: bool = False,
+                   _call: str | None = None) -> System:
     """Load (if given a path), apply overrides and resolve: every check, no FMU instantiated.
 
     Parameters are those of :func:`run_scenario`.  Every warning (``System.warnings``, among
@@ -43,6 +44,11 @@ def check_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None
     ------
     ScenarioError
     """
+    from .._args import need_mapping, need_path
+
+    call = _call or "check_scenario"
+    need_path(call, "scenario", scenario, scenario_too=True)
+    need_mapping(call, "set", set, example='{"plant.m_b": 3.0}')
     if isinstance(scenario, Scenario):
         if fmu_path is not None:
             raise TypeError("fmu_path needs a scenario path: a Scenario object's FMUs were found when it was "
@@ -152,8 +158,16 @@ def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None =
     from ..results import RUN_FILES, ResultsWriter, describe_run_folder
     from ..signals import Interrupted, deferred_signals, signal_name
 
+    from .._args import need_path
+
+    if out is not None:
+        need_path("run_scenario", "out", out)
+    if not isinstance(observers, (list, tuple)) or not all(isinstance(o, Observer) for o in observers):
+        from ..errors import ArgumentError
+        raise ArgumentError(f"run_scenario: observers: expected a list of armcosim.master.Observer, got "
+                            f"{type(observers).__name__} {observers!r:.60}")
     system = check_scenario(scenario, stop=stop, step=step, algorithm=algorithm, set=set, fmu_path=fmu_path,
-                            strict=strict)
+                            strict=strict, _call="run_scenario")
     lock = writer = None
     if out is not None:
         lock = prepare_output_dir(out, existing=RUN_FILES, overwrite=overwrite, what="run folder",

@@ -72,6 +72,7 @@ through :func:`armcosim.papers.sweep_metrics`, e.g.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
@@ -186,10 +187,33 @@ def _picklable(name: str, fn: Any) -> list[str]:
         return [f"metrics[{name!r}]: {getattr(fn, '__qualname__', fn)!r} cannot be sent to the process pool's "
                 f"workers ({type(e).__name__}: {e}); {how}"]
     mod = sys.modules.get(getattr(fn, "__module__", None) or "")
-    if getattr(fn, "__module__", None) == "__main__" and not getattr(mod, "__file__", None):
-        return [f"metrics[{name!r}]: {fn.__qualname__!r} is defined in an interactive __main__, which the "
-                f"process pool's workers (spawned) cannot import; {how}"]
+    if getattr(fn, "__module__", None) == "__main__" and not _main_is_a_file(mod):
+        return [f"metrics[{name!r}]: {fn.__qualname__!r} is defined in a __main__ that is no file (python -c, a "
+                f"script on stdin, an interactive session), which the process pool's workers (spawned) cannot "
+                f"import; {how}"]
     return []
+
+
+def _main_is_a_file(main: Any) -> bool:
+    """True when ``__main__`` is a script file the spawned workers can import again (not
+    ``python -c``, an interactive session or a script read from stdin, ``python3 - <<EOF``)."""
+    path = getattr(main, "__file__", None)
+    return bool(path) and os.path.isfile(path)
+
+
+@contextlib.contextmanager
+def _spawnable_main():
+    """While the pool spawns workers: a ``__main__`` that is no file (``__file__ == '<stdin>'``)
+    shows no ``__file__``, so that multiprocessing does not make each worker run it again (it
+    cannot: every worker died at start-up, and each run was reported as a crash)."""
+    main = sys.modules.get("__main__")
+    hide = main is not None and getattr(main, "__file__", None) and not _main_is_a_file(main)
+    saved = main.__dict__.pop("__file__") if hide else None
+    try:
+        yield
+    finally:
+        if hide:
+            main.__file__ = saved
 
 
 def _one_line(text: str) -> str:
@@ -586,6 +610,17 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *,
     """
     from ..signals import deferred_signals
 
+    from .._args import need_mapping, need_path
+    from ..errors import ArgumentError
+    from ..scenario import Scenario
+
+    if isinstance(scenario, Scenario):
+        raise ArgumentError("sweep: scenario: expected the scenario file's path (each run starts from the file, in "
+                            "its worker), got a Scenario object; pass its path, with changes as set=, stop=, step=")
+    need_path("sweep", "scenario", scenario)
+    need_mapping("sweep", "vary", vary, example='{"controller.kp": "100:400:n=4"}')
+    need_mapping("sweep", "metrics", metrics, example='{"peak": f}')
+    need_mapping("sweep", "set", set, example='{"plant.m_b": 3.0}')
     w0 = time.perf_counter()
     problems = []
     if workers is not None and dask is not None:
@@ -848,7 +883,8 @@ def _run_pool(tasks, n_workers: int, record, bar, flag) -> None:
     ctx = multiprocessing.get_context("spawn")
     scratch = tempfile.mkdtemp(prefix="armcosim-sweep-workers-")     # the workers' TMPDIR, removed here
     try:
-        _pool_batches(ctx, tasks, n_workers, record, bar, flag, scratch)
+        with _spawnable_main():
+            _pool_batches(ctx, tasks, n_workers, record, bar, flag, scratch)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
 

@@ -45,3 +45,18 @@ def __getattr__(name: str) -> Any:
 
 def __dir__() -> list[str]:
     return sorted(__all__)
+
+
+class _Package(type(__import__("sys"))):
+    """``armcosim.overlay`` is the API function, and ``armcosim/overlay.py`` a submodule: Python
+    sets an imported submodule as its package's attribute, which replaced the function (the
+    second ``armcosim.overlay(...)`` raised "'module' object is not callable").  A submodule
+    never replaces a top-level name; it stays importable (``importlib.import_module``)."""
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in _LAZY and isinstance(value, type(self).__mro__[1]):
+            return
+        super().__setattr__(name, value)
+
+
+__import__("sys").modules[__name__].__class__ = _Package

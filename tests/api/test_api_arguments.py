@@ -7,6 +7,10 @@ Test: ``test_wrong_argument_kinds_raise_argument_error_naming_call_and_argument`
 
 Finding: a Python sweep from a script on stdin (``python3 - <<EOF``) reported every run as a
 worker crash. Test: ``test_a_pool_sweep_from_a_script_on_stdin_runs``.
+
+Finding (seen on the way): once anything imported ``armcosim/overlay.py``, ``armcosim.overlay``
+was that module ("'module' object is not callable").
+Test: ``test_overlay_stays_the_function_once_its_module_is_imported``.
 """
 from __future__ import annotations
 
@@ -61,6 +65,14 @@ def test_wrong_argument_kinds_raise_argument_error_naming_call_and_argument(load
         text = str(err.value)
         assert text.startswith(head) and got in text and "\n" not in text, text
         assert "attribute" not in text and "object is not" not in text, text
+
+
+def test_overlay_stays_the_function_once_its_module_is_imported():
+    """Importing armcosim/overlay.py set the package attribute armcosim.overlay to the module."""
+    import importlib
+
+    importlib.import_module("armcosim.overlay")
+    assert callable(armcosim.overlay) and armcosim.overlay is api.overlay
 
 
 @pytest.mark.integration

@@ -93,8 +93,8 @@ def test_sighup_sigquit_sigterm_while_stepping(fmu_dir, signal_fmu, write_scenar
 
 
 _AT = """
-import os, sys
-import {module} as m
+import importlib, os, sys
+m = importlib.import_module("{module}")
 real = m.{function}
 signum = int(sys.argv[1])
 def hit(*a, **k):

@@ -38,13 +38,16 @@ def need_scenario(call: str, value: Any) -> None:
                         f"{hint}")
 
 
-def need_mapping(call: str, name: str, value: Any, *, example: str, optional: bool = True) -> None:
-    """``value`` must be a mapping with str keys (or None when ``optional``)."""
+def need_mapping(call: str, name: str, value: Any, *, example: str, optional: bool = True,
+                 tuple_keys: bool = False) -> None:
+    """``value`` must be a mapping with str keys (or None when ``optional``); ``tuple_keys``:
+    a key may also be a tuple of str (a sweep's tied names)."""
     if value is None and optional:
         return
     if not isinstance(value, Mapping):
         raise ArgumentError(f"{call}: {name}: expected a mapping {example}, got {_got(value)}")
-    bad = [k for k in value if not isinstance(k, str)]
+    bad = [k for k in value if not (isinstance(k, str) or (tuple_keys and isinstance(k, tuple) and k
+                                                           and all(isinstance(x, str) for x in k)))]
     if bad:
         raise ArgumentError(f"{call}: {name}: keys must be names (str) such as {example}, got {_got(bad[0])}")
 

@@ -618,7 +618,7 @@ def sweep(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *,
         raise ArgumentError("sweep: scenario: expected the scenario file's path (each run starts from the file, in "
                             "its worker), got a Scenario object; pass its path, with changes as set=, stop=, step=")
     need_path("sweep", "scenario", scenario)
-    need_mapping("sweep", "vary", vary, example='{"controller.kp": "100:400:n=4"}')
+    need_mapping("sweep", "vary", vary, example='{"controller.kp": "100:400:n=4"}', tuple_keys=True)
     need_mapping("sweep", "metrics", metrics, example='{"peak": f}')
     need_mapping("sweep", "set", set, example='{"plant.m_b": 3.0}')
     w0 = time.perf_counter()

@@ -148,3 +148,12 @@ def test_one_fmu_run_with_an_input_file_and_outputs(fmu_dir, tmp_path, capsys, m
     r = armcosim.load_result(tmp_path / "one")
     assert r.columns == ["time", "CGain.y"]
     np.testing.assert_allclose(r["CGain.y"], 2.0 * np.interp(np.arange(101) * H, T, U), rtol=0, atol=2e-13)
+
+
+def test_messages_name_the_file_as_written(fmu_dir, write_scenario, tmp_path, capsys):
+    """One spelling of paths (issue 27): the table as the scenario writes it, as the scenario itself is named."""
+    path = _gain(write_scenario, 'inputs = { file = "missing.csv" }')
+    assert cli.main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "[components.g].inputs: missing.csv: cannot read the input signal table" in err, err
+    assert str(tmp_path / "missing.csv") not in err, err

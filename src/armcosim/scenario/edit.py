@@ -360,7 +360,7 @@ def with_inputs(scenario: Scenario, inputs: Mapping[str, Any], *, interpolation:
         if c.name in inputs:
             table = inputs[c.name]
             spec = (InputTable(component=c.name, origin=f"inputs[{c.name!r}]", file=Path(table).absolute(),
-                               interpolation=interpolation) if isinstance(table, (str, os.PathLike)) else
+                               interpolation=interpolation, given=str(table)) if isinstance(table, (str, os.PathLike)) else
                     InputTable(component=c.name, origin=f"inputs[{c.name!r}]", data=table, interpolation=interpolation))
             c = replace(c, inputs=spec)
         comps.append(c)

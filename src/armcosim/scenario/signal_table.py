@@ -61,11 +61,15 @@ class InputTable:
     file: Path | None = None
     data: Any = None
     interpolation: str = "linear"
+    #: The file as the user wrote it (messages name it so, as they name the scenario file).
+    given: str | None = None
 
     @property
     def label(self) -> str:
-        """The file name or ``"the array given"``, for messages."""
-        return str(self.file) if self.file is not None else "the array given"
+        """The file as given (else its path), or ``"the array given"``, for messages."""
+        if self.file is None:
+            return "the array given"
+        return self.given or str(self.file)
 
     def read(self) -> "SignalTable":
         """The table, read and checked (:class:`ValueError` with one line per problem otherwise).
@@ -83,7 +87,7 @@ class InputTable:
             key = None
         hit = _CACHE.get(key) if key else None
         if hit is None:
-            names, values = _read_csv(self.file)
+            names, values = _read_csv(self.file, self.label)
             hit = SignalTable.checked(names, values, where=self.label)
             if key:
                 _CACHE.clear()           # one table kept: enough for load-then-run, never a growing cache
@@ -140,11 +144,14 @@ class SignalTable:
         return cls(time=time, columns=tuple(cols), units=tuple(units), values=vals)
 
 
-def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
-    from ..safeio import read_regular
+def _read_csv(file: Path, path: str) -> tuple[list[str], np.ndarray]:
+    """Header names and rows of ``file``; messages name it ``path`` (as the user gave it)."""
+    from ..safeio import FileRefused, read_regular
 
     try:
-        text = read_regular(path, "input signal table").decode("utf-8-sig")
+        text = read_regular(file, "input signal table").decode("utf-8-sig")
+    except FileRefused as e:
+        raise ValueError(str(e).replace(str(file), path, 1)) from None
     except UnicodeDecodeError as e:
         raise ValueError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
     first, _, rest = text.partition("\n")

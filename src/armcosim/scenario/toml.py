@@ -338,7 +338,7 @@ def _input_table(name: str, raw, where: str, path: Path, ssp_dir, chk: "Checker"
     if not ok:
         return None
     base = ssp_dir if ssp_dir is not None else path.parent
-    return InputTable(component=name, origin=at, file=(base / file).absolute(), interpolation=interp)
+    return InputTable(component=name, origin=at, file=(base / file).absolute(), interpolation=interp, given=file)
 
 
 def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step, algorithm, set_, fmu_path,

@@ -35,13 +35,15 @@ def _write_zip(path: Path, entries: dict[str, bytes], *, fmu_dir: Path | None = 
     return path
 
 
-def deep_ssp(folder: Path, fmu_dir: Path, depth: int = 2100) -> Path:
-    """An SSP whose one extra entry is nested ``depth`` folders deep (the finding: 2100 deep,
-    200 KB of zeros in it; every ``validate`` left it behind, undeletable)."""
-    comps = '      <ssd:Component name="g" type="application/x-fmu-sharedlibrary" source="resources/CGain.fmu"/>'
-    return _write_zip(folder / "deep.ssp", {"SystemStructure.ssd": _SSD.format(components=comps).encode(),
-                                            "d/" * depth + "x.bin": bytes(200 << 10)},
-                      fmu_dir=fmu_dir, fmus=("CGain.fmu",))
+def deep_ssp(folder: Path, fmu_dir: Path, depth: int = 1500) -> Path:
+    """An SSP whose component's FMU is nested ``depth`` folders deep (the finding: about 2000;
+    extracting it made that many folders, which ``shutil.rmtree`` could not remove (it
+    recursed past Python's limit), so every ``validate`` left the extraction folder behind)."""
+    source = "d/" * depth + "CGain.fmu"
+    comps = f'      <ssd:Component name="g" type="application/x-fmu-sharedlibrary" source="{source}"/>'
+    ssd = _SSD.format(components=comps).replace('stopTime="0.1"/>', 'stopTime="0.1" stepSize="0.05"/>')
+    return _write_zip(folder / "deep.ssp", {"SystemStructure.ssd": ssd.encode(),
+                                            source: (fmu_dir / "CGain.fmu").read_bytes()})
 
 
 def amplified_ssp(folder: Path, fmu_dir: Path, components: int = 2000, parameters: int = 20000) -> Path:
@@ -158,7 +160,7 @@ def huge_sweep_toml(folder: Path, fmu_dir: Path) -> Path:
 
 #: name -> (maker, the command line after ``armcosim``, a word of the refusal)
 VALIDATED = {
-    "nested 2100 deep (SSP)": (deep_ssp, ["validate"], "folders deep"),
+    "nested 1500 deep (SSP)": (deep_ssp, ["validate"], "folders deep"),
     "SSV bound 2000 times (SSP)": (amplified_ssp, ["validate"], "XML elements"),
     "Dimension start=1e9 (FMI 3.0)": (dimension_fmu, ["validate"], "ARMCOSIM_MAX_VARIABLES"),
     "valueReference 2**32+vr (FMU)": (wide_vr_fmu, ["validate"], "32 bits"),

@@ -288,6 +288,25 @@ def test_string_values_are_right_in_every_row(kinds_dir, fmu_dir, write_scenario
     assert slow.metadata["stepping_loop_reason"] == "ARMCOSIM_FASTLOOP=0"
 
 
+def test_string_run_from_the_command_line(kinds_dir, fmu_dir, write_scenario, tmp_path, monkeypatch):
+    """The same finding as a user meets it: ``armcosim run`` exits 0, the results read back from the
+    run folder hold the Stopper's String values in every row (oracle: echo = label + ":" + note),
+    and run.json says which loop ran and why."""
+    import json
+
+    from armcosim import results
+    from armcosim.cli import main
+
+    monkeypatch.delenv(fastloop.ENV, raising=False)
+    out = tmp_path / "run"
+    assert main(["run", str(write_scenario(STRINGS)), "--out", str(out), "--quiet", "--no-progress"]) == 0
+    loaded = results.load(out)
+    assert list(loaded["b.echo"]) == ["B:A:"] * 101 and list(loaded["a.echo"]) == ["A:"] * 101
+    md = json.loads((out / "run.json").read_text())
+    assert md["stepping_loop"] == "python"
+    assert "copies the String connections (a.echo -> b.note)" in md["stepping_loop_reason"]
+
+
 def test_the_reason_is_in_the_run_record(fmu_dir, write_scenario, monkeypatch):
     """``stepping_loop_reason``: null when the compiled loop stepped, the reason otherwise."""
     path = write_scenario(chain("jacobi"))

@@ -124,16 +124,7 @@ CASES = [
      ["[output].variables[1]: CGain.fmu (g) has no variable 'yy' (did you mean 'y'?)"]),
     ("summary-variable-unknown", append('[metadata]\nsummary = ["int.yy"]\n'),
      ["[metadata].summary[1]: CIntegrator.fmu (int) has no variable 'yy' (did you mean 'y'?)"]),
-    ("algebraic-loop", append('[components.g2]\nfmu = "CGain.fmu"\n[[connections]]\nfrom = "g2.y"\nto = "g.bypass"\n'
-                              '[[connections]]\nfrom = "g.y"\nto = "g2.u"\n').__call__ if False else
-     lambda s: s.replace('from = "src.y"\nto = "g.u"', 'from = "g2.y"\nto = "g.u"')
-     + '[components.g2]\nfmu = "CGain.fmu"\n[[connections]]\nfrom = "g.y"\nto = "g2.u"\n',
-     ["algebraic loop under jacobi: g.y → g2.u → g2.y → g.u → g.y",
-      "use algorithm = \"gauss-seidel\""]),
-    ("algebraic-loop-undeclared", lambda s: s.replace('from = "src.y"\nto = "g.u"', 'from = "g2.y"\nto = "g.u"')
-     + '[components.g2]\nfmu = "CGainUndeclared.fmu"\n[[connections]]\nfrom = "g.y"\nto = "g2.u"\n',
-     ["algebraic loop under jacobi", "g2.y declares no dependencies in ModelStructure, so FMI says it may "
-                                     "depend on every input"]),
+    # an algebraic loop of Reals is solved, not refused (tests/master/test_loops.py)
     ("not-toml", lambda s: s + "this is = = not toml\n", ["not valid TOML"]),
 ]
 

@@ -37,13 +37,22 @@ _VARS = {
         ("mode", 8, "Integer", "parameter", "fixed", {"initial": "exact", "min": "0", "max": "10"}, "0"),
     ],
 }
+_VARS["func"] = [
+    ("u", 0, "Real", "input", "continuous", {}, "0"),
+    ("y", 1, "Real", "output", "continuous", {"initial": "calculated"}, None),
+    ("a", 2, "Real", "parameter", "tunable", {"initial": "exact"}, "1"),
+    ("b", 3, "Real", "parameter", "tunable", {"initial": "exact"}, "0"),
+    ("c", 4, "Real", "parameter", "tunable", {"initial": "exact"}, "0"),
+]
 # "monitor": the source's binary with its y declared a local variable "level" (recordable, never
 # exchanged): level = offset + slope t, NaN from nan_time on -- a non-finite record-only value
 _VARS["monitor"] = [("level", 0, "Real", "local", "continuous", {"initial": "calculated"}, None)] + _VARS["source"][1:]
 # output -> names of the inputs it depends on (None: leave the attribute out)
 _DEPS = {"gain": {"y": ["u", "bypass"]}, "integrator": {"y": []},
-         "source": {"y": [], "steps": [], "odd": []}, "monitor": {"steps": [], "odd": []}}
-_DEFINE = {"gain": "MODEL_GAIN", "integrator": "MODEL_INTEGRATOR", "source": "MODEL_SOURCE", "monitor": "MODEL_SOURCE"}
+         "source": {"y": [], "steps": [], "odd": []}, "monitor": {"steps": [], "odd": []},
+         "func": {"y": ["u"]}}
+_DEFINE = {"gain": "MODEL_GAIN", "integrator": "MODEL_INTEGRATOR", "source": "MODEL_SOURCE", "monitor": "MODEL_SOURCE",
+           "func": "MODEL_FUNC"}
 
 
 def model_description(kind: str, name: str, *, units: dict[str, str] | None = None,
@@ -91,10 +100,11 @@ def model_description(kind: str, name: str, *, units: dict[str, str] | None = No
 
 def build_c_fmu(kind: str, out_dir: str | Path, *, name: str | None = None, units: dict[str, str] | None = None,
                 declare_dependencies: bool = True) -> Path:
-    """Compile ``kind`` ("gain", "integrator", "source", "monitor") into ``out_dir/NAME.fmu``."""
+    """Compile ``kind`` ("gain", "integrator", "source", "monitor", "func") into ``out_dir/NAME.fmu``."""
     from fmpy import platform
 
-    name = name or {"gain": "CGain", "integrator": "CIntegrator", "source": "CSource", "monitor": "CMonitor"}[kind]
+    name = name or {"gain": "CGain", "integrator": "CIntegrator", "source": "CSource", "monitor": "CMonitor",
+                    "func": "CFunc"}[kind]
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     return compile_fmu(out_dir / f"{name}.fmu", source="cosim_models.c", identifier=name,

@@ -24,7 +24,10 @@ those outputs, then the remaining inputs are set; adjacent calls of one
 component are merged when that keeps the order valid, so a component costs one
 ``fmi2SetReal`` and one ``fmi2GetReal`` unless a feedthrough chain passes through
 it.  Then every component does ``fmi2DoStep(t_k, step)``.  A cycle in the
-feedthrough graph is an algebraic loop and a validation error.
+feedthrough graph is an algebraic loop: its outputs are read last, after every input
+is set from the stored values, and the execution iterates the propagation until they
+agree (:mod:`armcosim.master.loops`); a loop through a discrete variable is a
+validation error.
 
 **Gauss-Seidel** (``"gauss-seidel"``): components in the given ``order`` (default:
 topological order of the component connection graph, ties and cycles broken by
@@ -47,7 +50,7 @@ from typing import ClassVar, Literal
 
 from ..scenario.model import ALGORITHMS
 
-__all__ = ["Algorithm", "GaussSeidel", "Jacobi", "SampledJacobi", "Op", "Plan", "get_algorithm", "find_cycle", "strongly_connected"]
+__all__ = ["Algorithm", "GaussSeidel", "algebraic_loops", "Jacobi", "SampledJacobi", "Op", "Plan", "get_algorithm", "find_cycle", "strongly_connected"]
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,10 @@ class Plan:
 
     propagate: tuple[Op, ...]
     advance: tuple[Op, ...]
+    #: The algebraic loops ``propagate`` evaluates once per run (their outputs are read last, from
+    #: inputs set from the previous values): each a tuple of ``(component, output)``, solved by
+    #: :mod:`armcosim.master.loops` at every communication point. Empty without loops.
+    loops: tuple[tuple[tuple[str, str], ...], ...] = ()
 
 
 # --------------------------------------------------------------------------- graphs
@@ -177,6 +184,31 @@ def feedthrough_graph(system) -> dict:
     return edges
 
 
+def algebraic_loops(system) -> list[tuple[tuple[str, str], ...]]:
+    """The outputs of each algebraic loop of Reals: per strongly connected component of the
+    feedthrough graph with more than one node (an output that feeds, maybe through others, an
+    input it depends on) whose variables are all Real, its outputs in the order of the
+    components, then of the modelDescription. (A loop through a discrete variable is refused
+    under Jacobi and left to the sweep under Gauss-Seidel.)"""
+    edges = feedthrough_graph(system)
+    nodes = sorted(set(edges) | {w for ws in edges.values() for w in ws})
+    rank = {c.name: i for i, c in enumerate(system.components)}
+    out = []
+    for scc in strongly_connected(nodes, edges):
+        if len(scc) < 2 or any(system.component(c).variables[v].type != "Real" for c, v in scc):
+            continue
+        outs = [(c, v) for c, v in scc if system.component(c).variables[v].causality == "output"]
+        pos = {c.name: {o: j for j, o in enumerate(c.outputs)} for c in system.components}
+        out.append(tuple(sorted(outs, key=lambda cv: (rank[cv[0]], pos[cv[0]][cv[1]]))))
+    return sorted(out, key=lambda lp: (rank[lp[0][0]], lp[0][1]))
+
+
+def _loop_text(system, cycle: list) -> str:
+    while system.component(cycle[0][0]).variables[cycle[0][1]].causality != "output":
+        cycle = cycle[1:] + cycle[:1]
+    return " → ".join(f"{c}.{v}" for c, v in cycle + cycle[:1])
+
+
 # --------------------------------------------------------------------------- algorithms
 
 
@@ -222,26 +254,28 @@ class Jacobi(Algorithm):
     name = "jacobi"
 
     def check(self, system) -> list[str]:
+        """An algebraic loop is solved at every communication point (:mod:`.loops`) when all its
+        variables are Reals; one through an Integer, Enumeration or Boolean cannot be, and is refused."""
         edges = feedthrough_graph(system)
         nodes = sorted(set(edges) | {w for ws in edges.values() for w in ws})
         problems = []
         for scc in strongly_connected(nodes, edges):
             if len(scc) < 2:
                 continue
-            cycle = find_cycle(scc, edges)
-            # rotate to start at an output
-            while system.component(cycle[0][0]).variables[cycle[0][1]].causality != "output":
-                cycle = cycle[1:] + cycle[:1]
-            text = " → ".join(f"{c}.{v}" for c, v in cycle + cycle[:1])
-            assumed = sorted({f"{c}.{v}" for c, v in cycle
+            discrete = sorted(f"{c}.{v}" for c, v in scc if system.component(c).variables[v].type != "Real")
+            if not discrete:
+                continue
+            text = _loop_text(system, find_cycle(scc, edges))
+            assumed = sorted({f"{c}.{v}" for c, v in scc
                               if system.component(c).variables[v].causality == "output"
                               and not system.component(c).declared.get(v, True)})
             note = (f"; {', '.join(assumed)} declare{'s' if len(assumed) == 1 else ''} no dependencies in "
                     "ModelStructure, so FMI says it may depend on every input" if assumed else "")
             problems.append(
                 f"[[connections]]: algebraic loop under jacobi: {text} (each output depends directly on the input "
-                f"before it{note}); expected no cycle of direct feedthrough: declare the outputs' dependencies "
-                "in the modelDescription, break the loop, or use algorithm = \"gauss-seidel\"")
+                f"before it{note}) passes through {', '.join(discrete)}, which {'is' if len(discrete) == 1 else 'are'}"
+                " not Real: the master solves loops of Reals only (Newton needs derivatives); declare the outputs' "
+                "dependencies in the modelDescription, break the loop, or use algorithm = \"gauss-seidel\"")
         return problems
 
     def component_order(self, system) -> list[str]:
@@ -249,8 +283,10 @@ class Jacobi(Algorithm):
 
     def plan(self, system) -> Plan:
         order = self.component_order(system)
-        return Plan(propagate=tuple(schedule_propagation(system, order)),
-                    advance=tuple(Op("step", c) for c in order))
+        loops = tuple(algebraic_loops(system))
+        torn = frozenset(cv for lp in loops for cv in lp)
+        return Plan(propagate=tuple(schedule_propagation(system, order, torn=torn)),
+                    advance=tuple(Op("step", c) for c in order), loops=loops)
 
 
 class GaussSeidel(Algorithm):
@@ -275,7 +311,8 @@ class GaussSeidel(Algorithm):
             ops.append(Op("step", c))
             if outs[c]:
                 ops.append(Op("get", c, tuple(outs[c])))
-        return Plan(propagate=(), advance=tuple(ops))
+        # loops are broken by the sweep while stepping; the initial exchange solves them (Execution)
+        return Plan(propagate=(), advance=tuple(ops), loops=tuple(algebraic_loops(system)))
 
 
 class SampledJacobi(Algorithm):
@@ -316,13 +353,17 @@ def get_algorithm(name: str) -> Algorithm:
 # --------------------------------------------------------------------------- Jacobi schedule
 
 
-def schedule_propagation(system, order: Sequence[str]) -> list[Op]:
-    """Set/get calls that propagate values at one communication point (acyclic feedthrough).
+def schedule_propagation(system, order: Sequence[str], *, torn: frozenset = frozenset()) -> list[Op]:
+    """Set/get calls that propagate values at one communication point.
 
     Phase A reads outputs without connected-input dependencies; phase B visits
     components whose feedthrough outputs have all their inputs' sources read
     (set those inputs, read those outputs); phase C sets the remaining inputs.
     Then same-component calls are merged where the dependencies allow it.
+
+    ``torn`` (the outputs of algebraic loops) count as read from the start, with the values
+    the store holds, and are read last, after every input is set: the calls are then one
+    evaluation ``x -> G(x)`` of the loops' outputs, which :mod:`.loops` iterates.
     """
     source = system.source_of()
     outs = _needed_outputs(system)
@@ -334,12 +375,12 @@ def schedule_propagation(system, order: Sequence[str]) -> list[Op]:
         info = system.component(c)
         for o in outs[c]:
             deps[(c, o)] = {(c, d) for d in info.dependencies[o] if (c, d) in source}
-    read: set = set()
+    read: set = set(torn)
     done_set: set = set()
     ops: list[list] = []  # [kind, comp, [vars]]
 
     for c in order:  # phase A
-        free = [o for o in outs[c] if not deps[(c, o)]]
+        free = [o for o in outs[c] if not deps[(c, o)] and (c, o) not in torn]
         if free:
             ops.append(["get", c, free])
             read.update((c, o) for o in free)
@@ -368,6 +409,10 @@ def schedule_propagation(system, order: Sequence[str]) -> list[Op]:
         if rest:
             ops.append(["set", c, rest])
             done_set.update((c, i) for i in rest)
+    for c in order:  # the loops' outputs, G(x)
+        last = [o for o in outs[c] if (c, o) in torn]
+        if last:
+            ops.append(["get", c, last])
     unread = [f"{c}.{o}" for c in order for o in outs[c] if (c, o) not in read]
     if unread:  # only reachable with a feedthrough cycle, which check() rejects
         raise ValueError(f"cannot schedule outputs {', '.join(unread)}: algebraic loop")

@@ -164,6 +164,8 @@ class Execution:
         self._events_applied: list[dict] = []
         self._init_passes = 0
         self._init_converged = True
+        self._loop_stats = None         # loops.LoopStats of the communication points (run.json)
+        self._init_loop_stats = None    # and of the initial exchange
         self.stepping_loop = "python"   # "compiled" once master/fastloop.py made steps
         self.stepping_loop_reason: str | None = None   # why the Python loop stepped (run.json)
         self._notified: tuple[Observer, ...] = ()   # the observers of run() (with the progress bar)
@@ -619,9 +621,55 @@ class Execution:
             self._init_passes += 1
             if p > 1 and np.array_equal(before, self.S, equal_nan=True):
                 return
+        if self.plan.loops:         # the passes are a fixed-point iteration of the loops: solve them
+            self._solve_initial_loops(order, t0)
+            return
         self._init_converged = False
         log.warning("initial exchange %s did not reach a fixed point in %d passes (feedthrough cycle?); "
                     "continuing with the last values", when, MAX_INIT_PASSES)
+
+    def _loop_solver(self, evaluate, stats):
+        """A :class:`~.loops.LoopSolver` on the plan's algebraic loops (None without loops)."""
+        from .loops import LoopSolver, LoopStats
+
+        loops = self.plan.loops
+        if not loops:
+            return None
+        exp = self.system.experiment
+        tear = [cv for lp in loops for cv in lp]
+        return LoopSolver(self.S, [self.slots[cv] for cv in tear], [f"{c}.{v}" for c, v in tear], evaluate,
+                          tol=exp.loop_tolerance, max_iterations=exp.loop_max_iterations, stats=stats)
+
+    def _solve_initial_loops(self, order: Sequence[str], t0: float) -> None:
+        """The initial exchange did not settle and the system has algebraic loops: solve them, one
+        evaluation being one pass (a StepError naming the loop if that fails)."""
+        from .loops import LoopStats
+
+        exp = self.system.experiment
+        if self._init_loop_stats is None:
+            self._init_loop_stats = LoopStats(self.plan.loops, exp.loop_tolerance, exp.loop_max_iterations)
+
+        def evaluate(t: float) -> None:
+            self._full_pass(order, t)
+            self._string_pass(t)
+            self._init_passes += 1
+        self._loop_solver(evaluate, self._init_loop_stats).solve(t0)
+
+    def _loops_record(self) -> dict | None:
+        if not self.plan.loops:
+            return None
+        from .loops import LoopStats
+
+        exp = self.system.experiment
+        stats = self._loop_stats or LoopStats(self.plan.loops, exp.loop_tolerance, exp.loop_max_iterations)
+        out = stats.as_dict()
+        if not self.plan.propagate:
+            out["note"] = (f"under {self.system.algorithm.name} the sweep breaks the loops while stepping; "
+                           "only the initial exchange solves them")
+        init = self._init_loop_stats
+        out["initialization"] = None if init is None else {
+            k: init.as_dict()[k] for k in ("points", "iterations", "evaluations", "residual_max")}
+        return out
 
     # ------------------------------------------------------------------ run
 
@@ -659,6 +707,11 @@ class Execution:
         at_point, at_record = self._point_work()
         feeds = self._feed_work()
         self._python_work = tuple(what for what, _ in feeds + at_point + at_record)
+        solving = bool(self.plan.loops and self.plan.propagate)     # Jacobi: loops solved at every point
+        if solving:
+            names = "; ".join(", ".join(f"{c}.{v}" for c, v in lp) for lp in self.plan.loops)
+            self._python_work += (f"solves the algebraic loop{'s' if len(self.plan.loops) > 1 else ''} over "
+                                  f"{names} at every point (master/loops.py)",)
         stopped: _Stop | None = None
         self._spent = [0.0] * len(self._comps)
         for c in self._comps:
@@ -725,6 +778,17 @@ class Execution:
                     t1 = pc()
                     spent[ci] += t1 - t0
                     t0 = t1
+            if solving:
+                from .loops import LoopStats
+                self._loop_stats = LoopStats(self.plan.loops, exp.loop_tolerance, exp.loop_max_iterations)
+                loop_solver = self._loop_solver(None, self._loop_stats)
+
+                def propagate(ops: Sequence[CompiledOp], t: float) -> None:
+                    """The propagation, iterated until the algebraic loops are solved (loops.py)."""
+                    loop_solver.evaluate = functools.partial(run_ops, ops)
+                    loop_solver.solve(t)
+            else:
+                propagate = run_ops
             tk = self._tk
             watch = tuple((o, max(1, int(o.interval))) for o in observers)
             chunk = self.CHUNK
@@ -762,7 +826,7 @@ class Execution:
             for _what, feed in feeds:
                 feed(0, t_start)
             prop, adv = plan_for(0)
-            run_ops(prop, t_start)
+            propagate(prop, t_start)
             point(0, t_start)
             if stop[0]:
                 raise KeyboardInterrupt
@@ -795,7 +859,7 @@ class Execution:
                         self._apply_events(events[k], t_now)
                     for _what, feed in feeds:
                         feed(k, t_now)
-                    run_ops(prop, t_now)
+                    propagate(prop, t_now)
                     for _what, work in at_point:
                         work(t_now)
                     point(k, t_now)
@@ -1059,6 +1123,7 @@ class Execution:
             "plan": {"propagate": [f"{o.kind} {o.component}" for o in self.plan.propagate],
                      "advance": [f"{o.kind} {o.component}" for o in self.plan.advance]},
             "initialization": {"passes": self._init_passes, "converged": self._init_converged},
+            "algebraic_loops": self._loops_record(),
             "stepping_loop": self.stepping_loop,
             "stepping_loop_reason": self.stepping_loop_reason,
             "wall_time_s": wall,

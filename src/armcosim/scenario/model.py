@@ -138,6 +138,10 @@ class Experiment:
         ``"jacobi"``, ``"gauss-seidel"`` or ``"jacobi-sampled"``.
     order : tuple of str or None
         Component order for Gauss-Seidel (and tie-breaking for Jacobi).
+    loop_tolerance : float
+        An algebraic loop is solved when every loop output ``x`` has ``|G(x) - x| <= tol * max(1, |x|)``.
+    loop_max_iterations : int
+        Iterations of the loop solver at one communication point before it gives up (an error).
     """
 
     start: float
@@ -146,6 +150,8 @@ class Experiment:
     n_steps: int
     algorithm: str = "jacobi"
     order: tuple[str, ...] | None = None
+    loop_tolerance: float = 1e-12
+    loop_max_iterations: int = 100
 
     def time(self, k: int) -> float:
         """Communication point ``t_k = start + k*step`` (s)."""

@@ -39,7 +39,7 @@ __all__ = ["integer_ratio", "load_scenario", "parse_override_value", "suggest"]
 
 #: ``sweep`` is the default design of ``armcosim sweep``, checked there (armcosim.sweep.runner.file_design).
 _TOP_KEYS = ("description", "metadata", "experiment", "components", "connections", "events", "output", "sweep")
-_EXPERIMENT_KEYS = ("start", "stop", "step", "algorithm", "order")
+_EXPERIMENT_KEYS = ("start", "stop", "step", "algorithm", "order", "loop_tolerance", "loop_max_iterations")
 _COMPONENT_KEYS = ("fmu", "parameters", "step_multiple", "interface", "solver", "inputs")
 _INPUTS_KEYS = ("file", "interpolation")
 _INTERFACES = ("co-simulation", "model-exchange")
@@ -341,6 +341,26 @@ def _input_table(name: str, raw, where: str, path: Path, ssp_dir, chk: "Checker"
     return InputTable(component=name, origin=at, file=(base / file).absolute(), interpolation=interp, given=file)
 
 
+def _loop_keys(exp_raw: Mapping[str, Any], chk: "Checker") -> tuple[float, int]:
+    """``[experiment].loop_tolerance`` (a float in (0, 0.1)) and ``loop_max_iterations`` (an integer >= 1):
+    how algebraic loops are solved at the communication points (armcosim.master.loops)."""
+    tol, its = Experiment.loop_tolerance, Experiment.loop_max_iterations
+    if "loop_tolerance" in exp_raw:
+        v = exp_raw["loop_tolerance"]
+        if not _is_number(v) or isinstance(v, bool) or not (0.0 < v < 0.1):
+            chk.add("[experiment].loop_tolerance", f"expected a float in (0, 0.1) (the largest residual of an "
+                                                    f"algebraic loop, relative to max(1, |value|)), got {_show(v)}")
+        else:
+            tol = float(v)
+    if "loop_max_iterations" in exp_raw:
+        v = exp_raw["loop_max_iterations"]
+        if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+            chk.add("[experiment].loop_max_iterations", f"expected an integer >= 1, got {_show(v)}")
+        else:
+            its = v
+    return tol, its
+
+
 def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step, algorithm, set_, fmu_path,
            overrides: dict, ssp_dir: Path | None = None, text: str | None = None) -> Scenario | None:
     document = MappingProxyType(_freeze(copy.deepcopy(doc)))   # as read, before overrides (Scenario.document)
@@ -426,6 +446,7 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
             if missing:
                 chk.add("[experiment].order", f"expected every component once, missing: {', '.join(missing)}")
             order = tuple(order)
+    loop_tol, loop_iter = _loop_keys(exp_raw, chk)
 
     # ---- components (now that n_steps is known)
     components: list[Component] = []
@@ -620,7 +641,8 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
                 metadata=MappingProxyType(_freeze(metadata)), overrides=MappingProxyType(overrides),
                 lines=MappingProxyType(dict(chk.lines)))      # the FMU checks of a partial say lines too
         return None
-    experiment = Experiment(start=t0, stop=t1, step=h, n_steps=n_steps, algorithm=algo, order=order)
+    experiment = Experiment(start=t0, stop=t1, step=h, n_steps=n_steps, algorithm=algo, order=order,
+                            loop_tolerance=loop_tol, loop_max_iterations=loop_iter)
     return Scenario(path=path.resolve(), sha256=sha, description=description, components=tuple(components),
                     connections=tuple(connections), experiment=experiment, events=tuple(events),
                     output=Output(variables=variables, interval=interval),

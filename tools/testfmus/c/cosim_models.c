@@ -1,7 +1,7 @@
 /* Tiny FMI 2.0 co-simulation FMUs for testing the armcosim master.
  *
- * One source, compiled three times with -DMODEL_GAIN, -DMODEL_INTEGRATOR or
- * -DMODEL_SOURCE (and the matching modelDescription.xml written by
+ * One source, compiled four times with -DMODEL_GAIN, -DMODEL_INTEGRATOR,
+ * -DMODEL_SOURCE or -DMODEL_FUNC (and the matching modelDescription.xml written by
  * tools/testfmus/cosim.py).  Value references:
  *
  *   Gain        y = bypass ? u : k*u            0 u (in)  1 y (out, deps u,bypass)  2 k (tunable)  3 bypass (Boolean in)
@@ -11,6 +11,8 @@
  *   Source      y = offset + slope*t             0 y (out) 1 offset 2 slope 3 fail_time 4 nan_time
  *               fails (fmi2Error + log) on a     5 steps (Integer out) 6 odd (Boolean out) 7 enabled (Boolean param)
  *               step that ends after fail_time   8 mode (Integer param, y += mode)
+ *   Func        y = a*u + b + c*cos(u)           0 u (in)  1 y (out, deps u)  2 a  3 b  4 c (tunable)
+ *               (algebraic-loop tests: linear with c = 0, x = cos(x) with a = b = 0, c = 1)
  */
 #include <math.h>
 #include <stdio.h>
@@ -38,13 +40,17 @@ enum { NR = 3, NI = 4 };           /* reals 0..2, booleans at 3 */
 enum { NR = 4, NI = 0 };
 #elif defined(MODEL_SOURCE)
 enum { NR = 5, NI = 9 };           /* reals 0..4, ints/bools 5..8 */
+#elif defined(MODEL_FUNC)
+enum { NR = 5, NI = 5 };
 #else
-#error define MODEL_GAIN, MODEL_INTEGRATOR or MODEL_SOURCE
+#error define MODEL_GAIN, MODEL_INTEGRATOR, MODEL_SOURCE or MODEL_FUNC
 #endif
 
 static void compute(Inst *s) {
 #if defined(MODEL_GAIN)
     s->r[1] = s->i[3] ? s->r[0] : s->r[2] * s->r[0];
+#elif defined(MODEL_FUNC)
+    s->r[1] = s->r[2] * s->r[0] + s->r[3] + s->r[4] * cos(s->r[0]);
 #elif defined(MODEL_SOURCE)
     s->r[0] = s->i[7] ? s->r[1] + s->r[2] * s->time + s->i[8] : s->r[1];
     if (s->time >= s->r[4]) s->r[0] = NAN;
@@ -104,7 +110,7 @@ static int bad_vr(Inst *s, fmi2ValueReference v, int lo, int hi) {
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     Inst *s = (Inst *)c;
-#if defined(MODEL_GAIN)
+#if defined(MODEL_GAIN) || defined(MODEL_FUNC)
     compute(s);
 #endif
     for (size_t j = 0; j < nvr; j++) {

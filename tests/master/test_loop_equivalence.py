@@ -22,8 +22,9 @@ without it), AllTypes3 (FMI 3.0 co-simulation: every FMI 3.0 type, arrays, Strin
 Enumeration, an early stop), Ball and Ball3 (model exchange, FMI 2.0 and 3.0: state and time
 events, solver resets); Real, Integer, Boolean, Enumeration and String connections
 (feedback only from outputs without feedthrough, so no algebraic loop), timed events on
-tunable parameters and unconnected inputs (String and Boolean too), step multiples, output
-intervals, recorded parameters and inputs (record-only reads).  Four themes (``THEMES``) make
+tunable parameters and unconnected inputs (String and Boolean too), signal tables driving a
+CGain's or CIntegrator's inputs (linear or hold), step multiples, output intervals, recorded
+parameters and inputs (record-only reads).  Four themes (``THEMES``) make
 sure of what matters by construction rather than by luck: native numbers only, a String
 connection, an FMI 3.0 or model-exchange component, and a fault in every component that can
 have one.  Budget: ``EXAMPLES`` = 10 systems per theme, 40 in all, each run 12 ways (3
@@ -162,6 +163,7 @@ def systems(draw, theme: str):
     lines = ["[experiment]", f"stop = {n * H!r}", f"step = {H!r}"]
     fed = set()
     conns = []
+    files = {}
     # connections: each input may be fed from an output of the same type of another component;
     # from an earlier component, or from any if the output has no feedthrough (no algebraic loop)
     for j, (name, kind) in enumerate(comps):
@@ -202,6 +204,18 @@ def systems(draw, theme: str):
             lines.append(f"step_multiple = {mult}")
         if params:
             lines.append("parameters = { " + ", ".join(params) + " }")
+        inputs = KINDS[kind].inputs
+        if kind in ("gain", "int") and not any((name, i) in fed for i in inputs) and draw(st.integers(0, 3)) == 0:
+            # a signal table drives every input (the Python loop sets them at each point)
+            rows = sorted(draw(st.sets(st.integers(0, 2 * n), min_size=1, max_size=4)))
+            csv = ["time," + ",".join(inputs)] + [
+                f"{r * H / 2!r}," + ",".join(draw(st.sampled_from(("0", "1") if t == "Boolean" else
+                                                                  tuple(map(repr, REAL)))) for t in inputs.values())
+                for r in rows]
+            files[f"{name}_in.csv"] = "\n".join(csv) + "\n"
+            interpolation = draw(st.sampled_from(("linear", "hold")))
+            lines.append(f'inputs = {{ file = "{name}_in.csv", interpolation = "{interpolation}" }}')
+            fed.update((name, i) for i in inputs)
     for a, b in conns:
         lines += ["[[connections]]", f'from = "{a}"', f'to = "{b}"']
     # timed events: tunable parameters and unconnected inputs
@@ -234,6 +248,7 @@ def systems(draw, theme: str):
     kind_of = dict(comps)
     types = {KINDS[kind_of[c]].outputs[v] for c, v in (a.split(".", 1) for a, _ in conns)}
     what = {"native_only": all(KINDS[k].native for _, k in comps), "string_links": "String" in types,
+            "files": files, "signal_tables": len(files),
             "strings": any("String" in KINDS[k].outputs.values() for _, k in comps),
             "int_bool_links": bool(types & {"Integer", "Boolean", "Enumeration"}),
             "multirate": any(m > 1 for m in mults), "events": len(events), "steps": n,
@@ -283,6 +298,8 @@ def _outcome(result, err) -> dict:
 
 def _check_system(text: str, what: dict, path, monkeypatch, stats: Counter) -> None:
     path.write_text(text)
+    for name, content in what["files"].items():
+        (path.parent / name).write_text(content)
     for algo in ALGORITHMS:
         try:
             system = check_scenario(path, algorithm=algo)
@@ -322,7 +339,7 @@ def _check_system(text: str, what: dict, path, monkeypatch, stats: Counter) -> N
             stats["compiled, " + ("with events" if what["events"] else "no event")] += 1
             stats["compiled, " + ref.metadata["status"]] += 1
     stats["systems"] += 1
-    for key in ("string_links", "strings", "int_bool_links", "multirate", "native_only"):
+    for key in ("string_links", "strings", "int_bool_links", "multirate", "native_only", "signal_tables"):
         stats[key] += bool(what[key])
     stats["mixed"] += not what["native_only"]
     for kind in what["kinds"]:

@@ -52,14 +52,34 @@ def _ball_folder(root, fmu, kind="me"):
     return d
 
 
+def _alltypes3_folder(root, kinds_dir):
+    """FMI 3.0 CS with an input file: y[i] = k u[i] (k = 2), x' = u[1] by explicit Euler (exact for inputs
+    held over a step: x(t_k) = h * sum of u[1] at t_0 .. t_(k-1)), b_out = not b_in."""
+    d = _folder(root, "cs", kinds_dir / "AllTypes3.fmu", stop=1.0, step=0.01)
+    t = np.array([0.0, 0.3, 0.7, 1.0])
+    u1, u2, b = np.array([0.0, 3.0, -1.0, 2.0]), np.array([1.0, 1.0, 5.0, 5.0]), np.array([0, 0, 1, 1])
+    (d / "AllTypes3_in.csv").write_text('time,"u[1]","u[2]",b_in\n' + "".join(
+        f"{a!r},{x!r},{y!r},{int(z)}\n" for a, x, y, z in zip(t.tolist(), u1.tolist(), u2.tolist(), b.tolist())))
+    tk = np.arange(101) * 0.01
+    u1k = np.interp(tk, t, u1)
+    x = np.concatenate([[0.0], np.cumsum(0.01 * u1k[:-1])])
+    bk = np.where(tk < 0.7 - 1e-12, 0, 1)
+    (d / "AllTypes3_ref.csv").write_text("time,y[1],y[2],x,b_out\n" + "".join(
+        f"{a!r},{2 * p!r},{2 * q!r},{r!r},{1 - int(z)}\n"
+        for a, p, q, r, z in zip(tk.tolist(), u1k.tolist(), np.interp(tk, t, u2).tolist(), x.tolist(), bk.tolist())))
+    return d
+
+
 def test_the_runner_passes_inputs_and_model_exchange(fmu_dir, kinds_dir, tmp_path, capsys):
     _gain_folder(tmp_path, fmu_dir)
     _ball_folder(tmp_path, kinds_dir / "Ball.fmu")
     _ball_folder(tmp_path / "v3", kinds_dir / "Ball3.fmu")
+    _alltypes3_folder(tmp_path / "v3", kinds_dir)
     assert cli.main(["crosscheck", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert out.count("PASS") == 3 and "3 of 3 passed" in out, out
+    assert out.count("PASS") == 4 and "4 of 4 passed" in out, out
     assert "CGain (co-simulation)" in out and "Ball (model-exchange)" in out and "Ball3 (model-exchange)" in out
+    assert "AllTypes3 (co-simulation), 4 signals" in out
 
 
 def test_the_runner_fails_a_wrong_reference(fmu_dir, tmp_path, capsys):

@@ -8,8 +8,6 @@ connection can carry it: a scenario whose two disagree gets one warning naming b
 """
 from __future__ import annotations
 
-from ...models.coop import CoopGeometry, CoopInertia, plant_P
-
 PLANTS = ("CoopArmsPlant",)
 CONTROLLERS = ("CoopAdaptiveController", "CoopRBFController")
 
@@ -38,6 +36,8 @@ def recognizes(system) -> bool:
 
 def truth_warnings(system) -> list[str]:
     """One warning when the controller's ``p_true`` is not the plant's P."""
+    from ...models.coop import CoopGeometry, CoopInertia, plant_P   # numpy: not at import (armcosim --help)
+
     plant, ctrl = _role(system, PLANTS), _role(system, CONTROLLERS)
     if plant is None or ctrl is None:
         return []

@@ -50,6 +50,8 @@ def test_linear_interpolation_through_the_fmu(fmu_dir, write_scenario, tmp_path)
     np.testing.assert_allclose(r["g.u"], want, rtol=0, atol=1e-13)
     np.testing.assert_allclose(r["g.y"], 3.0 * want, rtol=0, atol=3e-13)
     assert r.metadata["stepping_loop"] == "python"
+    assert r.metadata["input_tables"] == [{"component": "g", "source": "u.csv", "origin": "[components.g].inputs",
+                                           "inputs": ["u"], "rows": 37, "interpolation": "linear"}]
 
 
 def test_hold_and_a_step_at_a_time_given_twice(fmu_dir, write_scenario, tmp_path):

@@ -1140,6 +1140,9 @@ class Execution:
             "error": message,
             "columns": ["time"] + self._column_names() + self._string_column_names(),
             "unfed_inputs": [u.as_dict() for u in sysm.unfed],
+            "input_tables": [{"component": ri.component, "source": ri.source, "origin": ri.origin,
+                              "inputs": [v.name for v in ri.variables], "rows": int(ri.table.time.size),
+                              "interpolation": ri.interpolation} for ri in sysm.inputs],
             "parameter_connections": [{"from": ".".join(lk.source), "to": ".".join(lk.target)}
                                       for lk in sysm.parameter_links],
             **_provenance.run_record(sysm),

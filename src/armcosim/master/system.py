@@ -196,6 +196,7 @@ class ResolvedInputs:
     linear: Any = field(repr=False, compare=False)
     origin: str = ""
     source: str = ""
+    interpolation: str = "linear"
 
 
 @dataclass(frozen=True)
@@ -874,7 +875,8 @@ def _resolve_input_tables(scenario: Scenario, infos: Mapping[str, ComponentInfo]
             warnings.append(f"{scenario.path.name}: {spec.origin}: {spec.label} covers t = {t[0]:g} .. {t[-1]:g} s, "
                             f"the run {exp.start:g} .. {exp.stop:g} s: the first and last rows are held outside it")
         out.append(ResolvedInputs(component=comp.name, variables=tuple(variables), table=table,
-                                  linear=np.array(linear, dtype=bool), origin=spec.origin, source=spec.label))
+                                  linear=np.array(linear, dtype=bool), origin=spec.origin, source=spec.label,
+                                  interpolation=spec.interpolation))
     return out
 
 

@@ -21,15 +21,16 @@ NaN at a drawn time), CGain (a Real and a Boolean input, feedthrough), CIntegrat
 without it), AllTypes3 (FMI 3.0 co-simulation: every FMI 3.0 type, arrays, String,
 Enumeration, an early stop), Ball and Ball3 (model exchange, FMI 2.0 and 3.0: state and time
 events, solver resets); Real, Integer, Boolean, Enumeration and String connections
-(feedback only from outputs without feedthrough, so no algebraic loop), timed events on
+(feedback only from outputs without feedthrough, except in the "loops" theme), timed events on
 tunable parameters and unconnected inputs (String and Boolean too), signal tables driving a
 CGain's or CIntegrator's inputs (linear or hold), step multiples, output intervals, recorded
 parameters and inputs (record-only reads).  Four themes (``THEMES``) make
 sure of what matters by construction rather than by luck: native numbers only, a String
-connection, an FMI 3.0 or model-exchange component, and a fault in every component that can
-have one.  Budget: ``EXAMPLES`` = 10 systems per theme, 40 in all, each run 12 ways (3
+connection, an FMI 3.0 or model-exchange component, a fault in every component that can have
+one, and algebraic loops (two CGains feeding each other).  Budget: ``EXAMPLES`` = 10 systems
+per theme, 50 in all, each run 12 ways (3
 algorithms x 4 ways of running), derandomized (the same systems on every run, no example
-database): about 25 s on a loaded 2-core machine.  The test also asserts that the compiled
+database): about 35 s on a loaded 2-core machine.  The test also asserts that the compiled
 loop really ran on the native theme (between events too) and met an FMU error or NaN on the
 faults theme, so it cannot pass by always falling back.
 """
@@ -135,13 +136,15 @@ THEMES = {
     "strings": "a Stopper first (a String output) and a String input fed from it last",
     "kinds": "an FMI 3.0 or model-exchange component beside native ones",
     "faults": "every component that can fail, stop or discard does so at a drawn time",
+    "loops": "two CGains or more, Real feedthrough outputs fed back too (algebraic loops, solved)",
 }
 
 
 @st.composite
 def systems(draw, theme: str):
     """A scenario text (without [experiment] algorithm) and a short description of what it has."""
-    kind_pool = {"native": ("src", "gain", "int"), "faults": ("src", "gain", "int", "stop")}.get(theme, POOL)
+    kind_pool = {"native": ("src", "gain", "int"), "faults": ("src", "gain", "int", "stop"),
+                 "loops": ("src", "gain", "int")}.get(theme, POOL)
     names = draw(st.lists(st.sampled_from(kind_pool), min_size=2 if theme == "native" else 1, max_size=3))
     if theme == "strings":
         native = draw(st.booleans())             # half of them native only (the compiled loop's candidates)
@@ -149,6 +152,8 @@ def systems(draw, theme: str):
         names = ["stop", *names, draw(st.sampled_from(("stop",) if native else ("stop", "all3")))]
     if theme == "kinds":
         names.insert(draw(st.integers(0, len(names))), draw(st.sampled_from(("all3", "ball", "ball3"))))
+    if theme == "loops":
+        names = ["gain", "gain", *names[:2]]
     if theme == "faults":
         names.insert(draw(st.integers(0, len(names))), draw(st.sampled_from(("src", "stop", "all3"))))
     comps = [(f"{kind}{i}", kind) for i, kind in enumerate(names)]
@@ -165,14 +170,18 @@ def systems(draw, theme: str):
     conns = []
     files = {}
     # connections: each input may be fed from an output of the same type of another component;
-    # from an earlier component, or from any if the output has no feedthrough (no algebraic loop)
+    # from an earlier component, or from any if the output has no feedthrough (no algebraic loop;
+    # the "loops" theme also feeds Real feedthrough outputs back: algebraic loops the master solves)
     for j, (name, kind) in enumerate(comps):
         for inp in KINDS[kind].inputs:
             sources = [(src, out) for i, (src, sk) in enumerate(comps) if i != j for out in KINDS[sk].outputs
-                       if _joins(sk, out, kind, inp) and (i < j or out not in KINDS[sk].through)]
+                       if _joins(sk, out, kind, inp) and (i < j or out not in KINDS[sk].through or
+                                                          theme == "loops" and KINDS[sk].outputs[out] == "Real")]
             forced = theme == "strings" and j == len(comps) - 1 and KINDS[kind].inputs[inp] == "String"
             if forced:
                 sources = [("stop0", "echo")]
+            if theme == "loops" and j < 2 and inp == "u":         # gain0.u <- gain1.y, gain1.u <- gain0.y
+                forced, sources = True, [(f"gain{1 - j}", "y")]
             if theme == "faults" and KINDS[kind].inputs[inp] == "String":
                 sources = []
             if sources and (forced or draw(st.integers(0, 2)) > 0):
@@ -292,6 +301,7 @@ def _outcome(result, err) -> dict:
     md = result.metadata
     return {"columns": _columns(result), "partial": result.partial, "status": md["status"], "error": md["error"],
             "events_applied": md["events_applied"], "terminated": md["terminated"],
+            "algebraic_loops": md.get("algebraic_loops"),
             "exception": None if err is None else (type(err).__name__, str(err), err.component, err.time,
                                                     err.status, err.variable)}
 
@@ -333,6 +343,7 @@ def _check_system(text: str, what: dict, path, monkeypatch, stats: Counter) -> N
             if md["stepping_loop"] == "python" and len(r.data) > 1:     # (not a run that failed at t_0)
                 why = md.get("stepping_loop_reason")
                 assert why, f"{algo}: '{name}' ran the Python loop and run.json does not say why\n{text}"
+        stats["algebraic loops"] += bool(ref.metadata.get("algebraic_loops"))
         loop = ref.metadata["stepping_loop"]
         stats[f"{loop} loop"] += 1
         if loop == "compiled":
@@ -382,6 +393,8 @@ def test_every_loop_the_master_may_choose_gives_the_same_result(fmu_dir, kinds_d
     # not vacuous: on its own ground the compiled loop really ran, between events too
     if theme == "native":
         assert stats["compiled loop"] >= EXAMPLES // 2 and stats["compiled, with events"] >= 2, stats
+    if theme == "loops":                  # (Jacobi solves them; Gauss-Seidel's sweep breaks them)
+        assert stats["algebraic loops"] >= EXAMPLES, stats
     if theme == "faults":                 # an FMU error, a NaN or an early stop met by the compiled loop
         assert stats["compiled, failed"] + stats["compiled, terminated"] >= 1, stats
     if theme == "strings":

@@ -142,3 +142,24 @@ def test_appendix1_gamma_weights_the_off_diagonal_entry_as_the_frobenius_norm_do
     np.testing.assert_allclose(est.gamma, [c / 3.0, 2.0 * c / 3.0], rtol=1e-12)
     # misfit² = 2 (c/3)² + (2c/3)² = 2c²/3 against ‖T‖_F = c √2
     assert est.residual == pytest.approx(math.sqrt(2.0 * c * c / 3.0) / (c * math.sqrt(2.0)), rel=1e-12)
+
+
+@settings(max_examples=300, deadline=None)
+@given(kp=st.floats(min_value=1.0, max_value=900.0),
+       kv=st.one_of(st.floats(min_value=0.05, max_value=100.0), st.floats(min_value=-100.0, max_value=-0.05)),
+       psi_rel=st.one_of(st.just(1.0), st.floats(min_value=-2.0, max_value=2.0)))
+def test_min_re_is_the_infimum_over_every_frequency(kp, kv, psi_rel):
+    """The reported min Re G(jω) is the infimum: never above Re G anywhere on a dense grid
+    (ω from 1e-4 to 1e5 times √kp, Re G written out here), and attained or approached there to
+    1e-5 relative. Gains of both signs (a report is asked for any gains), ψ = kv exactly in a
+    share of the cases (the numerator's ω² term vanishes there, and with kv < 0 the minimum
+    is at the stationary point of the denominator)."""
+    psi = psi_rel * kv
+    j = joint_spr(kp, kv, psi, ispassive=False, kyp=False)
+    w = np.concatenate([[0.0], np.logspace(-4, 5, 200001) * math.sqrt(kp)])
+    w2 = w * w
+    grid = ((kv - psi) * w2 + psi * kp) / ((kp - w2) ** 2 + kv * kv * w2)
+    low = float(np.min(grid))
+    assert j.min_re <= low + 1e-12 * max(1.0, abs(low))
+    if math.isfinite(j.omega_at_min) or j.min_re < 0.0:
+        assert j.min_re == pytest.approx(low, rel=1e-5, abs=1e-15)   # grid spacing 4.6e-5 relative in ω

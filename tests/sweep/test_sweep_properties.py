@@ -73,3 +73,13 @@ def test_a_tie_with_no_variable_set_plans_every_point(fmu_dir, scenarios_dir):
     points, _ = plan(scenarios_dir / CASE1, {",".join(TIE): "100:200:n=2"}, set={"controller.kv[1]": 25.0},
                         stop=0.01)
     assert points == [{n: v for n in TIE} for v in (100, 200)]
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("tie", ["c.x,c.x", "c.x,c.y,c.x", "c.y,c.x[1],c.x[1]"])
+def test_a_tie_naming_a_variable_twice_is_refused(tie):
+    """Wherever the repeated name stands in the tie, the design is refused with one problem
+    saying so (a tie sets each of its variables once)."""
+    with pytest.raises(sw.SweepSpecError) as ei:
+        sw.design({tie: "1:2:n=2"})
+    assert ei.value.problems == [f"--vary {tie}: a variable is named twice in the tie"]

@@ -83,3 +83,15 @@ def test_a_tie_naming_a_variable_twice_is_refused(tie):
     with pytest.raises(sw.SweepSpecError) as ei:
         sw.design({tie: "1:2:n=2"})
     assert ei.value.problems == [f"--vary {tie}: a variable is named twice in the tie"]
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("varied, fixed", [("controller.kp[1]", {"controller.kp": [150.0, 150.0]}),
+                                           ("controller.kp[1],controller.kp[2]", {"controller.kp": 150.0})])
+def test_a_vector_and_element_split_between_vary_and_set_is_a_clash(fmu_dir, scenarios_dir, varied, fixed):
+    """The vector rule (a vector and one of its elements set in the same place is an error)
+    holds between --vary and --set too: --set controller.kp=[...] with --vary controller.kp[1]
+    was accepted, leaving which value wins unsaid."""
+    with pytest.raises(sw.SweepSpecError) as ei:
+        plan(scenarios_dir / CASE1, {varied: "100:200:n=2"}, set=fixed, stop=0.01)
+    assert ei.value.problems == [f"{varied.replace(',', ', ')}: both varied and fixed by set; drop one"]

@@ -434,6 +434,13 @@ def plan(scenario: str | os.PathLike, vary: Mapping[Any, Any] | None = None, *, 
     return points, base
 
 
+def _fixed_too(name: str, fixed_set) -> bool:
+    """Whether ``--set`` also sets the varied ``name``: the same name, its vector (``c.kp`` for
+    ``c.kp[1]``) or one of its elements (``c.kp[2]`` for ``c.kp``), as the vector rule says."""
+    base = name.split("[", 1)[0]
+    return any(f == name or f == base or f.split("[", 1)[0] == name for f in fixed_set)
+
+
 def _prepare(scenario, vary, seed, stop, step, algorithm, fixed_set, search, *, strict=False):
     """``(points, base system, vary, seed)``: the design (given, or the file's ``[sweep]``),
     the scenario checked with the fixed overrides, every point checked against the FMUs."""
@@ -445,7 +452,7 @@ def _prepare(scenario, vary, seed, stop, step, algorithm, fixed_set, search, *, 
     if vary is None:
         vary, seed, points = file_design(base.scenario, seed)
     problems = [f"{', '.join(clash)}: both varied and fixed by set; drop one"
-                for clash in [[k for k in varied_names(vary) if k in fixed_set]] if clash]
+                for clash in [[k for k in varied_names(vary) if _fixed_too(k, fixed_set)]] if clash]
     problems = (problems or _check_names(base, varied_names(vary))
                 or check_design(base, points, [split_names(k) for k in vary]))
     if problems:

@@ -150,16 +150,25 @@ def test_appendix1_gamma_weights_the_off_diagonal_entry_as_the_frobenius_norm_do
        psi_rel=st.one_of(st.just(1.0), st.floats(min_value=-2.0, max_value=2.0)))
 def test_min_re_is_the_infimum_over_every_frequency(kp, kv, psi_rel):
     """The reported min Re G(jω) is the infimum: never above Re G anywhere on a dense grid
-    (ω from 1e-4 to 1e5 times √kp, Re G written out here), and attained or approached there to
-    1e-5 relative. Gains of both signs (a report is asked for any gains), ψ = kv exactly in a
+    (ω from 1e-4 to 1e5 times √kp, Re G written out here), and equal, to 1e-8 relative, to
+    that grid's minimum polished by a bounded scalar minimiser. Gains of both signs (a report is asked for any gains), ψ = kv exactly in a
     share of the cases (the numerator's ω² term vanishes there, and with kv < 0 the minimum
     is at the stationary point of the denominator)."""
     psi = psi_rel * kv
     j = joint_spr(kp, kv, psi, ispassive=False, kyp=False)
+    def re(w):
+        w2 = w * w
+        return ((kv - psi) * w2 + psi * kp) / ((kp - w2) ** 2 + kv * kv * w2)
+
     w = np.concatenate([[0.0], np.logspace(-4, 5, 200001) * math.sqrt(kp)])
-    w2 = w * w
-    grid = ((kv - psi) * w2 + psi * kp) / ((kp - w2) ** 2 + kv * kv * w2)
-    low = float(np.min(grid))
+    grid = re(w)
+    k = int(np.argmin(grid))
+    low = float(grid[k])
     assert j.min_re <= low + 1e-12 * max(1.0, abs(low))
     if math.isfinite(j.omega_at_min) or j.min_re < 0.0:
-        assert j.min_re == pytest.approx(low, rel=1e-5, abs=1e-15)   # grid spacing 4.6e-5 relative in ω
+        # the grid minimum polished between its neighbours (bounded Brent, scipy)
+        from scipy.optimize import minimize_scalar
+        lo_w, hi_w = w[max(k - 1, 0)], w[min(k + 1, len(w) - 1)]
+        best = min(low, float(minimize_scalar(re, bounds=(lo_w, hi_w), method="bounded",
+                                              options={"xatol": 1e-12 * hi_w}).fun))
+        assert j.min_re == pytest.approx(best, rel=1e-8, abs=1e-15)

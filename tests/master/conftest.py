@@ -24,6 +24,8 @@ def fmu_dir(tmp_path_factory) -> Path:
     build_c_fmu("integrator", d)
     build_c_fmu("source", d)
     build_c_fmu("func", d)
+    for kind, name in (("gain", "CGainS"), ("integrator", "CIntegratorS"), ("source", "CSourceS")):
+        build_c_fmu(kind, d, name=name, state=True)      # canGetAndSetFMUstate: the adaptive algorithm's tests
     build_c_fmu("integrator", d, name="CIntegratorMetre", units={"u": "m/s", "y": "m"})
     build_c_fmu("gain", d, name="CGainRad", units={"u": "rad", "y": "rad"})
     build_c_fmu("gain", d, name="CGainUndeclared", declare_dependencies=False)

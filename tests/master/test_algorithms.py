@@ -31,7 +31,7 @@ def test_the_scenario_names_are_exactly_the_implemented_algorithms():
     from armcosim.master.algorithms import get_algorithm
     from armcosim.scenario.model import ALGORITHMS
 
-    assert ALGORITHMS == ("jacobi", "gauss-seidel", "jacobi-sampled")
+    assert ALGORITHMS == ("jacobi", "gauss-seidel", "jacobi-sampled", "adaptive")
     assert [get_algorithm(n).name for n in ALGORITHMS] == list(ALGORITHMS)
     with pytest.raises(ValueError, match="unknown algorithm 'seidel'; expected one of jacobi, gauss-seidel"):
         get_algorithm("seidel")

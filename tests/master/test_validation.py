@@ -108,7 +108,7 @@ CASES = [
       "e.g. 0.333333 (3 steps) or 0.25 (4 steps)"]),
     ("stop-missing", edit("stop = 1.0\n", ""), ["[experiment].stop: missing (required)"]),
     ("algorithm-unknown", edit('algorithm = "jacobi"', 'algorithm = "gauss_seidel"'),
-     ["[experiment].algorithm: expected one of 'jacobi', 'gauss-seidel', 'jacobi-sampled', got 'gauss_seidel' "
+     ["[experiment].algorithm: expected one of 'jacobi', 'gauss-seidel', 'jacobi-sampled', 'adaptive', got 'gauss_seidel' "
       "(did you mean 'gauss-seidel'?)"]),
     ("order-incomplete", edit('algorithm = "jacobi"', 'algorithm = "gauss-seidel"\norder = ["src", "g"]'),
      ["[experiment].order: expected every component once, missing: int"]),

@@ -56,7 +56,7 @@ _DEFINE = {"gain": "MODEL_GAIN", "integrator": "MODEL_INTEGRATOR", "source": "MO
 
 
 def model_description(kind: str, name: str, *, units: dict[str, str] | None = None,
-                      declare_dependencies: bool = True) -> str:
+                      declare_dependencies: bool = True, state: bool = False) -> str:
     units = units or {}
     vars_ = _VARS[kind]
     index = {v[0]: i + 1 for i, v in enumerate(vars_)}
@@ -64,7 +64,8 @@ def model_description(kind: str, name: str, *, units: dict[str, str] | None = No
         '<?xml version="1.0" encoding="UTF-8"?>',
         f'<fmiModelDescription fmiVersion="2.0" modelName="{name}" guid="{{{uuid.uuid5(uuid.NAMESPACE_URL, name)}}}"'
         ' generationTool="armcosim tests (gcc)" variableNamingConvention="structured" numberOfEventIndicators="0">',
-        f'  <CoSimulation modelIdentifier="{name}" canHandleVariableCommunicationStepSize="true"/>',
+        f'  <CoSimulation modelIdentifier="{name}" canHandleVariableCommunicationStepSize="true"'
+        + (' canGetAndSetFMUstate="true"' if state else '') + '/>',
         '  <LogCategories><Category name="logAll"/><Category name="logStatusError"/></LogCategories>',
         '  <ModelVariables>',
     ]
@@ -99,8 +100,9 @@ def model_description(kind: str, name: str, *, units: dict[str, str] | None = No
 
 
 def build_c_fmu(kind: str, out_dir: str | Path, *, name: str | None = None, units: dict[str, str] | None = None,
-                declare_dependencies: bool = True) -> Path:
-    """Compile ``kind`` ("gain", "integrator", "source", "monitor", "func") into ``out_dir/NAME.fmu``."""
+                declare_dependencies: bool = True, state: bool = False) -> Path:
+    """Compile ``kind`` ("gain", "integrator", "source", "monitor", "func") into ``out_dir/NAME.fmu``
+    (``state``: declare canGetAndSetFMUstate, which every binary implements)."""
     from fmpy import platform
 
     name = name or {"gain": "CGain", "integrator": "CIntegrator", "source": "CSource", "monitor": "CMonitor",
@@ -109,5 +111,5 @@ def build_c_fmu(kind: str, out_dir: str | Path, *, name: str | None = None, unit
     out_dir.mkdir(parents=True, exist_ok=True)
     return compile_fmu(out_dir / f"{name}.fmu", source="cosim_models.c", identifier=name,
                        model_description=model_description(kind, name, units=units,
-                                                        declare_dependencies=declare_dependencies),
+                                                        declare_dependencies=declare_dependencies, state=state),
                        platform_dir=platform, flags=("-O2", "-std=c99", f"-D{_DEFINE[kind]}"), what=name)

@@ -40,6 +40,11 @@ value it had for the inputs of the previous step), then every connected input is
 then every component steps. This is what Ecos' and libcosim's fixed-step algorithms do;
 it needs no feedthrough information and has no algebraic loops, at the price of a
 one-step delay along every feedthrough path. Use it to compare with those tools.
+
+**Adaptive** (``"adaptive"``): Jacobi's calls, but each macro step ``h`` (a multiple of
+``step`` between ``step_min`` and ``step_max``) is taken once whole and once as two halves
+from the same saved FMU states; the difference of the exchanged outputs estimates the
+local coupling error, and the step is accepted or rolled back (:mod:`.adaptive`).
 """
 from __future__ import annotations
 
@@ -50,7 +55,7 @@ from typing import ClassVar, Literal
 
 from ..scenario.model import ALGORITHMS
 
-__all__ = ["Algorithm", "GaussSeidel", "algebraic_loops", "Jacobi", "SampledJacobi", "Op", "Plan", "get_algorithm", "find_cycle", "strongly_connected"]
+__all__ = ["Adaptive", "Algorithm", "GaussSeidel", "algebraic_loops", "Jacobi", "SampledJacobi", "Op", "Plan", "get_algorithm", "find_cycle", "strongly_connected"]
 
 
 @dataclass(frozen=True)
@@ -334,7 +339,33 @@ class SampledJacobi(Algorithm):
         return Plan(propagate=tuple(gets + sets), advance=tuple(Op("step", c) for c in order))
 
 
-_ALGORITHMS = {a.name: a for a in (Jacobi, GaussSeidel, SampledJacobi)}
+class Adaptive(Jacobi):
+    """Jacobi's calls, with the macro step chosen by step doubling and rollback (:mod:`.adaptive`)."""
+
+    name = "adaptive"
+
+    def check(self, system) -> list[str]:
+        problems = super().check(system)
+        for c in system.components:
+            why = []
+            if not c.native:
+                why.append("it is not an FMI 2.0 co-simulation FMU (the master's own integrator state of a "
+                           "model-exchange or FMI 3.0 component is not rolled back)")
+            elif not c.can_get_set_state:
+                why.append(f"{c.fmu_path.name} does not offer canGetAndSetFMUstate, so a rejected step cannot be "
+                           "rolled back")
+            if c.step_multiple != 1:
+                why.append(f"step_multiple = {c.step_multiple} (adaptive steps are common to all components)")
+            for w in why:
+                problems.append(f"[components.{c.name}]: algorithm = \"adaptive\" is unavailable: {w}; use "
+                                "algorithm = \"jacobi\" (fixed step)")
+        if system.inputs:
+            problems.append("[experiment].algorithm: \"adaptive\" does not take signal tables (inputs = {...}) yet: "
+                            "they are sampled on the fixed grid; use algorithm = \"jacobi\"")
+        return problems
+
+
+_ALGORITHMS = {a.name: a for a in (Jacobi, GaussSeidel, SampledJacobi, Adaptive)}
 # The names a scenario may give are the scenario layer's (scenario.model.ALGORITHMS, which cannot
 # import the master); the registry must implement exactly those, in that order (checked on import).
 if tuple(_ALGORITHMS) != ALGORITHMS:
@@ -343,7 +374,7 @@ if tuple(_ALGORITHMS) != ALGORITHMS:
 
 
 def get_algorithm(name: str) -> Algorithm:
-    """The algorithm called ``name`` (``"jacobi"``, ``"gauss-seidel"`` or ``"jacobi-sampled"``)."""
+    """The algorithm called ``name`` (``"jacobi"``, ``"gauss-seidel"``, ``"jacobi-sampled"`` or ``"adaptive"``)."""
     try:
         return _ALGORITHMS[name]()
     except KeyError:

@@ -707,6 +707,9 @@ class Execution:
         at_point, at_record = self._point_work()
         feeds = self._feed_work()
         self._python_work = tuple(what for what, _ in feeds + at_point + at_record)
+        adaptive = sysm.algorithm.name == "adaptive"
+        if adaptive:
+            self._python_work += ("takes adaptive steps with rollback (master/adaptive.py)",)
         solving = bool(self.plan.loops and self.plan.propagate)     # Jacobi: loops solved at every point
         if solving:
             names = "; ".join(", ".join(f"{c}.{v}" for c, v in lp) for lp in self.plan.loops)
@@ -833,6 +836,11 @@ class Execution:
             # native FMUs only: event-free stretches run in C (fastloop.py; None -> this loop, and why;
             # String values are read and recorded by this loop only: _point_work, LoopHost.python_work)
             fast, self.stepping_loop_reason = FastLoop.create(self._loop_host(), prop, adv, events, rec, every)
+            if adaptive:
+                from .adaptive import drive
+                drive(self, propagate=propagate, run_ops=run_ops, point=point, prop=prop, adv=adv, events=events,
+                      at_point=at_point, stop=stop)
+                k, t_now = N, exp.stop
             while k < N:
                 k_end = min(N, k + chunk)
                 while k < k_end:
@@ -1124,6 +1132,7 @@ class Execution:
                      "advance": [f"{o.kind} {o.component}" for o in self.plan.advance]},
             "initialization": {"passes": self._init_passes, "converged": self._init_converged},
             "algebraic_loops": self._loops_record(),
+            "adaptive": (lambda a: None if a is None else a.as_dict())(getattr(self, "_adaptive_stats", None)),
             "stepping_loop": self.stepping_loop,
             "stepping_loop_reason": self.stepping_loop_reason,
             "wall_time_s": wall,

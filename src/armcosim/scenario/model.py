@@ -22,7 +22,7 @@ Value = Union[bool, int, float, str]
 
 #: The algorithm names a scenario may give: the one list (``armcosim.master.algorithms``
 #: implements exactly these and checks on import that its registry matches).
-ALGORITHMS = ("jacobi", "gauss-seidel", "jacobi-sampled")
+ALGORITHMS = ("jacobi", "gauss-seidel", "jacobi-sampled", "adaptive")
 
 #: Relative tolerance used to decide that a ratio of times is an integer.
 GRID_RTOL = 1e-9
@@ -135,7 +135,7 @@ class Experiment:
     n_steps : int
         ``(stop - start)/step``, checked to be an integer.
     algorithm : str
-        ``"jacobi"``, ``"gauss-seidel"`` or ``"jacobi-sampled"``.
+        ``"jacobi"``, ``"gauss-seidel"``, ``"jacobi-sampled"`` or ``"adaptive"``.
     order : tuple of str or None
         Component order for Gauss-Seidel (and tie-breaking for Jacobi).
     loop_tolerance : float
@@ -152,6 +152,12 @@ class Experiment:
     order: tuple[str, ...] | None = None
     loop_tolerance: float = 1e-12
     loop_max_iterations: int = 100
+    #: ``algorithm = "adaptive"`` only: the macro step's bounds (s, multiples of ``step``; None: ``step``
+    #: and no bound but the next output row or event) and the local error tolerances.
+    step_min: float | None = None
+    step_max: float | None = None
+    rtol: float = 1e-6
+    atol: float = 1e-6
 
     def time(self, k: int) -> float:
         """Communication point ``t_k = start + k*step`` (s)."""

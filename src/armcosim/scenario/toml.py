@@ -39,7 +39,8 @@ __all__ = ["integer_ratio", "load_scenario", "parse_override_value", "suggest"]
 
 #: ``sweep`` is the default design of ``armcosim sweep``, checked there (armcosim.sweep.runner.file_design).
 _TOP_KEYS = ("description", "metadata", "experiment", "components", "connections", "events", "output", "sweep")
-_EXPERIMENT_KEYS = ("start", "stop", "step", "algorithm", "order", "loop_tolerance", "loop_max_iterations")
+_EXPERIMENT_KEYS = ("start", "stop", "step", "algorithm", "order", "loop_tolerance", "loop_max_iterations",
+                   "step_min", "step_max", "rtol", "atol")
 _COMPONENT_KEYS = ("fmu", "parameters", "step_multiple", "interface", "solver", "inputs")
 _INPUTS_KEYS = ("file", "interpolation")
 _INTERFACES = ("co-simulation", "model-exchange")
@@ -361,6 +362,38 @@ def _loop_keys(exp_raw: Mapping[str, Any], chk: "Checker") -> tuple[float, int]:
     return tol, its
 
 
+def _adaptive_keys(exp_raw: Mapping[str, Any], chk: "Checker", algo: Any, h: float | None) -> dict:
+    """``[experiment]`` ``step_min``, ``step_max`` (s, whole multiples of ``step``, min <= max) and ``rtol``,
+    ``atol`` (floats > 0): the step control of ``algorithm = "adaptive"``, refused with any other."""
+    out: dict = {}
+    given = [k for k in ("step_min", "step_max", "rtol", "atol") if k in exp_raw]
+    if given and algo != "adaptive":
+        for k in given:
+            chk.add(f"[experiment].{k}", f"used only by algorithm = \"adaptive\" (the step control), got algorithm "
+                                         f"= {_show(algo)}; remove it or choose \"adaptive\"")
+        return out
+    for k in ("rtol", "atol"):
+        if k in exp_raw:
+            v = exp_raw[k]
+            if not _is_number(v) or isinstance(v, bool) or not (0.0 < v < 1.0):
+                chk.add(f"[experiment].{k}", f"expected a float in (0, 1), got {_show(v)}")
+            else:
+                out[k] = float(v)
+    for k in ("step_min", "step_max"):
+        if k in exp_raw:
+            v = exp_raw[k]
+            if not _is_number(v) or isinstance(v, bool) or not v > 0:
+                chk.add(f"[experiment].{k}", f"expected a step > 0 s, got {_show(v)}")
+            elif h is not None and (integer_ratio(v, h) is None or integer_ratio(v, h) < 1):
+                chk.add(f"[experiment].{k}", f"expected a whole multiple of step = {h!r} s (adaptive steps are "
+                                             f"multiples of step, so events and output rows are landed on), got {v!r}")
+            else:
+                out[k] = float(v)
+    if "step_min" in out and "step_max" in out and out["step_min"] > out["step_max"]:
+        chk.add("[experiment].step_min", f"expected step_min <= step_max = {out['step_max']!r}, got {out['step_min']!r}")
+    return out
+
+
 def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step, algorithm, set_, fmu_path,
            overrides: dict, ssp_dir: Path | None = None, text: str | None = None) -> Scenario | None:
     document = MappingProxyType(_freeze(copy.deepcopy(doc)))   # as read, before overrides (Scenario.document)
@@ -447,6 +480,7 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
                 chk.add("[experiment].order", f"expected every component once, missing: {', '.join(missing)}")
             order = tuple(order)
     loop_tol, loop_iter = _loop_keys(exp_raw, chk)
+    adaptive = _adaptive_keys(exp_raw, chk, algo, h)
 
     # ---- components (now that n_steps is known)
     components: list[Component] = []
@@ -642,7 +676,7 @@ def build_scenario(doc: dict, *, path: Path, sha: str, chk: Checker, stop, step,
                 lines=MappingProxyType(dict(chk.lines)))      # the FMU checks of a partial say lines too
         return None
     experiment = Experiment(start=t0, stop=t1, step=h, n_steps=n_steps, algorithm=algo, order=order,
-                            loop_tolerance=loop_tol, loop_max_iterations=loop_iter)
+                            loop_tolerance=loop_tol, loop_max_iterations=loop_iter, **adaptive)
     return Scenario(path=path.resolve(), sha256=sha, description=description, components=tuple(components),
                     connections=tuple(connections), experiment=experiment, events=tuple(events),
                     output=Output(variables=variables, interval=interval),

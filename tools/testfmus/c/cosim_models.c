@@ -188,5 +188,22 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noPri
 
 FMI2_CS_SYNCHRONOUS(((Inst *)c)->time)
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) { return fmi2Discard; }
-FMI2_NO_FMU_STATE
+/* FMU state: a copy of the instance (declared in the modelDescription only by the "...S" variants,
+ * canGetAndSetFMUstate="true", for the adaptive algorithm's rollback) */
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *st) {
+    Inst *copy = (Inst *)malloc(sizeof(Inst));
+    if (!copy) return fmi2Error;
+    memcpy(copy, c, sizeof(Inst));
+    *st = copy;
+    return fmi2OK;
+}
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate st) {
+    if (!st) return fmi2Error;
+    memcpy(c, st, sizeof(Inst));
+    return fmi2OK;
+}
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *st) {
+    if (st && *st) { free(*st); *st = NULL; }
+    return fmi2OK;
+}
 FMI2_NO_SERIALIZATION_NO_DERIVATIVES

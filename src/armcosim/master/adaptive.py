@@ -1,0 +1,165 @@
+"""The ``adaptive`` algorithm: macro steps chosen by step doubling, rejected steps rolled back.
+
+Each macro step from ``t0`` is taken twice from the same FMU states (``fmi2GetFMUstate``): once as one
+step ``h`` (Jacobi's calls, then the propagation at ``t0 + h``), and, after ``fmi2SetFMUstate``, as two
+steps ``h/2`` (with the propagation at the midpoint). Jacobi's coupling holds the inputs over a step, a
+local error ``C h²`` per step, so the whole step is off by ``C h²`` and the two halves by ``C h²/2``: their
+difference ``d = y_½ - y_h`` is the local error of the halves (kept), ``y_exact - y_½ ≈ d``. The error
+norm is ``max_i |d_i| / (atol + rtol · max(|y_½,i|, |y_h,i|))`` over the exchanged Real outputs (those that
+feed a connection): ``<= 1`` accepts the halves, ``> 1`` restores the states and retries a shorter step
+(unless the step is already ``step_min``, which is then accepted and counted). The next step is
+``h · min(2, max(0.2, 0.9 / sqrt(err)))`` (local order 2).
+
+Steps are whole multiples of ``[experiment].step`` between ``step_min`` and ``step_max`` and never cross
+an output row (``[output].output_interval``), an event or the stop time: those are landed on exactly,
+and the rows are the same fixed grid whatever steps are taken. ``run.json`` ``adaptive``: accepted and
+rejected steps, ``doStep`` calls, each accepted step ``[t_end, h, err]``, each rejection, and per
+recorded output the sum of the accepted steps' ``d`` (a global error estimate that ignores how the
+system damps or grows earlier errors).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..errors import StepError
+
+__all__ = ["AdaptiveStats", "drive"]
+
+
+class AdaptiveStats:
+    """What the step control did (``run.json`` ``adaptive``)."""
+
+    def __init__(self, *, rtol: float, atol: float, step_min: float, step_max: float, controlled: Sequence[str],
+                 names: Sequence[str]):
+        self.rtol, self.atol, self.step_min, self.step_max = rtol, atol, step_min, step_max
+        self.controlled = list(controlled)
+        self.names = list(names)
+        self.accepted = 0
+        self.rejected = 0
+        self.at_step_min = 0
+        self.do_steps = 0
+        self.steps: list[list[float]] = []
+        self.rejections: list[list[float]] = []
+        self.estimate = np.zeros(len(names))
+
+    def as_dict(self) -> dict:
+        hs = [s[1] for s in self.steps]
+        return {"rtol": self.rtol, "atol": self.atol, "step_min": self.step_min, "step_max": self.step_max,
+                "controlled": self.controlled, "accepted": self.accepted, "rejected": self.rejected,
+                "accepted_at_step_min_over_tolerance": self.at_step_min, "do_step_calls": self.do_steps,
+                "h_min": min(hs) if hs else None, "h_max": max(hs) if hs else None,
+                "error_max": max((s[2] for s in self.steps), default=None),
+                "steps": {"columns": ["t_end", "h", "err"], "rows": self.steps},
+                "rejections": {"columns": ["t_start", "h", "err"], "rows": self.rejections},
+                "error_estimate": {n: float(e) for n, e in zip(self.names, self.estimate)}}
+
+
+def _states(comps) -> tuple[Callable, Callable, Callable]:
+    """save() -> states, restore(states), free(states) over every component (fmpy's FMI 2.0 calls)."""
+    def call(c, what, fn, t):
+        try:
+            return fn()
+        except Exception as e:  # noqa: BLE001 - fmpy raises FMICallException
+            raise StepError(f"{c.name}: {what} failed at t = {t:.9g} s ({e}); algorithm = \"adaptive\" needs it "
+                            "to roll a step back", component=c.name, time=t, status="error") from None
+
+    def save(t):
+        return [call(c, "fmi2GetFMUstate", c.fmu.getFMUstate, t) for c in comps]
+
+    def restore(states, t):
+        for c, s in zip(comps, states):
+            call(c, "fmi2SetFMUstate", lambda c=c, s=s: c.fmu.setFMUstate(s), t)
+
+    def free(states, t):
+        for c, s in zip(comps, states):
+            call(c, "fmi2FreeFMUstate", lambda c=c, s=s: c.fmu.freeFMUstate(s), t)
+    return save, restore, free
+
+
+def drive(ex, *, propagate, run_ops, point, prop, adv, events: dict, at_point, stop) -> AdaptiveStats:
+    """Step ``ex`` (an :class:`~armcosim.master.Execution` after its point 0) to the stop time."""
+    sysm = ex.system
+    exp = sysm.experiment
+    step, N, t_start = exp.step, exp.n_steps, exp.start
+    every = sysm.scenario.output.interval
+    m_min = round(exp.step_min / step) if exp.step_min else 1
+    m_max = round(exp.step_max / step) if exp.step_max else N
+    comps = ex._comps
+    S = ex.S
+    tk = ex._tk
+    controlled = sorted({ex.slots[lk.source] for lk in sysm.links
+                         if lk.source in ex.slots and sysm.component(lk.source[0]).variables[lk.source[1]].type == "Real"})
+    by_slot = {i: f"{c}.{v}" for (c, v), i in ex.slots.items()}
+    stats = AdaptiveStats(rtol=exp.rtol, atol=exp.atol, step_min=m_min * step, step_max=m_max * step,
+                          controlled=[by_slot[i] for i in controlled], names=[by_slot[i] for i in range(len(S))])
+    ex._adaptive_stats = stats
+    idx = np.array(controlled, dtype=np.intp)
+    save, restore, free = _states(comps)
+    event_points = sorted(events)
+    n_comps = len(comps)
+
+    def advance(t0: float, t1: float) -> None:
+        for c in comps:
+            c.h.value = t1 - t0
+        tk.value = t0
+        run_ops(adv, t0)
+        stats.do_steps += n_comps
+        propagate(prop, t1)
+
+    def next_target(kk: int) -> int:
+        nxt = min(N, (kk // every + 1) * every)
+        for e in event_points:
+            if e > kk:
+                return min(nxt, e)
+        return nxt
+
+    kk, m = 0, m_min
+    while kk < N:
+        if stop[0]:
+            raise KeyboardInterrupt
+        me = max(1, min(m, next_target(kk) - kk))
+        t0, t1 = t_start + kk * step, t_start + (kk + me) * step
+        S0 = S.copy()
+        saved = save(t0)
+        try:
+            advance(t0, t1)                          # one step of h
+            big = S.copy()
+            restore(saved, t0)
+            S[:] = S0
+            propagate(prop, t0)                      # the inputs of t0 again
+            th = t0 + 0.5 * (t1 - t0)
+            advance(t0, th)                          # two of h/2
+            advance(th, t1)
+            d = S - big
+            err = float(np.max(np.abs(d[idx]) / (exp.atol + exp.rtol * np.maximum(np.abs(S[idx]), np.abs(big[idx]))))) \
+                if len(idx) else 0.0
+            if not math.isfinite(err):
+                err = math.inf
+            if err > 1.0 and me > m_min:
+                restore(saved, t0)
+                S[:] = S0
+                propagate(prop, t0)
+                stats.rejected += 1
+                stats.rejections.append([t0, t1 - t0, err])
+                m = max(m_min, min(me - 1, int(me * max(0.2, 0.9 / math.sqrt(err)))))
+                continue
+        finally:
+            free(saved, t0)
+        stats.accepted += 1
+        stats.at_step_min += err > 1.0
+        stats.steps.append([t1, t1 - t0, err])
+        stats.estimate += d
+        factor = 2.0 if err == 0.0 else min(2.0, max(0.2, 0.9 / math.sqrt(err)))
+        base = m if me < m and err <= 1.0 else me    # a step shortened to land keeps its length
+        m = max(m_min, min(m_max, int(base * factor) if factor < 1.0 else max(base, int(me * factor))))
+        kk += me
+        if kk in events:
+            ex._apply_events(events[kk], t1)
+            propagate(prop, t1)
+        for _what, work in at_point:
+            work(t1)
+        point(kk, t1)
+    return stats

@@ -43,8 +43,13 @@ def file_stem(name: str) -> str:
 
 
 def parse_groups(text: str) -> list[list[str]]:
-    """``"a,b;c"`` -> ``[["a", "b"], ["c"]]``: groups separated by ``;``, signals by ``,`` (blanks dropped)."""
-    groups = [[n.strip() for n in g.split(",") if n.strip()] for g in (text or "").split(";")]
+    """``"a,b;c"`` -> ``[["a", "b"], ["c"]]``: groups separated by ``;``, signals by ``,`` (blanks dropped).
+
+    A comma inside brackets is part of the name: ``"a.m[1,2],b"`` -> ``[["a.m[1,2]", "b"]]`` (an FMI 3.0
+    matrix element)."""
+    import re
+
+    groups = [[n.strip() for n in re.split(r",(?![^\[\]]*\])", g) if n.strip()] for g in (text or "").split(";")]
     return [g for g in groups if g]
 
 

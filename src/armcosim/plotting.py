@@ -53,7 +53,7 @@ def plot_run(run_dir: str | Path, *, out_dir: str | Path | None = None, overwrit
         raise OutputError(run_dir, f"the run recorded no rows (status {res.status}); nothing to plot")
     title = res.label                     # the scenario that ran and its overrides
     if res.partial:
-        why = "never finished" if res.never_finished else res.status
+        why = res.state
         title = f"{title} (partial: {why}, to t = {data['time'][-1]:.6g} s)"
         if notes is not None:
             notes.append(f"{run_dir}: partial run ({why}): {res.error or 'no message'}; plotting the "

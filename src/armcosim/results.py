@@ -175,6 +175,16 @@ class SimulationResult:
         return str(self.metadata.get("status") or ("ok" if not self.partial else "failed"))
 
     @property
+    def state(self) -> str:
+        """A word on a result: ``never finished``, ``cut short`` (it finished, but its files
+        hold fewer rows than it recorded), or its :attr:`status`."""
+        if self.never_finished:
+            return "never finished"
+        if self.partial and self.status in ("ok", "terminated"):
+            return "cut short"
+        return self.status
+
+    @property
     def never_finished(self) -> bool:
         """True for a folder whose ``run.json`` still says ``running`` (killed or crashed)."""
         return self.metadata.get("status") == "running"
@@ -816,8 +826,15 @@ def load(directory: str | os.PathLike) -> SimulationResult:
         else:
             error = (f"the run never finished (run.json says 'running' and no process is writing it: killed or "
                      f"crashed); the {len(data)} rows it wrote are kept{t}")
-    elif cut:
-        error = (error + "; " if error else "") + "results.csv ends in a cut line (dropped)"
+    else:
+        recorded = meta.get("rows")
+        short = isinstance(recorded, int) and not isinstance(recorded, bool) and len(data) < recorded
+        if short or cut:
+            # a finished run whose files lost rows since (a copy cut short, a full disk): not complete
+            partial = True
+            said = (f"results.csv is cut short: it holds {len(data)} of the {recorded} rows run.json records"
+                    if short else "results.csv ends in a cut line (dropped)")
+            error = (error + "; " if error else "") + said
     return SimulationResult(data=data, metadata=meta, partial=partial, error=error)
 
 

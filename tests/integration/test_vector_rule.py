@@ -58,8 +58,9 @@ def test_a_vector_and_its_element_in_one_place_is_an_error(case1):
     path = case1(extra_params='"kp[1]" = 100.0\n')
     with pytest.raises(ScenarioError) as err:
         check_scenario(path)
-    assert "'kp[1]' is also set by [components.controller].parameters.kp[1]; set the vector or its element, " \
-           "not both" in str(err.value)
+    # issue 25: the list was named by its element ('kp[1]' is also set by ...parameters.kp[1]: itself)
+    assert "'kp[1]' is also set by [components.controller].parameters.kp (the whole vector); set the " \
+           "vector or its element, not both" in str(err.value)
     with pytest.raises(ScenarioError, match="set the vector or its element, not both"):
         check_scenario(case1(), set={"controller.kv": 3.0, "controller.kv[1]": 2.0})
 

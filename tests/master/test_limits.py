@@ -46,7 +46,9 @@ def test_a_recording_that_cannot_fit_is_refused_with_the_numbers(fmu_dir, write_
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert "3.7e+13 steps of 1e-12 s record 3.7e+13 rows x 5 columns = about 2.63 PiB in memory" in err, err
-    assert "[output].interval" in err and "Traceback" not in err
+    # issue 25: the advice named '[output].interval', a key that does not exist
+    assert "record less often ([output] output_interval, now 1e-12 s = every 1 steps)" in err, err
+    assert "Traceback" not in err
     # time + src.y, src.steps, src.odd, int.y; (1000 // 1 + 2) rows x 5 columns x 16 B = 80160 B = 78.3 KiB
     system = check_scenario(write_scenario(source_into(stop=1.0, step=0.001), "small.toml"))
     check_limits(system, memory=10 ** 6)

@@ -12,7 +12,8 @@ Findings and their tests:
 * a signal while the final run.json was written was swallowed (exit 0) ->
   ``test_a_signal_while_the_final_run_json_is_written``;
 * a SIGINT or SIGTERM after the command finished killed it by the default action ->
-  ``test_a_signal_after_the_command_finished_does_not_kill_it``.
+  ``test_a_signal_after_the_command_finished_does_not_kill_it``;
+* ``--mat`` was skipped without a word on an interrupted run -> ``test_sighup_sigquit_sigterm_while_stepping``.
 
 Signals are placed by observed state (a slave that signals its own process from inside
 ``do_step``, or a function of ours that runs at the moment in question), never by a sleep.
@@ -84,11 +85,13 @@ def test_ctrl_c_twice_inside_a_step_ends_interrupted_with_one_line(fmu_dir, sign
 def test_sighup_sigquit_sigterm_while_stepping(fmu_dir, signal_fmu, write_scenario, tmp_path, signum, name):
     path = _slave(write_scenario, f"signal_at = 0.3, signum = {signum}")
     out = tmp_path / name
-    done = _cli(["run", str(path), "--out", str(out), "--no-progress"], tmp_path / "tmp")
+    done = _cli(["run", str(path), "--out", str(out), "--no-progress", "--mat"], tmp_path / "tmp")
     assert done.returncode == 128 + signum, done.stderr
     assert done.stderr.count("\n") == 1 and f"interrupted by {name} at t = 0.31 s" in done.stderr, done.stderr
     res = load(out)
     assert res.status == "interrupted" and res["time"][-1] == pytest.approx(0.31)
+    # --mat was skipped without a word on an interrupted run (issue 25): now written, and said
+    assert (out / "results.mat").is_file() and "(also results.mat)" in done.stderr
     assert list((tmp_path / "tmp").iterdir()) == [], "temporary / FMU extraction folders left behind"
 
 

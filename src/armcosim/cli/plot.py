@@ -126,7 +126,7 @@ def _plot_variables(args, runs, notes):
     for r in runs:
         res = load(r)
         if res.partial:
-            notes.append(f"{r}: partial run ({'never finished' if res.never_finished else res.status}): "
+            notes.append(f"{r}: partial run ({res.state}): "
                          f"{res.error or 'no message'}")
     return paths
 

@@ -77,8 +77,8 @@ def check_limits(system, *, memory: int | None = None) -> None:
         problems.append(
             f"[experiment]: {n:.4g} steps of {h:g} s record {rows:.4g} rows x {n_cols} columns = about "
             f"{human_size(need)} in memory, more than {MEMORY_FRACTION:.0%} of the {human_size(avail)} available; "
-            f"use a larger step, a shorter stop, or record less often ([output].interval, now "
-            f"{sc.output.interval})")
+            f"use a larger step, a shorter stop, or record less often ([output] output_interval, now "
+            f"{sc.output.interval * h:g} s = every {sc.output.interval} steps)")
     if problems:
         raise ScenarioError(str(sc.path), problems)
 

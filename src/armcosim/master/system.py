@@ -925,8 +925,20 @@ def apply_vector_rule(info: ComponentInfo, settings, add) -> list:
         elif _is_override(prev.origin) and not _is_override(s.origin):
             continue
         else:
-            add(s.origin, f"'{s.variable}' is also set by {prev.origin}; set the vector or its element, not both")
+            add(s.origin, f"'{s.variable}' is also set by {_setting_place(prev, s)}; set the vector or its "
+                          f"element, not both")
     return list(by_var.values())
+
+
+def _setting_place(s, other) -> str:
+    """Where setting ``s`` was written, told apart from ``other``: an element of a list is named by
+    the list (``parameters.kp = [...]``), so that ``kp`` and ``"kp[1]"`` do not both read ``kp[1]``."""
+    import re as _re
+
+    if s.vector or s.origin == other.origin:
+        base = _re.sub(r"\[\d+\]$", "", s.origin)
+        return f"{base} = [...] (the whole vector)" if s.vector else f"{base} (the whole vector)"
+    return s.origin
 
 
 def resolve(scenario: Scenario) -> System:

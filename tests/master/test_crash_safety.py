@@ -60,6 +60,11 @@ def _chain(write_scenario, *, stop=1.0, step=0.01, slope=1.0, name="s.toml"):
     return write_scenario(_chain_text(stop=stop, step=step, slope=slope), name)
 
 
+def _said(err: str) -> list[str]:
+    """stderr's lines besides warnings (the chain's unfed gain.bypass is warned about, issue 24)."""
+    return [line for line in err.splitlines() if ": warning: " not in line]
+
+
 def _signal_slave(*, stop: float, step: float, parameters: str) -> str:
     """The signalling pythonfmu slave alone, as ``py``."""
     return scenario(stop=stop, step=step, components={"py": ("AmSignalTestSlave.fmu", parameters)})
@@ -79,7 +84,7 @@ def test_existing_run_is_kept_unless_overwrite(fmu_dir, write_scenario, tmp_path
     assert {n: (out / n).read_bytes() for n in before} == before          # untouched
     assert main(["run", str(path), "--out", str(out), "--set", "src.slope=3.0"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "Traceback" not in err and str(out) in err
+    assert len(_said(err)) == 1 and "Traceback" not in err and str(out) in err
     second = run_scenario(path, out=out, set={"src.slope": 3.0}, overwrite=True)
     got = load(out)
     np.testing.assert_array_equal(got.data, second.data)                  # bit-identical round trip
@@ -157,7 +162,8 @@ def test_out_problems_are_one_line_before_simulating(fmu_dir, write_scenario, tm
     under_file = a_file / "sub"
     assert main(["run", str(path), "--out", str(under_file)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"armcosim run: error: {under_file}: cannot create the run folder: ") and err.count("\n") == 1
+    assert _said(err)[0].startswith(f"armcosim run: error: {under_file}: cannot create the run folder: ")
+    assert len(_said(err)) == 1
     # disk full: refused with the numbers before anything runs (statvfs reports 1 block free)
     import armcosim.outputs as outputs
 
@@ -194,7 +200,7 @@ def test_write_error_during_the_run_is_one_line_exit_1(fmu_dir, write_scenario, 
     code = main(["run", str(path), "--out", str(out), "--no-progress"])
     err = capsys.readouterr().err
     assert code == 1, err
-    assert err.count("\n") == 1 and "results.csv: cannot append to the file: no space left on the device" in err
+    assert len(_said(err)) == 1 and "results.csv: cannot append to the file: no space left on the device" in err
     res = load(out)
     assert res.status == "failed" and "no space left" in res.error
     assert len(res.data) >= 200 and res.data["time"][0] == 0.0
@@ -278,7 +284,7 @@ def test_plot_says_partial_never_finished_and_refuses_empty_or_cut(fmu_dir, writ
                           (tmp_path / "nope", "no such run folder"), (path, "is not a folder")):
         assert main(["plot", str(target)]) == 2
         err = capsys.readouterr().err
-        assert words in err and err.count("\n") == 1, err
+        assert words in err and len(_said(err)) == 1, err
 
 
 # --------------------------------------------------------------------------- signals

@@ -158,7 +158,8 @@ def test_out_problems_are_one_line_before_simulating(fmu_dir, write_scenario, tm
     a_file.write_text("x")
     assert main(["run", str(path), "--out", str(a_file)]) == 2
     err = capsys.readouterr().err
-    assert err == f"armcosim run: error: {a_file}: is a file; --out expects a folder (it is created when missing)\n"
+    assert _said(err) == [f"armcosim run: error: {a_file}: is a file; --out expects a folder (it is created when "
+                          f"missing)"]
     under_file = a_file / "sub"
     assert main(["run", str(path), "--out", str(under_file)]) == 2
     err = capsys.readouterr().err

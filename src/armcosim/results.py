@@ -690,6 +690,18 @@ def read_strings_csv(path: str | os.PathLike) -> tuple[list[str], np.ndarray, li
     return header[1:], np.array(times, dtype=np.float64), rows, cut
 
 
+def _read_legacy_string_rows(names: Sequence[str], body: Sequence[bytes]) -> np.ndarray:
+    """Rows of a results.csv written before String columns moved to ``strings.csv``: quoted
+    String fields among the numbers (still read, so older run folders load)."""
+    import csv
+    rows = list(csv.reader([b.decode("utf-8") for b in body], quoting=csv.QUOTE_NONNUMERIC))
+    is_str = [any(isinstance(r[j], str) for r in rows) for j in range(len(names))]
+    data = np.empty(len(rows), dtype=[(n, object if st else np.float64) for n, st in zip(names, is_str)])
+    for j, n in enumerate(names):
+        data[n] = [r[j] for r in rows]
+    return data
+
+
 def describe_run_folder(directory: str | os.PathLike) -> str:
     """A few words on the run a folder holds: ``"status ok"``, ``"never finished"`` ..."""
     try:
@@ -748,6 +760,11 @@ def read_results_csv(path: str | os.PathLike, *, columns: Sequence[str] | None =
         names = [n.strip() for n in next(csv.reader([lines[0].decode("utf-8", "replace")]))]
     body = lines[1:]
     _check_header(p, names)
+    if any(b'"' in line for line in body):
+        try:
+            return _read_legacy_string_rows(names, body), cut
+        except (ValueError, IndexError) as e:
+            raise OutputError(p, f"cannot read its String columns ({e}); the file is damaged") from None
     dtype = np.dtype([(n, np.float64) for n in names])
     commas = len(names) - 1
     bad = [i for i, line in enumerate(body) if line.count(b",") != commas]

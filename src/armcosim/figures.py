@@ -189,3 +189,39 @@ def generic_figures(data, columns, out: Path, title: str, units: Mapping[str, st
         axes[0, 0].set_title(figure_title(comp, title))
         made.append(save_figure(fig, out, f"{comp}.png"))
     return made
+
+
+def step_size_figure(adaptive: dict, out: Path, title: str) -> Path:
+    """``step_size.png``: the accepted macro steps h(t) of an ``algorithm = "adaptive"`` run (``run.json``
+    ``adaptive``, at each step's end), the rejected ones marked at their start, and each step's error norm.
+
+    Parameters
+    ----------
+    adaptive : dict
+        ``run.json`` ``adaptive`` (:class:`armcosim.master.adaptive.AdaptiveStats`).
+    out : pathlib.Path
+        Existing folder for the PNG.
+    title : str
+        Which run.
+    """
+    import numpy as np
+
+    plt = pyplot()
+    steps = np.asarray(adaptive["steps"]["rows"], dtype=float).reshape(-1, 3)
+    rej = np.asarray(adaptive["rejections"]["rows"], dtype=float).reshape(-1, 3)
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7, 5.4), sharex=True)
+    ax.step(steps[:, 0], steps[:, 1], where="pre", lw=1, label=f"accepted ({len(steps)})")
+    if len(rej):
+        ax.plot(rej[:, 0], rej[:, 1], "x", color="C3", ms=4, label=f"rejected ({len(rej)})")
+    ax.set_yscale("log")
+    ax.set_ylabel(axis_label("h", "s"))
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    ax2.semilogy(steps[:, 0], np.maximum(steps[:, 2], 1e-16), lw=0.8)
+    ax2.axhline(1.0, color="C3", lw=0.8, ls="--")
+    ax2.set_ylabel(f"error norm (rtol {adaptive['rtol']:g}, atol {adaptive['atol']:g})", fontsize=8)
+    ax2.set_xlabel("time [s]")
+    ax2.grid(True, alpha=0.3, which="both")
+    ax.set_title(figure_title("adaptive step size", title))
+    return save_figure(fig, out, "step_size.png")
+

@@ -4,7 +4,8 @@ Figure sets are chosen from the columns present: every :class:`~armcosim.figures
 the papers offer (:func:`armcosim.papers.figure_sets`) whose detector accepts the run writes
 its figures (for a Fotouhi run the paper's figures 3-10, for a Ge run figures 4-6 or 7-12).
 A run no set recognises gets one figure per component with its outputs
-(:func:`~armcosim.figures.generic_figures`).
+(:func:`~armcosim.figures.generic_figures`). A run of ``algorithm = "adaptive"`` also gets
+``step_size.png``, its steps h(t) (:func:`~armcosim.figures.step_size_figure`).
 """
 from __future__ import annotations
 
@@ -71,6 +72,10 @@ def plot_run(run_dir: str | Path, *, out_dir: str | Path | None = None, overwrit
                 made += fs.make(data, columns, out, title, run_dir)
         if not made:
             made += generic_figures(data, columns, out, title, res.units)
+        adaptive = (res.metadata or {}).get("adaptive")
+        if adaptive and adaptive.get("steps", {}).get("rows"):
+            from .figures import step_size_figure
+            made.append(step_size_figure(adaptive, out, title))
     finally:
         lock.release()
     return made

@@ -104,3 +104,23 @@ def test_adaptive_keys_refused_under_another_algorithm(fmu_dir, write_scenario, 
     path = write_scenario(decay(extra="rtol = 1e-3\n").replace('algorithm = "adaptive"', 'algorithm = "jacobi"'))
     assert main(["validate", str(path)]) == 2
     assert '[experiment].rtol: used only by algorithm = "adaptive"' in capsys.readouterr().err
+
+
+def test_plot_draws_the_step_sizes(fmu_dir, write_scenario, tmp_path, capsys):
+    """`armcosim plot RUN` of an adaptive run writes step_size.png beside the component figures; a fixed-step
+    run gets none."""
+    pytest.importorskip("matplotlib")
+    from PIL import Image
+
+    path = write_scenario(decay(extra="rtol = 1e-4\natol = 1e-4\n"))
+    assert main(["run", str(path), "--out", str(tmp_path / "a")]) == 0
+    assert main(["plot", str(tmp_path / "a")]) == 0
+    png = tmp_path / "a" / "plots" / "step_size.png"
+    assert str(png) in capsys.readouterr().out
+    with Image.open(png) as im:
+        assert im.size[0] > 300 and len(set(im.convert("L").getdata())) > 10     # a drawn figure, not blank
+    fixed = write_scenario(decay(extra="").replace('algorithm = "adaptive"', 'algorithm = "jacobi"')
+                           .replace('"CIntegratorS.fmu"', '"CIntegrator.fmu"'), name="fixed.toml")
+    assert main(["run", str(fixed), "--out", str(tmp_path / "b")]) == 0
+    assert main(["plot", str(tmp_path / "b")]) == 0
+    assert not (tmp_path / "b" / "plots" / "step_size.png").exists()

@@ -11,7 +11,8 @@ feed a connection): ``<= 1`` accepts the halves, ``> 1`` restores the states and
 ``h · min(2, max(0.2, 0.9 / sqrt(err)))`` (local order 2).
 
 Steps are whole multiples of ``[experiment].step`` between ``step_min`` and ``step_max`` and never cross
-an output row (``[output].output_interval``), an event or the stop time: those are landed on exactly,
+an output row (``[output].output_interval``), an event or the stop time: those are landed on exactly (the
+way to the next one in equal steps no longer than the controller's, not a long one and a short remainder),
 and the rows are the same fixed grid whatever steps are taken. ``run.json`` ``adaptive``: accepted and
 rejected steps, ``doStep`` calls, each accepted step ``[t_end, h, err]``, each rejection, and per
 recorded output the sum of the accepted steps' ``d`` (a global error estimate that ignores how the
@@ -120,7 +121,8 @@ def drive(ex, *, propagate, run_ops, point, prop, adv, events: dict, at_point, s
     while kk < N:
         if stop[0]:
             raise KeyboardInterrupt
-        me = max(1, min(m, next_target(kk) - kk))
+        rest = next_target(kk) - kk              # to the next row, event or stop: in equal steps <= m
+        me = max(1, math.ceil(rest / math.ceil(rest / m)))
         t0, t1 = t_start + kk * step, t_start + (kk + me) * step
         S0 = S.copy()
         saved = save(t0)

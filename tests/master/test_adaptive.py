@@ -124,3 +124,10 @@ def test_plot_draws_the_step_sizes(fmu_dir, write_scenario, tmp_path, capsys):
     assert main(["run", str(fixed), "--out", str(tmp_path / "b")]) == 0
     assert main(["plot", str(tmp_path / "b")]) == 0
     assert not (tmp_path / "b" / "plots" / "step_size.png").exists()
+
+
+def test_unavailable_with_a_step_multiple(fmu_dir, write_scenario):
+    path = write_scenario(decay(extra="").replace('fmu = "CGainS.fmu"', 'fmu = "CGainS.fmu"\nstep_multiple = 2'))
+    with pytest.raises(ScenarioError, match=r"\[components.gain\]: algorithm = \"adaptive\" is unavailable: "
+                                            r"step_multiple = 2"):
+        check_scenario(path)

@@ -173,7 +173,7 @@ class LoopSolver:
                 if stalled >= 2:
                     break
             res = res1
-        # Newton from the best finite point seen (x, r are the last finite ones)
+        # Newton from the last finite point (x, r)
         g = self._g(x, t)
         r = g - x
         res = self._scaled(r, x)

@@ -68,10 +68,10 @@ def need_names(call: str, name: str, value: Any) -> None:
         raise ArgumentError(f"{call}: {name}: expected names (str), got {_got(bad[0])}")
 
 
-def need_result(call: str, name: str, value: Any, *, folder_too: bool = False) -> None:
-    """``value`` must be a SimulationResult (or with ``folder_too`` a run folder path)."""
-    from .results import SimulationResult
-    if isinstance(value, SimulationResult) or (folder_too and isinstance(value, (str, os.PathLike))):
+def need_result(call: str, name: str, value: Any, *, of: type, folder_too: bool = False) -> None:
+    """``value`` must be an ``of`` (the caller's SimulationResult: this module imports none of the
+    package's, so that results.py can use it too), or with ``folder_too`` a run folder path."""
+    if isinstance(value, of) or (folder_too and isinstance(value, (str, os.PathLike))):
         return
     what = "a SimulationResult or a run folder" if folder_too else "a SimulationResult (from run_scenario or load)"
     raise ArgumentError(f"{call}: {name}: expected {what}, got {_got(value)}")

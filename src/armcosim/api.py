@@ -139,9 +139,9 @@ def overlay(results, names=(), *, out=None, title=None, events=True, overwrite=F
     try:
         results = list(results)
     except TypeError:
-        need_result("overlay", "results", results)
+        need_result("overlay", "results", results, of=SimulationResult)
     for r in results:
-        need_result("overlay", "results", r, folder_too=True)
+        need_result("overlay", "results", r, of=SimulationResult, folder_too=True)
     need_names("overlay", "names", names)
     return plot_variables(results, list(names), out=out, title=title, events=events, overwrite=overwrite,
                           notes=notes, tmin=tmin, tmax=tmax, baseline=baseline)

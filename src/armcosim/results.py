@@ -279,8 +279,8 @@ def compare(a: "SimulationResult", b: "SimulationResult", names: Sequence[str] |
     """
     from ._args import need_names, need_result
 
-    need_result("compare", "a", a)
-    need_result("compare", "b", b)
+    need_result("compare", "a", a, of=SimulationResult)
+    need_result("compare", "b", b, of=SimulationResult)
     need_names("compare", "names", names)
     if len(a.data) != len(b.data) or not np.array_equal(a.time, b.time):
         raise ValueError(f"the runs have different time grids ({len(a.data)} and {len(b.data)} rows, "

@@ -126,6 +126,8 @@ KNOWN_PRIVATE_ATTRIBUTES = {
     ("armcosim.sweep.runner", "os._exit"),
     # python-control's right-hand side of an interconnected system (no public f(t, x, u))
     ("armcosim.papers.fotouhi1999.analysis.linearize", "loop._rhs"),
+    # the path of a loaded library: ctypes.CDLL keeps it as _name only (fmpy loads a foreign FMU's)
+    ("armcosim.master.execution", "c.fmu.dll._name"),
 }
 
 

@@ -67,6 +67,7 @@ def test_wrong_argument_kinds_raise_argument_error_naming_call_and_argument(load
         assert "attribute" not in text and "object is not" not in text, text
 
 
+@pytest.mark.unit
 def test_overlay_stays_the_function_once_its_module_is_imported():
     """Importing armcosim/overlay.py set the package attribute armcosim.overlay to the module."""
     import importlib

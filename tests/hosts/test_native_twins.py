@@ -349,7 +349,9 @@ def test_controller_outputs_follow_every_single_input_change(fmu_dir, tmp_path, 
     base = dict(zip(CONTROLLER_INPUTS, [-0.12, 1.83, 0.09, -0.04, 0.3, -0.2,
                                         -0.10, 1.86, 0.11, -0.02, 0.05, 0.07]))
     try:
-        p.set_named({"psi[2]": 0.3})                   # both joints' psi differ: a mix-up shows
+        # both joints' psi differ (a mix-up shows); a slot not estimated has p_true != p_hat0
+        # (e_Phi must skip it, eq. 17 sums the estimated entries only)
+        p.set_named({"psi[2]": 0.3, "p_true[4]": 0.5})
         p.each(lambda s: s.setupExperiment(startTime=0.0))
         p.each(lambda s: s.enterInitializationMode())
         p.set_named(base)
@@ -409,3 +411,20 @@ def test_trajectory_margin_band_is_refused_by_both_twins(fmu_dir, tmp_path, delt
                 s.exitInitializationMode()
     finally:
         p.close()
+
+
+@pytest.mark.parametrize("elbow", [0, 2, -2])
+def test_trajectory_refuses_an_elbow_other_than_plus_or_minus_one(fmu_dir, tmp_path, elbow):
+    """elbow is +1 or -1 (the two branches of the inverse kinematics); anything else fails
+    exitInitializationMode in both twins, whatever the path."""
+    p = Pair(fmu_dir, "EllipseTrajectory", tmp_path)
+    try:
+        p.set_named({"elbow": elbow})
+        p.each(lambda s: s.setupExperiment(startTime=0.0))
+        p.each(lambda s: s.enterInitializationMode())
+        for s in p.slaves:
+            with pytest.raises(FMICallException):
+                s.exitInitializationMode()
+    finally:
+        p.close()
+

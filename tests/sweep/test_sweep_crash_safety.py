@@ -282,3 +282,14 @@ def test_killed_pool_workers_leave_no_extraction_folder(c_scenario, reference, t
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
     assert list(tmp.iterdir()) == [], "extraction folders left behind by the killed workers"
+
+
+def test_a_bad_sweep_table_is_said_of_the_file_not_of_a_vary_never_given(c_scenario):
+    """Issue 25: a [sweep].vary naming no variable of the FMU was reported as '--vary src.slop: ...'."""
+    path = c_scenario.parent / "with_table.toml"                    # beside its FMUs
+    path.write_text(c_scenario.read_text() + '\n[sweep]\nvary = { "src.slop" = [1, 2] }\n')
+    with pytest.raises(sw.SweepSpecError) as err:
+        sw.sweep(path, None, workers=0, progress=False)
+    text = str(err.value)
+    assert "with_table.toml: line" in text and "[sweep].vary.src.slop: " in text and "has no variable 'slop'" in text
+    assert "--vary" not in text

@@ -449,12 +449,16 @@ def _prepare(scenario, vary, seed, stop, step, algorithm, fixed_set, search, *, 
     points = design(vary, seed=seed or 0) if vary is not None else None   # cheap problems first
     base = check_scenario(Path(scenario).resolve(), stop=stop, step=step, algorithm=algorithm,
                           set=fixed_set or None, fmu_path=search, strict=strict)
-    if vary is None:
+    from_file = vary is None
+    if from_file:
         vary, seed, points = file_design(base.scenario, seed)
     problems = [f"{', '.join(clash)}: both varied and fixed by set; drop one"
                 for clash in [[k for k in varied_names(vary) if _fixed_too(k, fixed_set)]] if clash]
     problems = (problems or _check_names(base, varied_names(vary))
                 or check_design(base, points, [split_names(k) for k in vary]))
+    if problems and from_file:                  # said of the file's [sweep].vary, not of a --vary never given
+        at = _file_at(base.scenario)
+        problems = [_file_place(p, at) for p in problems]
     if problems:
         raise SweepSpecError(problems)          # every design point checked before the first run
     return points, base, vary, seed or 0
@@ -475,16 +479,10 @@ def file_design(scenario, seed: int | None = None):
 
     Problems name the file, its line and the key.
     """
-    from ..scenario.lines import line_of
-
     doc = scenario.document or {}
     table = doc.get("sweep")
-    lines = scenario.lines or {}
     fname = Path(scenario.path).name
-
-    def at(where: str) -> str:
-        line = line_of(lines, where)
-        return f"{fname}: " + (f"line {line}: " if line else "") + where
+    at = _file_at(scenario)
 
     if table is None:
         raise SweepSpecError([f"nothing to vary: give --vary NAME=SPEC, or a [sweep] table with vary = {{...}} "
@@ -513,6 +511,19 @@ def file_design(scenario, seed: int | None = None):
     except SweepSpecError as e:
         raise SweepSpecError([_file_place(p, at) for p in e.problems]) from None
     return vary, seed, points
+
+
+def _file_at(scenario):
+    """``at(where) -> "file.toml: line N: where"`` for a place in the scenario file."""
+    from ..scenario.lines import line_of
+
+    lines = scenario.lines or {}
+    fname = Path(scenario.path).name
+
+    def at(where: str) -> str:
+        line = line_of(lines, where)
+        return f"{fname}: " + (f"line {line}: " if line else "") + where
+    return at
 
 
 def _file_place(problem: str, at) -> str:

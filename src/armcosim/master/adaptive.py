@@ -80,23 +80,26 @@ def _states(comps) -> tuple[Callable, Callable, Callable]:
     return save, restore, free
 
 
-def drive(ex, *, propagate, run_ops, point, prop, adv, events: dict, at_point, stop) -> AdaptiveStats:
-    """Step ``ex`` (an :class:`~armcosim.master.Execution` after its point 0) to the stop time."""
+def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, prop, adv, events: dict, at_point,
+          stop) -> AdaptiveStats:
+    """Step ``ex`` (an :class:`~armcosim.master.Execution` after its point 0) to the stop time.
+
+    What it needs of the Execution besides its public ``system``, ``S`` and ``slots`` is handed in:
+    ``comps`` (its components), ``tk`` (its step counter), ``apply_events(events, t)``, and
+    ``started(stats)``, told the statistics before the first step (a run that fails records them)."""
     sysm = ex.system
     exp = sysm.experiment
     step, N, t_start = exp.step, exp.n_steps, exp.start
     every = sysm.scenario.output.interval
     m_min = round(exp.step_min / step) if exp.step_min else 1
     m_max = round(exp.step_max / step) if exp.step_max else N
-    comps = ex._comps
     S = ex.S
-    tk = ex._tk
     controlled = sorted({ex.slots[lk.source] for lk in sysm.links
                          if lk.source in ex.slots and sysm.component(lk.source[0]).variables[lk.source[1]].type == "Real"})
     by_slot = {i: f"{c}.{v}" for (c, v), i in ex.slots.items()}
     stats = AdaptiveStats(rtol=exp.rtol, atol=exp.atol, step_min=m_min * step, step_max=m_max * step,
                           controlled=[by_slot[i] for i in controlled], names=[by_slot[i] for i in range(len(S))])
-    ex._adaptive_stats = stats
+    started(stats)
     idx = np.array(controlled, dtype=np.intp)
     save, restore, free = _states(comps)
     event_points = sorted(events)
@@ -159,7 +162,7 @@ def drive(ex, *, propagate, run_ops, point, prop, adv, events: dict, at_point, s
         m = max(m_min, min(m_max, int(base * factor) if factor < 1.0 else max(base, int(me * factor))))
         kk += me
         if kk in events:
-            ex._apply_events(events[kk], t1)
+            apply_events(events[kk], t1)
             propagate(prop, t1)
         for _what, work in at_point:
             work(t1)

@@ -838,8 +838,9 @@ class Execution:
             fast, self.stepping_loop_reason = FastLoop.create(self._loop_host(), prop, adv, events, rec, every)
             if adaptive:
                 from .adaptive import drive
-                drive(self, propagate=propagate, run_ops=run_ops, point=point, prop=prop, adv=adv, events=events,
-                      at_point=at_point, stop=stop)
+                drive(self, comps=self._comps, tk=self._tk, apply_events=self._apply_events,
+                      started=lambda stats: setattr(self, "_adaptive_stats", stats), propagate=propagate,
+                      run_ops=run_ops, point=point, prop=prop, adv=adv, events=events, at_point=at_point, stop=stop)
                 k, t_now = N, exp.stop
             while k < N:
                 k_end = min(N, k + chunk)

@@ -10,6 +10,8 @@ Findings and their tests:
 * ``fmpy.util.read_csv`` failed on any results.csv with a String column ->
   ``test_strings_from_an_fmu_round_trip_and_results_csv_is_fmpys``;
 * a String starting with ``=`` landed as a spreadsheet formula -> the same test (its cell);
+* an Enumeration value outside its items passed validate ->
+  ``test_an_enumeration_value_outside_its_items_is_refused_by_validate`` (here for want of a better home);
 * a NUL in a String parameter was cut by the C interface without a word ->
   ``test_a_nul_in_a_string_parameter_is_refused_by_validate``.
 
@@ -138,3 +140,21 @@ def test_a_string_run_killed_while_stepping_keeps_its_rows(kinds_dir, write_scen
     assert res.never_finished and len(res.data) >= 512
     assert set(res["s.echo"]) == {label + ":"}
     np.testing.assert_allclose(res["time"], np.arange(len(res.data)) * 1e-3, rtol=0, atol=1e-12)
+
+
+def test_an_enumeration_value_outside_its_items_is_refused_by_validate(kinds_dir, write_scenario, capsys):
+    """Issue 25: e_in = 5 (items 1 off, 2 slow, 3 fast) passed validate and failed only at run start."""
+    path = write_scenario("""
+[experiment]
+stop = 0.1
+step = 0.1
+[components.a]
+fmu = "AllTypes3.fmu"
+parameters = { e_in = 5 }
+""")
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "e_in" in err and "expected one of the items of its enumeration type: 1 (off), 2 (slow), 3 (fast); " \
+                            "got 5" in err, err
+    ok = write_scenario(path.read_text().replace("e_in = 5", "e_in = 3"), "ok.toml")
+    assert main(["validate", str(ok)]) == 0, capsys.readouterr().err

@@ -69,6 +69,8 @@ class VariableInfo:
     description: str | None
     #: The FMU's own type name (FMI 3.0: "Float32", "Int8", ...; FMI 2.0: same as ``type``).
     fmi_type: str | None = None
+    #: An Enumeration's items ``((value, name), ...)`` from its declared type (empty otherwise).
+    items: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -465,6 +467,7 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
         unit = v.unit or (getattr(dt, "unit", None) if dt is not None else None)
         vmin = v.min if v.min is not None else (getattr(dt, "min", None) if dt is not None else None)
         vmax = v.max if v.max is not None else (getattr(dt, "max", None) if dt is not None else None)
+        items = _enumeration_items(dt) if v.type == "Enumeration" else ()
         if v3:
             typ = FMI3_TYPES.get(v.type)
             if typ is None or v.causality == "independent":
@@ -495,7 +498,7 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
                     name=ename, vr=k, type=typ, causality=v.causality or "local",
                     variability=v.variability or ("continuous" if typ == "Real" else "discrete"),
                     initial=v.initial, unit=unit, start=start, min=_float_or_none(vmin), max=_float_or_none(vmax),
-                    description=v.description, fmi_type=v.type)
+                    description=v.description, fmi_type=v.type, items=items)
                 names.append(ename)
             by_vr[int(v.valueReference)] = names
             by_md_var[id(v)] = names
@@ -507,7 +510,8 @@ def read_component_info(name: str, fmu_path: Path, *, problems: list[str] | None
                 name=v.name, vr=vr, type=v.type, causality=v.causality or "local",
                 variability=v.variability or ("continuous" if v.type == "Real" else "discrete"),
                 initial=v.initial, unit=unit, start=None if v.start is None else str(v.start),
-                min=_float_or_none(vmin), max=_float_or_none(vmax), description=v.description, fmi_type=v.type)
+                min=_float_or_none(vmin), max=_float_or_none(vmax), description=v.description, fmi_type=v.type,
+                items=items)
             elements[vr] = (v.type, vr, 0, 1)
             by_md_var[id(v)] = [v.name]
     inputs = [n for n, v in variables.items() if v.causality == "input"]
@@ -611,6 +615,17 @@ def _type_text(v: VariableInfo) -> str:
     return v.type if (v.fmi_type or v.type) == v.type else f"{v.type} ({v.fmi_type})"
 
 
+def _enumeration_items(declared) -> tuple:
+    """``((value, name), ...)`` of an EnumerationType (values as integers); () if unknown."""
+    out = []
+    for it in getattr(declared, "items", None) or ():
+        try:
+            out.append((int(it.value), str(it.name)))
+        except (TypeError, ValueError):
+            return ()
+    return tuple(out)
+
+
 def check_value(v: VariableInfo, value: Any) -> str | None:
     """``None`` if ``value`` fits variable ``v`` (type and min/max), else what was expected vs got."""
     t = v.type
@@ -641,6 +656,9 @@ def check_value(v: VariableInfo, value: Any) -> str | None:
             return f"{expected}, got {value!r}"
         if (v.min is not None and x < v.min) or (v.max is not None and x > v.max):
             return f"{expected}, got {value!r}"
+        if t == "Enumeration" and v.items and value not in {i for i, _ in v.items}:
+            shown = ", ".join(f"{i} ({n})" for i, n in v.items[:8]) + (", ..." if len(v.items) > 8 else "")
+            return f"expected one of the items of its enumeration type: {shown}; got {value!r}"
         lo_hi = INT_RANGE.get(v.fmi_type or t) if t == "Integer" else None
         if lo_hi and not lo_hi[0] <= value <= lo_hi[1]:
             return f"expected {_TYPE_WORD[t]} of type {v.fmi_type or t} in [{lo_hi[0]}, {lo_hi[1]}], got {value!r}"

@@ -13,7 +13,6 @@ import os
 import subprocess
 import sys
 import textwrap
-import threading
 from pathlib import Path
 
 import pytest
@@ -59,17 +58,19 @@ def test_crafted_file_is_refused_in_little_memory(name, tmp_path, fmu_dir):
 @pytest.mark.unit
 def test_line_numbers_are_found_in_linear_time():
     """The header scan on a line of 200000 spaces: the old regular expression needed ~1e15
-    steps (cubic); the scan one pass. Run in a thread with a hang guard; the result is the
+    steps (cubic); the scan one pass. Run in a child process with a hang guard (a regular
+    expression holds the GIL: a thread could not be given up on); the result is the
     oracle's: it is not a header (no closing bracket), and the keys around it keep their lines."""
-    from armcosim.scenario.lines import key_lines
     text = "[experiment]\nstop = 1\nx = [\n[" + " " * 200_000 + "1],\n]\n[components.g]\nfmu = \"a.fmu\"\n"
-    out = {}
-    t = threading.Thread(target=lambda: out.setdefault("lines", key_lines(text)), daemon=True)
-    t.start()
-    t.join(60)
-    assert out.get("lines") == {"[experiment]": 1, "[experiment].stop": 2, "[experiment].x": 3,
-                                "[components.g]": 6, "[components].g": 6, "[components.g].fmu": 7,
-                                "[components].g.fmu": 7}
+    code = "import json, sys\nfrom armcosim.scenario.lines import key_lines\nprint(json.dumps(key_lines(sys.stdin.read())))"
+    try:
+        done = subprocess.run([sys.executable, "-c", code], input=text, capture_output=True, text=True, timeout=60)
+    except subprocess.TimeoutExpired:
+        pytest.fail("key_lines did not finish in 60 s on one long line")
+    import json
+    assert json.loads(done.stdout) == {"[experiment]": 1, "[experiment].stop": 2, "[experiment].x": 3,
+                                       "[components.g]": 6, "[components].g": 6, "[components.g].fmu": 7,
+                                       "[components].g.fmu": 7}, done.stderr
 
 
 @pytest.mark.unit

@@ -644,6 +644,26 @@ def _string_lines(times, rows: Sequence[Sequence[str]]) -> bytes:
                    for t, row in zip(times, rows)).encode("utf-8")
 
 
+def _complete_lines(path: str | os.PathLike, what: str) -> tuple[Path, list[bytes], int]:
+    """``(path, lines, cut)`` of a streamed CSV (``results.csv``, ``strings.csv``): its complete lines
+    without their newlines, and ``cut`` 1 when a last line cut mid-row by a crash was dropped."""
+    from .outputs import check_input_file, path_problem
+
+    p = check_input_file(path, what=what)
+    try:
+        raw = p.read_bytes()
+    except OSError as e:
+        raise path_problem(p, "read the file", e) from None
+    lines = raw.split(b"\n")
+    cut = 0
+    if lines and lines[-1] == b"":
+        lines.pop()                        # the file ends with a complete line
+    elif lines:
+        lines.pop()                        # cut mid-line by a crash: not a row
+        cut = 1
+    return p, lines, cut
+
+
 def read_strings_csv(path: str | os.PathLike) -> tuple[list[str], np.ndarray, list[list[str]], int]:
     """Read a ``strings.csv``: ``(names, times, rows, cut)``; ``names`` without ``time``,
     ``cut`` 1 when a last line cut by a crash was dropped.
@@ -655,20 +675,9 @@ def read_strings_csv(path: str | os.PathLike) -> tuple[list[str], np.ndarray, li
     """
     import csv
 
-    from .outputs import OutputError, check_input_file, path_problem
+    from .outputs import OutputError
 
-    p = check_input_file(path, what="a strings.csv")
-    try:
-        raw = p.read_bytes()
-    except OSError as e:
-        raise path_problem(p, "read the file", e) from None
-    lines = raw.split(b"\n")
-    cut = 0
-    if lines and lines[-1] == b"":
-        lines.pop()
-    elif lines:
-        lines.pop()
-        cut = 1
+    p, lines, cut = _complete_lines(path, "a strings.csv")
     if not lines:
         raise OutputError(p, "is empty (no header line): the run was killed before it wrote anything")
     try:
@@ -737,20 +746,9 @@ def read_results_csv(path: str | os.PathLike, *, columns: Sequence[str] | None =
     OutputError
         Not a regular file, unreadable, or malformed before its last line.
     """
-    from .outputs import OutputError, check_input_file, path_problem
+    from .outputs import OutputError
 
-    p = check_input_file(path, what="a results.csv")
-    try:
-        raw = p.read_bytes()
-    except OSError as e:
-        raise path_problem(p, "read the file", e) from None
-    lines = raw.split(b"\n")
-    cut = 0
-    if lines and lines[-1] == b"":
-        lines.pop()                        # the file ends with a complete line
-    elif lines:
-        lines.pop()                        # cut mid-line by a crash: not a row
-        cut = 1
+    p, lines, cut = _complete_lines(path, "a results.csv")
     if not lines:
         if columns is None:
             raise OutputError(p, "is empty (no header line): the run was killed before it wrote anything")

@@ -54,14 +54,7 @@ def read_regular(path: str | os.PathLike, what: str = "file", *, max_bytes: int 
     """
     path = Path(path)
     limit = _text_limit() if max_bytes is None else max_bytes
-    try:
-        fd = os.open(path, os.O_RDONLY | _NONBLOCK | _CLOEXEC)
-    except OSError as e:
-        raise FileRefused(f"{path}: cannot read the {what}: {e.strerror or e}") from None
-    st = os.fstat(fd)
-    if not stat.S_ISREG(st.st_mode):
-        os.close(fd)
-        raise FileRefused(f"{path}: the {what} is {_kind(st.st_mode)}; expected a regular file")
+    fd, st = _open_regular(path, what)
     with os.fdopen(fd, "rb") as f:
         if limit and st.st_size > limit:
             raise FileRefused(f"{path}: the {what} is {st.st_size} bytes, more than the limit of {limit} "

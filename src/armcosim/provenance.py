@@ -193,7 +193,7 @@ def rerun_scenario(run_json: str | os.PathLike):
         fmus = _pinned_fmus(meta, comps, problems)
     if problems:
         raise ScenarioError(str(p), problems)
-    ov = meta.get("overrides") if isinstance(meta.get("overrides"), dict) else {}
+    ov = _recorded_overrides(p, meta)
     sc = load_scenario_text(rer["scenario_text"], path=Path(str(rer.get("scenario_path") or p)), fmus=fmus,
                             stop=ov.get("stop"), step=ov.get("step"), algorithm=ov.get("algorithm"),
                             set=ov.get("set") if isinstance(ov.get("set"), dict) else None, origin=str(p))
@@ -201,6 +201,35 @@ def rerun_scenario(run_json: str | os.PathLike):
         import dataclasses
         sc = dataclasses.replace(sc, archive=archive)
     return sc
+
+
+#: what a run's 'overrides' may hold, and the JSON types of each (a run.json records them as the run took them)
+_OVERRIDE_TYPES = {"stop": (int, float), "step": (int, float), "algorithm": (str,), "set": (dict,),
+                   "fmu_path": (list,)}
+
+
+def _recorded_overrides(p: Path, meta: dict) -> dict:
+    """The recorded ``overrides``, checked: a table of the keys a run records, each of its type; anything else
+    is refused (ScenarioError), never dropped (a rerun without an override the run had is another run)."""
+    from .errors import ScenarioError
+    ov = meta.get("overrides")
+    if ov is None:
+        return {}
+    if not isinstance(ov, dict):
+        raise ScenarioError(str(p), [f"'overrides': expected a table (stop, step, algorithm, set), got "
+                                     f"{type(ov).__name__} {ov!r}"])
+    problems = []
+    for key, val in ov.items():
+        types = _OVERRIDE_TYPES.get(key)
+        if types is None:
+            problems.append(f"'overrides.{key}': not something a run records (expected one of "
+                            f"{', '.join(_OVERRIDE_TYPES)})")
+        elif isinstance(val, bool) or not isinstance(val, types):
+            problems.append(f"'overrides.{key}': expected {' or '.join(t.__name__ for t in types)}, got "
+                            f"{type(val).__name__} {val!r}")
+    if problems:
+        raise ScenarioError(str(p), problems)
+    return ov
 
 
 def _read_run_json(p: Path) -> dict:

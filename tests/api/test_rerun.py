@@ -131,3 +131,25 @@ def test_mat_output_holds_the_columns_and_units(first_run, tmp_path):
         assert (m["data"][:, j] == r.data[n]).all(), n         # the same doubles as results.csv
     assert units[names.index("plant.phi[1]")] == "rad" and units[0] == "s"
     assert str(m["status"][0]) == "ok"
+
+
+@pytest.mark.parametrize("overrides, said", [
+    ("x", "'overrides': expected a table"),
+    ({"set": [1]}, "'overrides.set': expected dict, got list [1]"),
+    ({"stop": "2"}, "'overrides.stop': expected int or float, got str '2'"),
+    ({"stpo": 2.0}, "'overrides.stpo': not something a run records"),
+])
+def test_rerun_refuses_hand_edited_overrides_of_the_wrong_kind(first_run, tmp_path, capsys, overrides, said):
+    """A rerun that dropped an override it cannot read would be another run, reported as the same one
+    (issue 25: 'x' and {"set": [1]} were silently ignored): refused, naming the key, in one line."""
+    meta = json.loads((first_run / "run.json").read_text())
+    assert meta["overrides"]["set"]                     # the first run has overrides to lose
+    meta["overrides"] = overrides
+    edited = tmp_path / "edited"
+    edited.mkdir()
+    (edited / "run.json").write_text(json.dumps(meta))
+    capsys.readouterr()
+    assert cli.main(["run", str(edited / "run.json"), "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert said in err and "Traceback" not in err, err
+    assert not (tmp_path / "b" / "results.csv").exists()

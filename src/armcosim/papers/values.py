@@ -17,7 +17,25 @@ from typing import Any
 
 from ..scenario import Scenario, load_scenario
 
-__all__ = ["RoleValues", "element_names", "role_values", "scenario_of", "start_values"]
+__all__ = ["RoleValues", "element_names", "initial_value", "role_values", "scenario_of", "start_values"]
+
+
+def initial_value(info, name: str) -> Any:
+    """The value variable ``name`` of a resolved component (``ComponentInfo``) starts with: the
+    scenario's setting, else the modelDescription's start (Boolean as bool, else float); None where
+    there is neither, or a start that is no number."""
+    for var, value, _origin in info.start_values:
+        if var.name == name:
+            return value
+    v = info.variables.get(name)
+    if v is None or v.start is None:
+        return None
+    if v.type == "Boolean":
+        return str(v.start).strip().lower() in ("true", "1")
+    try:
+        return float(v.start)
+    except ValueError:
+        return None
 
 
 def start_values(fmu: str | os.PathLike) -> tuple[dict[str, Any], str]:

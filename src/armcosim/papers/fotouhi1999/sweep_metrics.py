@@ -14,6 +14,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+from ..values import initial_value
 from .metrics import fotouhi_summary, true_values
 
 __all__ = ["CONTROLLERS", "PLANTS", "SLOT_TO_PLANT", "SWEEP_METRICS_HELP", "TRAJECTORIES", "metric_unit", "recognizes",
@@ -52,21 +53,6 @@ def metric_unit(column: str) -> str | None:
     return None
 
 
-def _start_value(info, name: str):
-    for var, value, _origin in info.start_values:
-        if var.name == name:
-            return value
-    v = info.variables.get(name)
-    if v is None or v.start is None:
-        return None
-    if v.type == "Boolean":
-        return str(v.start).lower() in ("true", "1")
-    try:
-        return float(v.start)
-    except ValueError:
-        return None
-
-
 def _role(system, models: Sequence[str]):
     for info in system.components:
         if info.model_name in models:
@@ -98,7 +84,7 @@ def truth_warnings(system) -> list[str]:
     ctrl = _role(system, CONTROLLERS)
     if ctrl is None:
         return []
-    est = [k for k in range(1, len(SLOT_TO_PLANT) + 1) if _start_value(ctrl, f"estimate[{k}]")]
+    est = [k for k in range(1, len(SLOT_TO_PLANT) + 1) if initial_value(ctrl, f"estimate[{k}]")]
     why = ephi_unavailable(ctrl.name, est, [".".join(lk.target) for lk in getattr(system, "parameter_links", ())])
     if why is None:
         return []
@@ -128,10 +114,10 @@ def sweep_metrics(result, system) -> dict[str, Any] | None:
     if ctrl is None:
         return None
     c = ctrl.name
-    est = [k for k in range(1, len(SLOT_TO_PLANT) + 1) if _start_value(ctrl, f"estimate[{k}]")]
+    est = [k for k in range(1, len(SLOT_TO_PLANT) + 1) if initial_value(ctrl, f"estimate[{k}]")]
     truth = {}
     if plant is not None:
-        initial = {SLOT_TO_PLANT[k - 1]: _start_value(plant, SLOT_TO_PLANT[k - 1]) for k in est}
+        initial = {SLOT_TO_PLANT[k - 1]: initial_value(plant, SLOT_TO_PLANT[k - 1]) for k in est}
         slots = {SLOT_TO_PLANT[k - 1]: f"p_hat[{k}]" for k in est if initial[SLOT_TO_PLANT[k - 1]] is not None}
         events = [(ev.time, var.name, value) for ev in system.events
                   for comp, var, value in ev.settings if comp == plant.name]
@@ -142,7 +128,7 @@ def sweep_metrics(result, system) -> dict[str, Any] | None:
     short = float(t[-1]) < after - 1e-12
     ellipse = None
     if traj is not None and plant is not None:
-        geo = {k: _start_value(traj, k) for k in ("y0", "z0", "a", "b", "theta")}
+        geo = {k: initial_value(traj, k) for k in ("y0", "z0", "a", "b", "theta")}
         if all(isinstance(v, float) for v in geo.values()):
             ellipse = geo
     s = fotouhi_summary(data, controller=c, plant=plant.name if plant else "plant",

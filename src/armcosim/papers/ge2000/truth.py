@@ -16,19 +16,6 @@ def _role(system, models):
     return next((info for info in system.components if info.model_name in models), None)
 
 
-def _value(info, name: str):
-    """The value ``name`` starts with: the scenario's, else the modelDescription's start."""
-    for var, value, _origin in info.start_values:
-        if var.name == name:
-            return value
-    v = info.variables.get(name)
-    if v is None or v.start is None:
-        return None
-    if v.type == "Boolean":
-        return str(v.start).strip().lower() in ("true", "1")
-    return float(v.start)
-
-
 def recognizes(system) -> bool:
     """True if ``system`` has the Ge plant and one of its controllers."""
     return _role(system, PLANTS) is not None and _role(system, CONTROLLERS) is not None
@@ -37,17 +24,18 @@ def recognizes(system) -> bool:
 def truth_warnings(system) -> list[str]:
     """One warning when the controller's ``p_true`` is not the plant's P."""
     from ...models.coop import CoopGeometry, CoopInertia, plant_P   # numpy: not at import (armcosim --help)
+    from ..values import initial_value
 
     plant, ctrl = _role(system, PLANTS), _role(system, CONTROLLERS)
     if plant is None or ctrl is None:
         return []
     try:
-        inertia = CoopInertia(**{k: float(_value(plant, k)) for k in CoopInertia._fields})
-        geometry = CoopGeometry(**{k: float(_value(plant, k)) for k in CoopGeometry._fields})
-        paper = bool(_value(plant, "use_paper_P"))
+        inertia = CoopInertia(**{k: float(initial_value(plant, k)) for k in CoopInertia._fields})
+        geometry = CoopGeometry(**{k: float(initial_value(plant, k)) for k in CoopGeometry._fields})
+        paper = bool(initial_value(plant, "use_paper_P"))
         truth = [float(x) for x in plant_P(parameter_set="paper" if paper else "physical",
                                            inertia=inertia, geometry=geometry)]
-        copy = [float(_value(ctrl, f"p_true[{k}]")) for k in range(1, len(truth) + 1)]
+        copy = [float(initial_value(ctrl, f"p_true[{k}]")) for k in range(1, len(truth) + 1)]
     except (TypeError, ValueError):       # a variable missing or not a number: nothing to compare
         return []
     if all(abs(a - b) <= 1e-12 * max(1.0, abs(a)) for a, b in zip(truth, copy)):

@@ -7,6 +7,8 @@ Oracles: the operating system's list of listening sockets of this process and it
 from __future__ import annotations
 
 import socket
+import subprocess
+import sys
 import tempfile
 import urllib.error
 import urllib.request
@@ -73,16 +75,42 @@ def test_local_cluster_is_loopback_only_and_closed_afterwards():
         assert e.value.code == 404
         # another process with no credentials, or its own, cannot attach a client
         assert cluster.scheduler_address.startswith("tls://127.0.0.1:")
-        with pytest.raises(Exception):
-            Client(cluster.scheduler_address, timeout=3)
-        from distributed.security import Security
-        with pytest.raises(Exception):
-            Client(cluster.scheduler_address, security=Security.temporary(), timeout=3)
+        # (each from a process of its own, as an attacker is: in this process a refused Client once left
+        # the next Client's loop thread start waiting forever, the suite's hang of issue 31)
+        assert not _attaches(cluster.scheduler_address, "none")
+        assert not _attaches(cluster.scheduler_address, "own")
         with Client(cluster, security=cluster.security) as c:    # the sweep's own client works
             assert c.submit(pow, 2, 10).result(timeout=120) == 1024
     finally:
         cluster.close()
     assert set(listening()) <= before
+
+
+_ATTACH = r"""
+import sys
+from distributed import Client
+from distributed.security import Security
+kw = {"security": Security.temporary()} if sys.argv[2] == "own" else {}
+try:
+    c = Client(sys.argv[1], timeout=3, **kw)
+except Exception as e:
+    print("refused:", type(e).__name__)
+    sys.exit(0)
+print("attached")
+c.close()
+"""
+
+
+def _attaches(address: str, credentials: str) -> bool:
+    """Whether a client in another process, with no credentials ("none") or its own ("own"), attaches to
+    the scheduler at ``address``: it prints "attached" only when its Client came up. One that has not
+    come up in 60 s has not attached either."""
+    try:
+        done = subprocess.run([sys.executable, "-c", _ATTACH, address, credentials], capture_output=True,
+                              text=True, timeout=60)
+    except subprocess.TimeoutExpired:
+        return False
+    return "attached" in done.stdout.split()
 
 
 def test_dask_scratch_is_private_even_when_another_user_made_the_shared_one(tmp_path, fmu_dir, monkeypatch):

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import StepError
 
-__all__ = ["AdaptiveStats", "drive"]
+__all__ = ["AdaptiveStats", "drive", "fmu_states"]
 
 
 class AdaptiveStats:
@@ -58,7 +58,7 @@ class AdaptiveStats:
                 "error_estimate": {n: float(e) for n, e in zip(self.names, self.estimate)}}
 
 
-def _states(comps) -> tuple[Callable, Callable, Callable]:
+def fmu_states(comps) -> tuple[Callable, Callable, Callable]:
     """save() -> states, restore(states), free(states) over every component (fmpy's FMI 2.0 calls)."""
     def call(c, what, fn, t):
         try:
@@ -81,7 +81,7 @@ def _states(comps) -> tuple[Callable, Callable, Callable]:
 
 
 def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, prop, adv, events: dict, at_point,
-          stop) -> AdaptiveStats:
+          stop, read_extra) -> AdaptiveStats:
     """Step ``ex`` (an :class:`~armcosim.master.Execution` after its point 0) to the stop time.
 
     What it needs of the Execution besides its public ``system``, ``S`` and ``slots`` is handed in:
@@ -101,7 +101,7 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
                           controlled=[by_slot[i] for i in controlled], names=[by_slot[i] for i in range(len(S))])
     started(stats)
     idx = np.array(controlled, dtype=np.intp)
-    save, restore, free = _states(comps)
+    save, restore, free = fmu_states(comps)
     event_points = sorted(events)
     n_comps = len(comps)
 

@@ -796,8 +796,18 @@ class Execution:
             watch = tuple((o, max(1, int(o.interval))) for o in observers)
             chunk = self.CHUNK
 
-            def point(k: int, t: float) -> None:
-                """At communication point k, after the propagation: finite check, record, observers."""
+            def read_extra(t: float) -> None:
+                """Read the recorded variables that are not exchanged outputs into ``E``."""
+                for ci, call, post, label, names, _keep in rec_ops:
+                    st = call()
+                    if st:
+                        fail(st, ci, label, names, t)
+                    if post is not None:
+                        post()
+
+            def point(k: int, t: float, extra: np.ndarray | None = None) -> None:
+                """At communication point k, after the propagation: finite check, record, observers.
+                ``extra``: the values of ``E`` to record, instead of reading them from the FMUs."""
                 if S.dot(Z) != 0.0:
                     self._nonfinite(k, t)
                 if k % every == 0 or k == N:
@@ -806,12 +816,10 @@ class Execution:
                     row[0] = t
                     row[1:1 + nS] = S
                     if rec_ops:
-                        for ci, call, post, label, names, _keep in rec_ops:
-                            st = call()
-                            if st:
-                                fail(st, ci, label, names, t)
-                            if post is not None:
-                                post()
+                        if extra is None:
+                            read_extra(t)
+                        else:
+                            E[:] = extra
                         row[1 + nS:] = E
                     for _what, work in at_record:
                         work(t)
@@ -837,10 +845,14 @@ class Execution:
             # String values are read and recorded by this loop only: _point_work, LoopHost.python_work)
             fast, self.stepping_loop_reason = FastLoop.create(self._loop_host(), prop, adv, events, rec, every)
             if adaptive:
-                from .adaptive import drive
+                if exp.extrapolation == "richardson":
+                    from .richardson import drive
+                else:
+                    from .adaptive import drive
                 drive(self, comps=self._comps, tk=self._tk, apply_events=self._apply_events,
                       started=lambda stats: setattr(self, "_adaptive_stats", stats), propagate=propagate,
-                      run_ops=run_ops, point=point, prop=prop, adv=adv, events=events, at_point=at_point, stop=stop)
+                      run_ops=run_ops, point=point, prop=prop, adv=adv, events=events, at_point=at_point, stop=stop,
+                      read_extra=read_extra)
                 k, t_now = N, exp.stop
             while k < N:
                 k_end = min(N, k + chunk)

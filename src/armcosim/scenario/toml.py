@@ -40,7 +40,7 @@ __all__ = ["integer_ratio", "load_scenario", "parse_override_value", "suggest"]
 #: ``sweep`` is the default design of ``armcosim sweep``, checked there (armcosim.sweep.runner.file_design).
 _TOP_KEYS = ("description", "metadata", "experiment", "components", "connections", "events", "output", "sweep")
 _EXPERIMENT_KEYS = ("start", "stop", "step", "algorithm", "order", "loop_tolerance", "loop_max_iterations",
-                   "step_min", "step_max", "rtol", "atol")
+                   "step_min", "step_max", "rtol", "atol", "extrapolation")
 _COMPONENT_KEYS = ("fmu", "parameters", "step_multiple", "interface", "solver", "inputs")
 _INPUTS_KEYS = ("file", "interpolation")
 _INTERFACES = ("co-simulation", "model-exchange")
@@ -50,6 +50,8 @@ SOLVER_METHODS = ("cvode", "scipy-RK45", "scipy-DOP853", "scipy-Radau", "scipy-B
 _CONNECTION_KEYS = ("from", "to")
 _EVENT_KEYS = ("time", "set")
 _OUTPUT_KEYS = ("variables", "output_interval")
+#: ``[experiment].extrapolation`` of ``algorithm = "adaptive"`` (master/adaptive.py, master/richardson.py).
+EXTRAPOLATIONS = ("none", "richardson")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 
 
@@ -366,12 +368,19 @@ def _adaptive_keys(exp_raw: Mapping[str, Any], chk: "Checker", algo: Any, h: flo
     """``[experiment]`` ``step_min``, ``step_max`` (s, whole multiples of ``step``, min <= max) and ``rtol``,
     ``atol`` (floats > 0): the step control of ``algorithm = "adaptive"``, refused with any other."""
     out: dict = {}
-    given = [k for k in ("step_min", "step_max", "rtol", "atol") if k in exp_raw]
+    given = [k for k in ("step_min", "step_max", "rtol", "atol", "extrapolation") if k in exp_raw]
     if given and algo != "adaptive":
         for k in given:
             chk.add(f"[experiment].{k}", f"used only by algorithm = \"adaptive\" (the step control), got algorithm "
                                          f"= {_show(algo)}; remove it or choose \"adaptive\"")
         return out
+    if "extrapolation" in exp_raw:
+        v = exp_raw["extrapolation"]
+        if v not in EXTRAPOLATIONS:
+            chk.add("[experiment].extrapolation", f"expected one of {', '.join(map(repr, EXTRAPOLATIONS))}, got "
+                                                  f"{_show(v)}{suggest(v, EXTRAPOLATIONS) if isinstance(v, str) else ''}")
+        else:
+            out["extrapolation"] = v
     for k in ("rtol", "atol"):
         if k in exp_raw:
             v = exp_raw[k]

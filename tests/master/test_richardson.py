@@ -1,0 +1,103 @@
+"""algorithm = "adaptive", extrapolation = "richardson" (master/richardson.py): three tracks and global
+extrapolation, on C FMUs with FMU state (CIntegratorS, CGainS, CSourceS), against closed forms.
+
+Oracles: x' = -3x under Jacobi is explicit Euler, so a step h multiplies x by (1 - 3h) exactly: the three
+tracks over the steps the run reports are products of (1 - 3H/p)^p for p = 1, 2, 4, and the exact solution is
+exp(-3t). The ramp x' = t, input held, gains t0*h per step (exact t0*h + h²/2): its error is exactly first
+order in the step (h²/2 per step), so the extrapolation is exact and its estimate zero.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from armcosim import run_scenario
+from armcosim.cli import main
+from testfmus.scenarios import events, scenario
+
+pytestmark = [pytest.mark.fmu, pytest.mark.integration]
+
+
+def decay(*, extra: str, tail: str = "", stop=2.0, step="1e-4") -> str:
+    text = scenario(stop=stop, step=step, algorithm="adaptive",
+                    components={"int": ("CIntegratorS.fmu", "x0 = 1.0"), "gain": ("CGainS.fmu", "k = -3.0, bypass = false")},
+                    connections=[("int.y", "gain.u"), ("gain.y", "int.u")],
+                    tail="[output]\noutput_interval = 0.1\n" + tail)
+    return text.replace(f"step = {step}\n", f"step = {step}\nextrapolation = \"richardson\"\n{extra}", 1)
+
+
+def test_decay_rows_are_the_extrapolation_of_three_tracks(fmu_dir, write_scenario):
+    """Every row is 2 x(H/4) - x(H/2) of the Euler products over the reported steps, to rounding; the error
+    estimate at the end is (2 x¼ - 3 x½ + xH)/3 of those products, and it is within a factor 1.5 of the true
+    error exp(-6) - x (the expansion in H holds: a linear system with smooth steps)."""
+    r = run_scenario(write_scenario(decay(extra="rtol = 1e-6\natol = 1e-9\nstep_max = 0.1\n")))
+    np.testing.assert_allclose(r["time"], np.arange(21) * 0.1, rtol=0, atol=1e-12)
+    a = r.metadata["adaptive"]
+    assert a["extrapolation"] == "richardson"
+    steps = np.array(a["steps"]["rows"])
+    assert a["do_step_calls"] == 2 * 10 * a["accepted"] + 2 * 10 * a["rejected"]
+    np.testing.assert_allclose(np.cumsum(steps[:, 1]), steps[:, 0], rtol=0, atol=1e-12)
+    assert steps[:, 1].max() > 10 * steps[0, 1]                   # the step grew as x decayed
+    tracks = [np.cumprod((1 - 3.0 * steps[:, 1] / p) ** p) for p in (1, 2, 4)]
+    on_rows = np.isin(np.round(steps[:, 0], 9), np.round(r["time"], 9))
+    x_h, x_2, x_4 = (t[on_rows] for t in tracks)
+    np.testing.assert_allclose(r["int.y"][1:], 2 * x_4 - x_2, rtol=1e-11)
+    est = a["error_estimate"]["int.y"]
+    assert est == pytest.approx((2 * x_4[-1] - 3 * x_2[-1] + x_h[-1]) / 3, rel=1e-8)
+    true = math.exp(-6.0) - r.final("int.y")
+    assert 1 / 1.5 < est / true < 1.5, (est, true)
+    # second order: far better than the best track alone, and than the old step doubling at this tolerance
+    assert abs(true) < abs(math.exp(-6.0) - x_4[-1]) / 20
+
+
+def test_tolerance_moves_the_error(fmu_dir, write_scenario):
+    """A tolerance 1000 times tighter: the local error of R2 is ~ H³, so steps about 10 times shorter and the
+    global error (~ H²) about 100 times smaller; asserted at least 20 times."""
+    def err(tol, name):
+        r = run_scenario(write_scenario(decay(extra=f"rtol = {tol}\natol = {tol * 1e-3}\nstep_max = 0.1\n"),
+                                        name=name))
+        return abs(math.exp(-6.0) - r.final("int.y")), r.metadata["adaptive"]["accepted"]
+
+    e1, n1 = err(1e-4, "a.toml")
+    e2, n2 = err(1e-7, "b.toml")
+    assert e2 < e1 / 20, (e1, e2)
+    assert n2 > 3 * n1, (n1, n2)
+
+
+def test_ramp_is_extrapolated_exactly(fmu_dir, write_scenario):
+    """x' = t held over a step: each track is off by sum(h²)/2 / p exactly, so R2 is exact and its estimate 0."""
+    text = scenario(stop=1.0, step=0.01, algorithm="adaptive",
+                    components={"src": "CSourceS.fmu", "int": "CIntegratorS.fmu"}, connections=[("src.y", "int.u")],
+                    tail="[output]\noutput_interval = 0.25\n")
+    r = run_scenario(write_scenario(text.replace("step = 0.01\n", "step = 0.01\nstep_max = 0.25\n"
+                                                 "extrapolation = \"richardson\"\n")))
+    a = r.metadata["adaptive"]
+    np.testing.assert_allclose(r["int.y"], r["time"] ** 2 / 2, rtol=0, atol=1e-14)
+    assert abs(a["error_estimate"]["int.y"]) < 1e-14
+
+
+def test_events_apply_in_every_track(fmu_dir, write_scenario):
+    """k changes from -3 to -1 at 0.5503 s: a step boundary, and every track takes it (the rows after it are the
+    closed form of the three tracks with the new factor)."""
+    r = run_scenario(write_scenario(decay(extra="rtol = 1e-5\natol = 1e-8\n",
+                                          tail=events((0.5503, '"gain.k" = -1.0')))))
+    steps = np.array(r.metadata["adaptive"]["steps"]["rows"])
+    assert np.any(np.abs(steps[:, 0] - 0.5503) < 1e-12)
+    k = np.where(steps[:, 0] <= 0.5503 + 1e-12, -3.0, -1.0)
+    tracks = [np.cumprod((1 + k * steps[:, 1] / p) ** p) for p in (1, 2, 4)]
+    on_rows = np.isin(np.round(steps[:, 0], 9), np.round(r["time"], 9))
+    np.testing.assert_allclose(r["int.y"][1:], 2 * tracks[2][on_rows] - tracks[1][on_rows], rtol=1e-11)
+
+
+def test_extrapolation_key_checked(fmu_dir, write_scenario, capsys):
+    """A misspelt value and the key under another algorithm: one paragraph naming the key, exit 2."""
+    p = write_scenario(decay(extra="").replace('extrapolation = "richardson"', 'extrapolation = "richardsen"'))
+    assert main(["validate", str(p)]) != 0
+    err = capsys.readouterr().err
+    assert "[experiment].extrapolation" in err and "richardson" in err and "Traceback" not in err
+    p = write_scenario(decay(extra="").replace('algorithm = "adaptive"', 'algorithm = "jacobi"'), name="j.toml")
+    assert main(["validate", str(p)]) != 0
+    err = capsys.readouterr().err
+    assert "[experiment].extrapolation" in err and "adaptive" in err

@@ -1,4 +1,4 @@
-"""algorithm = "adaptive" (master/adaptive.py): step doubling with rollback, on C FMUs with FMU state
+"""algorithm = "adaptive", extrapolation = "none" (master/adaptive.py): step doubling with rollback, on C FMUs with FMU state
 (CIntegratorS, CGainS, CSourceS: canGetAndSetFMUstate), against closed forms.
 
 Oracles: x' = -3x under Jacobi is explicit Euler, so a step h multiplies x by (1 - 3h) exactly; the
@@ -26,7 +26,7 @@ def decay(*, extra: str, tail: str = "", integrator: str = "CIntegratorS.fmu", s
                     components={"int": (integrator, "x0 = 1.0"), "gain": ("CGainS.fmu", "k = -3.0, bypass = false")},
                     connections=[("int.y", "gain.u"), ("gain.y", "int.u")],
                     tail="[output]\noutput_interval = 0.1\n" + tail)
-    return text.replace(f"step = {step}\n", f"step = {step}\n{extra}", 1)
+    return text.replace(f"step = {step}\n", f"step = {step}\nextrapolation = \"none\"\n{extra}", 1)
 
 
 def test_decay_error_controlled_on_a_fixed_output_grid(fmu_dir, write_scenario):
@@ -65,7 +65,7 @@ def test_ramp_error_estimate_is_exact(fmu_dir, write_scenario):
     text = scenario(stop=1.0, step=0.01, algorithm="adaptive",
                     components={"src": "CSourceS.fmu", "int": "CIntegratorS.fmu"}, connections=[("src.y", "int.u")],
                     tail="[output]\noutput_interval = 0.25\n")
-    r = run_scenario(write_scenario(text.replace("step = 0.01\n", "step = 0.01\nstep_max = 0.25\n")))
+    r = run_scenario(write_scenario(text.replace("step = 0.01\n", "step = 0.01\nstep_max = 0.25\nextrapolation = \"none\"\n")))
     a = r.metadata["adaptive"]
     assert a["rejected"] == 0 and a["h_max"] == pytest.approx(0.25)   # src.y is exact: no error to control
     h = np.array(a["steps"]["rows"])[:, 1]
@@ -120,6 +120,7 @@ def test_plot_draws_the_step_sizes(fmu_dir, write_scenario, tmp_path, capsys):
     with Image.open(png) as im:
         assert im.size[0] > 300 and len(set(im.convert("L").getdata())) > 10     # a drawn figure, not blank
     fixed = write_scenario(decay(extra="").replace('algorithm = "adaptive"', 'algorithm = "jacobi"')
+                           .replace('extrapolation = "none"\n', "")
                            .replace('"CIntegratorS.fmu"', '"CIntegrator.fmu"'), name="fixed.toml")
     assert main(["run", str(fixed), "--out", str(tmp_path / "b")]) == 0
     assert main(["plot", str(tmp_path / "b")]) == 0

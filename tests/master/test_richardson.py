@@ -101,3 +101,48 @@ def test_extrapolation_key_checked(fmu_dir, write_scenario, capsys):
     assert main(["validate", str(p)]) != 0
     err = capsys.readouterr().err
     assert "[experiment].extrapolation" in err and "adaptive" in err
+
+
+def test_the_default_and_the_step_size_plot(fmu_dir, write_scenario, tmp_path, capsys):
+    """Without the key, "adaptive" extrapolates (the run knows its error); `armcosim plot` draws h(t)."""
+    pytest.importorskip("matplotlib")
+    path = write_scenario(decay(extra="rtol = 1e-4\natol = 1e-7\n").replace('extrapolation = "richardson"\n', ""))
+    assert main(["run", str(path), "--out", str(tmp_path / "a")]) == 0
+    import json
+    meta = json.loads((tmp_path / "a" / "run.json").read_text())
+    assert meta["adaptive"]["extrapolation"] == "richardson"
+    assert main(["plot", str(tmp_path / "a")]) == 0
+    assert (tmp_path / "a" / "plots" / "step_size.png").stat().st_size > 5000
+
+
+@pytest.mark.filterwarnings("ignore:.*(unfed|declares no unit)")
+def test_fmi3_cosimulation_component_rolls_back_and_is_extrapolated(kinds_dir, fmu_dir, write_scenario):
+    """An FMI 3.0 co-simulation FMU (AllTypes3: x' = u[1], explicit Euler with u held) fed the ramp src.y = t
+    by an FMI 2.0 one: the tracks are off by sum(h²)/2/p, so the rows are t²/2 exactly (fmi3GetFMUState,
+    fmi3SetFMUState, fmi3FreeFMUState through the adapter)."""
+    text = scenario(stop=1.0, step=0.01, algorithm="adaptive",
+                    components={"src": "CSourceS.fmu", "a": "AllTypes3.fmu"}, connections=[("src.y", "a.u[1]")],
+                    tail="[output]\noutput_interval = 0.25\n")
+    r = run_scenario(write_scenario(text.replace("step = 0.01\n", "step = 0.01\nstep_max = 0.25\n")))
+    np.testing.assert_allclose(r["a.x"], r["time"] ** 2 / 2, rtol=0, atol=1e-14)
+    a = r.metadata["adaptive"]
+    assert a["rejected"] == 0 and a["h_max"] == pytest.approx(0.25)      # no error to control: the step grows
+    assert abs(a["error_estimate"]["a.x"]) < 1e-14
+
+
+@pytest.mark.parametrize("fmu", ["Ball.fmu", "Ball3.fmu"])
+def test_model_exchange_component_under_adaptive(kinds_dir, write_scenario, fmu):
+    """The bouncing ball (model exchange, FMI 2.0 and 3.0; impacts located by the master's solver) under
+    "adaptive": each track restarts the solver from the restored state; with no coupling the tracks agree to
+    the solver's tolerance, so the rows are the closed form to 1e-6 as under the fixed step
+    (test_master_kinds.py), through four impacts and the kick at 1.2 s."""
+    from ball_oracle import ball
+    text = (f'[experiment]\nstop = 3.0\nstep = 0.01\nalgorithm = "adaptive"\nstep_max = 0.1\n'
+            f'[output]\noutput_interval = 0.1\n[components.ball]\nfmu = "{fmu}"\n'
+            '[components.ball.solver]\nmethod = "cvode"\nrtol = 1e-10\natol = 1e-10\n')
+    r = run_scenario(write_scenario(text))
+    _, state_at = ball(3.0)
+    exact = np.array([state_at(t) for t in r["time"]])
+    np.testing.assert_allclose(r["ball.h"], exact[:, 0], atol=1e-6)
+    np.testing.assert_allclose(r["ball.v"], exact[:, 1], atol=1e-6)
+    assert r.final("ball.bounces") == 4

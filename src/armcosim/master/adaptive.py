@@ -59,7 +59,8 @@ class AdaptiveStats:
 
 
 def fmu_states(comps) -> tuple[Callable, Callable, Callable]:
-    """save() -> states, restore(states), free(states) over every component (fmpy's FMI 2.0 calls)."""
+    """save() -> states, restore(states), free(states) over every component: fmpy's FMI 2.0 calls, or the
+    adapter's for FMI 3.0 and model exchange (which also keep the master's solver time and restart it)."""
     def call(c, what, fn, t):
         try:
             return fn()
@@ -67,16 +68,23 @@ def fmu_states(comps) -> tuple[Callable, Callable, Callable]:
             raise StepError(f"{c.name}: {what} failed at t = {t:.9g} s ({e}); algorithm = \"adaptive\" needs it "
                             "to roll a step back", component=c.name, time=t, status="error") from None
 
+    def calls(c):
+        a = c.adapter
+        if a is None:
+            return c.fmu.getFMUstate, c.fmu.setFMUstate, c.fmu.freeFMUstate
+        return a.get_state, a.set_state, a.free_state
+    fns = [calls(c) for c in comps]
+
     def save(t):
-        return [call(c, "fmi2GetFMUstate", c.fmu.getFMUstate, t) for c in comps]
+        return [call(c, "fmi2GetFMUstate", f[0], t) for c, f in zip(comps, fns)]
 
     def restore(states, t):
-        for c, s in zip(comps, states):
-            call(c, "fmi2SetFMUstate", lambda c=c, s=s: c.fmu.setFMUstate(s), t)
+        for c, f, s in zip(comps, fns, states):
+            call(c, "fmi2SetFMUstate", lambda f=f, s=s: f[1](s), t)
 
     def free(states, t):
-        for c, s in zip(comps, states):
-            call(c, "fmi2FreeFMUstate", lambda c=c, s=s: c.fmu.freeFMUstate(s), t)
+        for c, f, s in zip(comps, fns, states):
+            call(c, "fmi2FreeFMUstate", lambda f=f, s=s: f[2](s), t)
     return save, restore, free
 
 

@@ -348,12 +348,9 @@ class Adaptive(Jacobi):
         problems = super().check(system)
         for c in system.components:
             why = []
-            if not c.native:
-                why.append("it is not an FMI 2.0 co-simulation FMU (the master's own integrator state of a "
-                           "model-exchange or FMI 3.0 component is not rolled back)")
-            elif not c.can_get_set_state:
-                why.append(f"{c.fmu_path.name} does not offer canGetAndSetFMUstate, so a rejected step cannot be "
-                           "rolled back")
+            if not c.can_get_set_state:
+                flag = "canGetAndSetFMUState" if c.fmi_version.startswith("3") else "canGetAndSetFMUstate"
+                why.append(f"{c.fmu_path.name} does not offer {flag}, so a rejected step cannot be rolled back")
             if c.step_multiple != 1:
                 why.append(f"step_multiple = {c.step_multiple} (adaptive steps are common to all components)")
             for w in why:

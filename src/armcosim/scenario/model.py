@@ -158,9 +158,10 @@ class Experiment:
     step_max: float | None = None
     rtol: float = 1e-6
     atol: float = 1e-6
-    #: ``algorithm = "adaptive"`` only: ``"none"`` (step doubling, the halves kept) or ``"richardson"``
-    #: (three tracks at H, H/2, H/4, extrapolated globally: master/richardson.py).
-    extrapolation: str = "none"
+    #: ``algorithm = "adaptive"`` only: ``"richardson"`` (three tracks at H, H/2, H/4, extrapolated
+    #: globally, with an estimate of the reported values' error: master/richardson.py) or ``"none"``
+    #: (step doubling, the halves kept: master/adaptive.py).
+    extrapolation: str = "richardson"
 
     def time(self, k: int) -> float:
         """Communication point ``t_k = start + k*step`` (s)."""

@@ -288,6 +288,12 @@ class Adapter:
         else:
             self.fmu.setFMUstate(state)
 
+    def free_state(self, state) -> None:
+        if self.v3:
+            self.fmu.freeFMUState(state)
+        else:
+            self.fmu.freeFMUstate(state)
+
     def terminate(self) -> None:
         self.fmu.terminate()
 
@@ -551,6 +557,9 @@ class ModelExchange(Adapter):
         self._discrete_pending = list(pending)
         if self.solver is not None:
             self._reset()
+
+    def free_state(self, state) -> None:
+        super().free_state(state[0])
 
     def _reset(self) -> None:
         self.solver.reset(self.time)

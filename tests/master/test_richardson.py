@@ -146,3 +146,25 @@ def test_model_exchange_component_under_adaptive(kinds_dir, write_scenario, fmu)
     np.testing.assert_allclose(r["ball.h"], exact[:, 0], atol=1e-6)
     np.testing.assert_allclose(r["ball.v"], exact[:, 1], atol=1e-6)
     assert r.final("ball.bounces") == 4
+
+
+@pytest.mark.parametrize("mode", ["richardson", "none"])
+def test_early_stop_lands_where_the_fixed_step_does(kinds_dir, write_scenario, mode):
+    """AllTypes3 asks to terminate (fmi3DoStep terminateSimulation) in the step that passes stop_time = 0.55 s:
+    under "adaptive" the first trial over (0.5, 0.6] asks, and the run ends there, terminated (not partial), at
+    0.6 s like the fixed step of 0.1 s (test_master_kinds.py), with x' = 1 exact on the last row."""
+    res = run_scenario(write_scenario(f"""
+[experiment]
+stop = 1.0
+step = 0.01
+algorithm = "adaptive"
+extrapolation = "{mode}"
+[output]
+output_interval = 0.1
+[components.a]
+fmu = "AllTypes3.fmu"
+parameters = {{ stop_time = 0.55 }}
+"""))
+    assert res.metadata["status"] == "terminated" and not res.partial
+    assert res.metadata["terminated"]["component"] == "a"
+    assert res.time[-1] == pytest.approx(0.6, abs=1e-12) and res.final("a.x") == pytest.approx(0.6, abs=1e-14)

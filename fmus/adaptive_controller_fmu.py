@@ -140,7 +140,12 @@ class AdaptiveComputedTorque(DeclaringSlave):
         return self.cached_getter("_out", self._evaluate, i)
 
     def _gamma_get(self, i):
-        return lambda: self._gammas(self.time)[i]
+        source = self.__dict__.get("_gammas_now")
+        if source is None:
+            source = self._gammas_now = lambda: self._gammas(self.time)
+        get = lambda: self._gammas(self.time)[i]     # noqa: E731
+        get.armcosim_part = (source, i)              # the ten read as one slice by get_real
+        return get
 
     def _psi(self):
         psi = self._psi_cache
@@ -231,7 +236,7 @@ class AdaptiveComputedTorque(DeclaringSlave):
                                               self.p_high[i], self.delta)
             theta[i] = value
             resets += was_reset
-        if not all(math.isfinite(v) for v in theta):
+        if not all(map(math.isfinite, theta)):
             return self.fail(f"AdaptiveComputedTorque: non-finite estimates after the step from "
                              f"t = {current_time:.9g} s: {theta}")
         self.theta = theta

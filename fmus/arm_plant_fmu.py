@@ -80,8 +80,11 @@ class TwoLinkArm(DeclaringSlave):
             "angular acceleration of joint {j} at the current torque input"), depends=taus)
         self.vector_output("ddphi_lag", 2, self._lag_getter, unit="rad/s2", initial_depends=taus,
                            description="angular acceleration of joint {j} under the torque of the last step")
-        self.output("tip_y", lambda: self._tip()[0], unit="m", description="tip position, y")
-        self.output("tip_z", lambda: self._tip()[1], unit="m", description="tip position, z (up)")
+        tip = self._tip
+        tip_y, tip_z = (lambda: tip()[0]), (lambda: tip()[1])
+        tip_y.armcosim_part, tip_z.armcosim_part = (tip, 0), (tip, 1)      # read as one slice by get_real
+        self.output("tip_y", tip_y, unit="m", description="tip position, y")
+        self.output("tip_z", tip_z, unit="m", description="tip position, z (up)")
         self.output("energy", self._energy, unit="J",
                     description="kinetic plus potential energy (potential zero at z = 0)")
 
@@ -101,7 +104,9 @@ class TwoLinkArm(DeclaringSlave):
     def _lag_getter(self, j):
         acc = self._acc_getter(j)
         # before initialisation ends there is no last step: the acceleration at the current torque
-        return lambda: self.ddphi_lag[j] if self.initialized else acc()
+        get = lambda: self.ddphi_lag[j] if self.initialized else acc()     # noqa: E731
+        get.armcosim_part = (self.item_source("ddphi_lag"), j)               # once initialised
+        return get
 
     def _set_tau(self, j):
         return self.item_setter("tau", j, clears=("_acc",))

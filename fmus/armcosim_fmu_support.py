@@ -12,10 +12,18 @@ exception escaping it leaves the instance safe to free: pythonfmu 0.7 releases t
 instance, its class and its log queue when an exception escapes (``handle_py_exception``
 calls ``cleanPyObject``) and releases them again in ``fmi2FreeInstance``; the wrapper
 takes one extra reference to each of the three first, so the two releases free them once.
+
+The Real gets and sets are what a master calls most (issue 29: about ten FMI calls per
+communication step per FMU, each into Python): ``get_real`` reads a list of value references it
+has been asked for before by a plan (runs of getters that read consecutive elements of one
+container, ``armcosim_part``, as one slice), ``set_real`` stores the values of plain item
+setters itself and drops the caches they name once per call. Both give the values, and leave
+the state, that calling each variable's getter or setter in turn gives.
 """
 import copy
 import functools
 import json
+import sys
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
@@ -39,24 +47,70 @@ def _hold_references(slave):
 
 def _fmi_entry(fn):
     """Wrap an FMI-facing method: an exception escaping the outermost such call first takes
-    the references pythonfmu will release twice (see the module docstring)."""
+    the references pythonfmu will release twice (see the module docstring).
+
+    The outermost call is found only when an exception escapes (:func:`_is_outermost`): a call
+    that returns costs one ``try`` (these wrappers run at every FMI call, about ten per
+    communication step per FMU; issue 29)."""
     if getattr(fn, "__armcosim_fmi_entry__", False):
         return fn
 
     @functools.wraps(fn)
     def method(self, *args, **kwargs):
-        depth = self.__dict__.get("_fmi_depth", 0)
-        self._fmi_depth = depth + 1
         try:
             return fn(self, *args, **kwargs)
         except BaseException:
-            if depth == 0:
+            if _is_outermost(self, sys._getframe()):
                 _hold_references(self)
             raise
-        finally:
-            self._fmi_depth = depth
     method.__armcosim_fmi_entry__ = True
+    _ENTRY_CODES.add(method.__code__)
     return method
+
+
+#: the code objects of the :func:`_fmi_entry` wrappers (one: every wrapper is the same function)
+_ENTRY_CODES = set()
+
+
+def _is_outermost(slave, frame):
+    """True unless a frame above ``frame`` is an FMI-entry wrapper of the same ``slave``
+    (a wrapped method called from inside another one: the outer one takes the references)."""
+    frame = frame.f_back
+    while frame is not None:
+        if frame.f_code in _ENTRY_CODES and frame.f_locals.get("self") is slave:
+            return False
+        frame = frame.f_back
+    return True
+
+
+def _gather_plan(getters):
+    """How :func:`_gather` reads the values of ``getters``, in order: ``(source, k0, k1)`` for a run
+    of getters that are parts ``source()[k]``, k = k0 .. k1 - 1 (see :meth:`DeclaringSlave.item_source`),
+    ``(getter, None, None)`` for any other."""
+    plan = []
+    for g in getters:
+        part = getattr(g, "armcosim_part", None)
+        if part is not None and type(part[1]) is int:
+            source, k = part
+            if plan and plan[-1][0] is source and plan[-1][2] == k:
+                plan[-1][2] = k + 1
+            else:
+                plan.append([source, k, k + 1])
+        else:
+            plan.append([g, None, None])
+    return [tuple(p) for p in plan]
+
+
+def _gather(plan):
+    """The values the getters of ``plan`` (:func:`_gather_plan`) give once initialisation has ended."""
+    out = []
+    for source, k0, k1 in plan:
+        if k0 is None:
+            out.append(source())
+        else:
+            c = source()
+            out += c[k0:k1] if type(c) in (list, tuple) else [c[k] for k in range(k0, k1)]
+    return out
 
 
 def _ends_initialisation(fn):
@@ -98,6 +152,9 @@ class DeclaringSlave(Fmi2Slave):
         # value reference -> getter / setter of every Real, for the fast get_real/set_real
         self._real_get = {}
         self._real_set = {}
+        self._get_plans = {}          # tuple of value references -> plan of get_real (once initialised)
+        # value reference -> (attr, key, caches) of the Reals set by a plain item_setter
+        self._real_items = {}
 
     # -- declarations -------------------------------------------------------------------------
     def _declare(self, name, causality, variability, getter, setter, unit, description,
@@ -110,6 +167,9 @@ class DeclaringSlave(Fmi2Slave):
             self._real_get[var.value_reference] = getter
             if setter is not None:
                 self._real_set[var.value_reference] = setter
+                item = getattr(setter, "armcosim_item", None)
+                if item is not None:
+                    self._real_items[var.value_reference] = item
         self.fmu_meta[name] = {"unit": unit, "depends": depends, "min": minimum,
                                "max": maximum, "type": type_name}
 
@@ -212,21 +272,53 @@ class DeclaringSlave(Fmi2Slave):
     # and isinstance-check it; ours look the getter/setter up in a dict built at declaration
     # and fall back to pythonfmu's (which raises its TypeError) for anything not a Real.
     def get_real(self, vrs):
+        # once initialised, a list of references asked for before is read by its plan (runs of
+        # parts of one source as one slice, see item_source): a master asks for the same lists
+        # at every step
+        if self.initialized:
+            key = tuple(vrs)
+            plan = self._get_plans.get(key)
+            if plan is not None:
+                got = _gather(plan)
+                if len(got) == len(key):        # (a shorter container: the getters raise, below)
+                    return list(map(float, got))
         get = self._real_get
         try:
             getters = [get[vr] for vr in vrs]
         except KeyError:
             return super().get_real(vrs)
+        if self.initialized:
+            if len(self._get_plans) >= 64:
+                self._get_plans.clear()
+            self._get_plans[key] = _gather_plan(getters)
         return [float(f()) for f in getters]
 
     def set_real(self, vrs, values):
-        put = self._real_set
+        # a plain item setter's value is stored here and the caches it drops are dropped once,
+        # at the end (or before the next setter of another kind runs): a master sets a dozen
+        # inputs that all drop the same cache
+        put, items = self._real_set, self._real_items
         try:
             setters = [put[vr] for vr in vrs]
         except KeyError:
             return super().set_real(vrs, values)
-        for f, value in zip(setters, values):
-            f(value)
+        clears = ()
+        try:
+            for vr, f, value in zip(vrs, setters, values):
+                item = items.get(vr)
+                if item is None:
+                    for name in clears:
+                        setattr(self, name, None)
+                    clears = ()
+                    f(value)
+                    continue
+                attr, key, names = item
+                getattr(self, attr)[key] = value
+                if names and names is not clears:
+                    clears = names if not clears else tuple(dict.fromkeys(clears + names))
+        finally:
+            for name in clears:
+                setattr(self, name, None)
 
     # -- plumbing shared by the slaves ----------------------------------------------------------
     #: cache attributes set to None by :meth:`item_setter` / :meth:`attr_setter` (the values
@@ -235,7 +327,20 @@ class DeclaringSlave(Fmi2Slave):
 
     def item_getter(self, attr, key):
         """Getter of ``getattr(self, attr)[key]`` (looked up at call time: the container may be replaced)."""
-        return lambda: getattr(self, attr)[key]
+        get = lambda: getattr(self, attr)[key]    # noqa: E731
+        get.armcosim_part = (self.item_source(attr), key)
+        return get
+
+    def item_source(self, attr):
+        """``() -> getattr(self, attr)``, one per attribute: the source of the parts read by
+        :meth:`item_getter` (a getter's ``armcosim_part = (source, key)`` says that, once
+        initialisation has ended, it returns ``source()[key]``; ``get_real`` reads runs of
+        consecutive keys of one source as one slice)."""
+        sources = self.__dict__.setdefault("_sources", {})
+        source = sources.get(attr)
+        if source is None:
+            source = sources[attr] = lambda: getattr(self, attr)
+        return source
 
     def item_setter(self, attr, key, *, clears=None):
         """Setter of ``getattr(self, attr)[key]`` that drops the caches ``clears`` (default :attr:`caches`)."""
@@ -245,6 +350,7 @@ class DeclaringSlave(Fmi2Slave):
             getattr(self, attr)[key] = value
             for name in names:
                 setattr(self, name, None)
+        set_value.armcosim_item = (attr, key, names)    # what set_real does in its place
         return set_value
 
     def attr_setter(self, attr, *, convert=None, clears=None):
@@ -265,6 +371,17 @@ class DeclaringSlave(Fmi2Slave):
                 values = compute()
                 setattr(self, cache, values)
             return values[i]
+        sources = self.__dict__.setdefault("_sources", {})
+        source = sources.get(("cached", cache))
+        if source is None:
+            def source():
+                values = getattr(self, cache)
+                if values is None:
+                    values = compute()
+                    setattr(self, cache, values)
+                return values
+            sources[("cached", cache)] = source
+        get.armcosim_part = (source, i)
         return get
 
     def start_value_getter(self, attr, i, start_values):
@@ -278,6 +395,7 @@ class DeclaringSlave(Fmi2Slave):
             if self._start_cache is None:
                 self._start_cache = start_values()
             return self._start_cache[i]
+        get.armcosim_part = (self.item_source(attr), i)     # once initialisation has ended
         return get
 
     def fail(self, message):

@@ -168,3 +168,16 @@ parameters = {{ stop_time = 0.55 }}
     assert res.metadata["status"] == "terminated" and not res.partial
     assert res.metadata["terminated"]["component"] == "a"
     assert res.time[-1] == pytest.approx(0.6, abs=1e-12) and res.final("a.x") == pytest.approx(0.6, abs=1e-14)
+
+
+def test_recorded_inputs_are_extrapolated_like_the_outputs(fmu_dir, write_scenario):
+    """A recorded variable that is not an exchanged output (the input int.u, read at record time into the extra
+    columns) is extrapolated like the outputs: int.u = gain.y = -3 int.y holds on every row, to rounding (the
+    finest track's int.u alone would be -3 x(H/4), off by the extrapolation)."""
+    text = decay(extra="rtol = 1e-5\natol = 1e-8\nstep_max = 0.1\n").replace(
+        "[output]\n", '[output]\nvariables = ["int.y", "int.u", "gain.y"]\n', 1)
+    r = run_scenario(write_scenario(text))
+    np.testing.assert_allclose(r["int.u"], -3.0 * r["int.y"], rtol=1e-12)
+    np.testing.assert_allclose(r["int.u"], r["gain.y"], rtol=1e-12)
+    assert abs(r.metadata["adaptive"]["error_estimate"]["int.u"]
+               + 3.0 * r.metadata["adaptive"]["error_estimate"]["int.y"]) < 1e-12

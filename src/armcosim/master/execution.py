@@ -37,7 +37,8 @@ import math
 import platform as _platform
 import sys
 import time as _time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from ctypes import POINTER, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
 from types import MappingProxyType
@@ -109,6 +110,35 @@ def _chan(info, v: str) -> str:
     if info.native or t == "String":
         return TYPE_FUN[t]
     return "Real"
+
+
+@dataclass
+class _RunState:
+    """What one :meth:`Execution.run` hands from phase to phase."""
+
+    observers: tuple
+    every: int
+    at_point: tuple
+    at_record: tuple
+    feeds: tuple
+    adaptive: bool
+    solving: bool
+    plan_for: Callable
+    events: dict
+    cols: np.ndarray
+    t_now: float
+    k: int = 0
+    written: int = 0                  # rows already streamed to the sink
+    fast: Any = None                  # the compiled loop, or None
+    error: StepError | None = None
+    stopped: "_Stop | None" = None
+    interrupted: bool = False
+    run_ops: Callable | None = None   # bound by Execution._bind_calls
+    propagate: Callable | None = None
+    read_extra: Callable | None = None
+    point: Callable | None = None
+    values: np.ndarray | None = None
+    watch: tuple = ()
 
 
 class _Stop(Exception):
@@ -676,21 +706,50 @@ class Execution:
     def run(self):
         """Initialise and step to the stop time; return a :class:`~armcosim.results.SimulationResult`.
 
+        The phases: :meth:`_prepare_run` (recorder, plans, events), :meth:`_initialize`,
+        :meth:`_bind_calls` (the closures the loops call), :meth:`_first_point` (t_0),
+        :meth:`_step_to_stop` (the compiled, Python or adaptive loop) and :meth:`_finish_run`
+        (status, result, the error raised).
+
         Raises
         ------
         StepError
             When an FMU fails or produces a non-finite value; ``err.result`` holds the
             partial result (``partial=True``) up to the last complete communication point.
         """
-        from ..results import SimulationResult
-
         if not self._entered or self._ran:
             raise RuntimeError("call run() once, inside 'with Execution(system) as ex:'")
         self._ran = True
+        st = self._prepare_run()
+        wall0 = _time.perf_counter()
+        for o in st.observers:
+            o.started(self.system, columns=self._column_names())
+        try:
+            if self.sink is not None:
+                self.sink.start(["time"] + self._column_names() + self._string_column_names(),
+                                self._metadata(0.0, "running", None), string_columns=self._string_column_names())
+            self._initialize()
+            self._bind_calls(st)
+            self._first_point(st)
+            self._step_to_stop(st)
+        except _Stop as e:
+            st.stopped = e
+            st.t_now = e.time
+            try:
+                self._final_row(e.time)
+            except StepError as e2:
+                st.error = e2
+        except (StepError, OutputError) as e:
+            st.error = e
+        except KeyboardInterrupt:
+            st.interrupted = True
+        return self._finish_run(st, _time.perf_counter() - wall0)
+
+    def _prepare_run(self) -> "_RunState":
+        """Before initialisation: the store layout, the recorder, the Python loop's work, the plans, the events."""
         sysm = self.system
         exp = sysm.experiment
-        N, h, t_start = exp.n_steps, exp.step, exp.start
-        every = sysm.scenario.output.interval
+        N, every = exp.n_steps, sysm.scenario.output.interval
         self._layout()
         self._extra_columns()
         bar = ProgressObserver.for_run(self.progress)
@@ -699,9 +758,7 @@ class Execution:
         for o in observers:
             o.bind(slots)
         rows = N // every + 1 + (1 if N % every else 0)  # the stop time is always recorded
-        nS, nE = len(self.S), len(self.E)
-        rec = np.zeros((rows, 1 + nS + nE))
-        self._rec = rec
+        self._rec = np.zeros((rows, 1 + len(self.S) + len(self.E)))
         self._nrec = 0
         self._srec: list[tuple[str, ...]] = []
         at_point, at_record = self._point_work()
@@ -709,151 +766,167 @@ class Execution:
         self._python_work = tuple(what for what, _ in feeds + at_point + at_record)
         adaptive = sysm.algorithm.name == "adaptive"
         if adaptive:
-            self._python_work += ("takes adaptive steps with rollback (master/adaptive.py)",)
+            self._python_work += ("takes adaptive steps with rollback (master/adaptive.py, master/richardson.py)",)
         solving = bool(self.plan.loops and self.plan.propagate)     # Jacobi: loops solved at every point
         if solving:
             names = "; ".join(", ".join(f"{c}.{v}" for c, v in lp) for lp in self.plan.loops)
             self._python_work += (f"solves the algebraic loop{'s' if len(self.plan.loops) > 1 else ''} over "
                                   f"{names} at every point (master/loops.py)",)
-        stopped: _Stop | None = None
         self._spent = [0.0] * len(self._comps)
         for c in self._comps:
-            c.h = c_double(c.mult * h)
+            c.h = c_double(c.mult * exp.step)
+        events: dict[int, list] = {}
+        for ev in sysm.events:
+            events.setdefault(ev.index, []).append(ev)
+        return _RunState(observers=observers, every=every, at_point=at_point, at_record=at_record, feeds=feeds,
+                         adaptive=adaptive, solving=solving, plan_for=self._plan_cache(), events=events,
+                         cols=np.array([0] + self._column_index(), dtype=np.intp), t_now=exp.start)
+
+    def _plan_cache(self):
+        """``plan_for(k) -> (propagation ops, advance ops)`` of the components active at point k (multi-rate)."""
         mults = tuple(c.mult for c in self._comps)
         multirate = any(m > 1 for m in mults)
-        plan_cache: dict[tuple, tuple[list, list]] = {}
+        cache: dict[tuple, tuple[list, list]] = {}
 
         def plan_for(k: int):
             key = tuple(k % m == 0 for m in mults) if multirate else ()
-            p = plan_cache.get(key)
+            p = cache.get(key)
             if p is None:
                 active = {c.name for c, a in zip(self._comps, key or [True] * len(self._comps)) if a}
                 prop = self._compile([op for op in self.plan.propagate if op.component in active])
                 adv = self._compile([op for op in self.plan.advance if op.component in active])
-                p = plan_cache[key] = (prop, adv)
+                p = cache[key] = (prop, adv)
             return p
+        plan_for.multirate = multirate
+        return plan_for
 
-        events: dict[int, list] = {}
-        for ev in sysm.events:
-            events.setdefault(ev.index, []).append(ev)
+    def _bind_calls(self, st: "_RunState") -> None:
+        """After initialisation: ``st.run_ops``, ``st.propagate``, ``st.read_extra`` and ``st.point``, the
+        closures every stepping loop calls (locals bound once: they run at every communication point)."""
+        sysm = self.system
+        exp = sysm.experiment
+        N, every = exp.n_steps, st.every
+        S, Z, E = self.S, self._Z, self.E
+        nS = len(S)
+        rec = self._rec
+        values = S.view()
+        values.flags.writeable = False          # what observers see: read-only
+        ZE = np.zeros_like(E)
+        rec_ops = self.record_ops
+        fail = self._fail
+        spent = self._spent
+        pc = _time.perf_counter
+        comps = self._comps
+        at_record = st.at_record
 
-        wall0 = _time.perf_counter()
-        error: StepError | None = None
-        interrupted = False
-        fast = None
-        t_now = t_start
-        k = 0
-        for o in observers:
-            o.started(sysm, columns=self._column_names())
-        sink = self.sink
-        stop = self.stop
-        cols = np.array([0] + self._column_index(), dtype=np.intp)
-        written = 0
-        try:
-            if sink is not None:
-                sink.start(["time"] + self._column_names() + self._string_column_names(),
-                           self._metadata(0.0, "running", None), string_columns=self._string_column_names())
-            self._initialize()
-            S, Z = self.S, self._Z
-            values = S.view()
-            values.flags.writeable = False          # what observers see: read-only
-            E = self.E
-            ZE = np.zeros_like(E)
-            rec_ops = self.record_ops
-            fail = self._fail
-            spent = self._spent
-            pc = _time.perf_counter
-            comps = self._comps
+        def run_ops(ops: Sequence[CompiledOp], t: float) -> None:
+            """The FMI call of each op at time t: status checked, time charged to its component."""
+            t0 = pc()
+            for ci, pre, call, post, label, names, is_step, _keep in ops:
+                if pre is not None:
+                    pre()
+                rc = call()
+                if rc:
+                    if is_step:
+                        label = f"fmi2DoStep(t={t:.9g}, h={comps[ci].h.value:.9g})"
+                    fail(rc, ci, label, names, t)
+                if post is not None:
+                    post()
+                t1 = pc()
+                spent[ci] += t1 - t0
+                t0 = t1
+        if st.solving:
+            from .loops import LoopStats
+            self._loop_stats = LoopStats(self.plan.loops, exp.loop_tolerance, exp.loop_max_iterations)
+            loop_solver = self._loop_solver(None, self._loop_stats)
 
-            def run_ops(ops: Sequence[CompiledOp], t: float) -> None:
-                """The FMI call of each op at time t: status checked, time charged to its component."""
-                t0 = pc()
-                for ci, pre, call, post, label, names, is_step, _keep in ops:
-                    if pre is not None:
-                        pre()
-                    st = call()
-                    if st:
-                        if is_step:
-                            label = f"fmi2DoStep(t={t:.9g}, h={comps[ci].h.value:.9g})"
-                        fail(st, ci, label, names, t)
-                    if post is not None:
-                        post()
-                    t1 = pc()
-                    spent[ci] += t1 - t0
-                    t0 = t1
-            if solving:
-                from .loops import LoopStats
-                self._loop_stats = LoopStats(self.plan.loops, exp.loop_tolerance, exp.loop_max_iterations)
-                loop_solver = self._loop_solver(None, self._loop_stats)
+            def propagate(ops: Sequence[CompiledOp], t: float) -> None:
+                """The propagation, iterated until the algebraic loops are solved (loops.py)."""
+                loop_solver.evaluate = functools.partial(run_ops, ops)
+                loop_solver.solve(t)
+        else:
+            propagate = run_ops
+        watch = st.watch = tuple((o, max(1, int(o.interval))) for o in st.observers)
 
-                def propagate(ops: Sequence[CompiledOp], t: float) -> None:
-                    """The propagation, iterated until the algebraic loops are solved (loops.py)."""
-                    loop_solver.evaluate = functools.partial(run_ops, ops)
-                    loop_solver.solve(t)
+        def read_extra(t: float) -> None:
+            """Read the recorded variables that are not exchanged outputs into ``E``."""
+            for ci, call, post, label, names, _keep in rec_ops:
+                rc = call()
+                if rc:
+                    fail(rc, ci, label, names, t)
+                if post is not None:
+                    post()
+
+        def point(k: int, t: float, extra: np.ndarray | None = None) -> None:
+            """At communication point k, after the propagation: finite check, record, observers.
+            ``extra``: the values of ``E`` to record, instead of reading them from the FMUs."""
+            if S.dot(Z) != 0.0:
+                self._nonfinite(k, t)
+            if k % every == 0 or k == N:
+                r = self._nrec
+                row = rec[r]
+                row[0] = t
+                row[1:1 + nS] = S
+                if rec_ops:
+                    if extra is None:
+                        read_extra(t)
+                    else:
+                        E[:] = extra
+                    row[1 + nS:] = E
+                for _what, work in at_record:
+                    work(t)
+                self._nrec = r + 1
+                if rec_ops and E.dot(ZE) != 0.0:    # the row is kept (as fastloop.c keeps it)
+                    self._nonfinite(k, t, extra=True)
+            if watch:
+                for o, i in watch:
+                    if k % i == 0:
+                        o.stepped(k, t, values)
+        st.run_ops, st.propagate, st.read_extra, st.point, st.values = run_ops, propagate, read_extra, point, values
+
+    def _first_point(self, st: "_RunState") -> None:
+        """t_0 (its String values were exchanged by the initialisation): events, signal tables, the
+        propagation and the row; then whether the compiled loop can take the event-free stretches."""
+        t_start = self.system.experiment.start
+        if 0 in st.events:
+            self._apply_events(st.events[0], t_start)
+        for _what, feed in st.feeds:
+            feed(0, t_start)
+        prop, _adv = st.plan_for(0)
+        st.propagate(prop, t_start)
+        st.point(0, t_start)
+        if self.stop[0]:
+            raise KeyboardInterrupt
+        # native FMUs only: event-free stretches run in C (fastloop.py; None -> the Python loop, and why;
+        # String values are read and recorded by the Python loop only: _point_work, LoopHost.python_work)
+        st.fast, self.stepping_loop_reason = FastLoop.create(self._loop_host(), prop, _adv, st.events, self._rec,
+                                                             st.every)
+
+    def _step_to_stop(self, st: "_RunState") -> None:
+        """From t_0 to the stop time: the adaptive driver, or fixed steps (compiled stretches, the Python loop),
+        streaming the rows to the sink in chunks. ``st.k``, ``st.t_now``: how far it got, also on an error."""
+        exp = self.system.experiment
+        N, h, t_start = exp.n_steps, exp.step, exp.start
+        if st.adaptive:
+            if exp.extrapolation == "richardson":
+                from .richardson import drive
             else:
-                propagate = run_ops
-            tk = self._tk
-            watch = tuple((o, max(1, int(o.interval))) for o in observers)
-            chunk = self.CHUNK
-
-            def read_extra(t: float) -> None:
-                """Read the recorded variables that are not exchanged outputs into ``E``."""
-                for ci, call, post, label, names, _keep in rec_ops:
-                    st = call()
-                    if st:
-                        fail(st, ci, label, names, t)
-                    if post is not None:
-                        post()
-
-            def point(k: int, t: float, extra: np.ndarray | None = None) -> None:
-                """At communication point k, after the propagation: finite check, record, observers.
-                ``extra``: the values of ``E`` to record, instead of reading them from the FMUs."""
-                if S.dot(Z) != 0.0:
-                    self._nonfinite(k, t)
-                if k % every == 0 or k == N:
-                    r = self._nrec
-                    row = rec[r]
-                    row[0] = t
-                    row[1:1 + nS] = S
-                    if rec_ops:
-                        if extra is None:
-                            read_extra(t)
-                        else:
-                            E[:] = extra
-                        row[1 + nS:] = E
-                    for _what, work in at_record:
-                        work(t)
-                    self._nrec = r + 1
-                    if rec_ops and E.dot(ZE) != 0.0:    # the row is kept (as fastloop.c keeps it)
-                        self._nonfinite(k, t, extra=True)
-                if watch:
-                    for o, i in watch:
-                        if k % i == 0:
-                            o.stepped(k, t, values)
-
-            # ---- t_0 (its String values were exchanged by the initialisation)
-            if 0 in events:
-                self._apply_events(events[0], t_start)
-            for _what, feed in feeds:
-                feed(0, t_start)
-            prop, adv = plan_for(0)
-            propagate(prop, t_start)
-            point(0, t_start)
-            if stop[0]:
-                raise KeyboardInterrupt
-            # native FMUs only: event-free stretches run in C (fastloop.py; None -> this loop, and why;
-            # String values are read and recorded by this loop only: _point_work, LoopHost.python_work)
-            fast, self.stepping_loop_reason = FastLoop.create(self._loop_host(), prop, adv, events, rec, every)
-            if adaptive:
-                if exp.extrapolation == "richardson":
-                    from .richardson import drive
-                else:
-                    from .adaptive import drive
-                drive(self, comps=self._comps, tk=self._tk, apply_events=self._apply_events,
-                      started=lambda stats: setattr(self, "_adaptive_stats", stats), propagate=propagate,
-                      run_ops=run_ops, point=point, prop=prop, adv=adv, events=events, at_point=at_point, stop=stop,
-                      read_extra=read_extra)
-                k, t_now = N, exp.stop
+                from .adaptive import drive
+            prop, adv = st.plan_for(0)
+            drive(self, comps=self._comps, tk=self._tk, apply_events=self._apply_events,
+                  started=lambda stats: setattr(self, "_adaptive_stats", stats), propagate=st.propagate,
+                  run_ops=st.run_ops, point=st.point, prop=prop, adv=adv, events=st.events, at_point=st.at_point,
+                  stop=self.stop, read_extra=st.read_extra)
+            st.k, st.t_now = N, exp.stop
+            return
+        plan_for, events, feeds, at_point = st.plan_for, st.events, st.feeds, st.at_point
+        run_ops, propagate, point, watch, values = st.run_ops, st.propagate, st.point, st.watch, st.values
+        fast, sink, stop, tk, rec, cols = st.fast, self.sink, self.stop, self._tk, self._rec, st.cols
+        multirate = plan_for.multirate
+        prop, adv = plan_for(0)
+        chunk = self.CHUNK
+        k, t_now = st.k, st.t_now
+        try:
             while k < N:
                 k_end = min(N, k + chunk)
                 while k < k_end:
@@ -886,24 +959,22 @@ class Execution:
                     point(k, t_now)
                     if stop[0]:
                         raise KeyboardInterrupt
-                if sink is not None and sink.due(self._nrec - written):
-                    sink.append(rec[written:self._nrec][:, cols], self._srec[written:self._nrec])
-                    written = self._nrec
-        except _Stop as e:
-            stopped = e
-            t_now = e.time
-            try:
-                self._final_row(e.time)
-            except StepError as e2:
-                error = e2
-        except (StepError, OutputError) as e:
-            error = e
-        except KeyboardInterrupt:
-            interrupted = True
+                if sink is not None and sink.due(self._nrec - st.written):
+                    sink.append(rec[st.written:self._nrec][:, cols], self._srec[st.written:self._nrec])
+                    st.written = self._nrec
+        finally:
+            st.k, st.t_now = k, t_now
+
+    def _finish_run(self, st: "_RunState", wall: float):
+        """The run's status, the observers told, the result (partial unless it ended well); raises the
+        StepError (with ``.result``) or KeyboardInterrupt the run ended with."""
+        from ..results import SimulationResult
+
+        stop, fast, k, t_now, error, interrupted = self.stop, st.fast, st.k, st.t_now, st.error, st.interrupted
+        stopped = st.stopped
         hard = len(stop) > 1                    # a second Ctrl-C raised at once (signals.deferred_signals)
         if hard and isinstance(error, StepError):
             error, interrupted = None, True     # it landed inside a slave's step, which then reported failure
-        wall = _time.perf_counter() - wall0
         self._reached = self._what_ran(k, t_now, error, stopped, interrupted)
         if fast is not None and fast.used:
             self.stepping_loop = "compiled"
@@ -917,7 +988,7 @@ class Execution:
                                 "step_from": stopped.step_from}
             log.info("%s asked to terminate at t = %.9g s (step from %.9g s): the run ends there",
                      stopped.component, stopped.time, stopped.step_from)
-        for o in observers:
+        for o in st.observers:
             o.finished(status)
         if interrupted:
             why = signal_name(stop[0]) if stop[0] else "the user (KeyboardInterrupt)"
@@ -927,8 +998,8 @@ class Execution:
         else:
             msg = None if error is None else str(error)
         result = SimulationResult.from_recording(
-            rec[:self._nrec], self._column_names(), self._column_index(), partial=status not in ("ok", "terminated"),
-            metadata=self._metadata(wall, status, msg), error=msg,
+            self._rec[:self._nrec], self._column_names(), self._column_index(),
+            partial=status not in ("ok", "terminated"), metadata=self._metadata(wall, status, msg), error=msg,
             strings=(self._string_column_names(), self._srec[:self._nrec]))
         self.result = result
         if error is not None:

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import StepError
 
-__all__ = ["AdaptiveStats", "drive", "fmu_states"]
+__all__ = ["AdaptiveStats", "StepGrid", "controlled_slots", "drive", "fmu_states"]
 
 
 class AdaptiveStats:
@@ -88,6 +88,49 @@ def fmu_states(comps) -> tuple[Callable, Callable, Callable]:
     return save, restore, free
 
 
+class StepGrid:
+    """The macro steps of both adaptive drivers: whole multiples ``m`` of ``[experiment].step`` between
+    ``step_min`` and ``step_max``, landing on every output row, event and the stop time (the way to the
+    next one in equal steps no longer than ``m``), and the step-size rule for a local error of order
+    ``1 / power`` in the step (``power`` 1/2 for step doubling, 1/3 for the extrapolated scheme)."""
+
+    def __init__(self, exp, every: int, events: dict, power: float):
+        self.step, self.N, self.start = exp.step, exp.n_steps, exp.start
+        self.every = every
+        self.m_min = round(exp.step_min / exp.step) if exp.step_min else 1
+        self.m_max = round(exp.step_max / exp.step) if exp.step_max else self.N
+        self.event_points = sorted(events)
+        self.power = power
+
+    def next_target(self, kk: int) -> int:
+        nxt = min(self.N, (kk // self.every + 1) * self.every)
+        for e in self.event_points:
+            if e > kk:
+                return min(nxt, e)
+        return nxt
+
+    def take(self, kk: int, m: int) -> tuple[int, float, float]:
+        """``(me, t0, t1)``: the step from point ``kk`` for a wished length ``m``."""
+        rest = self.next_target(kk) - kk              # to the next row, event or stop: in equal steps <= m
+        me = max(1, math.ceil(rest / math.ceil(rest / m)))
+        return me, self.start + kk * self.step, self.start + (kk + me) * self.step
+
+    def after_rejection(self, me: int, err: float) -> int:
+        return max(self.m_min, min(me - 1, int(me * max(0.2, 0.9 * err ** -self.power))))
+
+    def after_acceptance(self, m: int, me: int, err: float) -> int:
+        factor = 2.0 if err == 0.0 else min(2.0, max(0.2, 0.9 * err ** -self.power))
+        base = m if me < m and err <= 1.0 else me    # a step shortened to land keeps its length
+        return max(self.m_min, min(self.m_max, int(base * factor) if factor < 1.0 else max(base, int(me * factor))))
+
+
+def controlled_slots(ex) -> list[int]:
+    """The store slots of the exchanged Real outputs (those that feed a connection): the step control's."""
+    sysm = ex.system
+    return sorted({ex.slots[lk.source] for lk in sysm.links
+                   if lk.source in ex.slots and sysm.component(lk.source[0]).variables[lk.source[1]].type == "Real"})
+
+
 def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, prop, adv, events: dict, at_point,
           stop, read_extra) -> AdaptiveStats:
     """Step ``ex`` (an :class:`~armcosim.master.Execution` after its point 0) to the stop time.
@@ -97,20 +140,16 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
     ``started(stats)``, told the statistics before the first step (a run that fails records them)."""
     sysm = ex.system
     exp = sysm.experiment
-    step, N, t_start = exp.step, exp.n_steps, exp.start
-    every = sysm.scenario.output.interval
-    m_min = round(exp.step_min / step) if exp.step_min else 1
-    m_max = round(exp.step_max / step) if exp.step_max else N
+    grid = StepGrid(exp, sysm.scenario.output.interval, events, 0.5)
     S = ex.S
-    controlled = sorted({ex.slots[lk.source] for lk in sysm.links
-                         if lk.source in ex.slots and sysm.component(lk.source[0]).variables[lk.source[1]].type == "Real"})
+    controlled = controlled_slots(ex)
     by_slot = {i: f"{c}.{v}" for (c, v), i in ex.slots.items()}
-    stats = AdaptiveStats(rtol=exp.rtol, atol=exp.atol, step_min=m_min * step, step_max=m_max * step,
-                          controlled=[by_slot[i] for i in controlled], names=[by_slot[i] for i in range(len(S))])
+    stats = AdaptiveStats(rtol=exp.rtol, atol=exp.atol, step_min=grid.m_min * exp.step,
+                          step_max=grid.m_max * exp.step, controlled=[by_slot[i] for i in controlled],
+                          names=[by_slot[i] for i in range(len(S))])
     started(stats)
     idx = np.array(controlled, dtype=np.intp)
     save, restore, free = fmu_states(comps)
-    event_points = sorted(events)
     n_comps = len(comps)
 
     def advance(t0: float, t1: float) -> None:
@@ -121,20 +160,11 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
         stats.do_steps += n_comps
         propagate(prop, t1)
 
-    def next_target(kk: int) -> int:
-        nxt = min(N, (kk // every + 1) * every)
-        for e in event_points:
-            if e > kk:
-                return min(nxt, e)
-        return nxt
-
-    kk, m = 0, m_min
-    while kk < N:
+    kk, m = 0, grid.m_min
+    while kk < grid.N:
         if stop[0]:
             raise KeyboardInterrupt
-        rest = next_target(kk) - kk              # to the next row, event or stop: in equal steps <= m
-        me = max(1, math.ceil(rest / math.ceil(rest / m)))
-        t0, t1 = t_start + kk * step, t_start + (kk + me) * step
+        me, t0, t1 = grid.take(kk, m)
         S0 = S.copy()
         saved = save(t0)
         try:
@@ -151,13 +181,13 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
                 if len(idx) else 0.0
             if not math.isfinite(err):
                 err = math.inf
-            if err > 1.0 and me > m_min:
+            if err > 1.0 and me > grid.m_min:
                 restore(saved, t0)
                 S[:] = S0
                 propagate(prop, t0)
                 stats.rejected += 1
                 stats.rejections.append([t0, t1 - t0, err])
-                m = max(m_min, min(me - 1, int(me * max(0.2, 0.9 / math.sqrt(err)))))
+                m = grid.after_rejection(me, err)
                 continue
         finally:
             free(saved, t0)
@@ -165,9 +195,7 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
         stats.at_step_min += err > 1.0
         stats.steps.append([t1, t1 - t0, err])
         stats.estimate += d
-        factor = 2.0 if err == 0.0 else min(2.0, max(0.2, 0.9 / math.sqrt(err)))
-        base = m if me < m and err <= 1.0 else me    # a step shortened to land keeps its length
-        m = max(m_min, min(m_max, int(base * factor) if factor < 1.0 else max(base, int(me * factor))))
+        m = grid.after_acceptance(m, me, err)
         kk += me
         if kk in events:
             apply_events(events[kk], t1)

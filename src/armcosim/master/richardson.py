@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from .adaptive import AdaptiveStats, fmu_states
+from .adaptive import AdaptiveStats, StepGrid, controlled_slots, fmu_states
 
 __all__ = ["RichardsonStats", "drive"]
 
@@ -73,24 +73,19 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
     """Step ``ex`` (an :class:`~armcosim.master.Execution` after its point 0) to the stop time, three tracks."""
     sysm = ex.system
     exp = sysm.experiment
-    step, N, t_start = exp.step, exp.n_steps, exp.start
-    every = sysm.scenario.output.interval
-    m_min = round(exp.step_min / step) if exp.step_min else 1
-    m_max = round(exp.step_max / step) if exp.step_max else N
+    grid = StepGrid(exp, sysm.scenario.output.interval, events, 1.0 / 3.0)
     S, E = ex.S, ex.E
     by_slot = {i: cv for cv, i in ex.slots.items()}
     s_cvs = [by_slot[i] for i in range(len(S))]
     e_cvs = sorted(ex.extra_slots, key=ex.extra_slots.get)
-    controlled = sorted({ex.slots[lk.source] for lk in sysm.links
-                         if lk.source in ex.slots and sysm.component(lk.source[0]).variables[lk.source[1]].type == "Real"})
+    controlled = controlled_slots(ex)
     names = [f"{c}.{v}" for c, v in s_cvs + e_cvs]
-    stats = RichardsonStats(rtol=exp.rtol, atol=exp.atol, step_min=m_min * step, step_max=m_max * step,
-                            controlled=[names[i] for i in controlled], names=names)
+    stats = RichardsonStats(rtol=exp.rtol, atol=exp.atol, step_min=grid.m_min * exp.step,
+                            step_max=grid.m_max * exp.step, controlled=[names[i] for i in controlled], names=names)
     started(stats)
     idx = np.array(controlled, dtype=np.intp)
     cont_s, cont_e = _continuous(sysm, s_cvs), _continuous(sysm, e_cvs)
     save, restore, free = fmu_states(comps)
-    event_points = sorted(events)
     n_comps = len(comps)
 
     def advance(t0: float, t1: float, parts: int) -> None:
@@ -109,25 +104,16 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
         S[:] = track[1]
         propagate(prop, t0)
 
-    def next_target(kk: int) -> int:
-        nxt = min(N, (kk // every + 1) * every)
-        for e in event_points:
-            if e > kk:
-                return min(nxt, e)
-        return nxt
-
     # a track: [FMU states, S, E]; all three start from the state of point 0
-    tracks = [[save(t_start), S.copy(), E.copy()] for _ in PARTS]
-    kk, m = 0, m_min
+    tracks = [[save(exp.start), S.copy(), E.copy()] for _ in PARTS]
+    kk, m = 0, grid.m_min
     try:
-        while kk < N:
+        while kk < grid.N:
             if stop[0]:
                 raise KeyboardInterrupt
-            rest = next_target(kk) - kk
-            me = max(1, math.ceil(rest / math.ceil(rest / m)))
-            t0, t1 = t_start + kk * step, t_start + (kk + me) * step
+            me, t0, t1 = grid.take(kk, m)
             k1 = kk + me
-            row = k1 % every == 0 or k1 == N
+            row = k1 % grid.every == 0 or k1 == grid.N
             new: list = [None] * len(PARTS)
 
             def finish(level: int) -> None:
@@ -159,10 +145,10 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
                 err = float(np.max(np.abs(d[idx]) / (exp.atol + exp.rtol * np.abs(c[idx])))) if len(idx) else 0.0
                 if not math.isfinite(err):
                     err = math.inf
-                if err > 1.0 and me > m_min:
+                if err > 1.0 and me > grid.m_min:
                     stats.rejected += 1
                     stats.rejections.append([t0, t1 - t0, err])
-                    m = max(m_min, min(me - 1, int(me * max(0.2, 0.9 * err ** (-1.0 / 3.0)))))
+                    m = grid.after_rejection(me, err)
                     continue
                 finish(2)
             finally:
@@ -176,9 +162,7 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
             stats.accepted += 1
             stats.at_step_min += err > 1.0
             stats.steps.append([t1, t1 - t0, err])
-            factor = 2.0 if err == 0.0 else min(2.0, max(0.2, 0.9 * err ** (-1.0 / 3.0)))
-            base = m if me < m and err <= 1.0 else me
-            m = max(m_min, min(m_max, int(base * factor) if factor < 1.0 else max(base, int(me * factor))))
+            m = grid.after_acceptance(m, me, err)
             kk = k1
             # the reported values: R2 on the continuous Reals, track 2's elsewhere (S holds track 2's now)
             (s0, e0), (s1, e1), (s2, e2) = ((tr[1], tr[2]) for tr in tracks)
@@ -195,5 +179,5 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
             point(kk, t1, extra=extra)
     finally:
         for tr in tracks:
-            free(tr[0], t_start + kk * step)
+            free(tr[0], exp.start + kk * exp.step)
     return stats

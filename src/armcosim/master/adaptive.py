@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import StepError
 
-__all__ = ["AdaptiveStats", "StepGrid", "controlled_slots", "drive", "fmu_states"]
+__all__ = ["AdaptiveStats", "StepGrid", "controlled_slots", "drive", "fmu_states", "stepper"]
 
 
 class AdaptiveStats:
@@ -124,6 +124,24 @@ class StepGrid:
         return max(self.m_min, min(self.m_max, int(base * factor) if factor < 1.0 else max(base, int(me * factor))))
 
 
+def stepper(comps, tk, run_ops, propagate, adv, prop, stats) -> Callable[..., None]:
+    """``advance(t0, t1, parts=1)``: from t0 to t1 in ``parts`` equal steps of every component (Jacobi's
+    calls, the propagation after each), counted in ``stats.do_steps``."""
+    n_comps = len(comps)
+
+    def advance(t0: float, t1: float, parts: int = 1) -> None:
+        for j in range(parts):
+            a = t0 + (t1 - t0) * j / parts
+            b = t1 if j == parts - 1 else t0 + (t1 - t0) * (j + 1) / parts
+            for c in comps:
+                c.h.value = b - a
+            tk.value = a
+            run_ops(adv, a)
+            stats.do_steps += n_comps
+            propagate(prop, b)
+    return advance
+
+
 def controlled_slots(ex) -> list[int]:
     """The store slots of the exchanged Real outputs (those that feed a connection): the step control's."""
     sysm = ex.system
@@ -150,16 +168,7 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
     started(stats)
     idx = np.array(controlled, dtype=np.intp)
     save, restore, free = fmu_states(comps)
-    n_comps = len(comps)
-
-    def advance(t0: float, t1: float) -> None:
-        for c in comps:
-            c.h.value = t1 - t0
-        tk.value = t0
-        run_ops(adv, t0)
-        stats.do_steps += n_comps
-        propagate(prop, t1)
-
+    advance = stepper(comps, tk, run_ops, propagate, adv, prop, stats)
     kk, m = 0, grid.m_min
     while kk < grid.N:
         if stop[0]:
@@ -173,9 +182,7 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
             restore(saved, t0)
             S[:] = S0
             propagate(prop, t0)                      # the inputs of t0 again
-            th = t0 + 0.5 * (t1 - t0)
-            advance(t0, th)                          # two of h/2
-            advance(th, t1)
+            advance(t0, t1, 2)                       # two of h/2
             d = S - big
             err = float(np.max(np.abs(d[idx]) / (exp.atol + exp.rtol * np.maximum(np.abs(S[idx]), np.abs(big[idx]))))) \
                 if len(idx) else 0.0

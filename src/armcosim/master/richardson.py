@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from .adaptive import AdaptiveStats, StepGrid, controlled_slots, fmu_states
+from .adaptive import AdaptiveStats, StepGrid, controlled_slots, fmu_states, stepper
 
 __all__ = ["RichardsonStats", "drive"]
 
@@ -86,18 +86,8 @@ def drive(ex, *, comps, tk, apply_events, started, propagate, run_ops, point, pr
     idx = np.array(controlled, dtype=np.intp)
     cont_s, cont_e = _continuous(sysm, s_cvs), _continuous(sysm, e_cvs)
     save, restore, free = fmu_states(comps)
-    n_comps = len(comps)
 
-    def advance(t0: float, t1: float, parts: int) -> None:
-        for j in range(parts):
-            a = t0 + (t1 - t0) * j / parts
-            b = t1 if j == parts - 1 else t0 + (t1 - t0) * (j + 1) / parts
-            for c in comps:
-                c.h.value = b - a
-            tk.value = a
-            run_ops(adv, a)
-            stats.do_steps += n_comps
-            propagate(prop, b)
+    advance = stepper(comps, tk, run_ops, propagate, adv, prop, stats)
 
     def start(track, t0: float) -> None:
         restore(track[0], t0)

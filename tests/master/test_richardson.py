@@ -181,3 +181,36 @@ def test_recorded_inputs_are_extrapolated_like_the_outputs(fmu_dir, write_scenar
     np.testing.assert_allclose(r["int.u"], r["gain.y"], rtol=1e-12)
     assert abs(r.metadata["adaptive"]["error_estimate"]["int.u"]
                + 3.0 * r.metadata["adaptive"]["error_estimate"]["int.y"]) < 1e-12
+
+
+def test_extrapolation_and_estimate_hold_for_every_decay_rate_and_tolerance(fmu_dir, tmp_path):
+    """Property (hypothesis, derandomised): for x' = k x with k in [-6, -0.5] and rtol in [1e-7, 1e-4], every row
+    is 2 x(H/4) - x(H/2) of the Euler products over the steps the run reports (to rounding), the final error is at
+    most 30 rtol (x0 = 1), and the run.json estimate is the true error within a factor 2 (the asymptotic regime: the
+    step control keeps H small enough that c2 H² dominates the remainder)."""
+    hypothesis = pytest.importorskip("hypothesis")
+    from hypothesis import given, settings, strategies as st
+
+    @settings(max_examples=12, deadline=None, derandomize=True, database=None,
+              suppress_health_check=[hypothesis.HealthCheck.function_scoped_fixture])
+    @given(k=st.floats(-6.0, -0.5), rtol=st.sampled_from([1e-4, 1e-5, 1e-6, 1e-7]))
+    def check(k, rtol):
+        text = scenario(stop=2.0, step="1e-4", algorithm="adaptive",
+                        components={"int": ("CIntegratorS.fmu", "x0 = 1.0"),
+                                    "gain": ("CGainS.fmu", f"k = {k!r}, bypass = false")},
+                        connections=[("int.y", "gain.u"), ("gain.y", "int.u")],
+                        tail="[output]\noutput_interval = 0.1\n")
+        p = tmp_path / "p.toml"
+        p.write_text(text.replace("step = 1e-4\n", f"step = 1e-4\nrtol = {rtol!r}\natol = {rtol * 1e-3!r}\n"
+                                                   "step_max = 0.1\n", 1))
+        r = run_scenario(p, fmu_path=[fmu_dir], progress=False)
+        a = r.metadata["adaptive"]
+        steps = np.array(a["steps"]["rows"])
+        tracks = [np.cumprod((1 + k * steps[:, 1] / q) ** q) for q in (1, 2, 4)]
+        on_rows = np.isin(np.round(steps[:, 0], 9), np.round(r["time"], 9))
+        np.testing.assert_allclose(r["int.y"][1:], 2 * tracks[2][on_rows] - tracks[1][on_rows], rtol=1e-11)
+        true = math.exp(2.0 * k) - r.final("int.y")
+        assert abs(true) <= 30 * rtol, (k, rtol, true)          # the tolerance is local, relative to |x| <= 1
+        est = a["error_estimate"]["int.y"]
+        assert 0.5 < est / true < 2.0, (k, rtol, est, true)
+    check()

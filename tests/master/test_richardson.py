@@ -214,3 +214,26 @@ def test_extrapolation_and_estimate_hold_for_every_decay_rate_and_tolerance(fmu_
         est = a["error_estimate"]["int.y"]
         assert 0.5 < est / true < 2.0, (k, rtol, est, true)
     check()
+
+
+def test_rows_are_streamed_to_disk_while_the_adaptive_run_steps(fmu_dir, write_scenario, tmp_path):
+    """Like the fixed-step loop, the adaptive drivers append rows to results.csv as they are recorded (a crash
+    then keeps what was computed): an observer sees the file grow during the run, not only at its end."""
+    from armcosim.master import Execution, Observer, resolve
+    from armcosim.results import ResultsWriter
+    from armcosim.scenario import load_scenario
+
+    out = tmp_path / "run"
+    out.mkdir()
+    sink = ResultsWriter(out, flush_rows=1, flush_seconds=0.0)
+    seen = []
+
+    class Lines(Observer):
+        def stepped(self, k, time, values):
+            if sink.fd is not None:
+                seen.append((out / "results.csv").read_text().count("\n"))
+
+    system = resolve(load_scenario(write_scenario(decay(extra="rtol = 1e-4\natol = 1e-7\n")), fmu_path=[fmu_dir]))
+    with Execution(system, observers=[Lines()], sink=sink, progress=False) as ex:
+        ex.run()
+    assert seen and seen[0] <= 2 and max(seen) >= 15, seen      # header + rows, growing while it ran

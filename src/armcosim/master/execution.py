@@ -913,15 +913,20 @@ class Execution:
             else:
                 from .adaptive import drive
             prop, adv = st.plan_for(0)
+            point = st.point
+
+            def point_streamed(k: int, t: float, extra: np.ndarray | None = None) -> None:
+                point(k, t, extra)
+                self._stream(st)
             drive(self, comps=self._comps, tk=self._tk, apply_events=self._apply_events,
                   started=lambda stats: setattr(self, "_adaptive_stats", stats), propagate=st.propagate,
-                  run_ops=st.run_ops, point=st.point, prop=prop, adv=adv, events=st.events, at_point=st.at_point,
-                  stop=self.stop, read_extra=st.read_extra)
+                  run_ops=st.run_ops, point=point_streamed, prop=prop, adv=adv, events=st.events,
+                  at_point=st.at_point, stop=self.stop, read_extra=st.read_extra)
             st.k, st.t_now = N, exp.stop
             return
         plan_for, events, feeds, at_point = st.plan_for, st.events, st.feeds, st.at_point
         run_ops, propagate, point, watch, values = st.run_ops, st.propagate, st.point, st.watch, st.values
-        fast, sink, stop, tk, rec, cols = st.fast, self.sink, self.stop, self._tk, self._rec, st.cols
+        fast, sink, stop, tk = st.fast, self.sink, self.stop, self._tk
         multirate = plan_for.multirate
         prop, adv = plan_for(0)
         chunk = self.CHUNK
@@ -959,11 +964,17 @@ class Execution:
                     point(k, t_now)
                     if stop[0]:
                         raise KeyboardInterrupt
-                if sink is not None and sink.due(self._nrec - st.written):
-                    sink.append(rec[st.written:self._nrec][:, cols], self._srec[st.written:self._nrec])
-                    st.written = self._nrec
+                if sink is not None:
+                    self._stream(st)
         finally:
             st.k, st.t_now = k, t_now
+
+    def _stream(self, st: "_RunState") -> None:
+        """Append the rows recorded since the last time to the sink, when it says they are due."""
+        sink = self.sink
+        if sink is not None and sink.due(self._nrec - st.written):
+            sink.append(self._rec[st.written:self._nrec][:, st.cols], self._srec[st.written:self._nrec])
+            st.written = self._nrec
 
     def _finish_run(self, st: "_RunState", wall: float):
         """The run's status, the observers told, the result (partial unless it ended well); raises the

@@ -23,7 +23,8 @@ import signal
 import threading
 from collections.abc import Iterator
 
-__all__ = ["HANDLED", "Interrupted", "command_signals", "deferred_signals", "exit_code_for", "signal_name"]
+__all__ = ["HANDLED", "Interrupted", "StopFlag", "command_signals", "deferred_signals", "exit_code_for",
+           "signal_name"]
 
 #: The signals a command handles: each stops it cleanly with exit code ``128 + signal``.
 HANDLED = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT") if hasattr(signal, n))
@@ -47,6 +48,23 @@ class Interrupted(KeyboardInterrupt):
         self.signum = int(signum) or int(signal.SIGINT)
         self.exit_code = 128 + self.signum
         super().__init__(message or f"interrupted by {signal_name(self.signum)}")
+
+
+class StopFlag(list):
+    """A run's stop flag, ``[0]``: ``flag[0] = signum`` asks for a stop at the next communication
+    point. It also sets ``flag.c_flag`` (a ``ctypes.c_int``), which the master's compiled stepping
+    loop reads at each point: a signal handled while it steps (inside a pythonfmu slave's Python
+    code, the only Python that runs then) stops the run where the Python loop would (issue 29)."""
+
+    def __init__(self):
+        import ctypes
+        super().__init__([0])
+        self.c_flag = ctypes.c_int(0)
+
+    def __setitem__(self, index, value):
+        super().__setitem__(index, value)
+        if index == 0:
+            self.c_flag.value = 1 if value else 0
 
 
 def exit_code_for(exc: BaseException) -> int:
@@ -95,7 +113,7 @@ def deferred_signals(stop: list | None = None) -> Iterator[list]:
     ``SIG_IGN`` stays ignored.  Nested use keeps the outer flag working: the inner handler
     sets both.
     """
-    flag = stop if stop is not None else [0]
+    flag = stop if stop is not None else StopFlag()
     if threading.current_thread() is not threading.main_thread():
         yield flag
         return

@@ -207,14 +207,22 @@ def test_fallback_env_var_observer_pythonfmu(fmu_dir, write_scenario, monkeypatc
     assert _reason(caplog) == ["compiled stepping loop not used (Python loop instead): an observer is "
                                "notified at every step"]
 
+    # a pythonfmu FMU takes the compiled loop too (issue 29), with the same rows, and the same error
+    # when its slave raises (a foreign pythonfmu slave: ZeroDivisionError in do_step from t = 0.1 s)
     caplog.clear()
-    mixed = write_scenario(chain("jacobi").replace('"CGain.fmu"',
-                                                   '"AmMasterTestSlave.fmu"')
-                           .replace("k = 3.0", "fail_at = 100.0").replace(
-                               "stop = 3.0", "stop = 0.2"), name="mixed.toml")
-    r, e = _run(mixed, True, monkeypatch)
-    assert e is None and r.metadata["stepping_loop"] == "python"
-    assert _reason(caplog) == ["compiled stepping loop not used (Python loop instead): g is a pythonfmu FMU"]
+    for fail_at, steps in ((100.0, 200), (0.1, 100)):
+        mixed = write_scenario(chain("jacobi").replace('"CGain.fmu"',
+                                                       '"AmMasterTestSlave.fmu"')
+                               .replace("k = 3.0", f"fail_at = {fail_at}").replace(
+                                   "stop = 3.0", "stop = 0.2"), name="mixed.toml")
+        r, e = _run(mixed, True, monkeypatch)
+        slow, es = _run(mixed, False, monkeypatch)
+        assert r.metadata["stepping_loop"] == "compiled" and _same(r, slow)
+        assert r.metadata["steps_taken"] == slow.metadata["steps_taken"] == steps
+        assert (e is None) == (es is None) == (fail_at > 1.0)
+        if e is not None:
+            assert str(e) == str(es) and "ZeroDivisionError" in str(e), (str(e), str(es))
+    assert not [m for m in _reason(caplog) if "pythonfmu" in m]
 
 
 def test_no_compiler_falls_back_and_the_cache_is_keyed_by_the_source(fmu_dir, write_scenario, monkeypatch,

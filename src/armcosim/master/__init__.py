@@ -156,7 +156,7 @@ def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None =
     """
     from ..outputs import OutputError, check_free_space, prepare_output_dir
     from ..results import RUN_FILES, ResultsWriter, describe_run_folder
-    from ..signals import Interrupted, deferred_signals, signal_name
+    from ..signals import Interrupted, StopFlag, deferred_signals, signal_name
 
     from .._args import need_path
 
@@ -180,7 +180,7 @@ def run_scenario(scenario: str | os.PathLike | Scenario, *, stop: float | None =
             lock.release()
             raise
         writer = ResultsWriter(out)
-    flag = [0]
+    flag = StopFlag()
     try:
         with deferred_signals(flag):
             ex = Execution(system, observers=observers, progress=progress, sink=writer, stop=flag)

@@ -49,7 +49,7 @@ import numpy as np
 from .. import provenance as _provenance
 from ..errors import StepError
 from ..outputs import OutputError
-from ..signals import signal_name
+from ..signals import StopFlag, signal_name
 from .algorithms import Op, Plan
 from .fastloop import FastLoop, LoopHost
 from .fmi import log as fmu_log
@@ -178,7 +178,7 @@ class Execution:
                  progress: bool | None = None, sink=None, stop: list | None = None):
         self.system = system
         self.sink = sink            # a results.ResultsWriter: rows streamed to disk while stepping
-        self.stop = stop if stop is not None else [0]   # stop[0] != 0: stop at the next communication point
+        self.stop = stop if stop is not None else StopFlag()   # stop[0] != 0: stop at the next communication point
         self.observers = tuple(observers)
         for o in self.observers:
             if not isinstance(o, Observer):
@@ -897,7 +897,7 @@ class Execution:
         st.point(0, t_start)
         if self.stop[0]:
             raise KeyboardInterrupt
-        # native FMUs only: event-free stretches run in C (fastloop.py; None -> the Python loop, and why;
+        # FMI 2.0 CS FMUs: event-free stretches run in C (fastloop.py; None -> the Python loop, and why;
         # String values are read and recorded by the Python loop only: _point_work, LoopHost.python_work)
         st.fast, self.stepping_loop_reason = FastLoop.create(self._loop_host(), prop, _adv, st.events, self._rec,
                                                              st.every)
@@ -1153,7 +1153,7 @@ class Execution:
         return LoopHost(components=tuple(self._comps), store=self.S, extra=self.E, record_ops=tuple(self.record_ops),
                         python_work=self._python_work, observers=self._notified, chunk=self.CHUNK, experiment=self.system.experiment,
                         spent=self._spent, fail=self._fail, nonfinite=self._nonfinite,
-                        rows=lambda: self._nrec, set_rows=set_rows)
+                        rows=lambda: self._nrec, set_rows=set_rows, stop_flag=getattr(self.stop, "c_flag", None))
 
     def _nonfinite(self, k: int, t: float, *, extra: bool = False) -> None:
         """Raise StepError for the first non-finite exchanged (or recorded) value; keep its row."""

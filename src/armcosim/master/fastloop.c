@@ -63,6 +63,10 @@ typedef struct {
     int phase;                    /* PH_* of the failing call */
     int op;                       /* its index in that phase */
     long k;
+    /* in: the run's stop flag (Execution.stop, signals.StopFlag.c_flag), or NULL: when it is set,
+       the loop returns at the point it reached (a signal handled inside a pythonfmu slave's
+       Python code sets it while the loop steps; issue 29) */
+    const volatile int *stop;
 } FastRun;
 
 static double now(void)
@@ -152,6 +156,7 @@ int fastloop_run(FastRun *r, long k_end, int phase, int op)
             for (i = 0; i < r->nE; i++)
                 if (!isfinite(r->E[i])) { r->status = -2; r->phase = PH_RECORD; r->op = (int)i; r->k = k + 1; return -2; }
         }
+        if (r->stop && *r->stop) { k++; break; }     /* point k + 1 reached: Python stops there */
     }
     r->k = k;
     r->status = 0;

@@ -1,4 +1,4 @@
-"""The compiled stepping loop for systems of native FMI 2.0 co-simulation FMUs.
+"""The compiled stepping loop for systems of FMI 2.0 co-simulation FMUs (native or pythonfmu).
 
 On native FMUs the master's Python loop costs an order of magnitude more than the FMUs' own
 work (ctypes dispatch and bookkeeping, about 2 µs per FMI call).  :class:`FastLoop` hands
@@ -27,8 +27,12 @@ The compiled loop makes the compiled plan's FMI calls on numbers and nothing els
 non-finite checks and the rows.  A run takes it only when that is *all* its Python loop would
 do between events:
 
-- every component an FMI 2.0 co-simulation FMU that is not a pythonfmu one (no
-  ``resources/slavemodule.txt``, generationTool not PythonFMU): no FMI 3.0, no model exchange;
+- every component an FMI 2.0 co-simulation FMU: no FMI 3.0, no model exchange. A pythonfmu
+  FMU is one (issue 29): its calls enter Python from C, taking the GIL the loop released, as
+  they do from the Python loop's ctypes calls; its Python exceptions reach the messages the
+  same way (the master's wrapper records them, ``LoopHost.fail`` reads them). That saves the
+  Python loop's dispatch of its ten FMI calls per step on Fotouhi case 1 (docs/performance.md,
+  "Issue 29");
 - one rate (no ``step_multiple``);
 - every op of the plan one the C loop makes (:class:`_NotHandled` otherwise: an Integer,
   Enumeration or Boolean input set along a connection, for one);
@@ -97,7 +101,7 @@ class FastRun(Structure):
                 ("S", POINTER(c_double)), ("nS", c_long), ("E", POINTER(c_double)), ("nE", c_long),
                 ("rec", POINTER(c_double)), ("rec_rows", c_long), ("timing", c_int),
                 ("nrec", c_long), ("spent", POINTER(c_double)),
-                ("status", c_int), ("phase", c_int), ("op", c_int), ("k", c_long)]
+                ("status", c_int), ("phase", c_int), ("op", c_int), ("k", c_long), ("stop", POINTER(c_int))]
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,6 +146,9 @@ class LoopHost:
         ``rows() -> int``: the rows recorded so far (the loop records from there).
     set_rows : callable
         ``set_rows(n)``: the rows recorded, after each C call (before any callback above).
+    stop_flag : ctypes.c_int or None
+        The C mirror of the run's stop flag (:class:`armcosim.signals.StopFlag`): the loop
+        returns at the point it reached once it is set (None: at the end of the stretch).
     """
 
     components: Sequence[Any]
@@ -157,6 +164,7 @@ class LoopHost:
     nonfinite: Callable[..., None]
     rows: Callable[[], int]
     set_rows: Callable[[int], None]
+    stop_flag: Any = None
 
 
 def _cache_dir() -> Path:
@@ -274,12 +282,6 @@ def library() -> tuple[ctypes.CDLL | None, str]:
     return _load(str(_cache_dir()))
 
 
-def _is_pythonfmu(c) -> bool:
-    if (c.info.generation_tool or "").startswith("PythonFMU") or c.python:
-        return True
-    return c.unzip is not None and (Path(c.unzip) / "resources" / "slavemodule.txt").exists()
-
-
 def _addr(f) -> int:
     return ctypes.cast(f, c_void_p).value
 
@@ -304,8 +306,6 @@ def why_not(host: LoopHost) -> str | None:
         if not all(isinstance(c.fn.get(f), ctypes._CFuncPtr)
                    for f in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2GetBoolean")):
             return f"{c.name}: its FMI functions are not the FMU's own C functions"
-        if _is_pythonfmu(c):
-            return f"{c.name} is a pythonfmu FMU"
         if c.mult != 1:
             return f"{c.name} steps every {c.mult} communication steps (multirate)"
     return None
@@ -346,6 +346,8 @@ class FastLoop:
         r.rec, r.rec_rows = rec.ctypes.data_as(POINTER(c_double)), rec.shape[0]
         r.timing = 1
         r.spent = self._spent.ctypes.data_as(POINTER(c_double))
+        if host.stop_flag is not None:
+            r.stop = ctypes.pointer(host.stop_flag)
 
     # ------------------------------------------------------------------ building
 

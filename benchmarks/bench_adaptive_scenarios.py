@@ -21,7 +21,8 @@ doStep calls: fixed = components x steps; richardson = ``run.json`` ``adaptive.d
 printed but is not the point (the machine is shared). ``--json FILE`` writes every figure.
 
 Run: ``python3 benchmarks/bench_adaptive_scenarios.py [--only fotouhi_case1,ge_rbf] [--rtol 1e-6]
-[--extra-rtol fotouhi_case1=1e-7] [--resolution 1e-4] [--json out.json]``.
+[--extra-rtol fotouhi_case1=1e-7] [--resolution 1e-4] [--json out.json]``. The full set takes about an hour on two
+shared cores (the RBF scenario under richardson alone ~27 min); results in docs/paper-notes.md (issue 30).
 """
 from __future__ import annotations
 
@@ -216,6 +217,9 @@ def report(name: str, runs: list[dict]) -> None:
         if r["status"] != "ok":
             print(f"  {r['run']}: FAILED after {r['wall_s']:.1f} s: {r['message']}")
             continue
+        if r["run"] == "reference":
+            print("  reference (the same rows) claims: " + _fmt(r["claims"]))
+            continue
         extra = ""
         if "accepted" in r:
             extra = (f", accepted/rejected {r['accepted']}/{r['rejected']}, h {r['h_min'] * 1e3:.3g}.."
@@ -266,7 +270,7 @@ def main(argv=None) -> int:
                 print(f"  {label}: {runs[-1]['status']} in {runs[-1]['wall_s']:.1f} s", flush=True)
             ok = [r for r in runs if r["status"] == "ok"]
             if ok:
-                runs.append({"run": "reference", "status": "ok", "wall_s": 0.0, "do_step_calls": 0, "errors": {},
+                runs.append({"run": "reference", "status": "ok",
                              "claims": reference_claims(name, src, ref, ok[0]["_time"])})
             for r in runs:
                 r.pop("_time", None)

@@ -7,7 +7,8 @@ Fotouhi case 1 (``scenarios/fotouhi_case1.toml``, 12 566 communication steps of 
   what a user who weighs co-simulation against one monolithic solve would write;
 * as the project reference (``armcosim.papers.fotouhi1999.reference``, the test oracle: the same solve, the
   outputs sampled one grid point at a time);
-* through our master with the three pythonfmu FMUs;
+* through our master with the three pythonfmu FMUs, stepped by the master's compiled loop (the default
+  since issue 29) and by its Python loop (``ARMCOSIM_FASTLOOP=0``), whose rows must be bit-identical;
 * with the C plant ``TwoLinkArmC`` (``scenarios/fotouhi_case1_cplant.toml``);
 * with all three blocks native (``scenarios/fotouhi_case1_native.toml``: TwoLinkArmC,
   EllipseTrajectoryC, AdaptiveComputedTorqueC), stepped by the master's compiled loop
@@ -223,22 +224,24 @@ def main(argv=None) -> int:
         fmu_dir = args.fmu_dir or Path(tmp)
         has_c = (all((fmu_dir / f"{m}.fmu").is_file() for m in NATIVE.values()) if args.fmu_dir
                  else build_fmus(fmu_dir))
-        runs = {"fast": [], "ref": [], "python": [], "cplant": [], "native": [], "native_py": []}
-        scen = {"python": CASE1, "cplant": CASE1_C, "native": CASE1_NATIVE, "native_py": CASE1_NATIVE}
+        runs = {"fast": [], "ref": [], "python": [], "python_py": [], "cplant": [], "native": [], "native_py": []}
+        scen = {"python": CASE1, "python_py": CASE1, "cplant": CASE1_C, "native": CASE1_NATIVE,
+                "native_py": CASE1_NATIVE}
+        python_loop = ("python_py", "native_py")
         if not has_c:
             del runs["cplant"], runs["native"], runs["native_py"]
         # warm-up: imports, FMU extraction, first instantiation (not measured)
         for key in scen:
             if key in runs:
-                cosim_once(scen[key], 0.01, fmu_dir, key != "native_py")
+                cosim_once(scen[key], 0.01, fmu_dir, key not in python_loop)
         reference_once(0.01, fmu_dir)
         reference_once(0.01, fmu_dir, "reference_fast")
         for _ in range(args.repeats):
             runs["fast"].append(reference_once(args.stop, fmu_dir, "reference_fast"))
             runs["ref"].append(reference_once(args.stop, fmu_dir))
-            for key in ("python", "cplant", "native", "native_py"):
+            for key in ("python", "python_py", "cplant", "native", "native_py"):
                 if key in runs:
-                    runs[key].append(cosim_once(scen[key], args.stop, fmu_dir, key != "native_py"))
+                    runs[key].append(cosim_once(scen[key], args.stop, fmu_dir, key not in python_loop))
         ecos = None if (args.no_ecos or not has_c) else ecos_native(fmu_dir, args.repeats, args.stop)
         mem = peak_memory(fmu_dir)
     n = runs["python"][0]["n"]
@@ -253,7 +256,8 @@ def main(argv=None) -> int:
         rows = runs[key]
         print(f"{label:36s}{med(rows, 'run'):9.3f}{1e6 * med(rows, 'run') / n:10.1f}{med(rows, 'total'):10.3f}"
               f"{med(rows, 'run') / r_fast:12.2f}")
-    for label, key in (("co-simulation, Python FMUs", "python"), ("co-simulation, C plant", "cplant"),
+    for label, key in (("co-simulation, Python FMUs", "python"), ("  Python FMUs, Python loop", "python_py"),
+                       ("co-simulation, C plant", "cplant"),
                        ("co-simulation, all native", "native"),
                        ("  all native, Python loop", "native_py")):
         rows = runs.get(key)
@@ -261,7 +265,7 @@ def main(argv=None) -> int:
             print(f"{label}: skipped (the C FMUs could not be built)")
             continue
         run = med(rows, "run")
-        if key == "native":
+        if key in ("native", "python", "cplant"):
             label += f" ({rows[0]['loop']} loop)"
         print(f"{label:36s}{run:9.3f}{1e6 * run / n:10.1f}{med(rows, 'total'):10.3f}{run / r_fast:12.2f}")
         parts = {name: med(rows, name) for name in ("plant", "trajectory", "controller", "master")}
@@ -271,6 +275,11 @@ def main(argv=None) -> int:
                         "ratio_to_project_reference": run / r_ref,
                         "total_s": med(rows, "total"), **{f"{k}_us_per_step": 1e6 * v / n for k, v in parts.items()}}
     print(f"project reference / efficient reference: {r_ref / r_fast:.2f}")
+    a, b = runs["python"][0]["data"], runs["python_py"][0]["data"]
+    same = a.dtype == b.dtype and all(a[c].tobytes() == b[c].tobytes() for c in a.dtype.names)
+    print(f"Python FMUs: {runs['python'][0]['loop']} loop rows bit-identical to the Python loop's: {same}; "
+          f"Python loop / {runs['python'][0]['loop']} loop: {med(runs['python_py'], 'run') / med(runs['python'], 'run'):.2f}x")
+    figures["python_loops_bit_identical"] = same
     if ecos:
         print(f"lag wiring, all native, stepping loop only ({ecos['n']} steps, medians of {args.repeats}):")
         for label, key in (("Ecos (ecospy), step(N)", "ecos"), ("ours, jacobi-sampled, lean", "ours_lean"),

@@ -153,6 +153,7 @@ class DeclaringSlave(Fmi2Slave):
         self._real_get = {}
         self._real_set = {}
         self._get_plans = {}          # tuple of value references -> plan of get_real (once initialised)
+        self._set_plans = {}          # tuple of value references -> (attr, keys, caches) of set_real
         # value reference -> (attr, key, caches) of the Reals set by a plain item_setter
         self._real_items = {}
 
@@ -297,11 +298,29 @@ class DeclaringSlave(Fmi2Slave):
         # a plain item setter's value is stored here and the caches it drops are dropped once,
         # at the end (or before the next setter of another kind runs): a master sets a dozen
         # inputs that all drop the same cache
+        key = tuple(vrs)
+        plan = self._set_plans.get(key)
+        if plan is not None:                # every reference a plain item of one container
+            attr, keys, clears = plan
+            container = getattr(self, attr)
+            try:
+                for k, value in zip(keys, values):
+                    container[k] = value
+            finally:
+                for name in clears:
+                    setattr(self, name, None)
+            return
         put, items = self._real_set, self._real_items
         try:
             setters = [put[vr] for vr in vrs]
         except KeyError:
             return super().set_real(vrs, values)
+        found = [items.get(vr) for vr in vrs]
+        if vrs and None not in found and len({item[0] for item in found}) == 1:
+            if len(self._set_plans) >= 64:
+                self._set_plans.clear()
+            self._set_plans[key] = (found[0][0], tuple(item[1] for item in found),
+                                    tuple(dict.fromkeys(name for item in found for name in item[2])))
         clears = ()
         try:
             for vr, f, value in zip(vrs, setters, values):

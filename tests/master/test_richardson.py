@@ -237,3 +237,13 @@ def test_rows_are_streamed_to_disk_while_the_adaptive_run_steps(fmu_dir, write_s
     with Execution(system, observers=[Lines()], sink=sink, progress=False) as ex:
         ex.run()
     assert seen and seen[0] <= 2 and max(seen) >= 15, seen      # header + rows, growing while it ran
+
+
+def test_the_same_scenario_gives_bit_identical_rows_and_estimates(fmu_dir, write_scenario):
+    """Determinism: two runs of one adaptive scenario (steps chosen by the error, three tracks, FMU states
+    saved and restored) give the same rows, steps and estimates, bit for bit."""
+    p = write_scenario(decay(extra="rtol = 1e-5\natol = 1e-8\n", tail=events((0.5503, '"gain.k" = -1.0'))))
+    a, b = run_scenario(p), run_scenario(p)
+    assert a.data.tobytes() == b.data.tobytes()
+    assert a.metadata["adaptive"]["steps"] == b.metadata["adaptive"]["steps"]
+    assert a.metadata["adaptive"]["error_estimate"] == b.metadata["adaptive"]["error_estimate"]

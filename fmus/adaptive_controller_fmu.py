@@ -23,7 +23,7 @@ _DEFAULT_P = (4.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 class AdaptiveComputedTorque(DeclaringSlave):
     author = "armcosim"
-    caches = ("_out", "_psi_cache", "_est_cache", "_gm_cache", "_ephi_cache")
+    caches = ("_out", "_psi_cache", "_est_cache", "_gm_cache", "_ephi_cache", "_ptrue_est")
     description = "Adaptive computed-torque controller with payload identification, Fotouhi 1999"
 
     def __init__(self, **kwargs):
@@ -170,8 +170,13 @@ class AdaptiveComputedTorque(DeclaringSlave):
             return cached[1]
         gm = [adaptive.gamma_at(t, self.gamma0[i], self.r1[i], self.alpha, self.gamma_max[i])
               for i in range(len(_NAMES))]
-        self._gm_cache = (key, gm)
+        self._gm_cache = (key, gm, [gm[i] for i in self._est()])
         return gm
+
+    def _gammas_estimated(self, t):
+        """The entries of :meth:`_gammas` of the estimated parameters, in order (kept with it)."""
+        self._gammas(t)
+        return self._gm_cache[2]
 
     def _evaluate(self):
         """(tau1, tau2, e1, e2, de1, de2, ef1, ef2, e_x, m11, m12, m22) at the current inputs."""
@@ -189,9 +194,11 @@ class AdaptiveComputedTorque(DeclaringSlave):
     def _ephi(self):
         if self._ephi_cache is None:
             est = self._est()
-            gm = self._gammas(self.time)
+            p_true = self._ptrue_est
+            if p_true is None:
+                p_true = self._ptrue_est = [self.p_true[i] for i in est]
             self._ephi_cache = adaptive.estimation_norm(
-                [self.p_true[i] for i in est], [self.theta[i] for i in est], [gm[i] for i in est])
+                p_true, [self.theta[i] for i in est], self._gammas_estimated(self.time))
         return self._ephi_cache
 
     # -- FMI ------------------------------------------------------------------------------------
@@ -222,11 +229,10 @@ class AdaptiveComputedTorque(DeclaringSlave):
         out = self._out if self._out is not None else self._evaluate()
         u = self.inp
         est = self._est()
-        gm = self._gammas(current_time)
         try:
             rates = adaptive.parameter_rate(u[0], u[1], u[2], u[3], u[4], u[5], out[6], out[7],
-                                            out[9], out[10], out[11], [gm[i] for i in est], est,
-                                            self.geom, self.g)
+                                            out[9], out[10], out[11], self._gammas_estimated(current_time),
+                                            est, self.geom, self.g)
         except ValueError as exc:
             return self.fail(f"AdaptiveComputedTorque: at t = {current_time:.9g} s: {exc}")
         theta = list(self.theta)

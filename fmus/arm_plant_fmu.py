@@ -17,7 +17,7 @@ from armcosim_models import tlrm
 
 class TwoLinkArm(DeclaringSlave):
     author = "armcosim"
-    caches = ("_p", "_acc", "_tip_cache")
+    caches = ("_p", "_acc", "_mq", "_tip_cache")
     description = "Two-link rigid manipulator, Fotouhi et al. 1999 eq. (2) and Appendix 2"
 
     def __init__(self, **kwargs):
@@ -37,6 +37,7 @@ class TwoLinkArm(DeclaringSlave):
         self.ddphi_lag = [0.0, 0.0]
         self.initialized = False
         self._acc = None
+        self._mq = None
         self._p = None
         self._tip_cache = None
         self.state_fields = ("geom", "mass", "g", "friction", "phi0", "dphi0", "n_substeps",
@@ -55,7 +56,7 @@ class TwoLinkArm(DeclaringSlave):
                                        ("m_a", "kg", "point mass at the elbow joint"),
                                        ("m_b", "kg", "payload: point mass at the tip")),
                               suffix=" (tunable)", tunable=True, nonnegative=True)
-        self.parameter("g", lambda: self.g, self.attr_setter("g", clears=("_acc",)), unit="m/s2",
+        self.parameter("g", lambda: self.g, self.attr_setter("g", clears=("_acc", "_mq")), unit="m/s2",
                        description="gravitational acceleration (along -z)")
         self.vector_parameter("fv", 2, attr="friction", unit="N.m.s/rad", tunable=True, minimum=0.0,
                               description="viscous friction coefficient of joint {j}")
@@ -112,13 +113,29 @@ class TwoLinkArm(DeclaringSlave):
         return self.item_setter("tau", j, clears=("_acc",))
 
     def _acc_getter(self, j):
-        def get():
-            if self._acc is None:
-                self._acc = tlrm.forward_dynamics(self.x[0], self.x[1], self.x[2], self.x[3],
-                                                  self.tau[0], self.tau[1], self._params(),
-                                                  self.g, self.friction)
-            return self._acc[j]
+        get = lambda: self._accelerations()[j]      # noqa: E731
+        source = self.__dict__.setdefault("_acc_source", self._accelerations)
+        get.armcosim_part = (source, j)                 # the two read as one slice by get_real
         return get
+
+    def _accelerations(self):
+        """``tlrm.forward_dynamics`` at the current state and torque (the feedthrough outputs),
+        from :meth:`_mass_and_bias`: the same operations."""
+        if self._acc is None:
+            m11, m12, m22, q1, q2 = self._mass_and_bias()
+            self._acc = tlrm.solve2(m11, m12, m22, self.tau[0] - q1, self.tau[1] - q2)
+        return self._acc
+
+    def _mass_and_bias(self):
+        """M and Q at the current state (``tlrm.mass_and_bias``): kept until the state, the
+        parameters or g change, so that the feedthrough accelerations at a new torque, the
+        energy and the end of a step share one evaluation (``_acc`` is
+        ``tlrm.forward_dynamics`` at the current state and torque, computed from it: the same
+        operations)."""
+        if self._mq is None:
+            x = self.x
+            self._mq = tlrm.mass_and_bias(x[0], x[1], x[2], x[3], self._params(), self.g, self.friction)
+        return self._mq
 
     def _params(self):
         if self._p is None:
@@ -139,7 +156,9 @@ class TwoLinkArm(DeclaringSlave):
         return (l1 * math.cos(a) + l2 * math.cos(a + b), l1 * math.sin(a) + l2 * math.sin(a + b))
 
     def _energy(self):
-        return tlrm.energy(self.x[0], self.x[1], self.x[2], self.x[3], self._params(), self.g)
+        m11, m12, m22, _, _ = self._mass_and_bias()     # M depends on phi2 and p only
+        return tlrm.energy_with_inertia(m11, m12, m22, self.x[0], self.x[1], self.x[2], self.x[3],
+                                        self._params(), self.g)
 
     # -- FMI ------------------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time, tolerance):
@@ -148,10 +167,10 @@ class TwoLinkArm(DeclaringSlave):
     def exit_initialization_mode(self):
         self.x = [self.phi0[0], self.phi0[1], self.dphi0[0], self.dphi0[1]]
         self._acc = None
+        self._mq = None
         self._tip_cache = None
         self.tau_held = list(self.tau)
-        self.ddphi_lag = list(tlrm.forward_dynamics(*self.x, self.tau[0], self.tau[1],
-                                                    self._params(), self.g, self.friction))
+        self.ddphi_lag = list(self._accelerations())
         self.initialized = True
 
     def do_step(self, current_time, step_size):
@@ -160,10 +179,13 @@ class TwoLinkArm(DeclaringSlave):
         tau1, tau2 = self.tau
         p, g, fr = self._params(), self.g, self.friction
         x = tuple(self.x)
+        k1 = self._acc      # forward_dynamics here at this torque, if the feedthrough output was read
         try:
-            for _ in range(n):
-                x = tlrm.rk4_step(x, h, tau1, tau2, p, g, fr)
-            acc = tlrm.forward_dynamics(x[0], x[1], x[2], x[3], tau1, tau2, p, g, fr)
+            for i in range(n):
+                x = tlrm.rk4_step(x, h, tau1, tau2, p, g, fr, k1 if i == 0 else None)
+            # forward_dynamics at the new state, its M and Q kept for the outputs read next
+            mq = tlrm.mass_and_bias(x[0], x[1], x[2], x[3], p, g, fr)
+            acc = tlrm.solve2(mq[0], mq[1], mq[2], tau1 - mq[3], tau2 - mq[4])
         except (ValueError, ZeroDivisionError, OverflowError) as exc:
             return self.fail(f"TwoLinkArm: step from t = {current_time:.9g} s failed: {exc}")
         fin = math.isfinite
@@ -174,6 +196,7 @@ class TwoLinkArm(DeclaringSlave):
         self.tau_held = [tau1, tau2]
         self.ddphi_lag = list(acc)
         self.time = current_time + step_size
-        self._acc = None
+        self._mq = mq
+        self._acc = acc         # the new state under the torque held: until a torque is set
         self._tip_cache = None
         return True

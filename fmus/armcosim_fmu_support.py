@@ -19,11 +19,24 @@ has been asked for before by a plan (runs of getters that read consecutive eleme
 container, ``armcosim_part``, as one slice), ``set_real`` stores the values of plain item
 setters itself and drops the caches they name once per call. Both give the values, and leave
 the state, that calling each variable's getter or setter in turn gives.
+
+The FMU's loader (``tools/fmubuild/loader/pythonfmu_loader.c``) calls ``get_real``, ``set_real``
+and ``do_step`` itself when it can (issue 29): the same methods, with the same arguments, without
+pythonfmu's per-call work (a format-string method lookup, a Python list built per call, four
+strings allocated to look at the log queue). An instance announces itself to the loader in
+``__init__`` (:data:`_CREATED`, per thread, in the module ``armcosim_fmu_announce``) and gives it the plain methods and its log queue
+(:meth:`DeclaringSlave._armcosim_fast_entries`). Whenever such a call logs or raises, the loader
+hands the rest to pythonfmu: messages are forwarded by an empty ``fmi2GetReal`` through it, an
+exception is kept in ``_armcosim_deferred`` and raised by the same call made through pythonfmu
+(the wrapper of :func:`_fmi_entry` raises it before running anything), so that pythonfmu reports
+it and releases what it releases exactly as when it made the call itself.
 """
 import copy
 import functools
 import json
 import sys
+import threading
+import types
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
@@ -58,6 +71,9 @@ def _fmi_entry(fn):
     @functools.wraps(fn)
     def method(self, *args, **kwargs):
         try:
+            if self._armcosim_deferred is not None:       # raised in the loader's call: see the module docstring
+                exc, self._armcosim_deferred = self._armcosim_deferred, None
+                raise exc
             return fn(self, *args, **kwargs)
         except BaseException:
             if _is_outermost(self, sys._getframe()):
@@ -71,6 +87,17 @@ def _fmi_entry(fn):
 #: the code objects of the :func:`_fmi_entry` wrappers (one: every wrapper is the same function)
 _ENTRY_CODES = set()
 
+#: thread id -> the instance last created on that thread, taken by the FMU's loader right after
+#: pythonfmu's fmi2Instantiate (or fmi2Reset) created it there (see the module docstring). One
+#: dictionary for the process, in a module of a fixed name: every FMU bundles this module under
+#: a name of its own (tools/fmubuild/python_fmus.py), and each loader looks in the same place.
+_CREATED = sys.modules.setdefault("armcosim_fmu_announce", types.ModuleType(
+    "armcosim_fmu_announce", "armcosim pythonfmu slaves announced to their FMU's loader")).__dict__.setdefault(
+    "created", {})
+
+#: the methods the loader calls itself, in the order :meth:`DeclaringSlave._armcosim_fast_entries` gives them
+FAST_METHODS = ("get_real", "set_real", "do_step")
+
 
 def _is_outermost(slave, frame):
     """True unless a frame above ``frame`` is an FMI-entry wrapper of the same ``slave``
@@ -81,6 +108,11 @@ def _is_outermost(slave, frame):
             return False
         frame = frame.f_back
     return True
+
+
+def _plain(method):
+    """``method`` without its :func:`_fmi_entry` wrapper."""
+    return getattr(method, "__wrapped__", method)
 
 
 def _gather_plan(getters):
@@ -134,6 +166,8 @@ class DeclaringSlave(Fmi2Slave):
 
     #: an exception escaping an FMI call leaves the instance safe to free (read by our master)
     armcosim_exception_safe = True
+    #: an exception raised in a call the loader made itself, raised again by the same call through pythonfmu
+    _armcosim_deferred = None
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -156,6 +190,31 @@ class DeclaringSlave(Fmi2Slave):
         self._set_plans = {}          # tuple of value references -> (attr, keys, caches) of set_real
         # value reference -> (attr, key, caches) of the Reals set by a plain item_setter
         self._real_items = {}
+        _CREATED[threading.get_ident()] = self
+
+    def _armcosim_fast_entries(self):
+        """What the loader calls in pythonfmu's place (see the module docstring): the methods of
+        :data:`FAST_METHODS` without their :func:`_fmi_entry` wrappers (an exception in them is
+        no exception escaping into pythonfmu), bound to this instance, and the log queue
+        pythonfmu forwards messages from."""
+        cls = type(self)
+        self._armcosim_fast_path = True         # (read by tests/fmu/test_fastpath.py)
+        plain = tuple(_plain(getattr(cls, name)).__get__(self, cls) for name in FAST_METHODS)
+        return (self._get_real_fast,) + plain[1:] + (self._get_log_queue(),)
+
+    def _get_real_fast(self, vrs):
+        """``get_real`` for the loader, which converts each value with ``PyFloat_AsDouble`` as
+        pythonfmu does: a tuple of references asked for before is read by its plan and the values
+        are returned as they are, without a ``float()`` each (the same doubles: ``float(x)`` is
+        what ``PyFloat_AsDouble`` computes). A value that is no number makes the loader call
+        ``get_real`` through pythonfmu, which raises as ever; anything else is ``get_real``."""
+        if self.initialized:
+            plan = self._get_plans.get(vrs)
+            if plan is not None:
+                got = _gather(plan)
+                if len(got) == len(vrs):
+                    return got
+        return _plain(type(self).get_real)(self, vrs)
 
     # -- declarations -------------------------------------------------------------------------
     def _declare(self, name, causality, variability, getter, setter, unit, description,

@@ -12,12 +12,14 @@ from armcosim_models import kinematics
 class EllipseTrajectory(TrajectorySlave):
     author = "armcosim"
     description = "Elliptical task-space trajectory and exact inverse kinematics, Fotouhi 1999 eq. (36)"
+    caches = TrajectorySlave.caches + ("_args",)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.p = {"y0": 0.5, "z0": 0.5, "a": 0.5, "b": 0.23, "theta": 0.7853981633974483,
                   "omega": 0.5, "l1": 1.0, "l2": 1.0}
         self.q = [0.0] * 8        # phi1, phi2, dphi1, dphi2, ddphi1, ddphi2, y, z
+        self._args = None         # the ellipse's parameters in the order of ellipse_joint_trajectory
         self.state_fields = ("p", "elbow", "time", "q", "initialized")
         self.keyed_parameters("p", (("y0", "m", "ellipse centre, y"),
                                     ("z0", "m", "ellipse centre, z"),
@@ -39,10 +41,12 @@ class EllipseTrajectory(TrajectorySlave):
         self.output("z_d", self._qget(7), unit="m", description="desired tip position, z")
 
     def _values(self, t):
-        p = self.p
-        return list(kinematics.ellipse_joint_trajectory(
-            t, p["y0"], p["z0"], p["a"], p["b"], p["theta"], p["omega"], p["l1"], p["l2"],
-            self.elbow))
+        args = self._args        # dropped by every parameter's setter (caches)
+        if args is None:
+            p = self.p
+            args = self._args = (p["y0"], p["z0"], p["a"], p["b"], p["theta"], p["omega"], p["l1"],
+                                 p["l2"], self.elbow)
+        return list(kinematics.ellipse_joint_trajectory(t, *args))
 
     def exit_initialization_mode(self):
         p = self.p

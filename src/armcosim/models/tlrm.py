@@ -124,17 +124,23 @@ def state_derivative(x: tuple, tau1: float, tau2: float, p: tuple, g: float,
 
 
 def rk4_step(x: tuple, h: float, tau1: float, tau2: float, p: tuple, g: float,
-             friction: tuple) -> tuple:
+             friction: tuple, k1: tuple | None = None) -> tuple:
     """One classical Runge-Kutta step of length h (s) with the torque held constant.
 
     Stages k1..k4 of :func:`state_derivative`, written out on scalars (this runs at every
     communication step of the plant FMU; the unrolled form does the same floating-point
     operations in the same order as ``x + 0.5*h*k`` over tuples, at about half the cost).
+    ``k1``: the accelerations ``forward_dynamics(*x, tau1, tau2, p, g, friction)`` when the
+    caller has them already (the plant FMU's feedthrough output at the start of the step):
+    the same numbers, one evaluation fewer.
     """
     fd = forward_dynamics
     x1, x2, x3, x4 = x
     hh = 0.5 * h
-    a3, a4 = fd(x1, x2, x3, x4, tau1, tau2, p, g, friction)            # k1 = (x3, x4, a3, a4)
+    if k1 is None:
+        a3, a4 = fd(x1, x2, x3, x4, tau1, tau2, p, g, friction)        # k1 = (x3, x4, a3, a4)
+    else:
+        a3, a4 = k1
     y1, y2, y3, y4 = x1 + hh * x3, x2 + hh * x4, x3 + hh * a3, x4 + hh * a4
     b3, b4 = fd(y1, y2, y3, y4, tau1, tau2, p, g, friction)            # k2 = (y3, y4, b3, b4)
     z1, z2, z3, z4 = x1 + hh * y3, x2 + hh * y4, x3 + hh * b3, x4 + hh * b4
@@ -151,6 +157,13 @@ def rk4_step(x: tuple, h: float, tau1: float, tau2: float, p: tuple, g: float,
 def energy(phi1: float, phi2: float, dphi1: float, dphi2: float, p: tuple, g: float) -> float:
     """Kinetic plus potential energy (J), potential zero at z = 0 (z up, gravity along -z)."""
     m11, m12, m22, _, _ = mass_and_bias(phi1, phi2, 0.0, 0.0, p, 0.0)
+    return energy_with_inertia(m11, m12, m22, phi1, phi2, dphi1, dphi2, p, g)
+
+
+def energy_with_inertia(m11: float, m12: float, m22: float, phi1: float, phi2: float,
+                        dphi1: float, dphi2: float, p: tuple, g: float) -> float:
+    """:func:`energy` with the inertia matrix M(φ2) already known (the first three values of
+    :func:`mass_and_bias` at this state: they depend on φ2 and ``p`` only)."""
     kinetic = 0.5 * (m11 * dphi1 * dphi1 + 2.0 * m12 * dphi1 * dphi2 + m22 * dphi2 * dphi2)
     potential = g * ((p[6] + p[7]) * math.sin(phi1) + (p[8] + p[9]) * math.sin(phi1 + phi2))
     return kinetic + potential

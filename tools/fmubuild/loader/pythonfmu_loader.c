@@ -27,12 +27,29 @@
  * the loader started (a host that is not Python), it gives each such thread one thread state
  * for its lifetime (PyGILState_Ensure once, then PyEval_SaveThread), deleted when the thread
  * exits. In a Python host the interpreter and its threads are the host's: left as they are.
+ *
+ * The fast path (issue 29). pythonfmu's fmi2GetReal, fmi2SetReal and fmi2DoStep each cost about
+ * 1.7 us before the slave's Python runs: a std::function, PyObject_CallMethod with a format string
+ * (the method looked up by name), a Python list with one Py_BuildValue per value, and, after the
+ * call, four strings allocated to look at the slave's log queue. A master calls them about ten
+ * times per communication step. For an instance of armcosim's DeclaringSlave (it announces
+ * itself in armcosim_fmu_announce.created when pythonfmu creates it), the loader makes those three
+ * calls itself: the same Python methods with the same arguments (a tuple of the references, kept
+ * while the host passes the same ones; a tuple of the values), the results converted as
+ * pythonfmu converts them. The component the host holds is then the loader's (Instance), which
+ * holds pythonfmu's. When a call logs, the messages are forwarded by an empty fmi2GetReal through
+ * pythonfmu; when it raises, the exception is kept on the slave (_armcosim_deferred) and the same
+ * call is made through pythonfmu, whose wrapper raises it there: pythonfmu reports it and returns
+ * its status as it always did. fmi2GetRealStatus(fmi2LastSuccessfulTime), which pythonfmu answers
+ * from what its fmi2DoStep recorded, is answered from the loader's own record of every step.
+ * ARMCOSIM_FMU_FASTPATH=0 at instantiation turns it off (every call goes to pythonfmu).
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
+#include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -459,6 +476,233 @@ static char *resources_folder(const char *uri) {
     return out;
 }
 
+
+/* ---- the fast path (see the top of this file) ---- */
+typedef void PyObj;
+static struct {
+    PyObj *(*PyImport_ImportModule)(const char *);
+    PyObj *(*PyObject_GetAttrString)(PyObj *, const char *);
+    int (*PyObject_SetAttrString)(PyObj *, const char *, PyObj *);
+    PyObj *(*PyObject_CallMethod)(PyObj *, const char *, const char *, ...);
+    PyObj *(*PyObject_CallObject)(PyObj *, PyObj *);
+    PyObj *(*PyTuple_New)(ssize_t);
+    int (*PyTuple_SetItem)(PyObj *, ssize_t, PyObj *);
+    ssize_t (*PyTuple_Size)(PyObj *);
+    PyObj *(*PyTuple_GetItem)(PyObj *, ssize_t);
+    ssize_t (*PyList_Size)(PyObj *);
+    PyObj *(*PyList_GetItem)(PyObj *, ssize_t);
+    PyObj *(*PyLong_FromUnsignedLong)(unsigned long);
+    PyObj *(*PyFloat_FromDouble)(double);
+    double (*PyFloat_AsDouble)(PyObj *);
+    int (*PyObject_IsTrue)(PyObj *);
+    PyObj *(*PyErr_Occurred)(void);
+    void (*PyErr_Fetch)(PyObj **, PyObj **, PyObj **);
+    void (*PyErr_NormalizeException)(PyObj **, PyObj **, PyObj **);
+    int (*PyException_SetTraceback)(PyObj *, PyObj *);
+    void (*PyErr_Clear)(void);
+    unsigned long (*PyThread_get_thread_ident)(void);
+    void (*Py_IncRef)(PyObj *);
+    void (*Py_DecRef)(PyObj *);
+} pyc;
+static int pyc_state;   /* 0 not tried, 1 bound, -1 unavailable */
+
+static int bind_fast(void) {
+    if (pyc_state) return pyc_state > 0;
+    pyc_state = -1;
+#define BIND(name) if (!(*(void **)&pyc.name = dlsym(RTLD_DEFAULT, #name))) return 0;
+    BIND(PyImport_ImportModule) BIND(PyObject_GetAttrString) BIND(PyObject_SetAttrString)
+    BIND(PyObject_CallMethod) BIND(PyObject_CallObject) BIND(PyTuple_New) BIND(PyTuple_SetItem)
+    BIND(PyTuple_Size) BIND(PyTuple_GetItem) BIND(PyList_Size) BIND(PyList_GetItem)
+    BIND(PyLong_FromUnsignedLong) BIND(PyFloat_FromDouble) BIND(PyFloat_AsDouble) BIND(PyObject_IsTrue)
+    BIND(PyErr_Occurred) BIND(PyErr_Fetch) BIND(PyErr_NormalizeException) BIND(PyException_SetTraceback)
+    BIND(PyErr_Clear) BIND(PyThread_get_thread_ident) BIND(Py_IncRef) BIND(Py_DecRef)
+#undef BIND
+    pyc_state = 1;
+    return 1;
+}
+
+#define KEYS 8   /* reference tuples kept per instance (a master asks for the same few lists) */
+typedef struct {
+    fmi2Component real;            /* pythonfmu's component */
+    PyObj *get_real, *set_real, *do_step, *log_queue;   /* NULL: every call goes to pythonfmu */
+    struct { size_t n; fmi2ValueReference *vr; PyObj *tuple; } keys[KEYS];
+    int next_key;
+    fmi2Real last_ok;              /* fmi2LastSuccessfulTime as pythonfmu's cppfmu records it */
+} Instance;
+
+#define REAL(c) (((Instance *)(c))->real)
+
+static void drop_fast(Instance *in) {
+    /* caller holds the GIL */
+    PyObj **refs[] = {&in->get_real, &in->set_real, &in->do_step, &in->log_queue};
+    for (size_t i = 0; i < sizeof refs / sizeof *refs; i++)
+        if (*refs[i]) { pyc.Py_DecRef(*refs[i]); *refs[i] = NULL; }
+    for (int k = 0; k < KEYS; k++) {
+        if (in->keys[k].tuple) pyc.Py_DecRef(in->keys[k].tuple);
+        free(in->keys[k].vr);
+        in->keys[k].tuple = NULL; in->keys[k].vr = NULL; in->keys[k].n = 0;
+    }
+}
+
+/* Take the DeclaringSlave pythonfmu just created on this thread (fmi2Instantiate, fmi2Reset). */
+static void attach_fast(Instance *in) {
+    const char *off = getenv("ARMCOSIM_FMU_FASTPATH");
+    if ((off && !strcmp(off, "0")) || !bind_fast()) return;
+    GILState g = py.PyGILState_Ensure();
+    drop_fast(in);
+    PyObj *mod = pyc.PyImport_ImportModule("armcosim_fmu_announce");
+    PyObj *created = mod ? pyc.PyObject_GetAttrString(mod, "created") : NULL;
+    PyObj *slave = created ? pyc.PyObject_CallMethod(created, "pop", "(k)", pyc.PyThread_get_thread_ident()) : NULL;
+    PyObj *entries = slave ? pyc.PyObject_CallMethod(slave, "_armcosim_fast_entries", NULL) : NULL;
+    if (entries && pyc.PyTuple_Size(entries) == 4) {
+        PyObj **slot[] = {&in->get_real, &in->set_real, &in->do_step, &in->log_queue};
+        for (int i = 0; i < 4; i++) { *slot[i] = pyc.PyTuple_GetItem(entries, i); pyc.Py_IncRef(*slot[i]); }
+    }
+    if (pyc.PyErr_Occurred()) { pyc.PyErr_Clear(); drop_fast(in); }   /* not ours: pythonfmu's path */
+    PyObj *tmp[] = {entries, slave, created, mod};
+    for (int i = 0; i < 4; i++) if (tmp[i]) pyc.Py_DecRef(tmp[i]);
+    py.PyGILState_Release(g);
+}
+
+/* Forget what this thread announced before (a slave made outside pythonfmu, or one whose
+ * instantiation failed), so that what attach_fast takes is what pythonfmu creates next. */
+static void forget_announced(void) {
+    const char *off = getenv("ARMCOSIM_FMU_FASTPATH");
+    if ((off && !strcmp(off, "0")) || !bind_fast()) return;
+    GILState g = py.PyGILState_Ensure();
+    PyObj *mod = pyc.PyImport_ImportModule("armcosim_fmu_announce");
+    PyObj *created = mod ? pyc.PyObject_GetAttrString(mod, "created") : NULL;
+    PyObj *gone = created ? pyc.PyObject_CallMethod(created, "pop", "(k)", pyc.PyThread_get_thread_ident()) : NULL;
+    if (pyc.PyErr_Occurred()) pyc.PyErr_Clear();       /* not imported yet, or nothing announced */
+    PyObj *tmp[] = {gone, created, mod};
+    for (int i = 0; i < 3; i++) if (tmp[i]) pyc.Py_DecRef(tmp[i]);
+    py.PyGILState_Release(g);
+}
+
+/* The tuple of the references vr[0..n-1] (kept: a master passes the same few arrays). */
+static PyObj *key_tuple(Instance *in, const fmi2ValueReference vr[], size_t n) {
+    for (int k = 0; k < KEYS; k++)
+        if (in->keys[k].tuple && in->keys[k].n == n && (n == 0 || !memcmp(in->keys[k].vr, vr, n * sizeof *vr))) {
+            pyc.Py_IncRef(in->keys[k].tuple);
+            return in->keys[k].tuple;
+        }
+    PyObj *t = pyc.PyTuple_New((ssize_t)n);
+    if (!t) return NULL;
+    for (size_t i = 0; i < n; i++) pyc.PyTuple_SetItem(t, (ssize_t)i, pyc.PyLong_FromUnsignedLong(vr[i]));
+    fmi2ValueReference *copy = malloc(n ? n * sizeof *vr : 1);
+    if (copy) {
+        int k = in->next_key;
+        in->next_key = (k + 1) % KEYS;
+        if (in->keys[k].tuple) pyc.Py_DecRef(in->keys[k].tuple);
+        free(in->keys[k].vr);
+        memcpy(copy, vr, n * sizeof *vr);
+        in->keys[k].vr = copy; in->keys[k].n = n; in->keys[k].tuple = t;
+        pyc.Py_IncRef(t);
+    }
+    return t;
+}
+
+/* After a call the loader made: 1 if it may return fmi2OK itself (no exception, nothing
+ * logged); otherwise the exception is kept for the call through pythonfmu (returns 0), or the
+ * messages are forwarded (returns -1: the caller decides the status). Caller holds the GIL. */
+static int settle(Instance *in, PyObj *result) {
+    if (!result) {
+        PyObj *type = NULL, *value = NULL, *tb = NULL;
+        pyc.PyErr_Fetch(&type, &value, &tb);
+        pyc.PyErr_NormalizeException(&type, &value, &tb);
+        if (value && tb) pyc.PyException_SetTraceback(value, tb);
+        PyObj *slave = pyc.PyObject_GetAttrString(in->get_real, "__self__");
+        if (slave && value) pyc.PyObject_SetAttrString(slave, "_armcosim_deferred", value);
+        if (pyc.PyErr_Occurred()) pyc.PyErr_Clear();
+        PyObj *tmp[] = {slave, type, value, tb};
+        for (int i = 0; i < 4; i++) if (tmp[i]) pyc.Py_DecRef(tmp[i]);
+        return 0;
+    }
+    ssize_t queued = pyc.PyList_Size(in->log_queue);
+    if (queued < 0) { pyc.PyErr_Clear(); return -1; }
+    return queued == 0 ? 1 : -1;
+}
+
+static void forward_messages(Instance *in) {
+    /* pythonfmu forwards the queued messages after any call: an empty get (no value moves) */
+    real_fmi2GetReal(in->real, NULL, 0, NULL);
+}
+
+static fmi2Status fast_get_real(Instance *in, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    GILState g = py.PyGILState_Ensure();
+    PyObj *key = key_tuple(in, vr, n);
+    PyObj *args = key ? pyc.PyTuple_New(1) : NULL;
+    PyObj *out = NULL;
+    if (args) { pyc.PyTuple_SetItem(args, 0, key); key = NULL; out = pyc.PyObject_CallObject(in->get_real, args); }
+    if (key) pyc.Py_DecRef(key);
+    if (args) pyc.Py_DecRef(args);
+    int settled = 0;                 /* 0: pythonfmu makes the call (again) */
+    if (!out) {
+        settle(in, NULL);            /* the exception kept, raised by pythonfmu's call */
+    } else if (pyc.PyList_Size(out) == (ssize_t)n) {
+        settled = 1;
+        for (size_t i = 0; i < n && settled; i++) {
+            v[i] = pyc.PyFloat_AsDouble(pyc.PyList_GetItem(out, (ssize_t)i));
+            if (v[i] == -1.0 && pyc.PyErr_Occurred()) settled = 0;
+        }
+        if (settled) settled = settle(in, out);
+    }
+    if (pyc.PyErr_Occurred()) pyc.PyErr_Clear();   /* no list of n floats: pythonfmu says what it says of that */
+    if (out) pyc.Py_DecRef(out);
+    py.PyGILState_Release(g);
+    if (settled == 1) return fmi2OK;
+    if (settled == -1) { forward_messages(in); return fmi2OK; }
+    return real_fmi2GetReal(in->real, vr, n, v);
+}
+
+static fmi2Status fast_set_real(Instance *in, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+    GILState g = py.PyGILState_Ensure();
+    PyObj *key = key_tuple(in, vr, n);
+    PyObj *vals = key ? pyc.PyTuple_New((ssize_t)n) : NULL;
+    PyObj *args = vals ? pyc.PyTuple_New(2) : NULL;
+    PyObj *out = NULL;
+    if (args) {
+        for (size_t i = 0; i < n; i++) pyc.PyTuple_SetItem(vals, (ssize_t)i, pyc.PyFloat_FromDouble(v[i]));
+        pyc.PyTuple_SetItem(args, 0, key);
+        pyc.PyTuple_SetItem(args, 1, vals);
+        key = vals = NULL;
+        out = pyc.PyObject_CallObject(in->set_real, args);
+    }
+    PyObj *tmp[] = {key, vals, args};
+    for (int i = 0; i < 3; i++) if (tmp[i]) pyc.Py_DecRef(tmp[i]);
+    int settled = settle(in, out);
+    if (out) pyc.Py_DecRef(out);
+    py.PyGILState_Release(g);
+    if (settled == 1) return fmi2OK;
+    if (settled == -1) { forward_messages(in); return fmi2OK; }
+    return real_fmi2SetReal(in->real, vr, n, v);
+}
+
+static fmi2Status fast_do_step(Instance *in, fmi2Real t, fmi2Real h, fmi2Boolean no) {
+    GILState g = py.PyGILState_Ensure();
+    PyObj *args = pyc.PyTuple_New(2);
+    PyObj *out = NULL;
+    if (args) {
+        pyc.PyTuple_SetItem(args, 0, pyc.PyFloat_FromDouble(t));
+        pyc.PyTuple_SetItem(args, 1, pyc.PyFloat_FromDouble(h));
+        out = pyc.PyObject_CallObject(in->do_step, args);
+        pyc.Py_DecRef(args);
+    }
+    int done = out ? pyc.PyObject_IsTrue(out) : 0;
+    if (done < 0) { pyc.Py_DecRef(out); out = NULL; }   /* its truth raised: an exception, as in pythonfmu */
+    int settled = settle(in, out);
+    if (out) pyc.Py_DecRef(out);
+    py.PyGILState_Release(g);
+    if (settled == 0) {                      /* an exception: raised again and reported by pythonfmu */
+        fmi2Status s = real_fmi2DoStep(in->real, t, h, no);
+        if (s == fmi2OK) in->last_ok = t + h; else if (s == fmi2Discard) in->last_ok = t;
+        return s;
+    }
+    if (settled == -1) forward_messages(in);
+    in->last_ok = done ? t + h : t;          /* cppfmu: the step's end, or its start when discarded */
+    return done ? fmi2OK : fmi2Discard;
+}
+
 /* ---- the FMI 2.0 interface ---- */
 FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -487,17 +731,73 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         return NULL;
     }
     pin_thread();
-    return real_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible,
-                                loggingOn);
+    Instance *in = calloc(1, sizeof *in);
+    if (!in) return NULL;
+    forget_announced();
+    in->real = real_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible,
+                                    loggingOn);
+    if (!in->real) { free(in); return NULL; }
+    in->last_ok = NAN;            /* cppfmu starts it at NaN */
+    attach_fast(in);
+    return in;
 }
 
 FMI2_Export void fmi2FreeInstance(fmi2Component c) {
-    if (!real_fmi2FreeInstance) return;
+    if (!real_fmi2FreeInstance || !c) return;
     pin_thread();
-    real_fmi2FreeInstance(c);
+    Instance *in = c;
+    if (in->get_real || in->keys[0].tuple) {
+        GILState g = py.PyGILState_Ensure();
+        drop_fast(in);
+        py.PyGILState_Release(g);
+    }
+    real_fmi2FreeInstance(in->real);
+    free(in);
 }
 
-/* every other function: pin the thread, forward (fmi2Error before pythonfmu is loaded) */
+FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    if (!real_fmi2GetReal) return fmi2Error;
+    pin_thread();
+    Instance *in = c;
+    return in->get_real ? fast_get_real(in, vr, n, v) : real_fmi2GetReal(in->real, vr, n, v);
+}
+
+FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+    if (!real_fmi2SetReal) return fmi2Error;
+    pin_thread();
+    Instance *in = c;
+    return in->set_real ? fast_set_real(in, vr, n, v) : real_fmi2SetReal(in->real, vr, n, v);
+}
+
+FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no) {
+    if (!real_fmi2DoStep) return fmi2Error;
+    pin_thread();
+    Instance *in = c;
+    if (in->do_step) return fast_do_step(in, t, h, no);
+    fmi2Status s = real_fmi2DoStep(in->real, t, h, no);
+    if (s == fmi2OK) in->last_ok = t + h; else if (s == fmi2Discard) in->last_ok = t;
+    return s;
+}
+
+FMI2_Export fmi2Status fmi2Reset(fmi2Component c) {
+    if (!real_fmi2Reset) return fmi2Error;
+    pin_thread();
+    Instance *in = c;
+    fmi2Status s = real_fmi2Reset(in->real);
+    if (in->get_real || in->keys[0].tuple) attach_fast(in);   /* pythonfmu made a new instance */
+    return s;
+}
+
+FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    if (!real_fmi2GetRealStatus) return fmi2Error;
+    pin_thread();
+    Instance *in = c;
+    if (k == fmi2LastSuccessfulTime && v) { *v = in->last_ok; return fmi2OK; }
+    return real_fmi2GetRealStatus(in->real, k, v);
+}
+
+/* every other function: pin the thread, forward pythonfmu's component (fmi2Error before
+ * pythonfmu is loaded) */
 #define FORWARD(name, params, args) \
     FMI2_Export fmi2Status name params { \
         if (!real_##name) return fmi2Error; \
@@ -505,44 +805,39 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c) {
         return real_##name args; \
     }
 
-FORWARD(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]), (c, on, n, cat))
+FORWARD(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]), (REAL(c), on, n, cat))
 FORWARD(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean td, fmi2Real tol, fmi2Real t0, fmi2Boolean sd, fmi2Real t1),
-        (c, td, tol, t0, sd, t1))
-FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (c))
-FORWARD(fmi2ExitInitializationMode, (fmi2Component c), (c))
-FORWARD(fmi2Terminate, (fmi2Component c), (c))
-FORWARD(fmi2Reset, (fmi2Component c), (c))
-FORWARD(fmi2GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (c, vr, n, v))
-FORWARD(fmi2GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), (c, vr, n, v))
-FORWARD(fmi2GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), (c, vr, n, v))
-FORWARD(fmi2GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]), (c, vr, n, v))
-FORWARD(fmi2SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]), (c, vr, n, v))
+        (REAL(c), td, tol, t0, sd, t1))
+FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (REAL(c)))
+FORWARD(fmi2ExitInitializationMode, (fmi2Component c), (REAL(c)))
+FORWARD(fmi2Terminate, (fmi2Component c), (REAL(c)))
+FORWARD(fmi2GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), (REAL(c), vr, n, v))
+FORWARD(fmi2GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), (REAL(c), vr, n, v))
+FORWARD(fmi2GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]), (REAL(c), vr, n, v))
 FORWARD(fmi2SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]),
-        (c, vr, n, v))
+        (REAL(c), vr, n, v))
 FORWARD(fmi2SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]),
-        (c, vr, n, v))
+        (REAL(c), vr, n, v))
 FORWARD(fmi2SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]),
-        (c, vr, n, v))
-FORWARD(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
-FORWARD(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s))
-FORWARD(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
-FORWARD(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *n), (c, s, n))
-FORWARD(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n), (c, s, b, n))
-FORWARD(fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s), (c, b, n, s))
+        (REAL(c), vr, n, v))
+FORWARD(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (REAL(c), s))
+FORWARD(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate s), (REAL(c), s))
+FORWARD(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (REAL(c), s))
+FORWARD(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *n), (REAL(c), s, n))
+FORWARD(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n), (REAL(c), s, b, n))
+FORWARD(fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s), (REAL(c), b, n, s))
 FORWARD(fmi2GetDirectionalDerivative,
         (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[], size_t nz,
          const fmi2Real dv[], fmi2Real dz[]),
-        (c, u, nu, z, nz, dv, dz))
+        (REAL(c), u, nu, z, nz, dv, dz))
 FORWARD(fmi2SetRealInputDerivatives,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[], const fmi2Real v[]),
-        (c, vr, n, o, v))
+        (REAL(c), vr, n, o, v))
 FORWARD(fmi2GetRealOutputDerivatives,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[], fmi2Real v[]),
-        (c, vr, n, o, v))
-FORWARD(fmi2DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no), (c, t, h, no))
-FORWARD(fmi2CancelStep, (fmi2Component c), (c))
-FORWARD(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (c, k, v))
-FORWARD(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (c, k, v))
-FORWARD(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (c, k, v))
-FORWARD(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (c, k, v))
-FORWARD(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (c, k, v))
+        (REAL(c), vr, n, o, v))
+FORWARD(fmi2CancelStep, (fmi2Component c), (REAL(c)))
+FORWARD(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (REAL(c), k, v))
+FORWARD(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (REAL(c), k, v))
+FORWARD(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (REAL(c), k, v))
+FORWARD(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (REAL(c), k, v))

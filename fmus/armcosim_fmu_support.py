@@ -202,6 +202,44 @@ class DeclaringSlave(Fmi2Slave):
         plain = tuple(_plain(getattr(cls, name)).__get__(self, cls) for name in FAST_METHODS)
         return (self._get_real_fast,) + plain[1:] + (self._get_log_queue(),)
 
+    def _armcosim_get_plan(self, vrs):
+        """How the loader may read the Reals ``vrs`` once initialisation has ended: the plan
+        ``get_real`` reads them by (:func:`_gather_plan`), as a tuple of ``(0, attr, k0, k1)``
+        (elements k0 .. k1 - 1 of ``self.<attr>``), ``(1, source, k0, k1)`` (of ``source()``) and
+        ``(2, getter, 0, 0)`` (the value ``getter()``); each value converted with
+        ``PyFloat_AsDouble``, as ``float()`` does. None before initialisation has ended or when a
+        reference is no Real's (the loader calls ``get_real``, which says so)."""
+        if not self.initialized:
+            return None
+        get = self._real_get
+        try:
+            getters = [get[vr] for vr in vrs]
+        except KeyError:
+            return None
+        plan = []
+        for source, k0, k1 in _gather_plan(getters):
+            if k0 is None:
+                plan.append((2, source, 0, 0))
+            else:
+                attr = getattr(source, "armcosim_attr", None)
+                plan.append((0, attr, k0, k1) if attr is not None else (1, source, k0, k1))
+        return tuple(plan)
+
+    def _armcosim_set_plan(self, vrs):
+        """How the loader may set the Reals ``vrs`` without entering Python: ``(attr, keys,
+        clears)`` when each is a plain :meth:`item_setter` item of one list ``self.<attr>`` with
+        integer keys (then ``set_real`` does exactly this: ``getattr(self, attr)[key] = value``
+        for each in turn, then ``setattr(self, name, None)`` for each cache in ``clears``),
+        else None (the loader calls ``set_real``)."""
+        items = [self._real_items.get(vr) for vr in vrs]
+        if not items or None in items or len({item[0] for item in items}) != 1:
+            return None
+        attr = items[0][0]
+        if type(getattr(self, attr, None)) is not list or not all(type(item[1]) is int for item in items):
+            return None
+        return (attr, tuple(item[1] for item in items),
+                tuple(dict.fromkeys(name for item in items for name in item[2])))
+
     def _get_real_fast(self, vrs):
         """``get_real`` for the loader, which converts each value with ``PyFloat_AsDouble`` as
         pythonfmu does: a tuple of references asked for before is read by its plan and the values
@@ -418,6 +456,7 @@ class DeclaringSlave(Fmi2Slave):
         source = sources.get(attr)
         if source is None:
             source = sources[attr] = lambda: getattr(self, attr)
+            source.armcosim_attr = attr         # what the loader reads in its place
         return source
 
     def item_setter(self, attr, key, *, clears=None):

@@ -503,7 +503,16 @@ static struct {
     unsigned long (*PyThread_get_thread_ident)(void);
     void (*Py_IncRef)(PyObj *);
     void (*Py_DecRef)(PyObj *);
+    PyObj *(*PyObject_GetAttr)(PyObj *, PyObj *);
+    int (*PyObject_SetAttr)(PyObj *, PyObj *, PyObj *);
+    int (*PyList_SetItem)(PyObj *, ssize_t, PyObj *);
+    ssize_t (*PyLong_AsSsize_t)(PyObj *);
+    PyObj *(*PyLong_FromSsize_t)(ssize_t);
+    PyObj *(*PyObject_GetItem)(PyObj *, PyObj *);
+    PyObj *(*PyUnicode_InternFromString)(const char *);
+    PyObj *_Py_NoneStruct;       /* None (its address) */
 } pyc;
+static PyObj *initialized_name;  /* "initialized" */
 static int pyc_state;   /* 0 not tried, 1 bound, -1 unavailable */
 
 static int bind_fast(void) {
@@ -516,27 +525,63 @@ static int bind_fast(void) {
     BIND(PyLong_FromUnsignedLong) BIND(PyFloat_FromDouble) BIND(PyFloat_AsDouble) BIND(PyObject_IsTrue)
     BIND(PyErr_Occurred) BIND(PyErr_Fetch) BIND(PyErr_NormalizeException) BIND(PyException_SetTraceback)
     BIND(PyErr_Clear) BIND(PyThread_get_thread_ident) BIND(Py_IncRef) BIND(Py_DecRef)
+    BIND(PyObject_GetAttr) BIND(PyObject_SetAttr) BIND(PyList_SetItem) BIND(PyLong_AsSsize_t)
+    BIND(PyLong_FromSsize_t) BIND(PyObject_GetItem) BIND(PyUnicode_InternFromString) BIND(_Py_NoneStruct)
 #undef BIND
     pyc_state = 1;
     return 1;
 }
 
 #define KEYS 8   /* reference tuples kept per instance (a master asks for the same few lists) */
+/* How a list of references is set without entering Python (the slave's _armcosim_set_plan):
+ * getattr(slave, attr)[idx[i]] = value i, then setattr(slave, name, None) for each of clears;
+ * python: no such plan, set_real is called. */
+typedef struct {
+    size_t n; fmi2ValueReference *vr;
+    PyObj *attr, *clears; ssize_t *idx; int python;
+} SetPlan;
+/* How a list of references is read without entering get_real (the slave's _armcosim_get_plan,
+ * once initialisation has ended): entries of kind 0 (elements k0..k1-1 of getattr(slave, obj)),
+ * 1 (of obj()) and 2 (the value obj()); python: no such plan, get_real is called. */
+typedef struct { int kind; PyObj *obj; ssize_t k0, k1; } GetPart;
+typedef struct {
+    size_t n; fmi2ValueReference *vr;
+    GetPart *parts; ssize_t nparts; int python;
+} GetPlan;
 typedef struct {
     fmi2Component real;            /* pythonfmu's component */
     PyObj *get_real, *set_real, *do_step, *log_queue;   /* NULL: every call goes to pythonfmu */
+    PyObj *slave;
     struct { size_t n; fmi2ValueReference *vr; PyObj *tuple; } keys[KEYS];
     int next_key;
+    SetPlan plans[KEYS];
+    int next_plan;
+    GetPlan gets[KEYS];
+    int next_get;
     fmi2Real last_ok;              /* fmi2LastSuccessfulTime as pythonfmu's cppfmu records it */
 } Instance;
 
 #define REAL(c) (((Instance *)(c))->real)
 
+static void free_get_plan(GetPlan *gp) {
+    for (ssize_t i = 0; i < gp->nparts; i++) if (gp->parts[i].obj) pyc.Py_DecRef(gp->parts[i].obj);
+    free(gp->parts); free(gp->vr);
+    memset(gp, 0, sizeof *gp);
+}
+
 static void drop_fast(Instance *in) {
     /* caller holds the GIL */
-    PyObj **refs[] = {&in->get_real, &in->set_real, &in->do_step, &in->log_queue};
+    PyObj **refs[] = {&in->get_real, &in->set_real, &in->do_step, &in->log_queue, &in->slave};
     for (size_t i = 0; i < sizeof refs / sizeof *refs; i++)
         if (*refs[i]) { pyc.Py_DecRef(*refs[i]); *refs[i] = NULL; }
+    for (int k = 0; k < KEYS; k++) free_get_plan(&in->gets[k]);
+    for (int k = 0; k < KEYS; k++) {
+        SetPlan *sp = &in->plans[k];
+        if (sp->attr) pyc.Py_DecRef(sp->attr);
+        if (sp->clears) pyc.Py_DecRef(sp->clears);
+        free(sp->vr); free(sp->idx);
+        memset(sp, 0, sizeof *sp);
+    }
     for (int k = 0; k < KEYS; k++) {
         if (in->keys[k].tuple) pyc.Py_DecRef(in->keys[k].tuple);
         free(in->keys[k].vr);
@@ -557,6 +602,8 @@ static void attach_fast(Instance *in) {
     if (entries && pyc.PyTuple_Size(entries) == 4) {
         PyObj **slot[] = {&in->get_real, &in->set_real, &in->do_step, &in->log_queue};
         for (int i = 0; i < 4; i++) { *slot[i] = pyc.PyTuple_GetItem(entries, i); pyc.Py_IncRef(*slot[i]); }
+        in->slave = slave;
+        pyc.Py_IncRef(slave);
     }
     if (pyc.PyErr_Occurred()) { pyc.PyErr_Clear(); drop_fast(in); }   /* not ours: pythonfmu's path */
     PyObj *tmp[] = {entries, slave, created, mod};
@@ -628,8 +675,131 @@ static void forward_messages(Instance *in) {
     real_fmi2GetReal(in->real, NULL, 0, NULL);
 }
 
+/* The get plan of vr[0..n-1], asked of the slave the first time after initialisation (NULL:
+ * not yet initialised, or out of memory). Caller holds the GIL. */
+static GetPlan *get_plan(Instance *in, const fmi2ValueReference vr[], size_t n) {
+    for (int k = 0; k < KEYS; k++) {
+        GetPlan *gp = &in->gets[k];
+        if (gp->vr && gp->n == n && !memcmp(gp->vr, vr, n * sizeof *vr)) return gp;
+    }
+    PyObj *key = key_tuple(in, vr, n);
+    PyObj *plan = key ? pyc.PyObject_CallMethod(in->slave, "_armcosim_get_plan", "(O)", key) : NULL;
+    if (key) pyc.Py_DecRef(key);
+    if (!plan || plan == pyc._Py_NoneStruct) {      /* not initialised yet (or no Reals): ask again */
+        if (plan) pyc.Py_DecRef(plan);
+        if (pyc.PyErr_Occurred()) pyc.PyErr_Clear();
+        return NULL;
+    }
+    GetPlan *gp = &in->gets[in->next_get];
+    in->next_get = (in->next_get + 1) % KEYS;
+    free_get_plan(gp);
+    ssize_t m = pyc.PyTuple_Size(plan);
+    gp->vr = malloc(n ? n * sizeof *vr : 1);
+    gp->parts = calloc(m > 0 ? (size_t)m : 1, sizeof *gp->parts);
+    if (!gp->vr || !gp->parts || m < 0) {
+        free(gp->vr); free(gp->parts); memset(gp, 0, sizeof *gp);
+        pyc.Py_DecRef(plan);
+        if (pyc.PyErr_Occurred()) pyc.PyErr_Clear();
+        return NULL;
+    }
+    memcpy(gp->vr, vr, n * sizeof *vr);
+    gp->n = n;
+    gp->python = 0;
+    ssize_t total = 0;
+    for (ssize_t i = 0; i < m; i++) {
+        PyObj *e = pyc.PyTuple_GetItem(plan, i);
+        GetPart *part = &gp->parts[i];
+        part->kind = (int)pyc.PyLong_AsSsize_t(pyc.PyTuple_GetItem(e, 0));
+        part->obj = pyc.PyTuple_GetItem(e, 1);
+        part->k0 = pyc.PyLong_AsSsize_t(pyc.PyTuple_GetItem(e, 2));
+        part->k1 = pyc.PyLong_AsSsize_t(pyc.PyTuple_GetItem(e, 3));
+        if (!part->obj || pyc.PyErr_Occurred()) { part->obj = NULL; gp->python = 1; break; }
+        pyc.Py_IncRef(part->obj);
+        gp->nparts = i + 1;
+        total += part->kind == 2 ? 1 : part->k1 - part->k0;
+    }
+    if (total != (ssize_t)n) gp->python = 1;
+    pyc.Py_DecRef(plan);
+    if (pyc.PyErr_Occurred()) pyc.PyErr_Clear();
+    return gp;
+}
+
+/* element k of container c as a double, as _gather's c[k] then PyFloat_AsDouble; 0 on failure */
+static int element(PyObj *c, ssize_t k, double *out) {
+    PyObj *item = pyc.PyList_GetItem(c, k);         /* borrowed; NULL unless a list */
+    PyObj *owned = NULL;
+    if (!item) {
+        pyc.PyErr_Clear();
+        item = pyc.PyTuple_GetItem(c, k);
+    }
+    if (!item) {
+        pyc.PyErr_Clear();
+        PyObj *index = pyc.PyLong_FromSsize_t(k);
+        item = owned = index ? pyc.PyObject_GetItem(c, index) : NULL;
+        if (index) pyc.Py_DecRef(index);
+        if (!item) return 0;
+    }
+    *out = pyc.PyFloat_AsDouble(item);
+    if (owned) pyc.Py_DecRef(owned);
+    return !(*out == -1.0 && pyc.PyErr_Occurred());
+}
+
+/* Read by the plan: 1 if done; 0 if get_real has to do it (no value written matters then),
+ * with the exception of a getter kept in *raised. Caller holds the GIL. */
+static int get_by_plan(Instance *in, const GetPlan *gp, fmi2Real v[], int *raised) {
+    size_t j = 0;
+    *raised = 0;
+    for (ssize_t i = 0; i < gp->nparts; i++) {
+        const GetPart *part = &gp->parts[i];
+        if (part->kind == 2) {
+            PyObj *x = pyc.PyObject_CallObject(part->obj, NULL);
+            if (!x) { *raised = 1; return 0; }
+            v[j] = pyc.PyFloat_AsDouble(x);
+            pyc.Py_DecRef(x);
+            if (v[j] == -1.0 && pyc.PyErr_Occurred()) return 0;
+            j++;
+            continue;
+        }
+        PyObj *c = part->kind == 0 ? pyc.PyObject_GetAttr(in->slave, part->obj) : pyc.PyObject_CallObject(part->obj, NULL);
+        if (!c) { *raised = 1; return 0; }         /* source() raised: so would get_real */
+        int ok = 1;
+        for (ssize_t k = part->k0; ok && k < part->k1; k++) ok = element(c, k, &v[j++]);
+        pyc.Py_DecRef(c);
+        if (!ok) return 0;
+    }
+    return 1;
+}
+
+/* 1 if the slave's initialisation has ended (its get_real reads by plans only then) */
+static int slave_initialized(Instance *in) {
+    if (!initialized_name) initialized_name = pyc.PyUnicode_InternFromString("initialized");
+    PyObj *flag = initialized_name ? pyc.PyObject_GetAttr(in->slave, initialized_name) : NULL;
+    int on = flag ? pyc.PyObject_IsTrue(flag) : 0;
+    if (flag) pyc.Py_DecRef(flag);
+    if (on < 0 || pyc.PyErr_Occurred()) { pyc.PyErr_Clear(); on = 0; }
+    return on;
+}
+
 static fmi2Status fast_get_real(Instance *in, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
     GILState g = py.PyGILState_Ensure();
+    if (slave_initialized(in)) {
+        GetPlan *gp = get_plan(in, vr, n);
+        if (gp && !gp->python) {
+            int raised = 0;
+            if (get_by_plan(in, gp, v, &raised)) {
+                int settled = settle(in, in->slave);   /* a getter may have logged */
+                py.PyGILState_Release(g);
+                if (settled == -1) forward_messages(in);
+                return fmi2OK;
+            }
+            if (raised) {                            /* as if get_real had raised it */
+                settle(in, NULL);
+                py.PyGILState_Release(g);
+                return real_fmi2GetReal(in->real, vr, n, v);
+            }
+            if (pyc.PyErr_Occurred()) pyc.PyErr_Clear();   /* get_real says what it says of that */
+        }
+    }
     PyObj *key = key_tuple(in, vr, n);
     PyObj *args = key ? pyc.PyTuple_New(1) : NULL;
     PyObj *out = NULL;
@@ -655,8 +825,69 @@ static fmi2Status fast_get_real(Instance *in, const fmi2ValueReference vr[], siz
     return real_fmi2GetReal(in->real, vr, n, v);
 }
 
+/* The set plan of vr[0..n-1], asked of the slave the first time (NULL: none could be made).
+ * Caller holds the GIL. */
+static SetPlan *set_plan(Instance *in, const fmi2ValueReference vr[], size_t n) {
+    for (int k = 0; k < KEYS; k++) {
+        SetPlan *sp = &in->plans[k];
+        if (sp->vr && sp->n == n && !memcmp(sp->vr, vr, n * sizeof *vr)) return sp;
+    }
+    SetPlan *sp = &in->plans[in->next_plan];
+    in->next_plan = (in->next_plan + 1) % KEYS;
+    if (sp->attr) pyc.Py_DecRef(sp->attr);
+    if (sp->clears) pyc.Py_DecRef(sp->clears);
+    free(sp->vr); free(sp->idx);
+    memset(sp, 0, sizeof *sp);
+    sp->vr = malloc(n ? n * sizeof *vr : 1);
+    sp->idx = malloc(n ? n * sizeof *sp->idx : 1);
+    if (!sp->vr || !sp->idx) { free(sp->vr); free(sp->idx); sp->vr = NULL; sp->idx = NULL; return NULL; }
+    memcpy(sp->vr, vr, n * sizeof *vr);
+    sp->n = n;
+    sp->python = 1;
+    PyObj *key = key_tuple(in, vr, n);
+    PyObj *plan = key ? pyc.PyObject_CallMethod(in->slave, "_armcosim_set_plan", "(O)", key) : NULL;
+    if (key) pyc.Py_DecRef(key);
+    if (plan && plan != pyc._Py_NoneStruct && pyc.PyTuple_Size(plan) == 3) {
+        PyObj *attr = pyc.PyTuple_GetItem(plan, 0), *keys = pyc.PyTuple_GetItem(plan, 1);
+        PyObj *clears = pyc.PyTuple_GetItem(plan, 2);
+        int ok = pyc.PyTuple_Size(keys) == (ssize_t)n && pyc.PyTuple_Size(clears) >= 0;
+        for (size_t i = 0; ok && i < n; i++) {
+            sp->idx[i] = pyc.PyLong_AsSsize_t(pyc.PyTuple_GetItem(keys, (ssize_t)i));
+            if (sp->idx[i] < 0) ok = 0;
+        }
+        if (ok) {
+            sp->attr = attr; pyc.Py_IncRef(attr);
+            sp->clears = clears; pyc.Py_IncRef(clears);
+            sp->python = 0;
+        }
+    }
+    if (plan) pyc.Py_DecRef(plan);
+    if (pyc.PyErr_Occurred()) pyc.PyErr_Clear();
+    return sp;
+}
+
+/* Set by the plan: 1 if done, 0 if set_real has to do it (nothing it does differs from
+ * writing the same values again). Caller holds the GIL. */
+static int set_by_plan(Instance *in, const SetPlan *sp, const fmi2Real v[]) {
+    PyObj *container = pyc.PyObject_GetAttr(in->slave, sp->attr);
+    int ok = container != NULL;
+    for (size_t i = 0; ok && i < sp->n; i++)
+        if (pyc.PyList_SetItem(container, sp->idx[i], pyc.PyFloat_FromDouble(v[i])) < 0) ok = 0;
+    if (container) pyc.Py_DecRef(container);
+    ssize_t nclear = pyc.PyTuple_Size(sp->clears);
+    for (ssize_t i = 0; i < nclear; i++)          /* as set_real, also after a failure */
+        if (pyc.PyObject_SetAttr(in->slave, pyc.PyTuple_GetItem(sp->clears, i), pyc._Py_NoneStruct) < 0) ok = 0;
+    if (!ok && pyc.PyErr_Occurred()) pyc.PyErr_Clear();
+    return ok;
+}
+
 static fmi2Status fast_set_real(Instance *in, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
     GILState g = py.PyGILState_Ensure();
+    SetPlan *sp = set_plan(in, vr, n);
+    if (sp && !sp->python && set_by_plan(in, sp, v)) {
+        py.PyGILState_Release(g);
+        return fmi2OK;
+    }
     PyObj *key = key_tuple(in, vr, n);
     PyObj *vals = key ? pyc.PyTuple_New((ssize_t)n) : NULL;
     PyObj *args = vals ? pyc.PyTuple_New(2) : NULL;

@@ -46,8 +46,11 @@ def r_matrix(kp: tuple, kv: tuple, psi: tuple) -> np.ndarray:
 
 
 def tracking_norm(e: tuple, de: tuple, kp: tuple, kv: tuple, psi: tuple) -> float:
-    """e_x = xᵀ Ω x of eq. (17), with Ω of (30) (rad²/s² when kp is in 1/s²)."""
-    total = 0.0
-    for j in range(2):
-        total += (kp[j] + psi[j] * kv[j]) * e[j] * e[j] + 2.0 * psi[j] * e[j] * de[j] + de[j] * de[j]
-    return total
+    """e_x = xᵀ Ω x of eq. (17), with Ω of (30) (rad²/s² when kp is in 1/s²).
+
+    The sum over the two joints written out (the controller FMU evaluates it at every
+    communication step): ``0.0 + joint 1 + joint 2``, the operations of a loop that starts at
+    0.0, in its order; works on arrays as it is."""
+    e1, e2, de1, de2 = e[0], e[1], de[0], de[1]
+    return (0.0 + ((kp[0] + psi[0] * kv[0]) * e1 * e1 + 2.0 * psi[0] * e1 * de1 + de1 * de1)
+            + ((kp[1] + psi[1] * kv[1]) * e2 * e2 + 2.0 * psi[1] * e2 * de2 + de2 * de2))

@@ -179,6 +179,11 @@ HANGS = {
     "scipy-tiny-steps": dict(fmu="Ball3.fmu", step=1.0, method="scipy-RK45", solver="max_step = 1e-8"),
     "cvode-tiny-steps": dict(fmu="BadBall3.fmu", step=1.0, solver="max_step = 1e-8"),
 }
+#: how long after run.json appears the signal is sent: "well inside the first step". CVode is
+#: not stuck for ever any more: it gives up after its mxstep (100 000 internal steps, 1.7 s after
+#: run.json on an idle 2-core machine, longer under load), and the 1.5 s of the others left it
+#: a 0.2 s margin, lost now and then (the run then ended "mxstep" with exit 1 before the signal)
+SIGNAL_AFTER = {"cvode-tiny-steps": 0.5}
 
 
 @pytest.mark.parametrize("case,sig", [("event-iteration", signal.SIGTERM), ("scipy-tiny-steps", signal.SIGTERM),
@@ -192,7 +197,7 @@ def test_one_signal_ends_a_run_stuck_inside_a_step_within_2_s(kinds_dir, write_s
         deadline = time.monotonic() + 60
         while not (out / "run.json").exists() and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.05)
-        time.sleep(1.5)                           # well inside the first step by now
+        time.sleep(SIGNAL_AFTER.get(case, 1.5))   # well inside the first step by now
         assert proc.poll() is None, proc.communicate()
         t0 = time.monotonic()
         proc.send_signal(sig)

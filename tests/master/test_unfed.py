@@ -29,3 +29,17 @@ def test_an_unfed_input_without_a_start_value_is_an_error(fmu_dir, tmp_path, wri
     given = write_scenario(path.read_text().replace(f'fmu = "{nostart}"\n', f'fmu = "{nostart}"\n'
                                                     'parameters = { bypass = false }\n'), name="given.toml")
     assert check_scenario(given, strict=True).unfed == ()
+
+
+def test_an_input_set_only_by_an_event_is_given_on_purpose(fmu_dir, write_scenario):
+    # CGain's Boolean input bypass (start false), fed by nothing: reported unfed (strict refuses
+    # it); an event that sets it says what it holds from then on, so it is not unfed any more
+    base = ('[experiment]\nstop = 1.0\nstep = 0.1\n[components.src]\nfmu = "CSource.fmu"\n'
+            '[components.g]\nfmu = "CGain.fmu"\n[[connections]]\nfrom = "src.y"\nto = "g.u"\n')
+    plain = write_scenario(base, name="plain.toml")
+    assert [(u.component, u.variable) for u in check_scenario(plain).unfed] == [("g", "bypass")]
+    with pytest.raises(ScenarioError, match="bypass"):
+        check_scenario(plain, strict=True)
+    by_event = write_scenario(base + '[[events]]\ntime = 0.5\nset = { "g.bypass" = true }\n', name="event.toml")
+    assert check_scenario(by_event).unfed == ()
+    assert check_scenario(by_event, strict=True).unfed == ()

@@ -244,3 +244,38 @@ def test_fmi_calls_one_by_one_give_the_same_bits_and_messages_with_and_without_t
     # what was logged, in order: the discarded steps' reasons and the refusals at the end
     assert slow_messages == fast_messages
     assert any(status != 0 for status, _c, _m in slow_messages), "the sequence never made the FMU log a problem"
+
+
+_PLANTED = """
+import sys
+from pathlib import Path
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu = sys.argv[1]
+md = read_model_description(fmu)
+f = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier,
+              instanceName="planted")
+f.instantiate()
+f.setupExperiment(startTime=0.0)
+f.enterInitializationMode()
+f.exitInitializationMode()
+import gc, pythonfmu
+gc.collect()
+slaves = [o for o in gc.get_objects() if isinstance(o, pythonfmu.Fmi2Slave)]
+print("fast", [bool(s.__dict__.get("_armcosim_fast_path")) for s in slaves])
+f.terminate()
+f.freeInstance()
+"""
+
+
+def test_the_loader_runs_no_module_planted_under_its_registry_name(fmu_dir, tmp_path):
+    """The loader finds the slaves' registry in ``sys.modules`` and never imports it: a file of
+    that name in the host's working folder (on ``sys.path`` of ``python -c``) is not run."""
+    import subprocess
+    marker = tmp_path / "ran"
+    (tmp_path / "armcosim_fmu_announce.py").write_text(f"open({str(marker)!r}, 'w').write('x')\ncreated = {{}}\n")
+    done = subprocess.run([sys.executable, "-c", _PLANTED, str(fmu_dir / "EllipseTrajectory.fmu")], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert not marker.exists(), "the planted armcosim_fmu_announce.py was imported"
+    assert "fast [True]" in done.stdout, done.stdout

@@ -480,7 +480,8 @@ static char *resources_folder(const char *uri) {
 /* ---- the fast path (see the top of this file) ---- */
 typedef void PyObj;
 static struct {
-    PyObj *(*PyImport_ImportModule)(const char *);
+    PyObj *(*PyImport_GetModuleDict)(void);
+    PyObj *(*PyDict_GetItemString)(PyObj *, const char *);
     PyObj *(*PyObject_GetAttrString)(PyObj *, const char *);
     int (*PyObject_SetAttrString)(PyObj *, const char *, PyObj *);
     PyObj *(*PyObject_CallMethod)(PyObj *, const char *, const char *, ...);
@@ -519,7 +520,7 @@ static int bind_fast(void) {
     if (pyc_state) return pyc_state > 0;
     pyc_state = -1;
 #define BIND(name) if (!(*(void **)&pyc.name = dlsym(RTLD_DEFAULT, #name))) return 0;
-    BIND(PyImport_ImportModule) BIND(PyObject_GetAttrString) BIND(PyObject_SetAttrString)
+    BIND(PyImport_GetModuleDict) BIND(PyDict_GetItemString) BIND(PyObject_GetAttrString) BIND(PyObject_SetAttrString)
     BIND(PyObject_CallMethod) BIND(PyObject_CallObject) BIND(PyTuple_New) BIND(PyTuple_SetItem)
     BIND(PyTuple_Size) BIND(PyTuple_GetItem) BIND(PyList_Size) BIND(PyList_GetItem)
     BIND(PyLong_FromUnsignedLong) BIND(PyFloat_FromDouble) BIND(PyFloat_AsDouble) BIND(PyObject_IsTrue)
@@ -589,13 +590,22 @@ static void drop_fast(Instance *in) {
     }
 }
 
+/* sys.modules["armcosim_fmu_announce"] (a new reference), or NULL: looked up, never imported,
+ * so that nothing on the host's sys.path (its working folder, say) is run by that name. */
+static PyObj *announced_module(void) {
+    PyObj *modules = pyc.PyImport_GetModuleDict();
+    PyObj *mod = modules ? pyc.PyDict_GetItemString(modules, "armcosim_fmu_announce") : NULL;
+    if (mod) pyc.Py_IncRef(mod);
+    return mod;
+}
+
 /* Take the DeclaringSlave pythonfmu just created on this thread (fmi2Instantiate, fmi2Reset). */
 static void attach_fast(Instance *in) {
     const char *off = getenv("ARMCOSIM_FMU_FASTPATH");
     if ((off && !strcmp(off, "0")) || !bind_fast()) return;
     GILState g = py.PyGILState_Ensure();
     drop_fast(in);
-    PyObj *mod = pyc.PyImport_ImportModule("armcosim_fmu_announce");
+    PyObj *mod = announced_module();
     PyObj *created = mod ? pyc.PyObject_GetAttrString(mod, "created") : NULL;
     PyObj *slave = created ? pyc.PyObject_CallMethod(created, "pop", "(k)", pyc.PyThread_get_thread_ident()) : NULL;
     PyObj *entries = slave ? pyc.PyObject_CallMethod(slave, "_armcosim_fast_entries", NULL) : NULL;
@@ -617,7 +627,7 @@ static void forget_announced(void) {
     const char *off = getenv("ARMCOSIM_FMU_FASTPATH");
     if ((off && !strcmp(off, "0")) || !bind_fast()) return;
     GILState g = py.PyGILState_Ensure();
-    PyObj *mod = pyc.PyImport_ImportModule("armcosim_fmu_announce");
+    PyObj *mod = announced_module();
     PyObj *created = mod ? pyc.PyObject_GetAttrString(mod, "created") : NULL;
     PyObj *gone = created ? pyc.PyObject_CallMethod(created, "pop", "(k)", pyc.PyThread_get_thread_ident()) : NULL;
     if (pyc.PyErr_Occurred()) pyc.PyErr_Clear();       /* not imported yet, or nothing announced */

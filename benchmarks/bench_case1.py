@@ -27,8 +27,10 @@ resolving it and instantiating the FMUs are the ``total`` column), split with th
 metadata into the time inside each FMU's calls and the master's own time; for the
 references it is ``simulate`` (``total`` adds reading the scenario).
 
-Peak memory is the ``ru_maxrss`` of a fresh interpreter that runs case 1 once with the
-Python FMUs. The FMUs are built from the current sources into a temporary folder first
+Peak memory is the peak resident set (``VmHWM`` of ``/proc/self/status``) of a fresh interpreter
+that runs case 1 once with the Python FMUs. (Not ``ru_maxrss``: Linux carries it across
+``fork``/``execve``, so a child reports at least its parent's size at the fork; before 22 Dec 2026
+this benchmark printed that, 177-241 MB, for a run that peaks at about 60 MB.) The FMUs are built from the current sources into a temporary folder first
 (``--fmu-dir`` uses prebuilt ones instead).
 
 Run: ``python3 benchmarks/bench_case1.py [--repeats 5] [--stop 12.566] [--no-ecos]``.
@@ -139,8 +141,11 @@ PEAK = r"""
 import json, resource, sys, time
 from armcosim.master import run_scenario
 r = run_scenario(sys.argv[1], fmu_path=[sys.argv[2]], progress=False)
-print(json.dumps({"maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-                  "rows": len(r.data), "columns": len(r.columns)}))
+try:    # this process's own peak (ru_maxrss would include the parent's size at the fork)
+    hwm = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM:")) / 1024.0
+except (OSError, StopIteration):
+    hwm = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+print(json.dumps({"maxrss_mb": hwm, "rows": len(r.data), "columns": len(r.columns)}))
 """
 
 
@@ -301,7 +306,7 @@ def main(argv=None) -> int:
         print(f"all native: compiled loop rows bit-identical to the Python loop's: {rows_same}; "
               f"Python loop / compiled loop: {med(runs['native_py'], 'run') / med(runs['native'], 'run'):.1f}x")
         figures["native_loops_bit_identical"] = rows_same
-    print(f"peak memory of case 1 in a fresh process: {mem['maxrss_mb']:.0f} MB (ru_maxrss; target < 300 MB), "
+    print(f"peak memory of case 1 in a fresh process: {mem['maxrss_mb']:.0f} MB (VmHWM; target < 300 MB), "
           f"{mem['rows']} rows x {mem['columns']} columns recorded")
     goals = [("Python FMUs", "python", 1.0), ("C plant", "cplant", 0.7), ("all native", "native", 0.15)]
     print("goals against the efficient reference: " + "; ".join(

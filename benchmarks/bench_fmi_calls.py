@@ -14,13 +14,13 @@ Run: ``python3 benchmarks/bench_fmi_calls.py [--repeats 15] [--steps 300] [--bef
 from __future__ import annotations
 
 import argparse
-import contextlib
 import ctypes
-import io
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from benchlib import fmus_to_measure, load_average
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -104,15 +104,8 @@ def main(argv=None) -> int:
                     help="also FMUs built by another version (e.g. main's), as a first column")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="armcosim-bench-calls-") as tmp:
-        fmu_dir = args.fmu_dir
-        if fmu_dir is None:
-            fmu_dir = Path(tmp)
-            sys.path.insert(0, str(ROOT))
-            import build_fmus
-            with contextlib.redirect_stdout(io.StringIO()):
-                if build_fmus.main(["--out", str(fmu_dir), "--quiet", "--no-validate"]) != 0:
-                    raise SystemExit("build_fmus.py failed")
-        print(f"load average {' '.join(Path('/proc/loadavg').read_text().split()[:3])}; min over {args.repeats} "
+        fmu_dir = fmus_to_measure(args.fmu_dir, tmp)
+        print(f"load average {load_average()}; min over {args.repeats} "
               f"chunks of {args.steps} steps (µs per call)")
         variants = ([args.before] if args.before else []) + [fmu_dir]
         print(f"{'':44s}" + ("{:>11s}".format("before") if args.before else "") + f"{'this build':>11s}")

@@ -18,13 +18,13 @@ Run: ``python3 benchmarks/bench_scenarios_ratio.py [--repeats 3] [--before DIR] 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from benchlib import fmus_to_measure, load_average
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
@@ -69,15 +69,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     names = args.only or list(FOTOUHI + GE)
     with tempfile.TemporaryDirectory(prefix="armcosim-bench-ratio-") as tmp:
-        fmu_dir = args.fmu_dir
-        if fmu_dir is None:
-            fmu_dir = Path(tmp)
-            sys.path.insert(0, str(ROOT))
-            import build_fmus
-            with contextlib.redirect_stdout(io.StringIO()):
-                if build_fmus.main(["--out", str(fmu_dir), "--quiet", "--no-validate"]) != 0:
-                    raise SystemExit("build_fmus.py failed")
-        print(f"load average {' '.join(Path('/proc/loadavg').read_text().split()[:3])}; medians of "
+        fmu_dir = fmus_to_measure(args.fmu_dir, tmp)
+        print(f"load average {load_average()}; medians of "
               f"{args.repeats}, interleaved; run s (ratio to the reference)")
         head = f"{'scenario':18s}{'reference':>11s}{'this build':>18s}"
         print(head + (f"{'before':>18s}" if args.before else ""))

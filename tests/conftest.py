@@ -58,6 +58,42 @@ def pytest_configure(config):
     the default in every child at exec, so the children get Python's KeyboardInterrupt too."""
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+    # The same for the signals the tests send to children and expect to stop them (SIGHUP under
+    # nohup, SIGQUIT in a background job, sometimes SIGTERM): ignored in this process as before
+    # (a handler that does nothing), so that a hang-up still does not end the session, but a
+    # handler is reset to the default at exec and SIG_IGN is not, so every child starts with the
+    # default. Without this, tests/master/test_signals_any_moment.py failed under nohup (SIGHUP)
+    # and in a background job (SIGQUIT): the child kept ignoring what the test sent it.
+    for sig in (signal.SIGHUP, signal.SIGQUIT, signal.SIGTERM):
+        if signal.getsignal(sig) is signal.SIG_IGN:
+            signal.signal(sig, _ignored_here)
+
+
+def _ignored_here(signum, frame):
+    """Stands for SIG_IGN in this process and is reset to the default in its children (pytest_configure)."""
+
+
+_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT")
+
+
+@pytest.fixture(autouse=True)
+def _signal_dispositions_unchanged(request):
+    """Each test leaves this process's handlers of SIGINT, SIGTERM, SIGHUP and SIGQUIT as it found
+    them: they are put back after it, and a test that changed them is named in a warning. A
+    handler left at SIG_IGN is inherited by every later child, and the signal tests'
+    children then ignored what they were sent (exit 0 instead of 128 + signal: three of
+    tests/master/test_signals_any_moment.py failed so in a full run, not alone)."""
+    sigs = [getattr(signal, n) for n in _SIGNALS if hasattr(signal, n)]
+    before = {sig: signal.getsignal(sig) for sig in sigs}
+    yield
+    changed = [sig for sig in sigs if signal.getsignal(sig) != before[sig]]
+    for sig in changed:
+        if before[sig] is not None:
+            signal.signal(sig, before[sig])
+    if changed:
+        import warnings
+        warnings.warn(f"{request.node.nodeid} left the handler of "
+                      f"{', '.join(signal.Signals(s).name for s in changed)} changed (put back)", stacklevel=1)
 
 
 @pytest.hookimpl(tryfirst=True)

@@ -231,13 +231,19 @@ class DeclaringSlave(Fmi2Slave):
         integer keys (then ``set_real`` does exactly this: ``getattr(self, attr)[key] = value``
         for each in turn, then ``setattr(self, name, None)`` for each cache in ``clears``),
         else None (the loader calls ``set_real``)."""
+        plan = self._item_plan(vrs)
+        if plan is None or type(getattr(self, plan[0], None)) is not list \
+                or not all(type(key) is int for key in plan[1]):
+            return None
+        return plan
+
+    def _item_plan(self, vrs):
+        """``(attr, keys, clears)`` when every reference of ``vrs`` is a plain :meth:`item_setter`
+        item of one container ``self.<attr>`` (what ``set_real`` then does in one loop), else None."""
         items = [self._real_items.get(vr) for vr in vrs]
         if not items or None in items or len({item[0] for item in items}) != 1:
             return None
-        attr = items[0][0]
-        if type(getattr(self, attr, None)) is not list or not all(type(item[1]) is int for item in items):
-            return None
-        return (attr, tuple(item[1] for item in items),
+        return (items[0][0], tuple(item[1] for item in items),
                 tuple(dict.fromkeys(name for item in items for name in item[2])))
 
     def _get_real_fast(self, vrs):
@@ -412,12 +418,11 @@ class DeclaringSlave(Fmi2Slave):
             setters = [put[vr] for vr in vrs]
         except KeyError:
             return super().set_real(vrs, values)
-        found = [items.get(vr) for vr in vrs]
-        if vrs and None not in found and len({item[0] for item in found}) == 1:
+        plan = self._item_plan(vrs)
+        if plan is not None:
             if len(self._set_plans) >= 64:
                 self._set_plans.clear()
-            self._set_plans[key] = (found[0][0], tuple(item[1] for item in found),
-                                    tuple(dict.fromkeys(name for item in found for name in item[2])))
+            self._set_plans[key] = plan
         clears = ()
         try:
             for vr, f, value in zip(vrs, setters, values):

@@ -564,6 +564,13 @@ typedef struct {
 
 #define REAL(c) (((Instance *)(c))->real)
 
+static void free_set_plan(SetPlan *sp) {
+    if (sp->attr) pyc.Py_DecRef(sp->attr);
+    if (sp->clears) pyc.Py_DecRef(sp->clears);
+    free(sp->vr); free(sp->idx);
+    memset(sp, 0, sizeof *sp);
+}
+
 static void free_get_plan(GetPlan *gp) {
     for (ssize_t i = 0; i < gp->nparts; i++) if (gp->parts[i].obj) pyc.Py_DecRef(gp->parts[i].obj);
     free(gp->parts); free(gp->vr);
@@ -576,13 +583,7 @@ static void drop_fast(Instance *in) {
     for (size_t i = 0; i < sizeof refs / sizeof *refs; i++)
         if (*refs[i]) { pyc.Py_DecRef(*refs[i]); *refs[i] = NULL; }
     for (int k = 0; k < KEYS; k++) free_get_plan(&in->gets[k]);
-    for (int k = 0; k < KEYS; k++) {
-        SetPlan *sp = &in->plans[k];
-        if (sp->attr) pyc.Py_DecRef(sp->attr);
-        if (sp->clears) pyc.Py_DecRef(sp->clears);
-        free(sp->vr); free(sp->idx);
-        memset(sp, 0, sizeof *sp);
-    }
+    for (int k = 0; k < KEYS; k++) free_set_plan(&in->plans[k]);
     for (int k = 0; k < KEYS; k++) {
         if (in->keys[k].tuple) pyc.Py_DecRef(in->keys[k].tuple);
         free(in->keys[k].vr);
@@ -599,15 +600,30 @@ static PyObj *announced_module(void) {
     return mod;
 }
 
-/* Take the DeclaringSlave pythonfmu just created on this thread (fmi2Instantiate, fmi2Reset). */
-static void attach_fast(Instance *in) {
-    const char *off = getenv("ARMCOSIM_FMU_FASTPATH");
-    if ((off && !strcmp(off, "0")) || !bind_fast()) return;
-    GILState g = py.PyGILState_Ensure();
-    drop_fast(in);
+/* What this thread announced last (armcosim_fmu_announce.created.pop(thread id)), a new
+ * reference, or NULL (nothing announced, or the module not loaded yet). Caller holds the GIL. */
+static PyObj *take_announced(void) {
     PyObj *mod = announced_module();
     PyObj *created = mod ? pyc.PyObject_GetAttrString(mod, "created") : NULL;
     PyObj *slave = created ? pyc.PyObject_CallMethod(created, "pop", "(k)", pyc.PyThread_get_thread_ident()) : NULL;
+    if (!slave && pyc.PyErr_Occurred()) pyc.PyErr_Clear();
+    if (created) pyc.Py_DecRef(created);
+    if (mod) pyc.Py_DecRef(mod);
+    return slave;
+}
+
+/* 1 unless ARMCOSIM_FMU_FASTPATH=0, or the CPython functions the fast path calls are missing */
+static int fast_path_wanted(void) {
+    const char *off = getenv("ARMCOSIM_FMU_FASTPATH");
+    return !(off && !strcmp(off, "0")) && bind_fast();
+}
+
+/* Take the DeclaringSlave pythonfmu just created on this thread (fmi2Instantiate, fmi2Reset). */
+static void attach_fast(Instance *in) {
+    if (!fast_path_wanted()) return;
+    GILState g = py.PyGILState_Ensure();
+    drop_fast(in);
+    PyObj *slave = take_announced();
     PyObj *entries = slave ? pyc.PyObject_CallMethod(slave, "_armcosim_fast_entries", NULL) : NULL;
     if (entries && pyc.PyTuple_Size(entries) == 4) {
         PyObj **slot[] = {&in->get_real, &in->set_real, &in->do_step, &in->log_queue};
@@ -616,23 +632,18 @@ static void attach_fast(Instance *in) {
         pyc.Py_IncRef(slave);
     }
     if (pyc.PyErr_Occurred()) { pyc.PyErr_Clear(); drop_fast(in); }   /* not ours: pythonfmu's path */
-    PyObj *tmp[] = {entries, slave, created, mod};
-    for (int i = 0; i < 4; i++) if (tmp[i]) pyc.Py_DecRef(tmp[i]);
+    PyObj *tmp[] = {entries, slave};
+    for (int i = 0; i < 2; i++) if (tmp[i]) pyc.Py_DecRef(tmp[i]);
     py.PyGILState_Release(g);
 }
 
 /* Forget what this thread announced before (a slave made outside pythonfmu, or one whose
  * instantiation failed), so that what attach_fast takes is what pythonfmu creates next. */
 static void forget_announced(void) {
-    const char *off = getenv("ARMCOSIM_FMU_FASTPATH");
-    if ((off && !strcmp(off, "0")) || !bind_fast()) return;
+    if (!fast_path_wanted()) return;
     GILState g = py.PyGILState_Ensure();
-    PyObj *mod = announced_module();
-    PyObj *created = mod ? pyc.PyObject_GetAttrString(mod, "created") : NULL;
-    PyObj *gone = created ? pyc.PyObject_CallMethod(created, "pop", "(k)", pyc.PyThread_get_thread_ident()) : NULL;
-    if (pyc.PyErr_Occurred()) pyc.PyErr_Clear();       /* not imported yet, or nothing announced */
-    PyObj *tmp[] = {gone, created, mod};
-    for (int i = 0; i < 3; i++) if (tmp[i]) pyc.Py_DecRef(tmp[i]);
+    PyObj *gone = take_announced();
+    if (gone) pyc.Py_DecRef(gone);
     py.PyGILState_Release(g);
 }
 
@@ -668,11 +679,10 @@ static int settle(Instance *in, PyObj *result) {
         pyc.PyErr_Fetch(&type, &value, &tb);
         pyc.PyErr_NormalizeException(&type, &value, &tb);
         if (value && tb) pyc.PyException_SetTraceback(value, tb);
-        PyObj *slave = pyc.PyObject_GetAttrString(in->get_real, "__self__");
-        if (slave && value) pyc.PyObject_SetAttrString(slave, "_armcosim_deferred", value);
+        if (value) pyc.PyObject_SetAttrString(in->slave, "_armcosim_deferred", value);
         if (pyc.PyErr_Occurred()) pyc.PyErr_Clear();
-        PyObj *tmp[] = {slave, type, value, tb};
-        for (int i = 0; i < 4; i++) if (tmp[i]) pyc.Py_DecRef(tmp[i]);
+        PyObj *tmp[] = {type, value, tb};
+        for (int i = 0; i < 3; i++) if (tmp[i]) pyc.Py_DecRef(tmp[i]);
         return 0;
     }
     ssize_t queued = pyc.PyList_Size(in->log_queue);
@@ -844,10 +854,7 @@ static SetPlan *set_plan(Instance *in, const fmi2ValueReference vr[], size_t n) 
     }
     SetPlan *sp = &in->plans[in->next_plan];
     in->next_plan = (in->next_plan + 1) % KEYS;
-    if (sp->attr) pyc.Py_DecRef(sp->attr);
-    if (sp->clears) pyc.Py_DecRef(sp->clears);
-    free(sp->vr); free(sp->idx);
-    memset(sp, 0, sizeof *sp);
+    free_set_plan(sp);
     sp->vr = malloc(n ? n * sizeof *vr : 1);
     sp->idx = malloc(n ? n * sizeof *sp->idx : 1);
     if (!sp->vr || !sp->idx) { free(sp->vr); free(sp->idx); sp->vr = NULL; sp->idx = NULL; return NULL; }
